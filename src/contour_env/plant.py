@@ -131,6 +131,28 @@ class TwoLinkArm:
         self._d = p.m2 * p.r2**2 + p.I2
         self._g1 = (p.m1 * p.r1 + p.m2 * p.L1) * p.g
         self._g2 = p.m2 * p.r2 * p.g
+        self._L1, self._L2 = p.L1, p.L2
+
+    @classmethod
+    def stacked(cls, params: list[ArmParams]) -> TwoLinkArm:
+        """One model for a batch of N episodes whose true parameters differ.
+
+        The dynamic constants become arrays of shape (N,); all methods then require a batch
+        of exactly N states. ``params`` must share the link lengths (the kinematics).
+        """
+        if len(params) == 0:
+            raise ValueError("params must hold at least one ArmParams, got an empty list")
+        arm = cls(params[0])
+        if len(params) == 1:
+            return arm
+        lengths = {(p.L1, p.L2) for p in params}
+        if len(lengths) != 1:
+            raise ValueError(f"stacked params must share L1 and L2, got {sorted(lengths)}")
+        parts = [cls(p) for p in params]
+        for name in ("_a", "_b", "_d", "_g1", "_g2"):
+            setattr(arm, name, np.array([getattr(x, name) for x in parts]))
+        arm.params_list = list(params)
+        return arm
 
     def __repr__(self) -> str:
         return f"TwoLinkArm({self.params!r})"
@@ -140,7 +162,7 @@ class TwoLinkArm:
         c2 = np.cos(q[:, 1])
         m11 = self._a + 2.0 * self._b * c2
         m12 = self._d + self._b * c2
-        m22 = np.full_like(c2, self._d)
+        m22 = np.broadcast_to(self._d, c2.shape)
         return m11, m12, m22
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
