@@ -17,8 +17,8 @@ the matching shape: (2,) / (2, 2) for one state, (N, 2) / (N, 2, 2) for a batch.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 

@@ -1,0 +1,232 @@
+"""Batched closed-loop simulation: one code path for one episode and for thousands.
+
+One control tick (DESIGN.md)::
+
+    measured state <- sensor(true q, dq)
+    tau_cmd        <- base controller(measured state, reference(t_k)) [+ residual]
+    tau_cmd        <- clip(tau_cmd, +-torque limit)        (clipped once)
+    tau_applied    <- actuator(tau_cmd)                     (saturation, lag)
+    metrics        <- e = q - q_d, exact contour error of FK(q), tau_applied   (sample k)
+    q, dq          <- RK4 step of the true plant with tau_applied held, + world forces
+
+The reference is precomputed on the tick grid once per simulator. Metrics accumulate online
+(:class:`~contour_env.metrics.OnlineMetrics`); full trajectories are kept only when asked.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from contour_env.contours import joint_reference
+from contour_env.controllers import Controller, Reference
+from contour_env.metrics import OnlineMetrics
+from contour_env.plant import TwoLinkArm
+from contour_env.rng import batch_generators
+from contour_env.scenarios import Scenario
+
+__all__ = ["BatchSim", "SimResult", "simulate"]
+
+
+@dataclass
+class RefGrid:
+    """The reference sampled on the tick grid t_k = k dt, k = 0..K (arrays (K+1, 2))."""
+
+    t: np.ndarray
+    pd: np.ndarray
+    vd: np.ndarray
+    qd: np.ndarray
+    dqd: np.ndarray
+    ddqd: np.ndarray
+    normal: np.ndarray
+
+    @classmethod
+    def build(cls, scenario: Scenario, arm: TwoLinkArm) -> RefGrid:
+        k = scenario.n_ticks
+        t = np.arange(k + 1) * scenario.dt
+        pd, vd, _ = scenario.contour.reference(t)
+        qd, dqd, ddqd = joint_reference(arm, scenario.contour, t, elbow=scenario.elbow)
+        # Unwrap q1 so a contour crossing the negative x axis gives no 2 pi jump.
+        qd = np.unwrap(qd, axis=0)
+        normal = scenario.contour.normal(t)
+        return cls(t, pd, vd, qd, dqd, ddqd, normal)
+
+
+@dataclass
+class SimResult:
+    """Scores per episode (arrays (N,)) and, if recorded, trajectories (N, K, ...)."""
+
+    metrics: dict[str, np.ndarray]
+    trajectories: dict[str, np.ndarray] | None
+    seeds: list[int]
+    diverged: np.ndarray
+
+
+class BatchSim:
+    """N episodes of one scenario under one base controller, stepped tick by tick.
+
+    Args:
+        scenario: the task.
+        controller: the base controller (batched; it is reset to N episodes on ``reset``).
+        record: keep full trajectories (q, qd, contour error, applied torque, tip position).
+    """
+
+    def __init__(self, scenario: Scenario, controller: Controller, record: bool = False):
+        self.scenario = scenario
+        self.controller = controller
+        self.record = record
+        self.nominal = TwoLinkArm(scenario.params)
+        self.ref = RefGrid.build(scenario, self.nominal)
+        self.dt = scenario.dt
+        self.n_ticks = scenario.n_ticks
+        self.n = 0
+        self.k = 0
+
+    # ---------------------------------------------------------------- episode start
+    def reset(self, seeds: Sequence[int]) -> None:
+        sc = self.scenario
+        seeds = [int(s) for s in seeds]
+        self.seeds = seeds
+        n = self.n = len(seeds)
+        gens = batch_generators(seeds)
+        true_params = sc.uncertainty.sample([g["uncertainty"] for g in gens], sc.params)
+        self.plant = TwoLinkArm.stacked(true_params)
+        self.world = sc.world.sample(gens)
+        self.world.reset()
+        self.sensor = sc.sensor.sample([g["sensor"] for g in gens])
+        self.actuator = sc.actuator.sample([g["actuator"] for g in gens])
+        self.actuator.reset()
+        q0 = np.tile(np.asarray(sc.q0, dtype=float), (n, 1))
+        if sc.q0_spread_rad > 0:
+            spread = sc.q0_spread_rad
+            q0 = q0 + np.stack(
+                [g["initial_state"].uniform(-spread, spread, 2) for g in gens], axis=0
+            )
+        self.q = q0
+        self.dq = np.tile(np.asarray(sc.dq0, dtype=float), (n, 1))
+        self.sensor.reset(self.q, self.dq)
+        self.controller.reset(n)
+        self.metrics = OnlineMetrics(n, self.dt)
+        self.k = 0
+        self.diverged = np.zeros(n, dtype=bool)
+        self.limit = np.broadcast_to(self.actuator.torque_limit_nm, (n, 2))
+        self._traj: dict[str, list] | None = (
+            {k: [] for k in ("q", "qd", "eps", "eps_est", "tau", "p", "pd", "fault")}
+            if self.record
+            else None
+        )
+        self.last: dict[str, np.ndarray] = {}
+
+    # ---------------------------------------------------------------- one tick
+    @property
+    def t(self) -> float:
+        return self.k * self.dt
+
+    @property
+    def done(self) -> bool:
+        return self.k >= self.n_ticks
+
+    def reference(self, k: int | None = None) -> Reference:
+        k = self.k if k is None else min(k, self.n_ticks)
+        r = self.ref
+        return Reference(
+            r.qd[k : k + 1],
+            r.dqd[k : k + 1],
+            r.ddqd[k : k + 1],
+            r.pd[k : k + 1],
+            r.normal[k : k + 1],
+        )
+
+    def tick(
+        self,
+        residual: np.ndarray | None = None,
+        torque_override: np.ndarray | None = None,
+    ) -> dict[str, np.ndarray]:
+        """Advance all episodes by one control period.
+
+        ``residual`` (N, 2) [N m] is added to the base controller's torque;
+        ``torque_override`` (N, 2) replaces it (the base controller is not run). The sum is
+        clipped once to the actuator's torque limit. Returns this tick's signals.
+        """
+        if self.done:
+            raise RuntimeError("the episode is over: call reset() first")
+        k, t = self.k, self.t
+        ref = self.reference(k)
+        qm, dqm = self.sensor.measure(self.q, self.dq)
+        if torque_override is not None:
+            tau_base = np.zeros((self.n, 2))
+            tau_cmd = np.asarray(torque_override, dtype=float)
+        else:
+            tau_base = self.controller.compute(qm, dqm, ref)
+            tau_cmd = tau_base if residual is None else tau_base + residual
+        tau_cmd = np.clip(tau_cmd, -self.limit, self.limit)
+        tau = self.actuator.apply(tau_cmd, self.dt)
+
+        e = self.q - ref.qd
+        p = self.nominal.forward_kinematics(self.q)
+        eps, _ = self.scenario.contour.exact_error(p)
+        self.metrics.update(e, eps, tau)
+        if self._traj is not None:
+            tr = self._traj
+            tr["q"].append(self.q.copy())
+            tr["qd"].append(np.broadcast_to(ref.qd, (self.n, 2)).copy())
+            tr["eps"].append(eps)
+            tr["eps_est"].append(np.sum(ref.normal * (p - ref.pd), axis=1))
+            tr["tau"].append(tau)
+            tr["p"].append(p)
+            tr["pd"].append(np.broadcast_to(ref.pd, (self.n, 2)).copy())
+            tr["fault"].append(self.world.fault_active(t))
+
+        q, dq = self.plant.rk4_step(
+            self.q,
+            self.dq,
+            tau,
+            self.dt,
+            substeps=self.scenario.substeps,
+            t=t,
+            external=self.world.callback(tau),
+        )
+        bad = ~(np.all(np.isfinite(q), axis=1) & np.all(np.isfinite(dq), axis=1))
+        if np.any(bad):
+            # Freeze diverged episodes at their last finite state so the batch stays finite.
+            self.diverged |= bad
+            q = np.where(bad[:, None], self.q, q)
+            dq = np.where(bad[:, None], 0.0, dq)
+        self.q, self.dq = q, dq
+        self.k += 1
+        self.last = {"e": e, "eps": eps, "tau": tau, "tau_base": tau_base, "p": p}
+        return self.last
+
+    # ---------------------------------------------------------------- whole episodes
+    def run(
+        self,
+        seeds: Sequence[int],
+        residual_fn: Callable[[BatchSim], np.ndarray] | None = None,
+    ) -> SimResult:
+        """Reset and run all ticks; ``residual_fn(sim)`` may add a residual torque per tick."""
+        self.reset(seeds)
+        while not self.done:
+            self.tick(None if residual_fn is None else residual_fn(self))
+        return self.result()
+
+    def result(self) -> SimResult:
+        traj = None
+        if self._traj is not None:
+            traj = {k: np.stack(v, axis=1) for k, v in self._traj.items()}
+            traj["t"] = self.ref.t[: self.k]
+        metrics = self.metrics.result()
+        for v in metrics.values():
+            v[self.diverged] = np.inf
+        return SimResult(metrics, traj, list(self.seeds), self.diverged.copy())
+
+
+def simulate(
+    scenario: Scenario,
+    controller: Controller,
+    seeds: Sequence[int] = (0,),
+    record: bool = False,
+) -> SimResult:
+    """Run ``len(seeds)`` episodes of ``scenario`` with ``controller`` as one batch."""
+    return BatchSim(scenario, controller, record=record).run(seeds)
