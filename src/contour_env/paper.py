@@ -85,12 +85,13 @@ def table_rows(results: dict[str, SimResult]) -> list[dict]:
 
 def print_table(results: dict[str, SimResult], title: str = "paper scenario vs Table 2") -> None:
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
     def f(x, nd=4):
         return "-" if x is None else f"{x:.{nd}f}"
 
-    table = Table(title=title)
+    table = Table(title=escape(title))
     for col in (
         "controller",
         "joint 1 RMS [rad]",
@@ -102,7 +103,7 @@ def print_table(results: dict[str, SimResult], title: str = "paper scenario vs T
         "CCCANTSMC gain [%]",
         "paper",
     ):
-        table.add_column(col, justify="right" if col != "controller" else "left")
+        table.add_column(escape(col), justify="right" if col != "controller" else "left")
     for r in table_rows(results):
         table.add_row(
             r["controller"],
@@ -115,7 +116,7 @@ def print_table(results: dict[str, SimResult], title: str = "paper scenario vs T
             f(r["improvement_pct"], 1),
             f(r["paper_improvement_pct"], 1),
         )
-    Console().print(table)
+    Console(width=max(Console().width, 120)).print(table)
 
 
 def _save_atomic(fig, path: Path) -> None:
@@ -124,6 +125,7 @@ def _save_atomic(fig, path: Path) -> None:
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=110, format="png")
+        os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

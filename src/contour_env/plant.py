@@ -89,8 +89,10 @@ class ArmParams:
 
 #: Default parameter set (NOTES.md item 2). The paper gives no physical parameters.
 #: Lengths L1 = 0.20 m, L2 = 0.15 m reach the whole triangle (0.141 m to 0.316 m from the base)
-#: with the elbow at |q2| in [0.92, 2.14] rad, well away from the singular q2 = 0, pi, and put
-#: the start of the triangle close to the paper's q(0) = [0.3, 0.3] rad. The inertias
+#: with the elbow at |q2| in [0.90, 2.36] rad, well away from the singular q2 = 0, pi, and put
+#: the start of the triangle near the paper's q(0) = [0.3, 0.3] rad (q_d(0) = [-0.058, 0.896]:
+#: among equal-length-ish arms that reach the triangle, lengths near these minimise the
+#: initial error, which is still [0.36, -0.60] rad). The inertias
 #: I1 = 2.0, I2 = 0.8 kg m^2 are far above what thin 0.2 m links have on their own: they lump
 #: the reflected inertia of geared drives (rotor inertia times gear ratio squared), which is
 #: what dominates the joint inertia of a small geared arm. They are needed for the paper's

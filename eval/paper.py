@@ -1,0 +1,6 @@
+"""Thin front end: the paper scenario beside Table 2, and Figs. 6-8 (see contour_env.paper)."""
+
+from contour_env.paper import main
+
+if __name__ == "__main__":
+    raise SystemExit(main())
