@@ -40,8 +40,10 @@ def _regulate(ctrl, q0, ticks, ref=None, plant=ARM):
     return np.array(errs)
 
 
-@pytest.mark.parametrize("name", list(CONTROLLERS))
-@pytest.mark.parametrize("boundary", ["sgn", "sat", "tanh"])
+@pytest.mark.parametrize(
+    "name,boundary",
+    [("PID", "sgn")] + [(n, b) for n in CONTROLLERS if n != "PID" for b in ("sgn", "sat", "tanh")],
+)
 def test_no_nan_or_inf_at_10000_states_with_edge_cases(name, boundary):
     rng = np.random.default_rng(7)
     n = 10_000
@@ -65,8 +67,6 @@ def test_no_nan_or_inf_at_10000_states_with_edge_cases(name, boundary):
         np.stack([np.cos(qd[:, 0]), np.sin(qd[:, 0])], axis=1),
     )
     kwargs = {} if name == "PID" else {"boundary": boundary}
-    if name == "PID" and boundary != "sgn":
-        pytest.skip("PID has no switching term")
     ctrl = make_controller(name, ARM, **kwargs)
     ctrl.reset(n)
     for _ in range(3):  # a few ticks, so the integral / K_hat update is exercised too
