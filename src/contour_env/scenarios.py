@@ -22,13 +22,26 @@ The ``paper`` scenario (Experiments section of the paper, with the gaps of NOTES
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import difflib
+import hashlib
+import json
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from contour_env.contours import Contour, check_reachable, paper_triangle
+from contour_env.contours import (
+    Circle,
+    Contour,
+    Lissajous,
+    Polyline,
+    check_reachable,
+    paper_triangle,
+)
 from contour_env.plant import DEFAULT_PARAMS, ArmParams, TwoLinkArm
 from contour_env.world import (
     ActuatorSpec,
@@ -40,7 +53,90 @@ from contour_env.world import (
     WorldSpec,
 )
 
-__all__ = ["Scenario", "SCENARIOS", "get_scenario", "register_scenario", "paper_scenario"]
+__all__ = [
+    "Scenario",
+    "SCENARIOS",
+    "get_scenario",
+    "register_scenario",
+    "paper_scenario",
+    "contour_from_dict",
+    "contour_to_dict",
+    "SPLITS",
+    "SUITE_VERSION",
+    "load_suite",
+    "scenarios_in_split",
+]
+
+_CONTOUR_KINDS = ("paper_triangle", "polyline", "circle", "lissajous")
+
+
+def contour_from_dict(d: Mapping[str, Any]) -> Contour:
+    """Build a contour from plain data; the dict is kept on the contour for ``contour_to_dict``.
+
+    Kinds: ``{type: paper_triangle, corner_radius: 0}``; ``{type: polyline, vertices,
+    durations | speed, corner_radius, closed}``; ``{type: circle, center, radius, period_s,
+    duration_s, phase, direction}``; ``{type: lissajous, center, amplitude, freq, phase,
+    duration_s}``. An optional ``time_scale`` > 0 stretches the timing law (0.5 = twice the
+    feed rate) of a polyline or the paper triangle.
+    """
+    if not isinstance(d, Mapping) or "type" not in d:
+        raise ValueError(f"contour must be a mapping with a 'type' key, got {d!r}")
+    spec = copy.deepcopy(dict(d))
+    kw = dict(spec)
+    kind = kw.pop("type")
+    scale = float(kw.pop("time_scale", 1.0))
+    if not scale > 0:
+        raise ValueError(f"contour time_scale must be > 0, got {scale!r}")
+    try:
+        if kind == "paper_triangle":
+            c = paper_triangle(**kw)
+            if scale != 1.0:
+                c = Polyline(
+                    c.vertices,
+                    durations=np.asarray(c.durations) * scale,
+                    corner_radius=c.corner_radius,
+                    closed=True,
+                    name="paper_triangle",
+                )
+        elif kind == "polyline":
+            if scale != 1.0 and kw.get("durations") is not None:
+                kw["durations"] = np.asarray(kw["durations"], dtype=float) * scale
+            elif scale != 1.0 and kw.get("speed") is not None:
+                kw["speed"] = float(kw["speed"]) / scale
+            c = Polyline(**kw)
+        elif kind == "circle":
+            c = Circle(**kw)
+        elif kind == "lissajous":
+            c = Lissajous(**kw)
+        else:
+            raise ValueError(
+                f"unknown contour type {kind!r}; expected one of {', '.join(_CONTOUR_KINDS)}"
+            )
+    except TypeError as exc:
+        raise ValueError(f"contour {kind!r}: {exc}") from None
+    c._spec = spec  # type: ignore[attr-defined]
+    return c
+
+
+def contour_to_dict(c: Contour) -> dict:
+    spec = getattr(c, "_spec", None)
+    if spec is None:
+        raise ValueError(
+            f"contour {c.name!r} was not built by contour_from_dict; it has no plain-data form"
+        )
+    return copy.deepcopy(spec)
+
+
+def _plain(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _plain(x.tolist())
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    return x
 
 
 @dataclass(frozen=True)
@@ -114,6 +210,80 @@ class Scenario:
     def replace(self, **changes) -> Scenario:
         return dataclasses.replace(self, **changes)
 
+    def to_dict(self) -> dict:
+        """Every field as plain data (YAML/JSON); ``from_dict`` inverts it."""
+        return _plain(
+            {
+                "name": self.name,
+                "description": self.description,
+                "contour": contour_to_dict(self.contour),
+                "params": dataclasses.asdict(self.params),
+                "uncertainty": self.uncertainty.to_dict(),
+                "world": self.world.to_dict(),
+                "sensor": self.sensor.to_dict(),
+                "actuator": self.actuator.to_dict(),
+                "q0": list(self.q0),
+                "dq0": list(self.dq0),
+                "q0_spread_rad": self.q0_spread_rad,
+                "dt": self.dt,
+                "substeps": self.substeps,
+                "duration_s": self.duration_s,
+                "elbow": self.elbow,
+            }
+        )
+
+    @property
+    def hash(self) -> str:
+        """A stable hash of everything that defines the episodes (not name or description)."""
+        d = self.to_dict()
+        d.pop("name")
+        d.pop("description")
+        blob = json.dumps(d, sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any], name: str | None = None) -> Scenario:
+        """Build a scenario from plain data (the form of ``to_dict`` or of a suite YAML entry).
+
+        ``q0: reference`` starts the arm on the reference's first point (inverse kinematics
+        with the scenario's elbow). Unknown keys raise ``ValueError`` naming them.
+        """
+        d = dict(d)
+        name = str(d.pop("name", name or "custom"))
+        d.pop("split", None)
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ValueError(
+                f"scenario {name!r}: unknown key {unknown[0]!r}; expected one of {sorted(known)}"
+            )
+        if "contour" not in d:
+            raise ValueError(f"scenario {name!r}: missing key 'contour'")
+        kw: dict[str, Any] = {"name": name}
+        kw["contour"] = contour_from_dict(d.pop("contour"))
+        if "params" in d:
+            kw["params"] = ArmParams(**d.pop("params"))
+        spec_types = {
+            "uncertainty": UncertaintySpec,
+            "world": WorldSpec,
+            "sensor": SensorSpec,
+            "actuator": ActuatorSpec,
+        }
+        for key, typ in spec_types.items():
+            if key in d:
+                value = d.pop(key)
+                kw[key] = typ.from_dict(value or {})
+        for key in ("q0", "dq0"):
+            if key in d and not (key == "q0" and d[key] == "reference"):
+                kw[key] = tuple(d.pop(key))
+        kw.update({k: v for k, v in d.items() if k != "q0"})
+        if d.get("q0") == "reference":
+            arm = TwoLinkArm(kw.get("params", DEFAULT_PARAMS))
+            p0 = kw["contour"].reference(0.0)[0]
+            q0 = arm.inverse_kinematics(p0, elbow=kw.get("elbow", 1))
+            kw["q0"] = (float(q0[0]), float(q0[1]))
+        return cls(**kw)
+
 
 def paper_scenario(faults: bool = True) -> Scenario:
     """The paper's experiment (see the module docstring); ``faults=False`` drops the fault."""
@@ -124,7 +294,7 @@ def paper_scenario(faults: bool = True) -> Scenario:
     )
     return Scenario(
         name="paper" if faults else "paper_nofault",
-        contour=paper_triangle(),
+        contour=contour_from_dict({"type": "paper_triangle"}),
         uncertainty=UncertaintySpec(mass_scale=1.1, inertia_scale=1.1),
         world=world,
         actuator=ActuatorSpec(torque_limit_nm=1000.0),
@@ -135,12 +305,22 @@ def paper_scenario(faults: bool = True) -> Scenario:
 
 
 SCENARIOS: dict[str, Scenario] = {}
+#: The split of each registered suite scenario: "train", "validation" or "test".
+SPLITS: dict[str, str] = {}
+SPLIT_NAMES = ("train", "validation", "test")
+SUITE_PATH = Path(__file__).parent / "data" / "suite.yaml"
 
 
-def register_scenario(scenario: Scenario, overwrite: bool = False) -> None:
+def register_scenario(
+    scenario: Scenario, overwrite: bool = False, split: str | None = None
+) -> None:
     if scenario.name in SCENARIOS and not overwrite:
         raise ValueError(f"a scenario named {scenario.name!r} is already registered")
+    if split is not None and split not in SPLIT_NAMES:
+        raise ValueError(f"split must be one of {SPLIT_NAMES}, got {split!r}")
     SCENARIOS[scenario.name] = scenario
+    if split is not None:
+        SPLITS[scenario.name] = split
 
 
 def get_scenario(name: str | Scenario) -> Scenario:
@@ -156,5 +336,75 @@ def get_scenario(name: str | Scenario) -> Scenario:
     return SCENARIOS[name]
 
 
-register_scenario(paper_scenario(True))
-register_scenario(paper_scenario(False))
+def scenarios_in_split(split: str) -> list[str]:
+    """Names of the suite's scenarios in ``split`` ("train", "validation", "test" or "all")."""
+    if split == "all":
+        return [n for n in SCENARIOS if n in SPLITS]
+    if split not in SPLIT_NAMES:
+        raise ValueError(f"split must be one of {(*SPLIT_NAMES, 'all')}, got {split!r}")
+    return [n for n, s in SPLITS.items() if s == split]
+
+
+def _merge(base: Any, over: Any) -> Any:
+    if isinstance(base, Mapping) and isinstance(over, Mapping):
+        out = {k: copy.deepcopy(v) for k, v in base.items()}
+        for k, v in over.items():
+            out[k] = _merge(base[k], v) if k in base else copy.deepcopy(v)
+        return out
+    return copy.deepcopy(over)
+
+
+@dataclass(frozen=True)
+class Suite:
+    """A versioned set of scenarios with their splits, as read from a YAML file."""
+
+    version: int
+    scenarios: dict
+    splits: dict
+    path: str
+
+
+def load_suite(path: str | Path | None = None) -> Suite:
+    """Read a suite file (the format of ``data/suite.yaml``) or a single-scenario file.
+
+    A single-scenario file is one ``Scenario.from_dict`` mapping with a ``name`` (and an
+    optional ``split``, default "test"). Errors name the file and the scenario.
+    """
+    import yaml
+
+    path = Path(SUITE_PATH if path is None else path)
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ValueError(f"scenario file {str(path)!r} does not exist") from None
+    except yaml.YAMLError as exc:
+        raise ValueError(f"scenario file {str(path)!r} is not valid YAML: {exc}") from None
+    if not isinstance(doc, Mapping):
+        raise ValueError(f"scenario file {str(path)!r}: expected a mapping at the top level")
+    if "scenarios" not in doc:
+        doc = {"version": doc.get("version", 0), "scenarios": {doc.get("name", path.stem): doc}}
+    defaults = doc.get("defaults", {}) or {}
+    scenarios, splits = {}, {}
+    for name, entry in doc["scenarios"].items():
+        entry = dict(entry)
+        split = entry.pop("split", "test")
+        if split not in SPLIT_NAMES:
+            raise ValueError(
+                f"scenario file {str(path)!r}, scenario {name!r}: split must be one of "
+                f"{SPLIT_NAMES}, got {split!r}"
+            )
+        if entry.pop("inherit_defaults", True):
+            entry = _merge(defaults, entry)
+        entry.pop("name", None)
+        try:
+            scenarios[name] = Scenario.from_dict(entry, name=name)
+        except ValueError as exc:
+            raise ValueError(f"scenario file {str(path)!r}: {exc}") from None
+        splits[name] = split
+    return Suite(int(doc.get("version", 0)), scenarios, splits, str(path))
+
+
+SUITE = load_suite()
+SUITE_VERSION = SUITE.version
+for _name, _sc in SUITE.scenarios.items():
+    register_scenario(_sc, split=SUITE.splits[_name])
