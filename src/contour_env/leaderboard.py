@@ -9,7 +9,10 @@ folder.
 Statistics: per scenario and method, each score is the mean over seeds with a 95 % percentile
 bootstrap confidence interval (resampling seeds, 2000 resamples, fixed generator). Aggregates
 (per split and over the whole selection) are the mean over scenarios of the per-scenario
-means; their interval resamples the seeds of every scenario jointly. Ranks are by mean contour
+means; their interval resamples the seeds of every scenario jointly. Because one scenario can
+have errors an order of magnitude above the rest (a stuck drive), the headline aggregate is
+relative: the geometric mean over scenarios of a method's contour RMS divided by the
+reference's (CCCANTSMC with the paper's gains), seeds paired. Ranks are by mean contour
 RMS within each scenario (1 = best); the aggregate rank is the mean of those ranks.
 """
 
@@ -59,6 +62,8 @@ TUNED_NAME = "CCCANTSMC-tuned"
 TUNED_FILE = AGENTS_DIR / "cccantsmc_tuned.yaml"
 N_BOOT = 2000
 HARM_THRESHOLD = 0.05
+#: Relative scores are ratios to this method's contour RMS, scenario by scenario.
+REFERENCE = "CCCANTSMC"
 
 #: Scores reported per method and scenario (``residual_share`` only for residual agents).
 SCORES = (*METRIC_NAMES, "residual_share")
@@ -170,7 +175,7 @@ def evaluate(
     refs = [getattr(sc, "_ref", (sc.name, None)) for sc in scenarios]
     jobs = [
         (m, ref, list(seeds), sc.name in record_scenarios)
-        for sc, ref in zip(scenarios, refs)
+        for sc, ref in zip(scenarios, refs, strict=True)
         for m in methods
     ]
     scores: dict = {m.name: {} for m in methods}
@@ -230,6 +235,21 @@ def aggregate_ci(per_scenario: list[np.ndarray], n_boot: int = N_BOOT, seed: int
     return mean, float(lo), float(hi)
 
 
+def relative_ci(xs: list[np.ndarray], refs: list[np.ndarray], n_boot: int = N_BOOT, seed: int = 0):
+    """Geometric mean over scenarios of mean(method) / mean(reference), with the seeds
+    (paired: the same seed is the same episode for both) resampled in every scenario."""
+    rng = np.random.default_rng(seed)
+    logs = np.zeros(n_boot)
+    point = 0.0
+    for x, r in zip(xs, refs, strict=True):
+        idx = rng.integers(0, x.size, size=(n_boot, x.size))
+        logs += np.log(np.mean(x[idx], axis=1) / np.mean(r[idx], axis=1))
+        point += np.log(np.mean(x) / np.mean(r))
+    n = len(xs)
+    lo, hi = np.exp(np.percentile(logs / n, [2.5, 97.5]))
+    return float(np.exp(point / n)), float(lo), float(hi)
+
+
 def summarize_results(
     scores: dict, methods: Sequence[Method], scenario_names: Sequence[str], splits: dict[str, str]
 ) -> dict:
@@ -266,9 +286,14 @@ def summarize_results(
         if names and len(names) < len(scenario_names):
             groups[sp] = names
     aggregate = []
+    ref = REFERENCE if any(m.name == REFERENCE for m in methods) else methods[0].name
     for gname, names in groups.items():
         for m in methods:
-            row = {"method": m.name, "group": gname, "n_scenarios": len(names)}
+            row = {"method": m.name, "group": gname, "n_scenarios": len(names), "reference": ref}
+            row["rel_contour"], row["rel_contour_lo"], row["rel_contour_hi"] = relative_ci(
+                [scores[m.name][n]["contour_rms"] for n in names],
+                [scores[ref][n]["contour_rms"] for n in names],
+            )
             for k in SCORES:
                 xs = [scores[m.name][n][k] for n in names]
                 if all(np.all(np.isnan(x)) for x in xs):
@@ -346,24 +371,29 @@ def render_markdown(summary: dict, paper_rows: list[dict] | None, prov: dict) ->
     )
     w(
         "Means over seeds (aggregates: mean over scenarios) with 95 % bootstrap intervals. "
+        "Methods are sorted by their contour RMS relative to the reference, scenario by "
+        "scenario, as a geometric mean over scenarios (robust to one scenario with errors of "
+        "another order of magnitude; < 1 is better than the reference). "
         "Contour in mm, joints in mrad, torque RMS in N m, chattering in kN m/s. Rank by contour "
         "RMS (1 = best), averaged over scenarios.\n\n"
     )
     for group in dict.fromkeys(r["group"] for r in summary["aggregate"]):
         rows = [r for r in summary["aggregate"] if r["group"] == group]
-        rows.sort(key=lambda r: r["contour_rms"])
+        rows.sort(key=lambda r: r["rel_contour"])
         w(f"## {group} ({rows[0]['n_scenarios']} scenarios)\n\n")
         w(
-            "| method | contour RMS [mm] | contour max [mm] | joint 1 [mrad] | joint 2 [mrad] | "
+            f"| method | contour RMS / {rows[0]['reference']} (geo. mean) "
+            "| contour RMS [mm] | contour max [mm] | joint 1 [mrad] | joint 2 [mrad] | "
             "torque RMS | chattering | residual share | mean rank | do-no-harm |\n"
         )
-        w("|---|---|---|---|---|---|---|---|---|---|\n")
+        w("|---|---|---|---|---|---|---|---|---|---|---|\n")
         for r in rows:
             harm = (
                 "-" if r["harm_scenarios"] is None else (", ".join(r["harm_scenarios"]) or "none")
             )
             w(
-                f"| {r['method']} | {_fmt(r['contour_rms'], 3, 1e3)} "
+                f"| {r['method']} | {_fmt(r['rel_contour'], 3)} [{_fmt(r['rel_contour_lo'], 3)}, "
+                f"{_fmt(r['rel_contour_hi'], 3)}] | {_fmt(r['contour_rms'], 3, 1e3)} "
                 f"[{_fmt(r['contour_rms_lo'], 3, 1e3)}, {_fmt(r['contour_rms_hi'], 3, 1e3)}] | "
                 f"{_fmt(r['contour_max'], 2, 1e3)} | {_fmt(r['joint1_rms'], 2, 1e3)} | "
                 f"{_fmt(r['joint2_rms'], 2, 1e3)} | {_fmt(r['torque_rms'], 1)} | "
@@ -522,11 +552,12 @@ def print_summary(summary: dict) -> None:
     console = Console(width=max(Console().width, 120))
     for group in dict.fromkeys(r["group"] for r in summary["aggregate"]):
         rows = sorted(
-            (r for r in summary["aggregate"] if r["group"] == group), key=lambda r: r["contour_rms"]
+            (r for r in summary["aggregate"] if r["group"] == group), key=lambda r: r["rel_contour"]
         )
         t = Table(title=escape(f"{group}: {rows[0]['n_scenarios']} scenarios"))
         for col in (
             "method",
+            "contour RMS / reference (95% CI)",
             "contour RMS [mm] (95% CI)",
             "joint 1 [mrad]",
             "joint 2 [mrad]",
@@ -541,6 +572,8 @@ def print_summary(summary: dict) -> None:
             )
             t.add_row(
                 r["method"],
+                f"{_fmt(r['rel_contour'], 3)} [{_fmt(r['rel_contour_lo'], 3)}, "
+                f"{_fmt(r['rel_contour_hi'], 3)}]",
                 f"{_fmt(r['contour_rms'], 3, 1e3)} [{_fmt(r['contour_rms_lo'], 3, 1e3)}, "
                 f"{_fmt(r['contour_rms_hi'], 3, 1e3)}]",
                 _fmt(r["joint1_rms"], 2, 1e3),
