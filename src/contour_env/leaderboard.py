@@ -117,7 +117,9 @@ def agent_method(path: str) -> Method:
     from contour_env.agents import load_agent_config
 
     cfg = load_agent_config(path)
-    base = cfg.get("env_kwargs", {}).get("base_controller", "CCCANTSMC")
+    base = cfg.get("env_kwargs", {}).get("controller", "CCCANTSMC")
+    if not isinstance(base, str):
+        base = getattr(base, "name", "CCCANTSMC")
     name = cfg.get("name") or Path(path).parent.name or path
     return Method(str(name), "agent", base, {}, path, base)
 

@@ -1,0 +1,196 @@
+"""Policies acting in the env: SB3 models, Python objects with ``predict``, and the controllers.
+
+An *agent* is anything with SB3's ``predict(observation, state=None, episode_start=None,
+deterministic=True) -> (action, state)`` plus the env keyword arguments it was trained with
+(action mode, base controller, agent period, observation features, ...):
+
+* an SB3 model file ``.../model.zip`` with a ``config.yaml`` beside it holding
+  ``algo`` (``sac``, ``td3``, ``ppo``, or an sb3-contrib one) and ``env_kwargs``
+  (and, if training normalised observations, ``vecnormalize.pkl`` beside it too);
+* ``module:attribute`` naming a Python object with ``predict`` and an ``env_kwargs`` dict.
+
+:class:`ControllerPolicy` wraps a classical controller the same way: in residual mode on that
+controller as the base, with a zero residual, so the env runs exactly the controller and
+evaluation treats every method alike (a test checks it scores the same as the controller run
+directly).
+
+:func:`run_agent` runs one agent on one scenario for a list of episode seeds, as one batch,
+with the env's failure bounds lifted (episodes run their full length like the classical
+controllers'), and returns the same :class:`~contour_env.sim.SimResult` as a classical run.
+"""
+
+from __future__ import annotations
+
+import importlib
+import pickle
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from contour_env.scenarios import Scenario
+
+__all__ = ["ControllerPolicy", "load_agent_config", "load_policy", "run_agent", "SB3_ALGOS"]
+
+SB3_ALGOS = ("sac", "td3", "ppo", "a2c", "ddpg", "tqc", "recurrentppo", "crossq")
+
+
+class ControllerPolicy:
+    """A classical controller as a policy: zero residual on that controller in the env."""
+
+    def __init__(self, controller: str = "CCCANTSMC", **controller_kwargs: Any) -> None:
+        self.controller = controller
+        self.env_kwargs = {
+            "action_mode": "residual",
+            "controller": controller,
+            "controller_kwargs": dict(controller_kwargs),
+        }
+        self.name = f"{controller}-policy"
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        obs = np.asarray(observation)
+        shape = (2,) if obs.ndim == 1 else (obs.shape[0], 2)
+        return np.zeros(shape, dtype=np.float32), state
+
+
+def _import_object(spec: str) -> Any:
+    mod, _, attr = spec.partition(":")
+    try:
+        obj = getattr(importlib.import_module(mod), attr)
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(f"agent {spec!r}: cannot import it ({exc})") from None
+    if not hasattr(obj, "predict"):
+        raise ValueError(f"agent {spec!r} has no predict() method")
+    return obj
+
+
+def load_agent_config(path: str) -> dict:
+    """The agent's configuration: ``name``, ``algo``, ``env_kwargs`` (and ``object``)."""
+    p = Path(path)
+    if not p.exists() and ":" in path:
+        obj = _import_object(path)
+        kwargs = getattr(obj, "env_kwargs", None)
+        if not isinstance(kwargs, dict):
+            raise ValueError(f"agent {path!r} has no env_kwargs dict (the env it acts in)")
+        return {
+            "name": getattr(obj, "name", path),
+            "algo": None,
+            "env_kwargs": kwargs,
+            "object": obj,
+        }
+    if not p.exists():
+        raise ValueError(f"agent file {path!r} does not exist")
+    if p.suffix != ".zip":
+        raise ValueError(f"agent file {path!r}: expected an SB3 model .zip or module:object")
+    cfg_file = p.parent / "config.yaml"
+    if not cfg_file.exists():
+        raise ValueError(
+            f"agent {path!r}: no config.yaml beside it (it names the algorithm and env kwargs)"
+        )
+    cfg = yaml.safe_load(cfg_file.read_text()) or {}
+    algo = str(cfg.get("algo", "")).lower()
+    if algo not in SB3_ALGOS:
+        raise ValueError(f"agent {path!r}: config.yaml algo {algo!r} is not one of {SB3_ALGOS}")
+    cfg.setdefault("name", p.parent.name)
+    cfg.setdefault("env_kwargs", {})
+    return cfg
+
+
+def load_policy(path: str, cfg: dict):
+    """The object with ``predict`` and, if any, the VecNormalize statistics."""
+    if cfg.get("object") is not None:
+        return cfg["object"], None
+    algo = cfg["algo"]
+    if algo in ("tqc", "recurrentppo", "crossq"):
+        mod = importlib.import_module("sb3_contrib")
+        cls = getattr(mod, {"tqc": "TQC", "recurrentppo": "RecurrentPPO", "crossq": "CrossQ"}[algo])
+    else:
+        mod = importlib.import_module("stable_baselines3")
+        cls = getattr(mod, algo.upper())
+    model = cls.load(path, device="cpu")
+    norm = None
+    stats = Path(path).parent / "vecnormalize.pkl"
+    if stats.exists():
+        with open(stats, "rb") as f:
+            norm = pickle.load(f)
+    return model, norm
+
+
+def _check_spaces(policy, obs_dim: int, act_dim: int, name: str) -> None:
+    obs_space = getattr(policy, "observation_space", None)
+    act_space = getattr(policy, "action_space", None)
+    if obs_space is not None and tuple(obs_space.shape) != (obs_dim,):
+        raise ValueError(
+            f"agent {name!r} expects observations of shape {tuple(obs_space.shape)}, "
+            f"the env gives ({obs_dim},): check env_kwargs in its config.yaml"
+        )
+    if act_space is not None and tuple(act_space.shape) != (act_dim,):
+        raise ValueError(
+            f"agent {name!r} gives actions of shape {tuple(act_space.shape)}, "
+            f"the env expects ({act_dim},): check env_kwargs in its config.yaml"
+        )
+
+
+def run_agent(path_or_policy, scenario: Scenario, seeds, record: bool = False):
+    """Run the agent on ``scenario`` for the episode ``seeds`` (one batch).
+
+    Returns ``(SimResult, residual_share)``; ``residual_share`` (one per episode) is the RMS of
+    the agent's residual torque over the RMS of the applied torque (NaN outside residual mode).
+    """
+    from contour_env.env import BatchCore, make_config
+
+    if isinstance(path_or_policy, (str, Path)):
+        cfg = load_agent_config(str(path_or_policy))
+        policy, norm = load_policy(str(path_or_policy), cfg)
+        name = cfg["name"]
+    else:
+        policy, norm = path_or_policy, None
+        cfg = {"env_kwargs": dict(path_or_policy.env_kwargs)}
+        name = getattr(policy, "name", type(policy).__name__)
+    kwargs = dict(cfg["env_kwargs"])
+    kwargs.pop("scenario", None)
+    kwargs.pop("render_mode", None)
+    # Evaluation runs every episode to its end, like the classical controllers' runs.
+    kwargs.update(
+        max_contour_error_m=np.inf, max_joint_error_rad=np.inf, max_joint_speed_rad_s=np.inf
+    )
+    ecfg = make_config(scenario=scenario, **kwargs)
+    seeds = [int(s) for s in seeds]
+    n = len(seeds)
+    core = BatchCore(n, ecfg, record=record)
+    _check_spaces(policy, core.obs_dim, core.act_dim, name)
+    slots = np.arange(n)
+    batch = core.reset(slots, seeds)
+    sim = core._cohort[0].sim
+    obs = batch.obs
+    state, start = None, np.ones(n, dtype=bool)
+    res_sq = np.zeros(n)
+    ticks = 0
+    done = np.zeros(n, dtype=bool)
+    bound = ecfg.residual_fraction * core._cohort[0].scale
+    while not np.all(done):
+        o = norm.normalize_obs(obs) if norm is not None else obs
+        action, state = policy.predict(o, state=state, episode_start=start, deterministic=True)
+        action = np.clip(np.asarray(action, dtype=float).reshape(n, core.act_dim), -1.0, 1.0)
+        start = np.zeros(n, dtype=bool)
+        n_t = min(ecfg.agent_period, sim.n_ticks - sim.k)
+        if ecfg.action_mode == "residual":
+            res_sq += n_t * np.mean((action * bound) ** 2, axis=1)
+        ticks += n_t
+        batch = core.step(slots, action)
+        obs = batch.obs
+        done = batch.terminated | batch.truncated
+    result = sim.result()
+    share = np.full(n, np.nan)
+    if ecfg.action_mode == "residual":
+        with np.errstate(divide="ignore", invalid="ignore"):
+            share = np.sqrt(res_sq / ticks) / result.metrics["torque_rms"]
+    return result, share
+
+
+#: The classical controllers as policies, for ``--agent contour_env.agents:CCCANTSMC_POLICY``.
+PID_POLICY = ControllerPolicy("PID")
+NTSMC_POLICY = ControllerPolicy("NTSMC")
+ANTSMC_POLICY = ControllerPolicy("ANTSMC")
+CCCANTSMC_POLICY = ControllerPolicy("CCCANTSMC")

@@ -1,0 +1,139 @@
+"""A Stable-Baselines3 ``VecEnv`` over the batched environment (imports SB3; optional).
+
+    from stable_baselines3 import PPO
+    from contour_env.sb3 import ContourTrackingSB3VecEnv
+
+    venv = ContourTrackingSB3VecEnv(num_envs=16, action_mode="residual")
+    model = PPO("MlpPolicy", venv).learn(100_000)
+
+SB3 semantics (what its ``DummyVecEnv`` does): an episode that ends is reset in the same
+``step_wait``; the returned observation is the reset one, the last one is in
+``infos[i]["terminal_observation"]`` and ``infos[i]["TimeLimit.truncated"]`` is True when the
+episode was truncated (not terminated). ``seed(s)`` gives sub-environment i the seed ``s + i``
+at the next ``reset()``, so the episodes equal those of N single environments with those seeds.
+The sub-environments share one configuration: ``get_attr`` / ``set_attr`` / ``env_method``
+act on that shared batch (``env_method("render")`` renders each sub-env).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
+
+from contour_env.env import (
+    _KWARGS,
+    BatchCore,
+    _check_render_mode,
+    _info_row,
+    _unknown_kwargs,
+    check_actions,
+    make_config,
+    make_spaces,
+)
+from contour_env.vector import SlotSeeds
+
+__all__ = ["ContourTrackingSB3VecEnv"]
+
+
+class ContourTrackingSB3VecEnv(VecEnv):
+    """N episodes of ``ContourTracking-v0`` as an SB3 ``VecEnv`` (see the module docstring).
+
+    Args:
+        num_envs: number of sub-environments.
+        render_mode: None or ``"rgb_array"``.
+        **kwargs: the keyword arguments of :class:`contour_env.env.ContourTrackingEnv`.
+    """
+
+    def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs: Any):
+        _unknown_kwargs({k: v for k, v in kwargs.items() if k not in _KWARGS}, _KWARGS)
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        self.config = make_config(**kwargs)
+        self.render_mode = _check_render_mode(render_mode)
+        self._core = BatchCore(int(num_envs), self.config, track_path=render_mode is not None)
+        obs_space, act_space = make_spaces(self.config)
+        self._slot_seeds = SlotSeeds(int(num_envs))
+        self._actions: np.ndarray | None = None
+        super().__init__(int(num_envs), obs_space, act_space)
+        self.metadata = {**self.metadata, "render_fps": self._core.fps}
+
+    # ------------------------------------------------------------------ core API
+    def reset(self):
+        self._slot_seeds.seed(self._seeds)
+        slots = np.arange(self.num_envs)
+        eps = [self._slot_seeds.episode_seeds([i], self._options[i] or None)[0] for i in slots]
+        out = self._core.reset(slots, eps)
+        self.reset_infos = [_info_row(out, i) for i in range(self.num_envs)]
+        self._reset_seeds()
+        self._reset_options()
+        return out.obs.copy()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = actions
+
+    def step_wait(self):
+        if self._actions is None:
+            raise RuntimeError("step_async() must be called before step_wait()")
+        n = self.num_envs
+        a = check_actions(self._actions, (n, *self.action_space.shape))
+        self._actions = None
+        slots = np.arange(n)
+        out = self._core.step(slots, a)
+        obs = out.obs.copy()
+        dones = out.terminated | out.truncated
+        infos = [_info_row(out, i) for i in range(n)]
+        for i in range(n):
+            infos[i]["TimeLimit.truncated"] = bool(out.truncated[i] and not out.terminated[i])
+        done_idx = np.flatnonzero(dones)
+        if done_idx.size:
+            for i in done_idx:
+                infos[i]["terminal_observation"] = obs[i].copy()
+            res = self._core.reset(done_idx, self._slot_seeds.episode_seeds(done_idx, None))
+            obs[done_idx] = res.obs
+            for j, i in enumerate(done_idx):
+                self.reset_infos[i] = _info_row(res, j)
+        return obs, out.reward.astype(np.float32), dones, infos
+
+    def close(self) -> None:
+        pass
+
+    # ------------------------------------------------------------------ attributes
+    def _attr_owner(self, name: str):
+        for owner in (self, self._core, self.config):
+            if hasattr(owner, name):
+                return owner
+        raise AttributeError(f"ContourTrackingSB3VecEnv has no attribute {name!r}")
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        owner = self._attr_owner(attr_name)
+        value = getattr(owner, attr_name)
+        return [value for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        idx = list(self._get_indices(indices))
+        if len(idx) != self.num_envs:
+            raise ValueError(
+                "set_attr: the sub-environments share one configuration; set an attribute "
+                f"for all of them (indices=None), got indices={indices!r}"
+            )
+        setattr(self._attr_owner(attr_name), attr_name, value)
+
+    def env_method(
+        self, method_name: str, *method_args, indices: VecEnvIndices = None, **method_kwargs
+    ) -> list[Any]:
+        idx = list(self._get_indices(indices))
+        if method_name == "render":
+            return [self._core.render(i) for i in idx]
+        method = getattr(self._attr_owner(method_name), method_name)
+        return [method(*method_args, **method_kwargs) for _ in idx]
+
+    def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        if self.render_mode != "rgb_array":
+            return [None for _ in range(self.num_envs)]
+        return [self._core.render(i) for i in range(self.num_envs)]

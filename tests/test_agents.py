@@ -1,0 +1,139 @@
+"""Agents in the env: the controller policy wrapper, SB3 model files, the leaderboard path."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from contour_env.agents import ControllerPolicy, load_agent_config, run_agent
+from contour_env.controllers import CONTROLLERS, make_controller
+from contour_env.plant import TwoLinkArm
+from contour_env.scenarios import get_scenario
+from contour_env.sim import simulate
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("name", list(CONTROLLERS))
+def test_controller_policy_scores_exactly_like_the_controller(name):
+    sc = get_scenario("tri_bias").replace(duration_s=0.5)
+    res, share = run_agent(ControllerPolicy(name), sc, [3, 4])
+    direct = simulate(sc, make_controller(name, TwoLinkArm(sc.params)), [3, 4])
+    for k, v in direct.metrics.items():
+        np.testing.assert_array_equal(res.metrics[k], v, err_msg=k)
+    np.testing.assert_array_equal(share, 0.0)
+
+
+def test_controller_policy_has_the_sb3_predict_signature():
+    pol = ControllerPolicy("PID")
+    action, state = pol.predict(
+        np.zeros(24, np.float32), state=None, episode_start=None, deterministic=True
+    )
+    assert action.shape == (2,) and state is None
+    action, _ = pol.predict(np.zeros((5, 24), np.float32))
+    assert action.shape == (5, 2)
+
+
+@pytest.fixture(scope="module")
+def sb3_agent(tmp_path_factory):
+    from stable_baselines3 import PPO
+
+    from contour_env.sb3 import ContourTrackingSB3VecEnv
+
+    d = tmp_path_factory.mktemp("agent") / "tiny_ppo"
+    d.mkdir()
+    kwargs = {"action_mode": "residual", "controller": "CCCANTSMC", "agent_period": 5}
+    venv = ContourTrackingSB3VecEnv(2, scenario="tri_nominal", **kwargs)
+    model = PPO("MlpPolicy", venv, n_steps=16, batch_size=16, n_epochs=1, seed=0, device="cpu")
+    model.learn(32)
+    model.save(d / "model.zip")
+    (d / "config.yaml").write_text(yaml.safe_dump({"algo": "ppo", "env_kwargs": kwargs}))
+    return d / "model.zip", model
+
+
+def test_sb3_model_file_runs_and_reproduces(sb3_agent):
+    path, model = sb3_agent
+    sc = get_scenario("tri_loe").replace(duration_s=0.3)
+    r1, share = run_agent(str(path), sc, [0, 1])
+    r2, _ = run_agent(str(path), sc, [0, 1])
+    np.testing.assert_array_equal(r1.metrics["contour_rms"], r2.metrics["contour_rms"])
+    assert np.all(np.isfinite(share)) and np.all(share >= 0)
+    # The same policy object gives the same numbers as its file.
+    model.env_kwargs = load_agent_config(str(path))["env_kwargs"]
+    r3, _ = run_agent(model, sc, [0, 1])
+    np.testing.assert_allclose(r3.metrics["contour_rms"], r1.metrics["contour_rms"], rtol=1e-6)
+
+
+def test_mismatched_spaces_one_line(sb3_agent, tmp_path):
+    path, _ = sb3_agent
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "model.zip").write_bytes(Path(path).read_bytes())
+    (bad / "config.yaml").write_text(
+        yaml.safe_dump(
+            {"algo": "ppo", "env_kwargs": {"obs_features": ["joint_error", "joint_state"]}}
+        )
+    )
+    with pytest.raises(
+        ValueError,
+        match=r"expects observations of shape \(24,\), the env "
+        r"gives \(8,\)",
+    ):
+        run_agent(str(bad / "model.zip"), get_scenario("tri_loe"), [0])
+
+
+@pytest.mark.parametrize(
+    "spec,pattern",
+    [
+        ("nowhere.zip", "does not exist"),
+        ("contour_env.agents:NOPE", "cannot import it"),
+        ("contour_env.plant:DEFAULT_PARAMS", "has no predict"),
+    ],
+)
+def test_bad_agent_specs(spec, pattern):
+    with pytest.raises(ValueError, match=pattern):
+        load_agent_config(spec)
+
+
+def test_leaderboard_scores_agents_with_do_no_harm(sb3_agent, tmp_path):
+    path, _ = sb3_agent
+    out = tmp_path / "lb"
+    r = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "eval" / "leaderboard.py"),
+            "--quiet",
+            "--no-plots",
+            "--methods",
+            "CCCANTSMC,tiny_ppo,CCCANTSMC-policy",
+            "--scenarios",
+            "tri_bias",
+            "--seeds",
+            "2",
+            "--agent",
+            str(path),
+            "--agent",
+            "contour_env.agents:CCCANTSMC_POLICY",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((out / "leaderboard.json").read_text())
+    raw = doc["raw"]
+    # The wrapped controller scores exactly as the controller.
+    assert (
+        raw["CCCANTSMC-policy"]["tri_bias"]["contour_rms"]
+        == raw["CCCANTSMC"]["tri_bias"]["contour_rms"]
+    )
+    agg = {(a["method"], a["group"]): a for a in doc["summary"]["aggregate"]}
+    assert agg[("tiny_ppo", "all")]["harm_scenarios"] is not None
+    assert agg[("CCCANTSMC-policy", "all")]["harm_scenarios"] == []
+    assert agg[("tiny_ppo", "all")]["residual_share"] is not None

@@ -1,0 +1,527 @@
+"""The Gymnasium environment, its native vector version and the SB3 VecEnv."""
+
+import subprocess
+import sys
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import contour_env
+from contour_env.controllers import make_controller
+from contour_env.env import (
+    DEFAULT_REWARD_WEIGHTS,
+    OBS_CLIP,
+    TERMINATION_REASONS,
+    ContourTrackingEnv,
+)
+from contour_env.plant import TwoLinkArm
+from contour_env.scenarios import get_scenario, paper_scenario
+from contour_env.sim import simulate
+from contour_env.vector import ContourTrackingVectorEnv
+from contour_env.world import ActuatorSpec, SensorSpec, UncertaintySpec
+
+MODES = ("residual", "torque", "gains")
+
+
+def short(duration_s=0.2, **changes):
+    """The paper scenario cut to ``duration_s`` (fast tests)."""
+    return paper_scenario().replace(name="paper_short", duration_s=duration_s, **changes)
+
+
+def randomized():
+    return paper_scenario().replace(
+        name="paper_random",
+        duration_s=0.2,
+        q0_spread_rad=0.05,
+        uncertainty=UncertaintySpec(mass_scale=(0.9, 1.1), inertia_scale=(0.9, 1.1)),
+    )
+
+
+def run_episode(env, actions, seed=0):
+    """Observations, rewards and infos of one episode; ``actions(i)`` gives step i's action."""
+    obs, info = env.reset(seed=seed)
+    out = {"obs": [obs], "rew": [], "info": [info], "term": [], "trunc": []}
+    i = 0
+    while True:
+        obs, r, te, tr, info = env.step(actions(i))
+        for k, v in zip(
+            ("obs", "rew", "info", "term", "trunc"), (obs, r, info, te, tr), strict=True
+        ):
+            out[k].append(v)
+        i += 1
+        if te or tr:
+            return out
+
+
+@pytest.fixture(scope="module")
+def base_run():
+    sc = get_scenario("paper")
+    ctrl = make_controller("CCCANTSMC", TwoLinkArm(sc.params), sc.dt)
+    return simulate(sc, ctrl, seeds=[0], record=True)
+
+
+# ---------------------------------------------------------------------------- registration
+def test_import_registers_the_env_and_make_works_without_the_import():
+    assert contour_env.ENV_ID in gym.registry
+    spec = gym.registry[contour_env.ENV_ID]
+    assert spec.vector_entry_point == "contour_env.vector:ContourTrackingVectorEnv"
+    code = (
+        "import sys, gymnasium as gym\n"
+        "assert 'contour_env' not in sys.modules\n"
+        "env = gym.make('contour_env:ContourTracking-v0', scenario='paper_nofault')\n"
+        "obs, _ = env.reset(seed=0)\n"
+        "assert 'stable_baselines3' not in sys.modules and 'torch' not in sys.modules\n"
+        "print(env.unwrapped.scenario.name, obs.shape)\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split() == ["paper_nofault", "(24,)"]
+
+
+def test_defaults_are_the_paper_scenario_in_residual_mode_on_cccantsmc():
+    env = gym.make("ContourTracking-v0").unwrapped
+    assert env.scenario.name == "paper"
+    assert env.config.action_mode == "residual"
+    assert env.config.controller == "CCCANTSMC"
+    assert env.config.agent_period == 5
+    assert env.n_agent_steps == 600
+    assert env.observation_space.shape == (24,) and env.observation_space.dtype == np.float32
+    assert env.action_space.shape == (2,)
+    assert len(env.obs_labels) == 24 and env.obs_labels[19] == "t_corner"
+
+
+# ---------------------------------------------------------------------------- base equivalence
+@pytest.mark.parametrize("mode", ["residual", "gains"])
+def test_zero_action_reproduces_the_base_controller_exactly(mode, base_run):
+    env = ContourTrackingEnv(action_mode=mode)
+    ep = run_episode(env, lambda i: np.zeros(env.action_space.shape, np.float32))
+    assert len(ep["rew"]) == 600 and ep["trunc"][-1] and not any(ep["term"])
+    tr = base_run.trajectories
+    q = np.array([info["q"] for info in ep["info"]])  # state after 0, 5, 10, ... ticks
+    np.testing.assert_array_equal(q[:-1], tr["q"][0, ::5])
+    torque = np.array([info["torque"] for info in ep["info"][1:]])  # last tick of each step
+    np.testing.assert_array_equal(torque, tr["tau"][0, 4::5])
+    for k, v in base_run.metrics.items():
+        assert ep["info"][-1]["episode_metrics"][k] == v[0]
+
+
+def test_gain_actions_map_log_linearly_within_the_declared_bounds():
+    env = ContourTrackingEnv(action_mode="gains")
+    core = env.unwrapped._core
+    assert env.config.gains == ("c1", "c2", "upsilon", "kp_c", "kd_c")
+    lo, hi = core._gain_lo, core._gain_hi
+    np.testing.assert_array_equal(core._gain_scale(np.zeros((1, 5)))[0], np.ones(5))
+    np.testing.assert_allclose(core._gain_scale(np.ones((1, 5)))[0], hi, rtol=1e-14)
+    np.testing.assert_allclose(core._gain_scale(-np.ones((1, 5)))[0], lo, rtol=1e-14, atol=0)
+    half = core._gain_scale(np.full((1, 5), 0.5))[0]
+    np.testing.assert_allclose(half, np.sqrt(hi), rtol=1e-14)  # log-linear above 1
+    # kp_c has lo = 0: linear below 1.
+    assert core._gain_scale(np.full((1, 5), -0.5))[0][3] == pytest.approx(0.5)
+    # The action reaches the controller and changes the run (past the saturated start).
+    env.reset(seed=0)
+    a = np.array([1.0, -1.0, 0.0, 0.5, -0.25])
+    for _ in range(60):
+        _, _, _, _, info = env.step(a)
+    ctrl = core._cohort[0].sim.controller
+    for name, s in zip(env.config.gains, core._gain_scale(a[None])[0], strict=True):
+        assert ctrl.gain_scale[name][0] == pytest.approx(s)
+    ref = ContourTrackingEnv(action_mode="gains")
+    ref.reset(seed=0)
+    for _ in range(60):
+        _, _, _, _, info0 = ref.step(np.zeros(5))
+    assert np.max(np.abs(info["q"] - info0["q"])) > 1e-6
+
+
+def test_residual_and_torque_actions_set_the_applied_torque():
+    env = ContourTrackingEnv(short(), action_mode="residual", residual_fraction=0.1)
+    env.reset(seed=0)
+    for _ in range(30):  # past the saturated start
+        env.step(np.zeros(2))
+    a = np.array([0.7, -0.4])
+    env.step(a)
+    last = env._core._cohort[0].sim.last
+    expected = np.clip(last["tau_base"] + a * 0.1 * 1000.0, -1000.0, 1000.0)
+    np.testing.assert_allclose(last["tau"], expected, rtol=0, atol=1e-9)
+    env = ContourTrackingEnv(short(), action_mode="torque")
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([0.25, -2.0]))  # out of range: clipped to -1
+    np.testing.assert_array_equal(info["torque"], [250.0, -1000.0])
+
+
+# ---------------------------------------------------------------------------- vector env
+def test_vector_env_equals_single_envs_with_the_same_seeds_through_autoresets():
+    n, kw = 4, dict(scenario=randomized(), action_mode="torque")
+    venv = gym.make_vec(
+        "ContourTracking-v0", num_envs=n, vectorization_mode="vector_entry_point", **kw
+    )
+    assert isinstance(venv.unwrapped, ContourTrackingVectorEnv)
+    assert venv.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
+    singles = [ContourTrackingEnv(**kw) for _ in range(n)]
+    rng = np.random.default_rng(1)
+    obs_v, info_v = venv.reset(seed=10)
+    for i, env in enumerate(singles):
+        obs, info = env.reset(seed=10 + i)
+        np.testing.assert_allclose(obs, obs_v[i], rtol=0, atol=1e-12)
+        assert info["episode_seed"] == info_v["episode_seed"][i]
+    needs_reset = [False] * n
+    ends = resets = 0
+    for _ in range(120):
+        actions = rng.uniform(-0.3, 0.3, (n, 2)) + 0.1
+        obs_v, rew_v, term_v, trunc_v, info_v = venv.step(actions)
+        for i, env in enumerate(singles):
+            if needs_reset[i]:
+                obs, info = env.reset()
+                rew, term, trunc = 0.0, False, False
+                resets += 1
+            else:
+                obs, rew, term, trunc, info = env.step(actions[i])
+            needs_reset[i] = term or trunc
+            ends += term or trunc
+            np.testing.assert_allclose(obs, obs_v[i], rtol=0, atol=1e-12)
+            np.testing.assert_allclose(info["q"], info_v["q"][i], rtol=0, atol=1e-12)
+            assert rew == pytest.approx(rew_v[i], rel=1e-12, abs=1e-12)
+            assert (term, trunc) == (term_v[i], trunc_v[i])
+            assert info["termination_reason"] == info_v["termination_reason"][i]
+    assert ends >= 4 and resets >= 4  # the comparison went through episode ends and resets
+
+
+def test_vector_env_zero_residual_batch_equals_one_batchsim(base_run):
+    venv = ContourTrackingVectorEnv(num_envs=3)
+    obs, info = venv.reset(seed=0)
+    q = [info["q"]]
+    for _ in range(20):
+        obs, rew, term, trunc, info = venv.step(np.zeros((3, 2)))
+        q.append(info["q"])
+    q = np.array(q)  # (steps, 3, 2): the paper scenario is deterministic
+    for i in range(3):
+        np.testing.assert_array_equal(q[:, i], base_run.trajectories["q"][0, :101:5])
+
+
+# ---------------------------------------------------------------------------- checkers
+@pytest.mark.parametrize("mode", MODES)
+def test_gymnasium_env_checker_passes(mode):
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make("ContourTracking-v0", action_mode=mode, render_mode="rgb_array").unwrapped
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env, skip_render_check=False)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_sb3_env_checker_passes(mode):
+    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    env = ContourTrackingEnv(action_mode=mode)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sb3_checker.check_env(env, warn=True)
+
+
+# ---------------------------------------------------------------------------- bad input
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        (dict(action_mode="residuals"), "action_mode"),
+        (dict(agent_period=0), "agent_period"),
+        (dict(agent_period=2.5), "agent_period"),
+        (dict(obs_features=("joint_error", "nope")), "obs_features"),
+        (dict(obs_features=("sliding",), controller="PID"), "obs_features"),
+        (dict(obs_features=("base_torque",), action_mode="torque"), "obs_features"),
+        (dict(preview_s=(0.01, -0.02)), "preview_s"),
+        (dict(reward_weights={"contuor": 1.0}), "reward_weights"),
+        (dict(reward_weights={"contour": -1.0}), "reward_weights"),
+        (dict(residual_fraction=0.0), "residual_fraction"),
+        (dict(residual_fraction=1.5), "residual_fraction"),
+        (dict(action_mode="gains", gains=("kp",)), "gains"),
+        (dict(torque_limit_nm=-5.0), "torque_limit_nm"),
+        (dict(max_contour_error_m=0.0), "max_contour_error_m"),
+        (dict(max_joint_error_rad="big"), "max_joint_error_rad"),
+        (dict(max_joint_speed_rad_s=-1.0), "max_joint_speed_rad_s"),
+        (dict(controller_kwargs=[1, 2]), "controller_kwargs"),
+        (dict(controller_kwargs={"kp_cc": 1.0}), "kp_cc"),
+        (dict(render_mode="human"), "render_mode"),
+        (dict(render_size=3), "render_size"),
+        (dict(agent_perod=3), "agent_period"),  # the unknown keyword and the nearest
+    ],
+)
+def test_bad_keywords_raise_value_error_naming_them(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        ContourTrackingEnv(**kwargs)
+
+
+def test_unknown_scenario_and_controller_list_the_valid_names():
+    with pytest.raises(ValueError, match=r"did you mean 'paper'.*valid names:.*paper_nofault"):
+        ContourTrackingEnv("papr")
+    with pytest.raises(ValueError, match=r"did you mean 'CCCANTSMC'.*valid names: PID"):
+        ContourTrackingEnv(controller="CCCANTSM")
+    with pytest.raises(ValueError, match="unknown keyword"):
+        ContourTrackingVectorEnv(num_envs=2, scenaro="paper")
+
+
+def test_an_infinite_torque_limit_needs_torque_limit_nm():
+    sc = short(actuator=ActuatorSpec())
+    with pytest.raises(ValueError, match="torque_limit_nm is required"):
+        ContourTrackingEnv(sc, torque_limit_nm=None)
+    env = ContourTrackingEnv(sc, action_mode="torque", torque_limit_nm=200.0)
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([0.5, -0.5]))
+    np.testing.assert_array_equal(info["torque"], [100.0, -100.0])
+
+
+def test_nan_action_and_bad_shapes_raise():
+    env = ContourTrackingEnv(short())
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="NaN"):
+        env.step(np.array([0.0, np.nan]))
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(3))
+    with pytest.raises(ValueError, match="episode_seed"):
+        env.reset(options={"episode_seed": -1})
+    with pytest.raises(ValueError, match="unknown key"):
+        env.reset(options={"seed": 1})
+    venv = ContourTrackingVectorEnv(num_envs=2, scenario=short())
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match="NaN"):
+        venv.step(np.array([[0.0, 0.0], [np.nan, 0.0]]))
+
+
+# ---------------------------------------------------------------------------- episode end
+@pytest.mark.parametrize("period, steps", [(5, 40), (7, 29)])
+def test_truncation_at_the_end_of_the_scenario(period, steps):
+    env = ContourTrackingEnv(short(0.2), agent_period=period)
+    assert env.n_agent_steps == steps  # 200 ticks: ceil(200 / period)
+    ep = run_episode(env, lambda i: np.zeros(2))
+    assert len(ep["rew"]) == steps
+    assert ep["trunc"] == [False] * (steps - 1) + [True] and not any(ep["term"])
+    assert ep["info"][-1]["t"] == pytest.approx(0.2)
+    assert ep["info"][-2]["t"] == pytest.approx((steps - 1) * period * 1e-3)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(2))
+
+
+def test_full_torque_terminates_with_a_reason_and_finite_values():
+    env = ContourTrackingEnv(action_mode="torque")
+    ep = run_episode(env, lambda i: np.ones(2))
+    assert ep["term"][-1] and not ep["trunc"][-1] and len(ep["rew"]) < 50
+    info = ep["info"][-1]
+    assert info["termination_reason"] in TERMINATION_REASONS
+    assert all(r is None for r in (i["termination_reason"] for i in ep["info"][:-1]))
+    assert info["reward_terms"]["termination"] == 600 - len(ep["rew"])
+    assert np.all(np.isfinite(ep["obs"])) and np.all(np.isfinite(ep["rew"]))
+    # Without a torque limit, a huge torque overflows the integrator: "diverged".
+    sc = short(actuator=ActuatorSpec())
+    env = ContourTrackingEnv(sc, action_mode="torque", torque_limit_nm=1e30)
+    env.reset(seed=0)
+    obs, rew, term, trunc, info = env.step(np.ones(2))
+    assert term and info["termination_reason"] == "diverged"
+    assert np.all(np.isfinite(obs)) and np.isfinite(rew)
+
+
+# ---------------------------------------------------------------------------- reward
+def test_reward_is_minus_the_weighted_sum_of_the_terms():
+    weights = {"contour": 2.0, "joint": 0.3, "effort": 0.5, "action_rate": 0.7}
+    env = ContourTrackingEnv(short(), reward_weights=weights)
+    w = {**DEFAULT_REWARD_WEIGHTS, **weights}
+    rng = np.random.default_rng(0)
+    ep = run_episode(env, lambda i: rng.uniform(-1, 1, 2))
+    prev = np.zeros(2)
+    for rew, info in zip(ep["rew"], ep["info"][1:], strict=True):
+        terms = info["reward_terms"]
+        assert set(terms) == set(DEFAULT_REWARD_WEIGHTS)
+        assert rew == pytest.approx(-sum(w[k] * v for k, v in terms.items()), rel=1e-12)
+    # action_rate: squared change of the action (0 before the first step).
+    rng = np.random.default_rng(0)
+    acts = [rng.uniform(-1, 1, 2) for _ in ep["rew"]]
+    for i, info in enumerate(ep["info"][1:]):
+        da = acts[i] - (acts[i - 1] if i else prev)
+        assert info["reward_terms"]["action_rate"] == pytest.approx(np.sum(da * da), rel=1e-12)
+
+
+def test_reward_terms_match_the_recorded_trajectory(base_run):
+    env = ContourTrackingEnv()
+    env.reset(seed=0)
+    tr = base_run.trajectories
+    for i in range(40):
+        _, _, _, _, info = env.step(np.zeros(2))
+        ticks = slice(5 * i + 1, 5 * i + 6)  # the states after each tick of step i
+        eps = tr["eps"][0, ticks]
+        e = tr["q"][0, ticks] - tr["qd"][0, ticks]
+        tau = tr["tau"][0, 5 * i : 5 * i + 5]
+        terms = info["reward_terms"]
+        assert terms["contour"] == pytest.approx(np.mean(np.abs(eps)) / 1e-3, rel=1e-10)
+        assert terms["joint"] == pytest.approx(np.mean(np.abs(e).sum(1)) / 1e-2, rel=1e-10)
+        assert terms["effort"] == pytest.approx(np.mean(((tau / 1000.0) ** 2).sum(1)), rel=1e-10)
+        assert info["contour_error"] == pytest.approx(tr["eps"][0, 5 * i + 5], abs=1e-15)
+
+
+# ---------------------------------------------------------------------------- observation
+def test_observation_features_by_index():
+    sc = get_scenario("paper")
+    env = ContourTrackingEnv(obs_features=(*ContourTrackingEnv().config.obs_features, "time"))
+    obs, info = env.reset(seed=0)
+    arm = TwoLinkArm(sc.params)
+    p = arm.forward_kinematics(np.array(sc.q0))
+    for j, h in enumerate((0.01, 0.025, 0.05)):
+        pd, _, _ = sc.contour.reference(h)
+        np.testing.assert_allclose(obs[13 + 2 * j : 15 + 2 * j], (pd - p) / 0.02, rtol=1e-6)
+    np.testing.assert_allclose(obs[11:13], sc.contour.direction(0.0), rtol=1e-6)
+    np.testing.assert_allclose(obs[20:22], np.array(sc.q0) / np.pi, rtol=1e-6)
+    assert obs[10] == pytest.approx(info["contour_error"] / 0.01, rel=1e-6)
+    assert obs[19] == 1.0  # the first corner is 1 s away
+    for _ in range(180):
+        obs, *_ = env.step(np.zeros(2))
+    assert obs[19] == pytest.approx(0.4, rel=1e-6)  # t = 0.9 s: 0.1 s / 0.25 s
+    assert obs[env.obs_index["time"]][0] == pytest.approx(0.3, rel=1e-6)
+
+
+def test_observation_is_finite_and_bounded_under_random_actions():
+    env = ContourTrackingEnv(
+        obs_features=(
+            *ContourTrackingEnv().config.obs_features,
+            "base_torque",
+            "sliding",
+            "k_hat",
+            "prev_action",
+            "time",
+            "fault",
+        )
+    )
+    assert env.observation_space.shape == (34,)
+    rng = np.random.default_rng(3)
+    ep = run_episode(env, lambda i: rng.uniform(-1, 1, 2))
+    obs = np.array(ep["obs"])
+    assert ep["trunc"][-1] and len(obs) == 601
+    assert np.all(np.isfinite(obs)) and obs.dtype == np.float32
+    assert all(env.observation_space.contains(o) for o in obs)
+    # Roughly unit scale: past the start transient every feature stays well inside the clip.
+    assert np.abs(obs[20:]).max() < 0.5 * OBS_CLIP
+    assert np.median(np.abs(obs[20:])) < 1.0
+    np.testing.assert_array_equal(
+        obs[1:, env.obs_index["fault"]].ravel() > 0.5, [i["fault_active"] for i in ep["info"][1:]]
+    )
+
+
+# ---------------------------------------------------------------------------- seeding
+def test_seeding_is_deterministic_and_seeds_differ_on_a_random_scenario():
+    def episode(seed, options=None):
+        env = ContourTrackingEnv(randomized())
+        obs, info = env.reset(seed=seed, options=options)
+        rng = np.random.default_rng(7)
+        seq = [obs]
+        for _ in range(10):
+            seq.append(env.step(rng.uniform(-1, 1, 2))[0])
+        return np.array(seq), info["episode_seed"]
+
+    a, sa = episode(5)
+    b, sb = episode(5)
+    c, sc_ = episode(6)
+    np.testing.assert_array_equal(a, b)
+    assert sa == sb != sc_
+    assert not np.allclose(a, c)
+    d, sd = episode(6, options={"episode_seed": sa})
+    assert sd == sa
+    np.testing.assert_array_equal(a, d)
+    # Successive resets without a seed draw new episodes from np_random.
+    env = ContourTrackingEnv(randomized())
+    o1, i1 = env.reset(seed=1)
+    o2, i2 = env.reset()
+    assert i1["episode_seed"] != i2["episode_seed"] and not np.allclose(o1, o2)
+
+
+# ---------------------------------------------------------------------------- render
+def test_render_returns_frames_that_follow_the_arm():
+    env = gym.make("ContourTracking-v0", scenario=short(), render_mode="rgb_array")
+    env.reset(seed=0)
+    f0 = env.render()
+    assert f0.shape == (400, 400, 3) and f0.dtype == np.uint8
+    for _ in range(20):
+        env.step(np.zeros(2))
+    f1 = env.render()
+    assert f1.shape == f0.shape and np.count_nonzero(np.any(f0 != f1, axis=2)) > 100
+    assert len({tuple(c) for c in f1.reshape(-1, 3)[::7]}) >= 4  # several colours drawn
+    with pytest.warns(UserWarning, match="render mode"):
+        assert ContourTrackingEnv(short()).render() is None
+    venv = ContourTrackingVectorEnv(num_envs=2, scenario=short(), render_mode="rgb_array")
+    venv.reset(seed=0)
+    frames = venv.render()
+    assert len(frames) == 2 and frames[0].shape == (400, 400, 3)
+
+
+def test_record_video_writes_a_file(tmp_path):
+    pytest.importorskip("moviepy")
+    from gymnasium.wrappers import RecordVideo
+
+    env = gym.make("ContourTracking-v0", scenario=short(0.05), render_mode="rgb_array")
+    env = RecordVideo(env, str(tmp_path), episode_trigger=lambda e: True, disable_logger=True)
+    run_episode(env, lambda i: np.zeros(2))
+    env.close()
+    assert list(tmp_path.glob("*.mp4"))
+
+
+# ---------------------------------------------------------------------------- SB3
+def test_sb3_vecenv_autoresets_with_terminal_observation():
+    sb3 = pytest.importorskip("contour_env.sb3")
+    venv = sb3.ContourTrackingSB3VecEnv(num_envs=2, scenario=short(0.02))  # 4 agent steps
+    venv.seed(3)
+    obs0 = venv.reset()
+    assert obs0.shape == (2, 24) and obs0.dtype == np.float32
+    single = ContourTrackingEnv(short(0.02))
+    ref0, _ = single.reset(seed=4)
+    np.testing.assert_array_equal(obs0[1], ref0)
+    for _ in range(4):
+        obs, rew, dones, infos = venv.step(np.zeros((2, 2)))
+        ref, ref_rew, *_ = single.step(np.zeros(2))
+        assert rew.shape == (2,) and dones.dtype == bool
+    assert dones.all() and all(i["TimeLimit.truncated"] for i in infos)
+    np.testing.assert_array_equal(infos[1]["terminal_observation"], ref)
+    assert rew[1] == pytest.approx(ref_rew, rel=1e-6)
+    assert "episode_metrics" in infos[0]
+    # The returned observation is the next episode's first (seed drawn from the same stream).
+    np.testing.assert_array_equal(obs[1], single.reset()[0])
+    assert venv.get_attr("render_mode") == [None, None]
+    assert venv.env_is_wrapped(gym.Wrapper) == [False, False]
+
+
+@pytest.mark.slow
+def test_sb3_ppo_and_sac_train_on_the_vecenv():
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import PPO, SAC
+
+    from contour_env.sb3 import ContourTrackingSB3VecEnv
+
+    venv = ContourTrackingSB3VecEnv(num_envs=2, scenario=short(0.1))
+    model = PPO("MlpPolicy", venv, n_steps=32, batch_size=32, n_epochs=1, seed=0, device="cpu")
+    model.learn(64)
+    assert model.num_timesteps >= 64
+    venv = ContourTrackingSB3VecEnv(num_envs=2, scenario=short(0.1), action_mode="gains")
+    model = SAC("MlpPolicy", venv, learning_starts=10, batch_size=16, seed=0, device="cpu")
+    model.learn(40)
+    assert model.num_timesteps >= 40
+    action, _ = model.predict(venv.reset(), deterministic=True)
+    assert action.shape == (2, 5) and np.all(np.abs(action) <= 1)
+
+
+# ---------------------------------------------------------------------------- fast engine
+def test_fast_engine_gives_the_numpy_engines_episodes():
+    pytest.importorskip("numba")
+    fast = pytest.importorskip("contour_env.fast")
+    with pytest.raises(ValueError, match="engine"):
+        ContourTrackingEnv(engine="numba")
+    for mode in ("residual", "gains"):
+        runs = []
+        for engine in ("numpy", "fast"):
+            env = ContourTrackingEnv(short(0.3), action_mode=mode, engine=engine)
+            rng = np.random.default_rng(2)
+            shape = env.action_space.shape
+            ep = run_episode(env, lambda i, rng=rng, shape=shape: rng.uniform(-1, 1, shape))
+            runs.append(ep)
+        a, b = runs
+        assert len(a["rew"]) == len(b["rew"]) == 60
+        np.testing.assert_allclose(np.array(a["obs"]), np.array(b["obs"]), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(a["rew"], b["rew"], rtol=1e-9, atol=1e-9)
+    sc = short(sensor=SensorSpec(q_noise_std_rad=1e-4))
+    if fast.unsupported_reason(sc, make_controller("CCCANTSMC", TwoLinkArm(sc.params))):
+        with pytest.raises(ValueError, match="engine='fast' does not support"):
+            ContourTrackingEnv(sc, engine="fast")
