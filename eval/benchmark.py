@@ -1,0 +1,295 @@
+"""Simulation speed, measured against Gymnasium's Acrobot in the same run.
+
+    python eval/benchmark.py [--out bench.json] [--quick]
+
+Figures (each also as a ratio to Acrobot-v1's steps per second measured first, in this run):
+
+* Acrobot-v1: ``env.step`` calls per second (``gym.make``, random actions, reset on done);
+* one episode of the ``paper`` scenario with CCCANTSMC: control ticks per second (true-plant
+  RK4 step + controller + metrics), numpy path (``sim.BatchSim``) and fast path
+  (``fast.FastBatchSim``: one compiled call per episode, and one ``tick()`` call per tick);
+* ``ContourTracking-v0``'s ``env.step`` per second at its default agent period, if
+  ``contour_env.env`` imports (skipped with a note otherwise);
+* batches of N = 64, 1024, 4096 episodes: episode-ticks per second summed over the batch, numpy
+  path and fast path (serial loop over episodes and ``numba.prange``).
+
+Rates are the best of ``--repeat`` timed runs (the first, compiling, call is timed apart and
+reported). The numpy path runs at most ``--numpy-ticks`` ticks per batch (its cost per tick is
+flat, and a full 4096-episode run takes minutes); the fast path runs whole episodes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+# Targets of the project's issue 5, as multiples of Acrobot's steps per second.
+TARGET_SINGLE = 10.0
+TARGET_BATCH_1024 = 200.0
+
+
+def _best(fn, repeat: int) -> float:
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def bench_acrobot(steps: int, repeat: int) -> float:
+    import gymnasium as gym
+
+    env = gym.make("Acrobot-v1")
+    env.reset(seed=0)
+    env.action_space.seed(0)
+
+    def go():
+        for _ in range(steps):
+            _, _, term, trunc, _ = env.step(env.action_space.sample())
+            if term or trunc:
+                env.reset()
+
+    go()  # warm up
+    return steps / _best(go, repeat)
+
+
+def _sim_parts(controller: str = "CCCANTSMC"):
+    from contour_env.controllers import make_controller
+    from contour_env.plant import TwoLinkArm
+    from contour_env.scenarios import get_scenario
+
+    sc = get_scenario("paper")
+    return sc, (lambda: make_controller(controller, TwoLinkArm(sc.params), sc.dt))
+
+
+def bench_env(steps: int, repeat: int) -> tuple[float | None, str]:
+    try:
+        import gymnasium as gym
+
+        import contour_env.env  # noqa: F401  (registers ContourTracking-v0)
+
+        env = gym.make("ContourTracking-v0")
+    except Exception as exc:  # the env is optional here: report why it was skipped
+        return None, f"skipped: {type(exc).__name__}: {exc}"
+    env.reset(seed=0)
+    env.action_space.seed(0)
+
+    def go():
+        for _ in range(steps):
+            _, _, term, trunc, _ = env.step(env.action_space.sample())
+            if term or trunc:
+                env.reset()
+
+    go()
+    rate = steps / _best(go, repeat)
+    period = getattr(env.unwrapped, "agent_period", None)
+    note = f"agent period {period} ticks" if period is not None else "default agent period"
+    return rate, note
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", help="write the figures as JSON to this path")
+    ap.add_argument("--repeat", type=int, default=3, help="timed runs per figure (best kept)")
+    ap.add_argument("--acrobot-steps", type=int, default=20000)
+    ap.add_argument("--env-steps", type=int, default=1000)
+    ap.add_argument("--numpy-ticks", type=int, default=300, help="ticks per numpy batch run")
+    ap.add_argument("--batch", type=int, nargs="+", default=[64, 1024, 4096])
+    ap.add_argument("--quick", action="store_true", help="fewer repeats and steps (smoke test)")
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.repeat, args.acrobot_steps, args.env_steps, args.numpy_ticks = 1, 3000, 500, 50
+        args.batch = [64, 1024]
+
+    import numba
+    from rich.console import Console
+    from rich.table import Table
+
+    from contour_env.sim import BatchSim
+
+    t_import = time.perf_counter()
+    from contour_env import fast
+
+    t_import = time.perf_counter() - t_import
+
+    sc, make = _sim_parts()
+    rows: list[dict] = []
+    notes: list[str] = []
+
+    acro = bench_acrobot(args.acrobot_steps, args.repeat)
+    rows.append(
+        dict(figure="Acrobot-v1 env.step", path="gymnasium", n=1, rate=acro, unit="steps/s")
+    )
+
+    # ------------------------------------------------------------ one episode
+    k = sc.n_ticks
+    sim_np = BatchSim(sc, make())
+    rate = k / _best(lambda: sim_np.run([0]), max(1, args.repeat - 1))
+    rows.append(dict(figure="one episode", path="numpy", n=1, rate=rate, unit="ticks/s"))
+
+    sim_f = fast.FastBatchSim(sc, make(), parallel=False)
+    t0 = time.perf_counter()
+    sim_f.run([0])
+    first_serial = time.perf_counter() - t0
+    rate = k / _best(lambda: sim_f.run([0]), args.repeat)
+    rows.append(dict(figure="one episode", path="fast", n=1, rate=rate, unit="ticks/s"))
+
+    def by_tick():
+        sim_f.reset([0])
+        while not sim_f.done:
+            sim_f.tick()
+
+    rate = k / _best(by_tick, args.repeat)
+    rows.append(
+        dict(figure="one episode, tick() per tick", path="fast", n=1, rate=rate, unit="ticks/s")
+    )
+
+    # ------------------------------------------------------------ the Gymnasium env
+    rate, note = bench_env(args.env_steps, args.repeat)
+    if rate is None:
+        notes.append(f"ContourTracking-v0 env.step: {note}")
+    else:
+        rows.append(
+            dict(
+                figure=f"ContourTracking-v0 env.step ({note})",
+                path="env",
+                n=1,
+                rate=rate,
+                unit="steps/s",
+            )
+        )
+
+    # ------------------------------------------------------------ batches
+    first_parallel = None
+    for n in args.batch:
+        seeds = list(range(n))
+        kn = min(k, args.numpy_ticks)
+        sim_np = BatchSim(sc, make())
+
+        def numpy_run(sim=sim_np, seeds=seeds, kn=kn):
+            sim.reset(seeds)
+            for _ in range(kn):
+                sim.tick()
+
+        rate = n * kn / _best(numpy_run, max(1, args.repeat - 1))
+        rows.append(
+            dict(figure="batch", path="numpy", n=n, rate=rate, unit="episode-ticks/s", ticks=kn)
+        )
+        for parallel in (False, True):
+            sim = fast.FastBatchSim(sc, make(), parallel=parallel)
+            if parallel and first_parallel is None:
+                t0 = time.perf_counter()
+                sim.run(seeds[:8])
+                first_parallel = time.perf_counter() - t0
+
+            def fast_run(sim=sim, seeds=seeds):
+                sim.reset(seeds)
+                sim.advance(k)
+
+            rate = n * k / _best(fast_run, args.repeat)
+            rows.append(
+                dict(
+                    figure="batch",
+                    path="fast prange" if parallel else "fast serial",
+                    n=n,
+                    rate=rate,
+                    unit="episode-ticks/s",
+                    ticks=k,
+                )
+            )
+            # The kernel alone (reset, i.e. the specs' sampling, excluded).
+            sim.reset(seeds)
+            t0 = time.perf_counter()
+            sim.advance(k)
+            rows[-1]["kernel_rate"] = n * k / (time.perf_counter() - t0)
+
+    for r in rows:
+        r["x_acrobot"] = r["rate"] / acro
+
+    # ------------------------------------------------------------ targets
+    single = next(r for r in rows if r["figure"] == "one episode" and r["path"] == "fast")
+    b1024 = [r for r in rows if r["figure"] == "batch" and r["n"] == 1024 and "fast" in r["path"]]
+    targets = {
+        "single_episode_x_acrobot": {
+            "target": TARGET_SINGLE,
+            "got": single["x_acrobot"],
+            "met": single["x_acrobot"] >= TARGET_SINGLE,
+        }
+    }
+    if b1024:
+        best = max(r["x_acrobot"] for r in b1024)
+        targets["batch_1024_x_acrobot"] = {
+            "target": TARGET_BATCH_1024,
+            "got": best,
+            "met": best >= TARGET_BATCH_1024,
+        }
+
+    table = Table(title="simulation speed (paper scenario, CCCANTSMC), ratio to Acrobot-v1")
+    for col in ("figure", "path", "N", "rate", "unit", "x Acrobot"):
+        table.add_column(col, justify="left" if col in ("figure", "path", "unit") else "right")
+    for r in rows:
+        table.add_row(
+            r["figure"],
+            r["path"],
+            str(r["n"]),
+            f"{r['rate']:,.0f}",
+            r["unit"],
+            f"{r['x_acrobot']:.1f}",
+        )
+    console = Console(width=120)
+    console.print(table)
+    for name, t in targets.items():
+        console.print(
+            f"{name}: {t['got']:.1f} (target {t['target']:g}): {'met' if t['met'] else 'NOT met'}"
+        )
+    console.print(
+        f"numba {numba.__version__}, {numba.get_num_threads()} threads; import contour_env.fast "
+        f"{t_import:.2f} s; first compiled call: serial {first_serial:.2f} s, prange "
+        f"{(first_parallel or 0.0):.2f} s (compile on a cold cache, a cache load otherwise)"
+    )
+    for note in notes:
+        console.print(note)
+
+    out = {
+        "rows": rows,
+        "acrobot_steps_per_s": acro,
+        "targets": targets,
+        "notes": notes,
+        "first_call_s": {"serial": first_serial, "parallel": first_parallel},
+        "import_fast_s": t_import,
+        "machine": {
+            "python": sys.version.split()[0],
+            "platform": platform.platform(),
+            "cpus": os.cpu_count(),
+            "numba": numba.__version__,
+            "numba_threads": numba.get_num_threads(),
+            "numpy": np.__version__,
+        },
+        "settings": vars(args),
+    }
+    if args.out:
+        path = Path(args.out)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "w") as fh:
+                json.dump(out, fh, indent=2)
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+        console.print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
