@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_controller_policy_scores_exactly_like_the_controller(name):
     sc = get_scenario("tri_bias").replace(duration_s=0.5)
     res, share = run_agent(ControllerPolicy(name), sc, [3, 4])
-    direct = simulate(sc, make_controller(name, TwoLinkArm(sc.params)), [3, 4])
+    direct = simulate(sc, make_controller(name, TwoLinkArm(sc.params)), [3, 4], engine="auto")
     for k, v in direct.metrics.items():
         np.testing.assert_array_equal(res.metrics[k], v, err_msg=k)
     np.testing.assert_array_equal(share, 0.0)

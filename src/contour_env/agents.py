@@ -132,8 +132,13 @@ def _check_spaces(policy, obs_dim: int, act_dim: int, name: str) -> None:
         )
 
 
-def run_agent(path_or_policy, scenario: Scenario, seeds, record: bool = False):
+def run_agent(
+    path_or_policy, scenario: Scenario, seeds, record: bool = False, engine: str = "auto"
+):
     """Run the agent on ``scenario`` for the episode ``seeds`` (one batch).
+
+    ``engine``: "auto" uses the compiled simulator where it supports the scenario and the
+    base controller (as the leaderboard's classical runs do), else numpy.
 
     Returns ``(SimResult, residual_share)``; ``residual_share`` (one per episode) is the RMS of
     the agent's residual torque over the RMS of the applied torque (NaN outside residual mode).
@@ -155,6 +160,12 @@ def run_agent(path_or_policy, scenario: Scenario, seeds, record: bool = False):
     kwargs.update(
         max_contour_error_m=np.inf, max_joint_error_rad=np.inf, max_joint_speed_rad_s=np.inf
     )
+    if engine == "auto":
+        from contour_env import fast
+
+        probe = make_config(scenario=scenario, **kwargs)
+        engine = "fast" if fast.supports(scenario, probe.make_controller()) else "numpy"
+    kwargs["engine"] = engine
     ecfg = make_config(scenario=scenario, **kwargs)
     seeds = [int(s) for s in seeds]
     n = len(seeds)

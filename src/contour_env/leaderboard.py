@@ -125,11 +125,13 @@ def agent_method(path: str) -> Method:
 
 
 # ---------------------------------------------------------------- running
-def _run_classical(method: Method, scenario: Scenario, seeds: Sequence[int], record: bool):
+def _run_classical(
+    method: Method, scenario: Scenario, seeds: Sequence[int], record: bool, engine: str = "auto"
+):
     ctrl = make_controller(
         method.controller, TwoLinkArm(scenario.params), scenario.dt, **method.params
     )
-    return simulate(scenario, ctrl, seeds, record=record)
+    return simulate(scenario, ctrl, seeds, record=record, engine=engine)
 
 
 def _resolve(ref) -> Scenario:
@@ -141,16 +143,16 @@ def _resolve(ref) -> Scenario:
 
 
 def _job(args) -> tuple[str, str, dict, dict | None]:
-    method, ref, seeds, record = args
+    method, ref, seeds, record, engine = args
     scenario = _resolve(ref)
     if method.kind == "classical":
-        res = _run_classical(method, scenario, seeds, record)
+        res = _run_classical(method, scenario, seeds, record, engine)
         m = {k: np.asarray(v, dtype=float) for k, v in res.metrics.items()}
         m["residual_share"] = np.full(len(seeds), np.nan)
     else:
         from contour_env.agents import run_agent
 
-        res, share = run_agent(method.path, scenario, seeds, record=record)
+        res, share = run_agent(method.path, scenario, seeds, record=record, engine=engine)
         m = {k: np.asarray(v, dtype=float) for k, v in res.metrics.items()}
         m["residual_share"] = np.asarray(share, dtype=float)
     traj = None
@@ -167,6 +169,7 @@ def evaluate(
     workers: int = 1,
     record_scenarios: Sequence[str] = (),
     progress: bool = True,
+    engine: str = "auto",
 ) -> tuple[dict, dict]:
     """Run every method on every scenario with the given seeds.
 
@@ -176,7 +179,7 @@ def evaluate(
     """
     refs = [getattr(sc, "_ref", (sc.name, None)) for sc in scenarios]
     jobs = [
-        (m, ref, list(seeds), sc.name in record_scenarios)
+        (m, ref, list(seeds), sc.name in record_scenarios, engine)
         for sc, ref in zip(scenarios, refs, strict=True)
         for m in methods
     ]
@@ -641,6 +644,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="worker processes (default: up to 2)",
     )
     ap.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    ap.add_argument(
+        "--engine",
+        default="auto",
+        choices=["auto", "numpy", "fast"],
+        help="simulator: the compiled one where it supports the scenario (auto, "
+        "default), numpy only, or compiled only",
+    )
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     return ap
 
@@ -693,6 +703,7 @@ def _main(args) -> int:
         workers=args.workers,
         record_scenarios=() if args.no_plots else record,
         progress=not args.quiet,
+        engine=args.engine,
     )
     summary = summarize_results(scores, methods, [s.name for s in scenarios], splits)
 

@@ -27,7 +27,7 @@ from contour_env.plant import TwoLinkArm
 from contour_env.rng import batch_generators
 from contour_env.scenarios import Scenario
 
-__all__ = ["BatchSim", "SimResult", "simulate"]
+__all__ = ["BatchSim", "SimResult", "simulate", "make_sim", "ENGINES"]
 
 
 @dataclass
@@ -222,11 +222,41 @@ class BatchSim:
         return SimResult(metrics, traj, list(self.seeds), self.diverged.copy())
 
 
+ENGINES = ("numpy", "fast", "auto")
+
+
+def make_sim(
+    scenario: Scenario,
+    controller: Controller,
+    record: bool = False,
+    engine: str = "numpy",
+    parallel: bool | None = False,
+):
+    """A simulator: ``BatchSim`` ("numpy"), the compiled ``FastBatchSim`` ("fast"), or the
+    compiled one where it supports the scenario and controller and numpy otherwise ("auto").
+
+    Both give the same episodes (joint angles and contour errors to ~1e-15, torques to ~1e-10
+    of their scale; see ``contour_env.fast``).
+    """
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
+    if engine in ("fast", "auto"):
+        from contour_env import fast
+
+        if engine == "fast" or fast.supports(scenario, controller):
+            return fast.FastBatchSim(scenario, controller, record=record, parallel=parallel)
+    return BatchSim(scenario, controller, record=record)
+
+
 def simulate(
     scenario: Scenario,
     controller: Controller,
     seeds: Sequence[int] = (0,),
     record: bool = False,
+    engine: str = "numpy",
 ) -> SimResult:
-    """Run ``len(seeds)`` episodes of ``scenario`` with ``controller`` as one batch."""
-    return BatchSim(scenario, controller, record=record).run(seeds)
+    """Run ``len(seeds)`` episodes of ``scenario`` with ``controller`` as one batch.
+
+    ``engine`` as in :func:`make_sim` (the compiled engine runs serially here).
+    """
+    return make_sim(scenario, controller, record=record, engine=engine).run(seeds)

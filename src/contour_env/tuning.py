@@ -61,7 +61,7 @@ def score(params: dict, scenarios: list[str], seeds: list[int], baseline: dict) 
     for name in scenarios:
         sc = get_scenario(name)
         ctrl = make_controller("CCCANTSMC", TwoLinkArm(sc.params), sc.dt, **params)
-        r = simulate(sc, ctrl, seeds).metrics["contour_rms"]
+        r = simulate(sc, ctrl, seeds, engine="auto").metrics["contour_rms"]
         if not np.all(np.isfinite(r)):
             return 1e3  # diverged: worse than any finite ratio
         logs.append(np.log(np.mean(r) / baseline[name]))
@@ -107,7 +107,9 @@ def main(argv: list[str] | None = None) -> int:
     for name in scenarios:
         sc = get_scenario(name)
         ctrl = make_controller("CCCANTSMC", TwoLinkArm(sc.params), sc.dt)
-        baseline[name] = float(np.mean(simulate(sc, ctrl, seeds).metrics["contour_rms"]))
+        baseline[name] = float(
+            np.mean(simulate(sc, ctrl, seeds, engine="auto").metrics["contour_rms"])
+        )
 
     def objective(trial):
         v = {}
