@@ -554,7 +554,7 @@ def print_summary(summary: dict) -> None:
     from rich.markup import escape
     from rich.table import Table
 
-    console = Console(width=max(Console().width, 120))
+    console = Console(width=max(Console().width, 150))
     for group in dict.fromkeys(r["group"] for r in summary["aggregate"]):
         rows = sorted(
             (r for r in summary["aggregate"] if r["group"] == group), key=lambda r: r["rel_contour"]
@@ -562,7 +562,7 @@ def print_summary(summary: dict) -> None:
         t = Table(title=escape(f"{group}: {rows[0]['n_scenarios']} scenarios"))
         for col in (
             "method",
-            "contour RMS / reference (95% CI)",
+            "contour / ref. (95% CI)",
             "contour RMS [mm] (95% CI)",
             "joint 1 [mrad]",
             "joint 2 [mrad]",
