@@ -1,0 +1,319 @@
+"""The training command (train/train.py, contour_env.training): smoke runs, resume, reload,
+the zero-initialised policy and the one-line errors.
+
+The CLI runs are subprocesses of a few hundred steps with tiny networks on one training and one
+validation scenario; the four smoke runs start together (module fixture) to use both cores.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("stable_baselines3")
+
+from contour_env import training  # noqa: E402
+from contour_env.agents import load_agent_config, run_agent  # noqa: E402
+from contour_env.controllers import make_controller  # noqa: E402
+from contour_env.plant import TwoLinkArm  # noqa: E402
+from contour_env.scenarios import SUITE_VERSION, get_scenario  # noqa: E402
+from contour_env.sim import simulate  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+TRAIN = ROOT / "train" / "train.py"
+TINY_OFF = [
+    "learning_starts=50",
+    "batch_size=32",
+    "buffer_size=2000",
+    "policy_kwargs=dict(net_arch=[16])",
+]
+TINY_PPO = ["n_steps=50", "batch_size=50", "n_epochs=1", "policy_kwargs=dict(net_arch=[16])"]
+COMMON = [
+    "--timesteps", "200", "--n-envs", "2", "--scenarios", "tri_nominal",
+    "--val-scenarios", "circle_nominal", "--eval-seeds", "1",
+    "--checkpoint-freq", "100", "--no-progress-bar",
+]  # fmt: skip
+SMOKE = {
+    ("sac", "residual"): ["--warmup-steps", "60", "--hyperparams", *TINY_OFF],
+    ("td3", "gains"): ["--engine", "numpy", "--hyperparams", *TINY_OFF],
+    ("ppo", "torque"): ["--engine", "numpy", "--hyperparams", *TINY_PPO],
+    ("ppo", "residual"): ["--engine", "numpy", "--hyperparams", *TINY_PPO],
+}
+
+
+def cli(*args, cwd=ROOT) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, str(TRAIN), *map(str, args)],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """The four smoke runs, started together; {(algo, mode): run folder}."""
+    out = tmp_path_factory.mktemp("runs")
+    procs = {}
+    for (algo, mode), extra in SMOKE.items():
+        args = ["--algo", algo, "--mode", mode, *COMMON, "--out", out, *extra]
+        procs[algo, mode] = subprocess.Popen(
+            [sys.executable, str(TRAIN), *map(str, args)],
+            cwd=ROOT,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+    folders = {}
+    for key, p in procs.items():
+        stdout, stderr = p.communicate(timeout=300)
+        assert p.returncode == 0, f"{key}: {stdout}\n{stderr}"
+        folders[key] = out / f"{key[0]}_{key[1]}_seed0"
+    return folders
+
+
+def _fast_or_numpy():
+    try:
+        import contour_env.fast  # noqa: F401
+    except ImportError:
+        return "numpy"
+    return "fast"
+
+
+def _algo(name):
+    return training.algorithms()[name]
+
+
+# ---------------------------------------------------------------- smoke runs
+@pytest.mark.slow
+@pytest.mark.parametrize("key", list(SMOKE), ids=lambda k: "-".join(k))
+def test_smoke_run_writes_a_complete_run_folder(runs, key):
+    algo, mode = key
+    folder = runs[key]
+    for f in ("model.zip", "best_model.zip", "config.yaml", "learning_curve.csv"):
+        assert (folder / f).is_file(), f
+    assert (folder / "checkpoints" / "model_200_steps.zip").is_file()
+    cfg = yaml.safe_load((folder / "config.yaml").read_text())
+    assert cfg["status"] == "done" and cfg["algo"] == algo and cfg["mode"] == mode
+    kw = cfg["env_kwargs"]
+    assert kw["action_mode"] == mode and kw["controller"] == "CCCANTSMC"
+    for k in ("agent_period", "obs_features", "residual_fraction"):
+        assert k in kw
+    assert "engine" not in kw and "scenario" not in kw
+    assert cfg["seed"] == 0 and cfg["suite_version"] == SUITE_VERSION
+    (train,) = cfg["train_scenarios"]
+    assert train["name"] == "tri_nominal" and train["hash"] == get_scenario("tri_nominal").hash
+    assert train["engine"] == ("numpy" if "--engine" in SMOKE[key] else _fast_or_numpy())
+    assert cfg["validation_scenarios"][0]["name"] == "circle_nominal"
+    assert cfg["hyperparameters"]["policy_kwargs"]["net_arch"] == [16]
+    assert set(cfg["versions"]) >= {"python", "numpy", "torch", "stable_baselines3", "gymnasium"}
+    assert "commit" in cfg["git"] and cfg["wall_time_s"] > 0 and cfg["cli"]["algo"] == algo
+    loaded = load_agent_config(str(folder / "model.zip"))
+    assert loaded["algo"] == algo and loaded["name"] == f"{algo}_{mode}_seed0"
+    model = _algo(algo).load(folder / "model.zip", device="cpu")
+    assert model.num_timesteps == 200 == cfg["num_timesteps"]
+    with open(folder / "learning_curve.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [int(r["timesteps"]) for r in rows] == [0, 200]
+    assert {"ep_rew_mean", "val_score", "val_contour_rms_mm"} <= set(rows[0])
+    if mode in ("residual", "gains"):  # untrained: the base controller itself
+        assert float(rows[0]["val_score"]) == 1.0
+
+
+@pytest.mark.slow
+def test_resume_continues_the_step_count_and_the_replay_buffer(runs, tmp_path):
+    first = runs["sac", "residual"] / "checkpoints" / "model_200_steps.zip"
+    assert (first.parent / "model_replay_buffer_200_steps.pkl").is_file()
+    r = cli(
+        "--algo", "sac", "--mode", "residual", "--timesteps", "100", "--n-envs", "2",
+        "--scenarios", "tri_nominal", "--eval-seeds", "0", "--engine", "numpy",
+        "--checkpoint-freq", "0", "--out", tmp_path, "--name", "resumed", "--resume", first,
+        "--hyperparams", *TINY_OFF,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    folder = tmp_path / "resumed_seed0"
+    model = _algo("sac").load(folder / "model.zip", device="cpu")
+    assert model.num_timesteps == 200 + 100
+    cfg = yaml.safe_load((folder / "config.yaml").read_text())
+    assert cfg["resumed"]["num_timesteps"] == 200 and cfg["resumed"]["replay_buffer"]
+    model.load_replay_buffer(str(folder / "checkpoints" / "model_replay_buffer_300_steps.pkl"))
+    assert model.replay_buffer.size() == 300 // 2  # rows of 2 envs: the old buffer continued
+
+
+@pytest.mark.slow
+def test_saved_model_reproduces_its_evaluation_exactly(runs):
+    folder = runs["sac", "residual"]
+    evals = json.loads((folder / "evaluations.json").read_text())
+    assert evals[-1]["timesteps"] == 200
+    recorded = evals[-1]["scenarios"]["circle_nominal"]["contour_rms"]
+    sc = get_scenario("circle_nominal")
+    a, _ = run_agent(str(folder / "model.zip"), sc, [10_000])
+    b, _ = run_agent(str(folder / "model.zip"), sc, [10_000])
+    for k in a.metrics:
+        np.testing.assert_array_equal(a.metrics[k], b.metrics[k], err_msg=k)
+    assert a.metrics["contour_rms"].tolist() == recorded
+
+
+@pytest.mark.slow
+def test_existing_run_folder_fails_in_one_line(runs):
+    folder = runs["ppo", "residual"]
+    r = cli("--algo", "ppo", "--mode", "residual", "--out", folder.parent, "--timesteps", "10")
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1
+    assert "exists" in r.stderr and "--force" in r.stderr and str(folder) in r.stderr
+
+
+# ---------------------------------------------------------------- the base controller
+@pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
+@pytest.mark.parametrize("mode", ["residual", "gains"])
+def test_untrained_deterministic_policy_outputs_exactly_zero(algo, mode):
+    cls = _algo(algo)
+    tiny = TINY_PPO if algo == "ppo" else TINY_OFF
+    raw = training.apply_overrides(
+        training.load_hyperparams(training.hyperparams_file(algo, mode)), tiny
+    )
+    venv = training.make_train_env(
+        ["tri_nominal"], 1, {"action_mode": mode}, {"tri_nominal": "numpy"}, seed=0
+    )
+    hp = training.resolve_hyperparams(algo, cls, raw, venv.action_space.shape[0])
+    model = training.build_model(algo, venv, hp, seed=3, zero_init=True)
+    obs = np.random.default_rng(1).uniform(-10, 10, (256, venv.observation_space.shape[0]))
+    action, _ = model.predict(obs.astype(np.float32), deterministic=True)
+    assert action.shape == (256, venv.action_space.shape[0])
+    assert np.all(action == 0.0)
+
+
+@pytest.mark.parametrize("mode", ["residual", "gains"])
+def test_untrained_saved_model_scores_exactly_like_the_base_controller(tmp_path, mode):
+    rc = training.main(
+        ["--algo", "td3" if mode == "gains" else "sac", "--mode", mode, "--timesteps", "0",
+         "--n-envs", "1", "--scenarios", "tri_nominal", "--eval-seeds", "0", "--engine", "numpy",
+         "--checkpoint-freq", "0", "--out", str(tmp_path), "--name", "untrained",
+         "--seeds", "0", "1", "--hyperparams", "policy_kwargs=dict(net_arch=[8])"]
+    )  # fmt: skip
+    assert rc == 0
+    for seed in (0, 1):  # one run folder per seed
+        cfg = yaml.safe_load((tmp_path / f"untrained_seed{seed}" / "config.yaml").read_text())
+        assert cfg["seed"] == seed and cfg["status"] == "done"
+    model = tmp_path / "untrained_seed1" / "model.zip"
+    sc = get_scenario("tri_bias").replace(duration_s=0.5)
+    res, share = run_agent(str(model), sc, [3, 4])
+    ctrl = make_controller("CCCANTSMC", TwoLinkArm(sc.params))
+    direct = simulate(sc, ctrl, [3, 4], engine="auto")  # as the leaderboard runs CCCANTSMC
+    for k, v in direct.metrics.items():
+        np.testing.assert_array_equal(res.metrics[k], v, err_msg=k)
+    if mode == "residual":
+        np.testing.assert_array_equal(share, 0.0)
+
+
+# ---------------------------------------------------------------- bad arguments
+def _one_line_error(r: subprocess.CompletedProcess) -> str:
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    return lines[0]
+
+
+def test_unknown_algorithm_fails_in_one_line_listing_the_valid_ones(tmp_path):
+    line = _one_line_error(cli("--algo", "dqn", "--out", tmp_path))
+    assert "'dqn'" in line and all(a in line for a in ("sac", "td3", "ppo"))
+    assert not list(tmp_path.iterdir())
+
+
+def test_yaml_key_sb3_does_not_accept_fails_in_one_line(tmp_path):
+    conf = tmp_path / "bad.yml"
+    conf.write_text("ContourTracking-v0:\n  n_timesteps: 100\n  learning_rat: 0.001\n")
+    line = _one_line_error(cli("--algo", "sac", "--conf-file", conf, "--out", tmp_path / "r"))
+    assert "'learning_rat'" in line and "SAC" in line and "learning_rate" in line
+    assert not (tmp_path / "r").exists()
+
+
+def test_cli_hyperparameter_override_is_checked_too(tmp_path):
+    line = _one_line_error(
+        cli("--algo", "ppo", "--hyperparams", "n_step=64", "--out", tmp_path / "r")
+    )
+    assert "'n_step'" in line and "PPO" in line
+
+
+# ---------------------------------------------------------------- pieces
+def test_policy_kwargs_literal_parser_needs_no_eval():
+    import torch
+
+    got = training.parse_literal(
+        "dict(net_arch=dict(pi=[64, 64], vf=[32]), activation_fn=nn.ReLU, log_std_init=-2)"
+    )
+    assert got == {
+        "net_arch": {"pi": [64, 64], "vf": [32]},
+        "activation_fn": torch.nn.ReLU,
+        "log_std_init": -2,
+    }
+    assert training.parse_literal("{'net_arch': [8], 'optimizer_class': th.optim.Adam}") == {
+        "net_arch": [8],
+        "optimizer_class": torch.optim.Adam,
+    }
+    for bad in ("__import__('os').system('true')", "dict(**x)", "open('f')", "os.system", "1 + 1"):
+        with pytest.raises(training.UsageError):
+            training.parse_literal(bad)
+
+
+def test_overrides_are_yaml_and_reach_into_mappings():
+    hp = {"policy_kwargs": "dict(net_arch=[64, 64])", "gamma": 0.99}
+    out = training.apply_overrides(
+        hp,
+        [
+            "gamma=0.9",
+            "learning_rate=3e-4",
+            "policy_kwargs.log_std_init=-1",
+            "train_freq=[1, episode]",
+        ],
+    )
+    assert out["gamma"] == 0.9 and out["policy_kwargs"] == {
+        "net_arch": [64, 64],
+        "log_std_init": -1,
+    }
+    res = training.resolve_hyperparams("sac", _algo("sac"), out, 2)
+    assert res["algo_kwargs"]["learning_rate"] == 3e-4
+    assert res["algo_kwargs"]["train_freq"] == (1, "episode")
+    with pytest.raises(training.UsageError, match="key=value"):
+        training.apply_overrides({}, ["gamma"])
+
+
+@pytest.mark.parametrize(
+    "path", sorted((ROOT / "agents" / "hyperparams").glob("*.yml")), ids=lambda p: p.stem
+)
+def test_shipped_hyperparameter_files_resolve(path):
+    algo, mode = path.stem.split("_")
+    if algo not in training.algorithms():
+        pytest.skip(f"{algo} needs sb3-contrib")
+    doc = yaml.safe_load(path.read_text())
+    assert list(doc) == ["ContourTracking-v0"]
+    entry = doc["ContourTracking-v0"]
+    assert "env_kwargs" not in entry  # rl_zoo3 would hand it to the algorithm
+    res = training.resolve_hyperparams(algo, _algo(algo), training.load_hyperparams(path), 2)
+    assert res["n_timesteps"] > 0 and res["n_envs"] >= 1
+
+
+def test_scenarios_are_spread_round_robin_and_seeded():
+    engines = {"tri_nominal": "numpy", "tri_loe": "numpy"}
+    make = lambda: training.make_train_env(["tri_nominal", "tri_loe"], 3, {}, engines, seed=5)  # noqa: E731
+    a, b = make(), make()
+    assert a.venv.env_scenario == ["tri_nominal", "tri_loe", "tri_nominal"]
+    assert a.get_attr("scenario_name") == a.venv.env_scenario
+    oa, ob = a.reset(), b.reset()
+    np.testing.assert_array_equal(oa, ob)
+    act = np.full((3, 2), 0.1, np.float32)
+    for _ in range(3):
+        sa, sb = a.step(act), b.step(act)
+    np.testing.assert_array_equal(sa[0], sb[0])
+    np.testing.assert_array_equal(sa[1], sb[1])
+    assert not np.array_equal(oa[0], oa[2])  # different seeds of one scenario
+    with pytest.raises(training.UsageError, match="fewer than"):
+        training.make_train_env(["tri_nominal", "tri_loe"], 1, {}, engines, seed=0)
