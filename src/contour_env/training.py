@@ -1250,11 +1250,13 @@ def train_one(args, s: dict[str, Any], seed: int, folder: Path) -> dict[str, Any
         raise
     hp = s["hp"]
     formats = ["csv"] + (["stdout"] if args.verbose else [])
-    try:
-        import tensorboard  # noqa: F401
+    # SB3 binds SummaryWriter when its logger module is imported; ask it, not `import
+    # tensorboard` (a tensorboard installed after that import would crash the logger).
+    from stable_baselines3.common import logger as sb3_logger
 
+    if getattr(sb3_logger, "SummaryWriter", None) is not None:
         formats.append("tensorboard")
-    except ImportError:
+    else:
         if not getattr(train_one, "_warned", False):
             print("warning: tensorboard is not installed; no TensorBoard logs", file=sys.stderr)
             train_one._warned = True
