@@ -181,17 +181,31 @@ def run_agent(
     done = np.zeros(n, dtype=bool)
     bound = ecfg.residual_fraction * core._cohort[0].scale
     while not np.all(done):
+        live = ~done
         o = norm.normalize_obs(obs) if norm is not None else obs
         action, state = policy.predict(o, state=state, episode_start=start, deterministic=True)
         action = np.clip(np.asarray(action, dtype=float).reshape(n, core.act_dim), -1.0, 1.0)
         start = np.zeros(n, dtype=bool)
         n_t = min(ecfg.agent_period, sim.n_ticks - sim.k)
         if ecfg.action_mode == "residual":
-            res_sq += n_t * np.mean((action * bound) ** 2, axis=1)
+            res_sq[live] += n_t * np.mean((action[live] * bound[live]) ** 2, axis=1)
         ticks += n_t
-        batch = core.step(slots, action)
-        obs = batch.obs
-        done = batch.terminated | batch.truncated
+        batch = core.step(slots[live], action[live])
+        obs = obs.copy()
+        obs[live] = batch.obs
+        done[live] = batch.terminated | batch.truncated
+    # An episode that failed early (the env's joint-range bound, which evaluation cannot lift)
+    # is finished with a neutral action (zero residual: the base controller; zero gains
+    # change; zero torque in torque mode), so every episode is scored over its full length
+    # like the classical controllers' runs.
+    while not sim.done:
+        if ecfg.action_mode == "torque":
+            sim.tick(torque_override=np.zeros((n, 2)))
+        else:
+            if ecfg.action_mode == "gains":
+                sim.controller.set_gain_scale({})
+            sim.tick()
+        ticks += 1
     result = sim.result()
     share = np.full(n, np.nan)
     if ecfg.action_mode == "residual":
