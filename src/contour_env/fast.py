@@ -43,12 +43,12 @@ from numba import get_num_threads, njit, prange, types
 from numba.extending import intrinsic
 
 from contour_env.contours import Circle, Polyline, _left, _unit
-from contour_env.controllers import ANTSMC, CCCANTSMC, NTSMC, PID, Controller, Reference
+from contour_env.controllers import ANTSMC, CCCANTSMC, NTSMC, PID, Controller
 from contour_env.metrics import OnlineMetrics
 from contour_env.plant import TwoLinkArm
 from contour_env.rng import batch_generators
 from contour_env.scenarios import Scenario
-from contour_env.sim import RefGrid, SimResult
+from contour_env.sim import RefGrid, SimResult, TickClock
 from contour_env.world import (
     BiasTorque,
     BiasTorqueSpec,
@@ -885,7 +885,7 @@ def _world_table(world, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 # ---------------------------------------------------------------------------- simulator
-class FastBatchSim:
+class FastBatchSim(TickClock):
     """N episodes of one scenario under one base controller, compiled (see the module doc).
 
     Args:
@@ -1074,25 +1074,6 @@ class FastBatchSim:
     @dq.setter
     def dq(self, value) -> None:
         self._X[:, 2:4] = value
-
-    @property
-    def t(self) -> float:
-        return self.k * self.dt
-
-    @property
-    def done(self) -> bool:
-        return self.k >= self.n_ticks
-
-    def reference(self, k: int | None = None) -> Reference:
-        k = self.k if k is None else min(k, self.n_ticks)
-        r = self.ref
-        return Reference(
-            r.qd[k : k + 1],
-            r.dqd[k : k + 1],
-            r.ddqd[k : k + 1],
-            r.pd[k : k + 1],
-            r.normal[k : k + 1],
-        )
 
     # ---------------------------------------------------------------- ticks
     def tick(

@@ -64,7 +64,33 @@ class SimResult:
     diverged: np.ndarray
 
 
-class BatchSim:
+class TickClock:
+    """Time, end of episode and the reference at a tick: shared by both engines.
+
+    Needs ``k`` (ticks done), ``dt``, ``n_ticks`` and ``ref`` (a :class:`RefGrid`).
+    """
+
+    @property
+    def t(self) -> float:
+        return self.k * self.dt
+
+    @property
+    def done(self) -> bool:
+        return self.k >= self.n_ticks
+
+    def reference(self, k: int | None = None) -> Reference:
+        k = self.k if k is None else min(k, self.n_ticks)
+        r = self.ref
+        return Reference(
+            r.qd[k : k + 1],
+            r.dqd[k : k + 1],
+            r.ddqd[k : k + 1],
+            r.pd[k : k + 1],
+            r.normal[k : k + 1],
+        )
+
+
+class BatchSim(TickClock):
     """N episodes of one scenario under one base controller, stepped tick by tick.
 
     Args:
@@ -120,24 +146,6 @@ class BatchSim:
         self.last: dict[str, np.ndarray] = {}
 
     # ---------------------------------------------------------------- one tick
-    @property
-    def t(self) -> float:
-        return self.k * self.dt
-
-    @property
-    def done(self) -> bool:
-        return self.k >= self.n_ticks
-
-    def reference(self, k: int | None = None) -> Reference:
-        k = self.k if k is None else min(k, self.n_ticks)
-        r = self.ref
-        return Reference(
-            r.qd[k : k + 1],
-            r.dqd[k : k + 1],
-            r.ddqd[k : k + 1],
-            r.pd[k : k + 1],
-            r.normal[k : k + 1],
-        )
 
     def tick(
         self,
