@@ -46,9 +46,8 @@ from contour_env.contours import Circle, Polyline, _left, _unit
 from contour_env.controllers import ANTSMC, CCCANTSMC, NTSMC, PID, Controller
 from contour_env.metrics import OnlineMetrics
 from contour_env.plant import TwoLinkArm
-from contour_env.rng import batch_generators
 from contour_env.scenarios import Scenario
-from contour_env.sim import RefGrid, SimResult, TickClock
+from contour_env.sim import RefGrid, SimResult, TickClock, sample_episodes
 from contour_env.world import (
     BiasTorque,
     BiasTorqueSpec,
@@ -979,25 +978,16 @@ class FastBatchSim(TickClock):
     def reset(self, seeds: Sequence[int]) -> None:
         """Start ``len(seeds)`` episodes; draws exactly what ``BatchSim.reset`` draws."""
         sc = self.scenario
-        seeds = [int(s) for s in seeds]
-        self.seeds = seeds
-        n = self.n = len(seeds)
-        gens = batch_generators(seeds)
-        true_params = sc.uncertainty.sample([g["uncertainty"] for g in gens], sc.params)
-        self.plant = TwoLinkArm.stacked(true_params)
-        self.world = sc.world.sample(gens)
-        self.world.reset()
-        self.sensor = sc.sensor.sample([g["sensor"] for g in gens])
-        self.actuator = sc.actuator.sample([g["actuator"] for g in gens])
-        self.actuator.reset()
-        q0 = np.tile(np.asarray(sc.q0, dtype=float), (n, 1))
-        if sc.q0_spread_rad > 0:
-            spread = sc.q0_spread_rad
-            q0 = q0 + np.stack(
-                [g["initial_state"].uniform(-spread, spread, 2) for g in gens], axis=0
-            )
-        dq0 = np.tile(np.asarray(sc.dq0, dtype=float), (n, 1))
-        self.sensor.reset(q0, dq0)
+        ep = sample_episodes(sc, seeds)
+        self.seeds, n = ep.seeds, len(ep.seeds)
+        self.n = n
+        self.plant, self.world, self.sensor, self.actuator = (
+            ep.plant,
+            ep.world,
+            ep.sensor,
+            ep.actuator,
+        )
+        q0, dq0 = ep.q0, ep.dq0
         self.controller.reset(n)
         self.metrics = OnlineMetrics(n, self.dt)
         self.k = 0

@@ -55,6 +55,45 @@ class RefGrid:
 
 
 @dataclass
+class EpisodeDraws:
+    """Everything random about a batch of episodes, drawn from their seeds (both engines)."""
+
+    seeds: list[int]
+    plant: TwoLinkArm
+    world: object
+    sensor: object
+    actuator: object
+    q0: np.ndarray
+    dq0: np.ndarray
+
+
+def sample_episodes(scenario: Scenario, seeds: Sequence[int]) -> EpisodeDraws:
+    """Draw the true plant, world, sensor, actuator and initial state of each episode.
+
+    The one place both engines (``BatchSim`` and ``fast.FastBatchSim``) sample from, so the
+    same seed is the same episode in either. World, sensor and actuator are reset.
+    """
+    sc = scenario
+    seeds = [int(s) for s in seeds]
+    n = len(seeds)
+    gens = batch_generators(seeds)
+    true_params = sc.uncertainty.sample([g["uncertainty"] for g in gens], sc.params)
+    plant = TwoLinkArm.stacked(true_params)
+    world = sc.world.sample(gens)
+    world.reset()
+    sensor = sc.sensor.sample([g["sensor"] for g in gens])
+    actuator = sc.actuator.sample([g["actuator"] for g in gens])
+    actuator.reset()
+    q0 = np.tile(np.asarray(sc.q0, dtype=float), (n, 1))
+    if sc.q0_spread_rad > 0:
+        spread = sc.q0_spread_rad
+        q0 = q0 + np.stack([g["initial_state"].uniform(-spread, spread, 2) for g in gens], axis=0)
+    dq0 = np.tile(np.asarray(sc.dq0, dtype=float), (n, 1))
+    sensor.reset(q0, dq0)
+    return EpisodeDraws(seeds, plant, world, sensor, actuator, q0, dq0)
+
+
+@dataclass
 class SimResult:
     """Scores per episode (arrays (N,)) and, if recorded, trajectories (N, K, ...)."""
 
@@ -112,27 +151,16 @@ class BatchSim(TickClock):
 
     # ---------------------------------------------------------------- episode start
     def reset(self, seeds: Sequence[int]) -> None:
-        sc = self.scenario
-        seeds = [int(s) for s in seeds]
-        self.seeds = seeds
-        n = self.n = len(seeds)
-        gens = batch_generators(seeds)
-        true_params = sc.uncertainty.sample([g["uncertainty"] for g in gens], sc.params)
-        self.plant = TwoLinkArm.stacked(true_params)
-        self.world = sc.world.sample(gens)
-        self.world.reset()
-        self.sensor = sc.sensor.sample([g["sensor"] for g in gens])
-        self.actuator = sc.actuator.sample([g["actuator"] for g in gens])
-        self.actuator.reset()
-        q0 = np.tile(np.asarray(sc.q0, dtype=float), (n, 1))
-        if sc.q0_spread_rad > 0:
-            spread = sc.q0_spread_rad
-            q0 = q0 + np.stack(
-                [g["initial_state"].uniform(-spread, spread, 2) for g in gens], axis=0
-            )
-        self.q = q0
-        self.dq = np.tile(np.asarray(sc.dq0, dtype=float), (n, 1))
-        self.sensor.reset(self.q, self.dq)
+        ep = sample_episodes(self.scenario, seeds)
+        self.seeds, n = ep.seeds, len(ep.seeds)
+        self.n = n
+        self.plant, self.world, self.sensor, self.actuator = (
+            ep.plant,
+            ep.world,
+            ep.sensor,
+            ep.actuator,
+        )
+        self.q, self.dq = ep.q0, ep.dq0
         self.controller.reset(n)
         self.metrics = OnlineMetrics(n, self.dt)
         self.k = 0
