@@ -134,6 +134,28 @@ def test_gain_actions_map_log_linearly_within_the_declared_bounds():
     assert np.max(np.abs(info["q"] - info0["q"])) > 1e-6
 
 
+def test_gain_bounds_replace_the_declared_bounds():
+    env = ContourTrackingEnv(action_mode="gains", gain_bounds={"kp_c": (0.1, 1000.0)})
+    core = env.unwrapped._core
+    i = env.config.gains.index("kp_c")
+    a = np.zeros((1, 5))
+    a[0, i] = 1.0
+    assert core._gain_scale(a)[0][i] == pytest.approx(1000.0, rel=1e-14)
+    a[0, i] = -0.5
+    assert core._gain_scale(a)[0][i] == pytest.approx(0.1**0.5, rel=1e-14)  # log-linear
+    others = [j for j in range(5) if j != i]
+    ref = ContourTrackingEnv(action_mode="gains").unwrapped._core
+    np.testing.assert_array_equal(core._gain_hi[others], ref._gain_hi[others])
+    for bad, msg in (
+        ({"kp_c": (2.0, 3.0)}, "must satisfy 0 <= lo <= 1 <= hi"),
+        ({"kp": (0.5, 2.0)}, "'kp' is not one of the scheduled gains"),
+        ({"kp_c": 3.0}, r"gain_bounds\['kp_c'\] must be \[lo, hi\]"),
+        ([1, 2], "gain_bounds must be a dict"),
+    ):
+        with pytest.raises(ValueError, match=msg):
+            ContourTrackingEnv(action_mode="gains", gain_bounds=bad)
+
+
 def test_residual_and_torque_actions_set_the_applied_torque():
     env = ContourTrackingEnv(short(), action_mode="residual", residual_fraction=0.1)
     env.reset(seed=0)

@@ -317,3 +317,69 @@ def test_scenarios_are_spread_round_robin_and_seeded():
     assert not np.array_equal(oa[0], oa[2])  # different seeds of one scenario
     with pytest.raises(training.UsageError, match="fewer than"):
         training.make_train_env(["tri_nominal", "tri_loe"], 1, {}, engines, seed=0)
+
+
+def _args(*argv):
+    return training.build_parser().parse_args(["--algo", "ppo", *map(str, argv)])
+
+
+def test_named_base_controller_is_expanded_into_the_env_kwargs(tmp_path):
+    from contour_env.agents import named_controllers
+    from contour_env.leaderboard import agent_method
+
+    named = named_controllers()
+    if "CCCANTSMC-tuned" not in named:
+        pytest.skip("agents/cccantsmc_tuned.yaml is not shipped")
+    controller, params = named["CCCANTSMC-tuned"]
+    args = _args("--controller", "CCCANTSMC-tuned", "--out", tmp_path, "--scenarios",
+                 "tri_nominal", "--val-scenarios", "circle_nominal")  # fmt: skip
+    s = training.prepare(args)
+    assert s["base"] == "CCCANTSMC-tuned"
+    assert s["env_kwargs"]["controller"] == controller
+    assert s["env_kwargs"]["controller_kwargs"] == pytest.approx(params)
+    # An explicit controller_kwargs entry wins over the named configuration.
+    args = _args("--controller", "CCCANTSMC-tuned", "--out", tmp_path,
+                 "--env-kwargs", "controller_kwargs={kp_c: 7.0}")  # fmt: skip
+    assert training.prepare(args)["env_kwargs"]["controller_kwargs"]["kp_c"] == 7.0
+    # The leaderboard's do-no-harm base of such an agent is the named configuration.
+    folder = tmp_path / "agent"
+    folder.mkdir()
+    (folder / "model.zip").write_bytes(b"")
+    cfg = {"name": "x", "algo": "ppo", "base": "CCCANTSMC-tuned", "env_kwargs": s["env_kwargs"]}
+    (folder / "config.yaml").write_text(yaml.safe_dump(cfg))
+    assert agent_method(str(folder / "model.zip")).base == "CCCANTSMC-tuned"
+
+
+def test_reward_scale_base_divides_each_scenarios_reward_by_the_base_rms():
+    engines = {"tri_nominal": "numpy", "tri_lag": "numpy"}
+    names = list(engines)
+    rms = training.base_contour_rms(names, {}, engines)
+    # The base controller's contour RMS, computed directly.
+    for n in names:
+        sc = get_scenario(n)
+        ctrl = make_controller("CCCANTSMC", TwoLinkArm(sc.params), sc.dt)
+        res = simulate(sc, ctrl, training.REWARD_SCALE_SEEDS, engine="numpy")
+        assert rms[n] == pytest.approx(float(np.mean(res.metrics["contour_rms"])), rel=1e-12)
+    from contour_env.env import DEFAULT_REWARD_WEIGHTS
+
+    per = {
+        n: {"reward_weights": {k: v / (rms[n] * 1e3) for k, v in DEFAULT_REWARD_WEIGHTS.items()}}
+        for n in names
+    }
+    plain = training.make_train_env(names, 2, {}, engines, seed=3)
+    scaled = training.make_train_env(names, 2, {}, engines, seed=3, per_scenario=per)
+    plain.reset(), scaled.reset()
+    act = np.full((2, 2), 0.2, np.float32)
+    for _ in range(4):
+        r0 = plain.step(act)[1]
+        r1 = scaled.step(act)[1]
+    f = np.array([1.0 / (rms[n] * 1e3) for n in names])
+    np.testing.assert_allclose(r1, r0 * f, rtol=3e-7)  # SB3 VecEnv rewards are float32
+    assert abs(f[0] - f[1]) > 0.1 * f[0]  # the two scenarios really are scaled differently
+
+
+def test_unknown_reward_scale_fails_in_one_line(tmp_path):
+    r = cli("--algo", "ppo", "--reward-scale", "mean", "--out", tmp_path)
+    assert r.returncode == 2
+    last = r.stderr.strip().splitlines()[-1]
+    assert last.endswith("--reward-scale 'mean' is unknown; valid: none, base")

@@ -31,9 +31,39 @@ import yaml
 
 from contour_env.scenarios import Scenario
 
-__all__ = ["ControllerPolicy", "load_agent_config", "load_policy", "run_agent", "SB3_ALGOS"]
+__all__ = [
+    "ControllerPolicy",
+    "load_agent_config",
+    "load_policy",
+    "named_controllers",
+    "run_agent",
+    "SB3_ALGOS",
+]
 
 SB3_ALGOS = ("sac", "td3", "ppo", "a2c", "ddpg", "tqc", "recurrentppo", "crossq")
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+AGENTS_DIR = REPO_ROOT / "agents"
+#: Shipped controller configurations: a YAML with ``name``, ``controller`` and ``params``.
+NAMED_CONTROLLER_FILES = (AGENTS_DIR / "cccantsmc_tuned.yaml",)
+
+
+def named_controllers() -> dict[str, tuple[str, dict[str, Any]]]:
+    """Shipped named controller configurations: name -> (controller, params).
+
+    ``CCCANTSMC-tuned`` (``agents/cccantsmc_tuned.yaml``, written by
+    ``train/tune_cccantsmc.py``) is CCCANTSMC with the gains of the Optuna search.
+    """
+    out: dict[str, tuple[str, dict[str, Any]]] = {}
+    for f in NAMED_CONTROLLER_FILES:
+        if f.is_file():
+            cfg = yaml.safe_load(f.read_text()) or {}
+            if cfg.get("name"):
+                out[str(cfg["name"])] = (
+                    str(cfg.get("controller", "CCCANTSMC")),
+                    dict(cfg.get("params") or {}),
+                )
+    return out
 
 
 class ControllerPolicy:

@@ -129,6 +129,7 @@ class EnvConfig:
     )
     residual_fraction: float = 0.05
     gains: tuple[str, ...] = ()
+    gain_bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     torque_limit_nm: float | None = 1000.0
     max_contour_error_m: float = 0.1
     max_joint_error_rad: float = 1.0
@@ -157,6 +158,7 @@ _KWARGS = (
     "reward_weights",
     "residual_fraction",
     "gains",
+    "gain_bounds",
     "torque_limit_nm",
     "max_contour_error_m",
     "max_joint_error_rad",
@@ -315,11 +317,27 @@ def make_config(**kwargs: Any) -> EnvConfig:
                 f"gains: controller {probe.name} declares no schedulable gains for "
                 "action_mode='gains'"
             )
+    gb_in = kw.get("gain_bounds") or {}
+    if not isinstance(gb_in, Mapping):
+        raise ValueError(f"gain_bounds must be a dict of name: [lo, hi], got {gb_in!r}")
+    gain_bounds: dict[str, tuple[float, float]] = {}
+    for g, b in gb_in.items():
+        if g not in gains:
+            raise ValueError(
+                f"gain_bounds: {g!r} is not one of the scheduled gains {', '.join(gains)}"
+            )
+        try:
+            lo, hi = (float(x) for x in b)
+        except (TypeError, ValueError):
+            raise ValueError(f"gain_bounds[{g!r}] must be [lo, hi], got {b!r}") from None
+        gain_bounds[str(g)] = (lo, hi)
+    if mode == "gains":
         for g in gains:
-            lo, hi = probe.schedulable[g]
+            lo, hi = gain_bounds.get(g, probe.schedulable[g])
             if not (0 <= lo <= 1 <= hi and math.isfinite(hi)):
+                where = "gain_bounds" if g in gain_bounds else "gains"
                 raise ValueError(
-                    f"gains: the bounds {(lo, hi)!r} of {g!r} must satisfy 0 <= lo <= 1 <= hi"
+                    f"{where}: the bounds {(lo, hi)!r} of {g!r} must satisfy 0 <= lo <= 1 <= hi"
                 )
     internals = probe.internals()
     for feat, key in (("sliding", "s"), ("k_hat", "k_hat")):
@@ -362,6 +380,7 @@ def make_config(**kwargs: Any) -> EnvConfig:
         reward_weights=weights,
         residual_fraction=frac,
         gains=tuple(gains) if mode == "gains" else (),
+        gain_bounds=gain_bounds if mode == "gains" else {},
         torque_limit_nm=limit,
         render_size=int(size),
         engine=engine,
@@ -480,7 +499,9 @@ class BatchCore:
         self._direction = np.stack([d[:, 1], -d[:, 0]], axis=1)
         if cfg.action_mode == "gains":
             probe = cfg.make_controller()
-            b = np.array([probe.schedulable[g] for g in cfg.gains], dtype=float)
+            b = np.array(
+                [cfg.gain_bounds.get(g, probe.schedulable[g]) for g in cfg.gains], dtype=float
+            )
             self._gain_lo, self._gain_hi = b[:, 0], b[:, 1]
         self.weights = np.array([cfg.reward_weights[k] for k in DEFAULT_REWARD_WEIGHTS])
         self._elbow = sc.elbow
@@ -877,6 +898,9 @@ class ContourTrackingEnv(gym.Env):
     * ``residual_fraction=0.05``: residual bound as a fraction of the torque limit.
     * ``gains=None``: the schedulable gains an action scales in gains mode (default: all of
       ``controller.schedulable``, in its order).
+    * ``gain_bounds=None``: ``{gain: (lo, hi)}`` replacing the controller's declared bounds
+      in gains mode (``0 <= lo <= 1 <= hi``), e.g. ``{"kp_c": (0.1, 1000)}`` to let a schedule
+      reach contour gains far above the nominal ones.
     * ``torque_limit_nm=1000.0``: the torque scale of the actions on joints whose scenario
       actuator has no limit (then nothing is clipped); a finite scenario limit takes precedence.
       ``None`` requires a finite scenario limit.
@@ -998,6 +1022,7 @@ class ContourTrackingEnv(gym.Env):
         reward_weights: Mapping[str, float] | None = None,
         residual_fraction: float = 0.05,
         gains: Sequence[str] | None = None,
+        gain_bounds: Mapping[str, Sequence[float]] | None = None,
         torque_limit_nm: float | None = 1000.0,
         max_contour_error_m: float = 0.1,
         max_joint_error_rad: float = 1.0,

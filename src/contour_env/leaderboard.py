@@ -37,7 +37,6 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from contour_env.controllers import CONTROLLERS, make_controller
 from contour_env.metrics import METRIC_NAMES
@@ -59,7 +58,6 @@ __all__ = ["Method", "classical_methods", "evaluate", "summarize_results", "main
 REPO_ROOT = Path(__file__).resolve().parents[2]
 AGENTS_DIR = REPO_ROOT / "agents"
 TUNED_NAME = "CCCANTSMC-tuned"
-TUNED_FILE = AGENTS_DIR / "cccantsmc_tuned.yaml"
 N_BOOT = 2000
 HARM_THRESHOLD = 0.05
 #: Relative scores are ratios to this method's contour RMS, scenario by scenario.
@@ -88,17 +86,11 @@ class Method:
 
 def classical_methods() -> list[Method]:
     """The four controllers with Table 1 gains, and CCCANTSMC-tuned if it is shipped."""
+    from contour_env.agents import named_controllers
+
     out = [Method(name, "classical", name) for name in CONTROLLERS]
-    if TUNED_FILE.exists():
-        cfg = yaml.safe_load(TUNED_FILE.read_text()) or {}
-        out.append(
-            Method(
-                TUNED_NAME,
-                "classical",
-                cfg.get("controller", "CCCANTSMC"),
-                dict(cfg.get("params", {})),
-            )
-        )
+    for name, (controller, params) in named_controllers().items():
+        out.append(Method(name, "classical", controller, params))
     return out
 
 
@@ -117,7 +109,7 @@ def agent_method(path: str) -> Method:
     from contour_env.agents import load_agent_config
 
     cfg = load_agent_config(path)
-    base = cfg.get("env_kwargs", {}).get("controller", "CCCANTSMC")
+    base = cfg.get("base") or cfg.get("env_kwargs", {}).get("controller", "CCCANTSMC")
     if not isinstance(base, str):
         base = getattr(base, "name", "CCCANTSMC")
     name = cfg.get("name") or Path(path).parent.name or path

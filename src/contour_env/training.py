@@ -498,6 +498,7 @@ class ScenarioMixVecEnv(VecEnv):
         n_envs: int,
         env_kwargs: Mapping[str, Any],
         engines: Mapping[str, str],
+        per_scenario: Mapping[str, Mapping[str, Any]] | None = None,
     ):
         if n_envs < len(scenarios):
             raise UsageError(
@@ -508,7 +509,10 @@ class ScenarioMixVecEnv(VecEnv):
         groups = [list(range(j, n_envs, len(scenarios))) for j in range(len(scenarios))]
         self.subs = [
             ContourTrackingSB3VecEnv(
-                num_envs=len(g), scenario=name, engine=engines[name], **env_kwargs
+                num_envs=len(g),
+                scenario=name,
+                engine=engines[name],
+                **{**env_kwargs, **dict((per_scenario or {}).get(name, {}))},
             )
             for name, g in zip(scenarios, groups, strict=True)
         ]
@@ -592,9 +596,12 @@ def make_train_env(
     engines: Mapping[str, str],
     seed: int,
     monitor_file: str | None = None,
+    per_scenario: Mapping[str, Mapping[str, Any]] | None = None,
 ):
-    """The training VecEnv: the scenarios round-robin over ``n_envs`` envs, with VecMonitor."""
-    venv = ScenarioMixVecEnv(scenarios, n_envs, env_kwargs, engines)
+    """The training VecEnv: the scenarios round-robin over ``n_envs`` envs, with VecMonitor.
+
+    ``per_scenario[name]`` overrides env kwargs for that scenario's envs (reward weights)."""
+    venv = ScenarioMixVecEnv(scenarios, n_envs, env_kwargs, engines, per_scenario)
     venv.seed(seed)
     return VecMonitor(venv, filename=monitor_file)
 
@@ -846,7 +853,13 @@ def build_parser() -> argparse.ArgumentParser:
     a("--conf-file", help="hyperparameter file (default agents/hyperparams/<algo>_<mode>.yml)")
     a("--hyperparams", nargs="+", default=[], metavar="KEY=VALUE", help="overrides (YAML values)")
     a("--env-kwargs", nargs="+", default=[], metavar="KEY=VALUE", help="env keyword arguments")
-    a("--controller", help="base controller (default CCCANTSMC)")
+    a("--controller", help="base controller: a name or CCCANTSMC-tuned (default CCCANTSMC)")
+    a(
+        "--reward-scale",
+        default="none",
+        help="none, or base: divide each training scenario's reward by the base controller's "
+        "contour RMS there in mm (every scenario counts alike, as in the relative score)",
+    )
     a("--residual-fraction", type=float, help="residual bound, fraction of the torque limit")
     a("--agent-period", type=int, help="control ticks per agent step (default 5)")
     a("--resume", metavar="CHECKPOINT.zip", help="continue training a saved model")
@@ -1055,6 +1068,21 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
             env_kwargs[key] = value
     env_kwargs.update(_parse_kv(args.env_kwargs, "--env-kwargs"))
     env_kwargs["action_mode"] = mode
+    # A shipped named configuration (CCCANTSMC-tuned) as the base: its controller and gains
+    # go into env_kwargs explicitly, so the run does not depend on the file changing later.
+    from contour_env.agents import named_controllers
+
+    base_name = env_kwargs.get("controller", "CCCANTSMC")
+    named = named_controllers()
+    if isinstance(base_name, str) and base_name in named:
+        controller, params = named[base_name]
+        given = env_kwargs.get("controller_kwargs") or {}
+        if not isinstance(given, Mapping):
+            raise UsageError(f"--env-kwargs controller_kwargs must be a mapping, got {given!r}")
+        env_kwargs["controller"] = controller
+        env_kwargs["controller_kwargs"] = {**params, **dict(given)}
+    if args.reward_scale not in ("none", "base"):
+        raise UsageError(f"--reward-scale {args.reward_scale!r} is unknown; valid: none, base")
     for bad in ("scenario", "engine", "render_mode"):
         if bad in env_kwargs:
             raise UsageError(f"--env-kwargs: {bad!r} is set by train.py's own options")
@@ -1121,7 +1149,29 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
         "resume": resume,
         "zero_init": zero,
         "notes": notes,
+        "base": base_name if isinstance(base_name, str) and base_name in named else None,
     }
+
+
+#: Episode seeds of the base-controller runs that set ``--reward-scale base`` (apart from the
+#: leaderboard's 0.., the validation's 10000..).
+REWARD_SCALE_SEEDS = (20_000, 20_001, 20_002)
+
+
+def base_contour_rms(
+    scenarios: Sequence[str], env_kwargs: Mapping[str, Any], engines: Mapping[str, str]
+) -> dict[str, float]:
+    """The base controller's mean contour RMS [m] per scenario (seeds REWARD_SCALE_SEEDS)."""
+    from contour_env.env import make_config
+    from contour_env.sim import simulate
+
+    kw = {k: v for k, v in env_kwargs.items() if k in ("controller", "controller_kwargs")}
+    out = {}
+    for n in scenarios:
+        cfg = make_config(scenario=n, **kw)
+        res = simulate(cfg.scenario, cfg.make_controller(), REWARD_SCALE_SEEDS, engine=engines[n])
+        out[n] = float(np.mean(res.metrics["contour_rms"]))
+    return out
 
 
 def build_model(
@@ -1239,8 +1289,24 @@ def train_one(args, s: dict[str, Any], seed: int, folder: Path) -> dict[str, Any
     env_kwargs = s["env_kwargs"]
     engines = engines_for(s["train"], env_kwargs, args.engine)
     eval_engines = engines_for(s["val"], env_kwargs, args.eval_engine)
+    per_scenario: dict[str, dict[str, Any]] = {}
+    base_rms: dict[str, float] = {}
+    if args.reward_scale == "base":
+        from contour_env.env import DEFAULT_REWARD_WEIGHTS
+
+        base_rms = base_contour_rms(s["train"], env_kwargs, engines)
+        weights = {**DEFAULT_REWARD_WEIGHTS, **dict(env_kwargs.get("reward_weights") or {})}
+        for n, rms in base_rms.items():
+            f = 1.0 / max(rms * 1e3, 1e-6)  # reward in units of the base's contour RMS [mm]
+            per_scenario[n] = {"reward_weights": {k: v * f for k, v in weights.items()}}
     venv = make_train_env(
-        s["train"], s["n_envs"], env_kwargs, engines, seed, str(folder / "monitor.csv")
+        s["train"],
+        s["n_envs"],
+        env_kwargs,
+        engines,
+        seed,
+        str(folder / "monitor.csv"),
+        per_scenario,
     )
     try:
         model, venv, vecnorm, resumed = _model_for_run(args, s, venv, seed)
@@ -1277,6 +1343,9 @@ def train_one(args, s: dict[str, Any], seed: int, folder: Path) -> dict[str, Any
         "mode": s["mode"],
         "seed": seed,
         "env_kwargs": env_kwargs,
+        "base": s["base"],
+        "reward_scale": args.reward_scale,
+        "reward_scale_base_contour_rms_m": base_rms or None,
         "status": "running",
         "started": started,
         "timesteps_requested": s["timesteps"],
