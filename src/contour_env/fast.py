@@ -44,6 +44,7 @@ from numba.extending import intrinsic
 
 from contour_env.contours import Circle, Polyline, _left, _unit
 from contour_env.controllers import ANTSMC, CCCANTSMC, NTSMC, PID, Controller
+from contour_env.lanes import LANES_MIN_BATCH, run_lanes
 from contour_env.metrics import OnlineMetrics
 from contour_env.plant import TwoLinkArm
 from contour_env.scenarios import Scenario
@@ -894,6 +895,10 @@ class FastBatchSim(TickClock):
         record: keep full trajectories (as ``BatchSim``).
         parallel: run episodes across cores with ``numba.prange``; None picks it for batches
             of ``PARALLEL_MIN_BATCH`` or more when numba has more than one thread.
+        lanes: run on the SIMD lane kernel of :mod:`contour_env.lanes`; None (default) picks
+            it for batches of ``LANES_MIN_BATCH`` or more where it applies (straight-piece
+            contours, no sensor delay or quantisation, ``record=False``); False never; True
+            wherever it applies, whatever the batch size.
 
     Raises:
         NotImplementedError: naming the first component the fast path does not support.
@@ -905,6 +910,7 @@ class FastBatchSim(TickClock):
         controller: Controller,
         record: bool = False,
         parallel: bool | None = None,
+        lanes: bool | None = None,
     ):
         reason = unsupported_reason(scenario, controller)
         if reason is not None:
@@ -915,6 +921,7 @@ class FastBatchSim(TickClock):
         self.controller = controller
         self.record = bool(record)
         self.parallel = parallel
+        self.lanes = lanes
         self.nominal = TwoLinkArm(scenario.params)
         self.ref = RefGrid.build(scenario, self.nominal)
         r = self.ref
@@ -1066,6 +1073,14 @@ class FastBatchSim(TickClock):
         self._X[:, 2:4] = value
 
     # ---------------------------------------------------------------- ticks
+    def _use_lanes(self) -> bool:
+        """Whether this batch runs on the lane kernel (see contour_env.lanes)."""
+        if self.lanes is False or self.record or self._cin[9] > 0 or self._cin[10] != 0:
+            return False
+        if self._AR.shape[0] > 0 or self._n_lines == 0:
+            return False
+        return self.lanes is True or self.n >= LANES_MIN_BATCH
+
     def tick(
         self,
         residual: np.ndarray | None = None,
@@ -1108,9 +1123,19 @@ class FastBatchSim(TickClock):
         parallel = self.parallel
         if parallel is None:
             parallel = n >= PARALLEL_MIN_BATCH and get_num_threads() > 1
-        kernel = _run_parallel if parallel else _run_serial
         met = self.metrics
-        kernel(
+        if self._use_lanes():
+            run_lanes(
+                m, self.k, met.count, float(self.dt), int(self.scenario.substeps), self._X,
+                self._LT, self._PP, self._cfl, self._cin, self._gains(), self._kind, self._off,
+                self._W, self._S, self._lim, self._alpha, self._has_lag, self._REF, self._LN,
+                self._JN, self._n_lines, float(self.nominal.params.L1),
+                float(self.nominal.params.L2), mode, r, met.e2, met.eps2, met.eps_max,
+                met.tau2, met.tv, self.diverged, self._LAST, parallel=bool(parallel),
+            )  # fmt: skip
+        else:
+            kernel = _run_parallel if parallel else _run_serial
+            kernel(
             m, self.k, met.count, self._w, float(self.dt), int(self.scenario.substeps), self._X,
             self._LT, self._PP, self._cfl, self._cin, self._gains(), self._kind, self._off,
             self._W, self._S, self._delay, self._ring, self._quant, self._lim, self._alpha,
@@ -1118,7 +1143,7 @@ class FastBatchSim(TickClock):
             float(self.nominal.params.L1), float(self.nominal.params.L2), mode, r, met.e2,
             met.eps2, met.eps_max, met.tau2, met.tv, self.diverged, self._LAST, self.record,
             self._RQ, self._RE, self._RT, self._RP, self._RF,
-        )  # fmt: skip
+            )  # fmt: skip
         self.k += m
         met.count += m
         met._last_tau = self._LT

@@ -1,0 +1,696 @@
+"""The lane kernel of :class:`contour_env.fast.FastBatchSim`: episodes side by side in SIMD.
+
+The scalar kernel (:func:`contour_env.fast._episode`) runs one episode at a time with its
+state in registers; two thirds of its time went to C-library calls (sin/cos, tanh, pow), which
+also keep the compiler from vectorising anything. Here a block of episodes advances tick by
+tick: the state lives in one array per variable (structure of arrays), and every stage of a
+tick (sensor-free control law, actuator, forward kinematics, distance to each straight piece,
+metrics, the four RK4 stages with every world component) is a loop over the episodes of the
+block with no calls and no branches on the episode (selects only), the elementary functions
+coming from :mod:`contour_env.fastmath`. LLVM turns these loops into AVX2/AVX-512 code.
+Branches on the scenario's structure (component kinds, controller options) sit outside the
+loops: they are the same for every episode.
+
+Same operations in the same order as the scalar kernel; the results differ only where
+:mod:`contour_env.fastmath` rounds differently from the C library (<= 3 ulp) and where
+``sqrt(x*x + y*y)`` stands for ``hypot``. ``tests/test_fast.py`` checks lanes against the
+numpy engine and the scalar kernel to the same tolerances as the scalar kernel against numpy.
+
+Used by ``FastBatchSim`` for batches of at least ``LANES_MIN_BATCH`` episodes when
+:func:`lanes_supported` holds: polylines without rounded corners, every world component, no
+sensor delay or quantisation, no trajectory recording (the scalar kernel does the rest).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from contour_env.fastmath import expm1 as _expm1
+from contour_env.fastmath import fma, powpos, sincos, tanh
+
+__all__ = ["LANES_MIN_BATCH", "BLOCK", "run_lanes"]
+
+#: Batches of at least this many episodes use the lane kernel (where supported).
+LANES_MIN_BATCH = 8
+#: Episodes per block (one block per thread at a time; its arrays stay in the L2 cache).
+BLOCK = 256
+
+# Mirrors contour_env.fast (kept literal here to avoid an import cycle; a test checks them).
+K_FRICTION, K_SIN, K_STEP, K_PAPER, K_LOE, K_BIAS, K_STUCK, K_TLD, K_DROP = range(9)
+C_PID, C_SMC = 0, 1
+B_SGN, B_SAT, B_TANH = 0, 1, 2
+
+# No nnan/ninf: divergence is detected with isfinite. No reassoc: same rounding order.
+_FM = False
+
+# Rows of the block array V (see _block).
+_Q0 = 0
+_Q1 = 1
+_V0 = 2
+_V1 = 3
+_Z0 = 4
+_Z1 = 5
+_Y0 = 6
+_Y1 = 7
+_LT0 = 8
+_LT1 = 9
+_PA = 10
+_PB = 11
+_PD = 12
+_PG1 = 13
+_PG2 = 14
+_CA = 15
+_CB = 16
+_CD = 17
+_CG1 = 18
+_CG2 = 19
+_G_0 = 20
+_G_1 = 21
+_G_2 = 22
+_G_3 = 23
+_G_4 = 24
+_G_5 = 25
+_KPC = 26
+_KDC = 27
+_LIM0 = 28
+_LIM1 = 29
+_AL0 = 30
+_AL1 = 31
+_R0 = 32
+_R1 = 33
+_E2_0 = 34
+_E2_1 = 35
+_EPS2 = 36
+_EMAX = 37
+_TA2_0 = 38
+_TA2_1 = 39
+_TV0 = 40
+_TV1 = 41
+_DIV = 42
+_E0 = 43
+_E1 = 44
+_EPS = 45
+_UB0 = 46
+_UB1 = 47
+_TC0 = 48
+_TC1 = 49
+_TAU0 = 50
+_TAU1 = 51
+_P0 = 52
+_P1 = 53
+_SL0 = 54
+_SL1 = 55
+_CEP = 56
+_SN1 = 57
+_CS1 = 58
+_SN12 = 59
+_CS12 = 60
+_BEST = 61
+_BCOL = 62
+_BFEAT = 63
+_BEX = 64
+_BEY = 65
+_NQ0 = 66
+_NQ1 = 67
+_NV0 = 68
+_NV1 = 69
+_SX0 = 70
+_SX1 = 71
+_SW0 = 72
+_SW1 = 73
+_F0 = 74
+_F1 = 75
+_ACC = 76  # acc[stage, joint]: 8 rows
+_WST = 84  # w2, w3, w4 per joint: 6 rows
+_NV = 90
+
+
+@njit(cache=True, inline="always")
+def _sign(x):
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else (0.0 if x == 0.0 else x))
+
+
+@njit(cache=True, inline="always")
+def _clip(x, lo, hi):
+    y = lo if x < lo else x
+    return hi if y > hi else y
+
+
+@njit(cache=True, inline="always")
+def _apow(x, p, half):
+    a = abs(x)
+    return math.sqrt(a) if half else powpos(a, p)
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy")
+def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off, W, S,
+           lim, alpha, has_lag, REF, LN, JN, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2,
+           TV, DIV, LAST):  # fmt: skip
+    nl = hi - lo
+    # One array for every per-episode variable of the block: a compile-time row stride, so
+    # the vectoriser needs no run-time alias checks between them.
+    V = np.zeros((_NV, BLOCK))
+    for j in range(nl):
+        i = lo + j
+        for c in range(8):
+            V[_Q0 + c, j] = X[i, c]  # q0 q1 v0 v1 z0 z1 y0 y1
+        V[_LT0, j] = LT[i, 0]
+        V[_LT1, j] = LT[i, 1]
+        for c in range(10):
+            V[_PA + c, j] = PP[i, c]  # pa pb pd pg1 pg2 ca cb cd cg1 cg2
+        for c in range(8):
+            V[_G_0 + c, j] = G[i, c]  # g_0 .. g_5 kpc kdc
+        V[_LIM0, j] = lim[i, 0]
+        V[_LIM1, j] = lim[i, 1]
+        V[_AL0, j] = alpha[i, 0]
+        V[_AL1, j] = alpha[i, 1]
+        V[_R0, j] = R[i, 0]
+        V[_R1, j] = R[i, 1]
+        V[_E2_0, j] = E2[i, 0]
+        V[_E2_1, j] = E2[i, 1]
+        V[_EPS2, j] = EPS2[i]
+        V[_EMAX, j] = EMAX[i]
+        V[_TA2_0, j] = TAU2[i, 0]
+        V[_TA2_1, j] = TAU2[i, 1]
+        V[_TV0, j] = TV[i, 0]
+        V[_TV1, j] = TV[i, 1]
+        V[_DIV, j] = 1.0 if DIV[i] else 0.0
+    width = W.shape[1]
+    WT = np.empty((width, nl))
+    ST = np.empty((width, nl))
+    for c in range(width):
+        for j in range(nl):
+            WT[c, j] = W[lo + j, c]
+            ST[c, j] = S[lo + j, c]
+    nc = kind.shape[0]
+    TT = np.zeros((max(nc, 1), 3, 2, nl))
+
+    ckind = cin[0]
+    adaptive = cin[1] != 0
+    contour = cin[2] != 0
+    boundary = cin[3]
+    ab_half = cin[4] != 0
+    eta_half = cin[5] != 0
+    mu_half = cin[6] != 0
+    ab_ge1 = cin[7] != 0
+    eta_ge1 = cin[8] != 0
+    ab, ab1, eta, eta1, mu, delta, phi = cfl[0], cfl[1], cfl[2], cfl[3], cfl[4], cfl[5], cfl[6]
+    k_bound, xi, leak, k_max, cdt, cl1, cl2 = (
+        cfl[7], cfl[8], cfl[9], cfl[10], cfl[11], cfl[12], cfl[13],
+    )  # fmt: skip
+    h = dt / substeps
+    hh2 = 0.5 * h
+    h6 = h / 6.0
+
+    for kk in range(n_steps):
+        k = k0 + kk
+        t = k * dt
+        qd0, qd1 = REF[k, 0], REF[k, 1]
+        dqd0, dqd1 = REF[k, 2], REF[k, 3]
+        dd0, dd1 = REF[k, 4], REF[k, 5]
+        rn0, rn1 = REF[k, 8], REF[k, 9]
+        # -------------------------------------------------------------- kinematics
+        for j in range(nl):
+            s_, c_ = sincos(V[_Q0, j])
+            V[_SN1, j] = s_
+            V[_CS1, j] = c_
+            s_, c_ = sincos(V[_Q0, j] + V[_Q1, j])
+            V[_SN12, j] = s_
+            V[_CS12, j] = c_
+        # -------------------------------------------------------------- base controller
+        if mode == 2:
+            for j in range(nl):
+                V[_UB0, j] = 0.0
+                V[_UB1, j] = 0.0
+                V[_TC0, j] = V[_R0, j]
+                V[_TC1, j] = V[_R1, j]
+        elif ckind == C_PID:
+            for j in range(nl):
+                ce0 = V[_Q0, j] - qd0
+                ce1 = V[_Q1, j] - qd1
+                cde0 = V[_V0, j] - dqd0
+                cde1 = V[_V1, j] - dqd1
+                u0 = -(V[_G_0, j] * ce0 + V[_G_2, j] * V[_Z0, j] + V[_G_4, j] * cde0)
+                u1 = -(V[_G_1, j] * ce1 + V[_G_3, j] * V[_Z1, j] + V[_G_5, j] * cde1)
+                V[_Z0, j] = V[_Z0, j] + cdt * ce0
+                V[_Z1, j] = V[_Z1, j] + cdt * ce1
+                V[_SL0, j] = ce0
+                V[_SL1, j] = ce1
+                V[_UB0, j] = u0
+                V[_UB1, j] = u1
+        else:
+            for j in range(nl):
+                qm0 = V[_Q0, j]
+                qm1 = V[_Q1, j]
+                dm0 = V[_V0, j]
+                dm1 = V[_V1, j]
+                ce0 = qm0 - qd0
+                ce1 = qm1 - qd1
+                cde0 = dm0 - dqd0
+                cde1 = dm1 - dqd1
+                sg0 = _sign(ce0)
+                sg1 = _sign(ce1)
+                s_0 = cde0 + V[_G_0, j] * (_apow(ce0, ab, ab_half) * sg0)
+                s_0 = s_0 + V[_G_2, j] * (_apow(ce0, eta, eta_half) * sg0)
+                s_1 = cde1 + V[_G_1, j] * (_apow(ce1, ab, ab_half) * sg1)
+                s_1 = s_1 + V[_G_3, j] * (_apow(ce1, eta, eta_half) * sg1)
+                sq2, cq2 = sincos(qm1)
+                m11 = V[_CA, j] + 2.0 * V[_CB, j] * cq2
+                m12 = V[_CD, j] + V[_CB, j] * cq2
+                m22 = V[_CD, j]
+                hh = V[_CB, j] * sq2
+                co00 = -hh * dm1
+                co01 = -hh * (dm0 + dm1)
+                co10 = hh * dm0
+                gr0 = V[_CG1, j] * V[_CS1, j] + V[_CG2, j] * V[_CS12, j]
+                gr1 = V[_CG2, j] * V[_CS12, j]
+                ae0 = abs(ce0)
+                ae1 = abs(ce1)
+                # expo >= 1: |e| itself; else regularised below delta (one path, selects).
+                x0 = ae0 if (ab_ge1 or ae0 >= delta or ae0 != ae0) else delta
+                x1 = ae1 if (ab_ge1 or ae1 >= delta or ae1 != ae1) else delta
+                dp0 = ab * powpos(x0, ab1) * cde0
+                dp1 = ab * powpos(x1, ab1) * cde1
+                ac0 = dd0 - V[_G_0, j] * dp0
+                ac1 = dd1 - V[_G_1, j] * dp1
+                x0 = ae0 if (eta_ge1 or ae0 >= delta or ae0 != ae0) else delta
+                x1 = ae1 if (eta_ge1 or ae1 >= delta or ae1 != ae1) else delta
+                rs = eta_half and not eta_ge1  # x ** -0.5
+                w0 = (1.0 / math.sqrt(x0)) if rs else powpos(x0, eta1)
+                w1 = (1.0 / math.sqrt(x1)) if rs else powpos(x1, eta1)
+                dp0 = eta * w0 * cde0
+                dp1 = eta * w1 * cde1
+                ac0 = ac0 - V[_G_2, j] * dp0
+                ac1 = ac1 - V[_G_3, j] * dp1
+                kz0 = abs(V[_Z0, j])
+                kz1 = abs(V[_Z1, j])
+                kn = kz0 if kz0 >= kz1 else kz1
+                kn = kz0 + kz1 if (kz0 != kz0 or kz1 != kz1) else kn
+                kn = kn if adaptive else k_bound
+                kk0 = kn + V[_G_4, j]
+                kk1 = kn + V[_G_5, j]
+                as0 = abs(s_0)
+                as1 = abs(s_1)
+                # The boundary layer by selects (tanh of 0 when it is not the tanh layer).
+                r0_ = s_0 / phi
+                r1_ = s_1 / phi
+                th0 = tanh(r0_ if boundary == B_TANH else 0.0)
+                th1 = tanh(r1_ if boundary == B_TANH else 0.0)
+                b0 = _sign(s_0) if boundary == B_SGN else _clip(r0_, -1.0, 1.0)
+                b1 = _sign(s_1) if boundary == B_SGN else _clip(r1_, -1.0, 1.0)
+                b0 = th0 if boundary == B_TANH else b0
+                b1 = th1 if boundary == B_TANH else b1
+                sw0_ = s_0 * as0 + b0 * _apow(as0, mu, mu_half)
+                sw1_ = s_1 * as1 + b1 * _apow(as1, mu, mu_half)
+                sd0 = s_0 - dm0
+                sd1 = s_1 - dm1
+                kw0 = kk0 * sw0_
+                kw1 = kk1 * sw1_
+                u0 = ((m11 * ac0 + m12 * ac1) - (co00 * sd0 + co01 * sd1) + gr0 + V[_Z0, j]) - (
+                    m11 * kw0 + m12 * kw1
+                )
+                u1 = ((m12 * ac0 + m22 * ac1) - (co10 * sd0 + 0.0 * sd1) + gr1 + V[_Z1, j]) - (
+                    m12 * kw0 + m22 * kw1
+                )
+                j00 = -cl1 * V[_SN1, j] - cl2 * V[_SN12, j]
+                j01 = -cl2 * V[_SN12, j]
+                j10 = cl1 * V[_CS1, j] + cl2 * V[_CS12, j]
+                j11 = cl2 * V[_CS12, j]
+                cn0 = rn0 * j00 + rn1 * j10
+                cn1 = rn0 * j01 + rn1 * j11
+                ceps = cn0 * ce0 + cn1 * ce1
+                deps = cn0 * cde0 + cn1 * cde1
+                uc = V[_KPC, j] * ceps + V[_KDC, j] * deps
+                u0 = u0 + -uc * cn0 if contour else u0
+                u1 = u1 + -uc * cn1 if contour else u1
+                ceps = ceps if contour else 0.0
+                swap = abs(m12) > abs(m11)
+                # rows swapped: pivot m12
+                l_a = m11 * (1.0 / m12)
+                u22a = m12 - l_a * m22
+                iu11a = 1.0 / m12
+                iu22a = 1.0 / u22a
+                x10a = 1.0 * iu22a
+                x00a = fma(-m22, x10a, 0.0) * iu11a
+                x11a = -l_a * iu22a
+                x01a = fma(-m22, x11a, 1.0) * iu11a
+                l_b = m12 * (1.0 / m11)
+                u22b = m22 - l_b * m12
+                iu11b = 1.0 / m11
+                iu22b = 1.0 / u22b
+                x10b = -l_b * iu22b
+                x00b = fma(-m12, x10b, 1.0) * iu11b
+                x11b = 1.0 * iu22b
+                x01b = (0.0 - m12 * x11b) * iu11b
+                x00 = x00a if swap else x00b
+                x01 = x01a if swap else x01b
+                x10 = x10a if swap else x10b
+                x11 = x11a if swap else x11b
+                mv0 = x00 * s_0 + x10 * s_1
+                mv1 = x01 * s_0 + x11 * s_1
+                dk0 = -xi * mv0 - leak * V[_Z0, j]
+                dk1 = -xi * mv1 - leak * V[_Z1, j]
+                nz0 = _clip(V[_Z0, j] + cdt * dk0, -k_max, k_max)
+                nz1 = _clip(V[_Z1, j] + cdt * dk1, -k_max, k_max)
+                V[_Z0, j] = nz0 if adaptive else V[_Z0, j]
+                V[_Z1, j] = nz1 if adaptive else V[_Z1, j]
+                V[_SL0, j] = s_0
+                V[_SL1, j] = s_1
+                V[_CEP, j] = ceps
+                V[_UB0, j] = u0
+                V[_UB1, j] = u1
+            if mode == 1:
+                for j in range(nl):
+                    V[_TC0, j] = V[_UB0, j] + V[_R0, j]
+                    V[_TC1, j] = V[_UB1, j] + V[_R1, j]
+            else:
+                for j in range(nl):
+                    V[_TC0, j] = V[_UB0, j]
+                    V[_TC1, j] = V[_UB1, j]
+        if mode != 2 and ckind == C_PID:
+            if mode == 1:
+                for j in range(nl):
+                    V[_TC0, j] = V[_UB0, j] + V[_R0, j]
+                    V[_TC1, j] = V[_UB1, j] + V[_R1, j]
+            else:
+                for j in range(nl):
+                    V[_TC0, j] = V[_UB0, j]
+                    V[_TC1, j] = V[_UB1, j]
+        # -------------------------------------------------------------- actuator, metrics
+        tv_on = count0 + kk > 0
+        for j in range(nl):
+            u0 = _clip(V[_TC0, j], -V[_LIM0, j], V[_LIM0, j])
+            u1 = _clip(V[_TC1, j], -V[_LIM1, j], V[_LIM1, j])
+            ly0 = V[_Y0, j] + V[_AL0, j] * (u0 - V[_Y0, j])
+            ly1 = V[_Y1, j] + V[_AL1, j] * (u1 - V[_Y1, j])
+            V[_Y0, j] = ly0 if has_lag else V[_Y0, j]
+            V[_Y1, j] = ly1 if has_lag else V[_Y1, j]
+            u0 = ly0 if has_lag else u0
+            u1 = ly1 if has_lag else u1
+            V[_TAU0, j] = u0
+            V[_TAU1, j] = u1
+            a0 = V[_Q0, j] - qd0
+            a1 = V[_Q1, j] - qd1
+            V[_E0, j] = a0
+            V[_E1, j] = a1
+            V[_P0, j] = L1 * V[_CS1, j] + L2 * V[_CS12, j]
+            V[_P1, j] = L1 * V[_SN1, j] + L2 * V[_SN12, j]
+            V[_E2_0, j] = V[_E2_0, j] + a0 * a0
+            V[_E2_1, j] = V[_E2_1, j] + a1 * a1
+            V[_TA2_0, j] = V[_TA2_0, j] + u0 * u0
+            V[_TA2_1, j] = V[_TA2_1, j] + u1 * u1
+            d0 = abs(u0 - V[_LT0, j])
+            d1 = abs(u1 - V[_LT1, j])
+            V[_TV0, j] = V[_TV0, j] + d0 if tv_on else V[_TV0, j]
+            V[_TV1, j] = V[_TV1, j] + d1 if tv_on else V[_TV1, j]
+            V[_LT0, j] = u0
+            V[_LT1, j] = u1
+            V[_BEST, j] = np.inf
+            V[_BCOL, j] = -1
+            V[_BFEAT, j] = 0
+            V[_BEX, j] = 0.0
+            V[_BEY, j] = 0.0
+        # -------------------------------------------------------------- contour distance
+        for m in range(n_lines):
+            ax = LN[m, 0]
+            ay = LN[m, 1]
+            dx = LN[m, 2] - ax
+            dy = LN[m, 3] - ay
+            l2 = dx * dx + dy * dy
+            for j in range(nl):
+                s = ((V[_P0, j] - ax) * dx + (V[_P1, j] - ay) * dy) / l2
+                u = _clip(s, 0.0, 1.0)
+                ex = V[_P0, j] - (ax + u * dx)
+                ey = V[_P1, j] - (ay + u * dy)
+                d2 = ex * ex + ey * ey
+                better = d2 < V[_BEST, j]
+                ft = 1 if s <= 0.0 else (2 if s >= 1.0 else 0)
+                V[_BEST, j] = d2 if better else V[_BEST, j]
+                V[_BCOL, j] = m if better else V[_BCOL, j]
+                V[_BFEAT, j] = ft if better else V[_BFEAT, j]
+                V[_BEX, j] = ex if better else V[_BEX, j]
+                V[_BEY, j] = ey if better else V[_BEY, j]
+        for j in range(nl):
+            px = V[_P0, j]
+            py = V[_P1, j]
+            dist = math.sqrt(V[_BEX, j] * V[_BEX, j] + V[_BEY, j] * V[_BEY, j])
+            bc = int(V[_BCOL, j]) if V[_BCOL, j] >= 0 else 0
+            signed = -LN[bc, 5] * (px - LN[bc, 0]) + LN[bc, 4] * (py - LN[bc, 1])
+            jj = int(LN[bc, 6]) + (1 if V[_BFEAT, j] == 2 else 0)
+            side = JN[jj, 0] * (px - JN[jj, 2]) + JN[jj, 1] * (py - JN[jj, 3])
+            alt = -dist if side < 0 else dist
+            signed = alt if V[_BFEAT, j] != 0 else signed
+            V[_EPS, j] = signed
+            V[_EPS2, j] = V[_EPS2, j] + signed * signed
+            ae = abs(signed)
+            V[_EMAX, j] = ae if (ae > V[_EMAX, j] or ae != ae) else V[_EMAX, j]
+        # -------------------------------------------------------------- true plant, RK4
+        for j in range(nl):
+            V[_NQ0, j] = V[_Q0, j]
+            V[_NQ1, j] = V[_Q1, j]
+            V[_NV0, j] = V[_V0, j]
+            V[_NV1, j] = V[_V1, j]
+        for sub in range(substeps):
+            ts = t + sub * h
+            th = ts + 0.5 * h
+            te = ts + h
+            # Time-only parts of the component forces at ts, th, te.
+            for c in range(nc):
+                kd = kind[c]
+                o = off[c]
+                for si in range(3):
+                    tsi = ts if si == 0 else (th if si == 1 else te)
+                    if kd == K_SIN:
+                        for j in range(nl):
+                            TT[c, si, 0, j] = (
+                                sincos(WT[o, j] * tsi + WT[o + 2, j])[0] * WT[o + 4, j]
+                            )
+                            TT[c, si, 1, j] = (
+                                sincos(WT[o + 1, j] * tsi + WT[o + 3, j])[0] * WT[o + 5, j]
+                            )
+                    elif kd == K_STEP:
+                        for j in range(nl):
+                            TT[c, si, 0, j] = 1.0 if WT[o, j] <= tsi else 0.0
+                    elif kd >= K_PAPER:
+                        for j in range(nl):
+                            onset = WT[o, j]
+                            x = tsi - onset
+                            x = 0.0 if x < 0.0 else x
+                            x = x * WT[o + 1, j]
+                            g = 1.0 if x >= 40.0 else -_expm1(-x)
+                            TT[c, si, 0, j] = -1.0 if tsi < onset else g
+                        if kd == K_DROP:
+                            for j in range(nl):
+                                onset = WT[o, j]
+                                xx = (tsi - onset) * WT[o + 4, j] + WT[o + 6, j]
+                                win = onset <= tsi and (xx - math.floor(xx)) < WT[o + 5, j]
+                                TT[c, si, 1, j] = 1.0 if win else 0.0
+            for st in range(4):
+                # Stage state.
+                if st == 0:
+                    for j in range(nl):
+                        V[_SX0, j] = V[_NQ0, j]
+                        V[_SX1, j] = V[_NQ1, j]
+                        V[_SW0, j] = V[_NV0, j]
+                        V[_SW1, j] = V[_NV1, j]
+                    si = 0
+                    tst = ts
+                elif st == 1 or st == 2:
+                    hs = hh2
+                    for j in range(nl):
+                        pw0 = V[_NV0, j] if st == 1 else V[_WST + 2 * (0) + 0, j]
+                        pw1 = V[_NV1, j] if st == 1 else V[_WST + 2 * (0) + 1, j]
+                        V[_SX0, j] = V[_NQ0, j] + hs * pw0
+                        V[_SX1, j] = V[_NQ1, j] + hs * pw1
+                        V[_SW0, j] = V[_NV0, j] + hs * V[_ACC + 2 * (st - 1) + 0, j]
+                        V[_SW1, j] = V[_NV1, j] + hs * V[_ACC + 2 * (st - 1) + 1, j]
+                        V[_WST + 2 * (st - 1) + 0, j] = V[_SW0, j]
+                        V[_WST + 2 * (st - 1) + 1, j] = V[_SW1, j]
+                    si = 1
+                    tst = th
+                else:
+                    for j in range(nl):
+                        V[_SX0, j] = V[_NQ0, j] + h * V[_WST + 2 * (1) + 0, j]
+                        V[_SX1, j] = V[_NQ1, j] + h * V[_WST + 2 * (1) + 1, j]
+                        V[_SW0, j] = V[_NV0, j] + h * V[_ACC + 2 * (2) + 0, j]
+                        V[_SW1, j] = V[_NV1, j] + h * V[_ACC + 2 * (2) + 1, j]
+                        V[_WST + 2 * (2) + 0, j] = V[_SW0, j]
+                        V[_WST + 2 * (2) + 1, j] = V[_SW1, j]
+                    si = 2
+                    tst = te
+                # External forces, World.external's order.
+                for j in range(nl):
+                    V[_F0, j] = 0.0
+                    V[_F1, j] = 0.0
+                for c in range(nc):
+                    kd = kind[c]
+                    o = off[c]
+                    if kd == K_FRICTION:
+                        for j in range(nl):
+                            inv = WT[o + 4, j]
+                            a0 = V[_F0, j] - tanh(V[_SW0, j] * inv) * WT[o + 2, j]
+                            a1 = V[_F1, j] - tanh(V[_SW1, j] * inv) * WT[o + 3, j]
+                            V[_F0, j] = a0 - V[_SW0, j] * WT[o, j]
+                            V[_F1, j] = a1 - V[_SW1, j] * WT[o + 1, j]
+                    elif kd == K_SIN:
+                        for j in range(nl):
+                            V[_F0, j] = V[_F0, j] - TT[c, si, 0, j]
+                            V[_F1, j] = V[_F1, j] - TT[c, si, 1, j]
+                    elif kd == K_STEP:
+                        for j in range(nl):
+                            on = TT[c, si, 0, j] > 0.0
+                            V[_F0, j] = V[_F0, j] - WT[o + 1, j] if on else V[_F0, j]
+                            V[_F1, j] = V[_F1, j] - WT[o + 2, j] if on else V[_F1, j]
+                    else:
+                        if kd == K_STUCK:
+                            for j in range(nl):
+                                rec_ = ST[o, j] == 0.0 and WT[o, j] <= tst
+                                ST[o, j] = 1.0 if rec_ else ST[o, j]
+                                ST[o + 1, j] = V[_TAU0, j] if rec_ else ST[o + 1, j]
+                                ST[o + 2, j] = V[_TAU1, j] if rec_ else ST[o + 2, j]
+                        if kd == K_PAPER:
+                            for j in range(nl):
+                                g = TT[c, si, 0, j]
+                                a_ = sincos(V[_SX0, j] * V[_SX1, j])[0]
+                                b_ = sincos(V[_SW0, j] * V[_SX1, j])[1]
+                                c_ = sincos(V[_SW0, j] * V[_SW1, j])[1]
+                                ph = 30.0 * a_ + 4.0 * b_ + 15.0 * c_
+                                ph = ph * WT[o + 2, j]
+                                V[_F0, j] = V[_F0, j] + ph * g if g >= 0.0 else V[_F0, j]
+                            continue
+                        for j in range(nl):
+                            g = TT[c, si, 0, j]
+                            on = g >= 0.0
+                            gm0 = g * WT[o + 2, j]
+                            gm1 = g * WT[o + 3, j]
+                            u0 = V[_TAU0, j]
+                            u1 = V[_TAU1, j]
+                            if kd == K_LOE:
+                                rho = WT[o + 4, j]
+                                a0 = V[_F0, j] - gm0 * rho * u0
+                                a1 = V[_F1, j] - gm1 * rho * u1
+                            elif kd == K_BIAS:
+                                a0 = V[_F0, j] + gm0 * WT[o + 4, j]
+                                a1 = V[_F1, j] + gm1 * WT[o + 5, j]
+                            elif kd == K_STUCK:
+                                a0 = V[_F0, j] + (ST[o + 1, j] - u0) * gm0
+                                a1 = V[_F1, j] + (ST[o + 2, j] - u1) * gm1
+                            elif kd == K_TLD:
+                                cap0 = WT[o + 4, j]
+                                cap1 = WT[o + 5, j]
+                                a0 = V[_F0, j] + (_clip(u0, -cap0, cap0) - u0) * gm0
+                                a1 = V[_F1, j] + (_clip(u1, -cap1, cap1) - u1) * gm1
+                            else:  # K_DROP
+                                w_ = TT[c, si, 1, j]
+                                a0 = V[_F0, j] - gm0 * w_ * u0 if w_ > 0.0 else V[_F0, j]
+                                a1 = V[_F1, j] - gm1 * w_ * u1 if w_ > 0.0 else V[_F1, j]
+                            V[_F0, j] = a0 if on else V[_F0, j]
+                            V[_F1, j] = a1 if on else V[_F1, j]
+                # Accelerations (TwoLinkArm._accel).
+                for j in range(nl):
+                    s2, c2 = sincos(V[_SX1, j])
+                    c1_ = sincos(V[_SX0, j])[1]
+                    c12 = sincos(V[_SX0, j] + V[_SX1, j])[1]
+                    m11 = V[_PA, j] + 2.0 * V[_PB, j] * c2
+                    m12 = V[_PD, j] + V[_PB, j] * c2
+                    m22 = V[_PD, j]
+                    hq = V[_PB, j] * s2
+                    g2c = V[_PG2, j] * c12
+                    vv0 = V[_SW0, j]
+                    vv1 = V[_SW1, j]
+                    t0 = V[_TAU0, j] + V[_F0, j]
+                    t1 = V[_TAU1, j] + V[_F1, j]
+                    rr1 = t0 + hq * vv1 * (2.0 * vv0 + vv1) - V[_PG1, j] * c1_ - g2c
+                    rr2 = t1 - hq * vv0 * vv0 - g2c
+                    det = m11 * m22 - m12 * m12
+                    V[_ACC + 2 * (st) + 0, j] = (m22 * rr1 - m12 * rr2) / det
+                    V[_ACC + 2 * (st) + 1, j] = (m11 * rr2 - m12 * rr1) / det
+            for j in range(nl):
+                V[_NQ0, j] = V[_NQ0, j] + h6 * (
+                    V[_NV0, j]
+                    + 2.0 * V[_WST + 2 * (0) + 0, j]
+                    + 2.0 * V[_WST + 2 * (1) + 0, j]
+                    + V[_WST + 2 * (2) + 0, j]
+                )
+                V[_NQ1, j] = V[_NQ1, j] + h6 * (
+                    V[_NV1, j]
+                    + 2.0 * V[_WST + 2 * (0) + 1, j]
+                    + 2.0 * V[_WST + 2 * (1) + 1, j]
+                    + V[_WST + 2 * (2) + 1, j]
+                )
+                V[_NV0, j] = V[_NV0, j] + h6 * (
+                    V[_ACC + 2 * (0) + 0, j]
+                    + 2.0 * V[_ACC + 2 * (1) + 0, j]
+                    + 2.0 * V[_ACC + 2 * (2) + 0, j]
+                    + V[_ACC + 2 * (3) + 0, j]
+                )
+                V[_NV1, j] = V[_NV1, j] + h6 * (
+                    V[_ACC + 2 * (0) + 1, j]
+                    + 2.0 * V[_ACC + 2 * (1) + 1, j]
+                    + 2.0 * V[_ACC + 2 * (2) + 1, j]
+                    + V[_ACC + 2 * (3) + 1, j]
+                )
+        for j in range(nl):
+            ok = (
+                math.isfinite(V[_NQ0, j])
+                and math.isfinite(V[_NQ1, j])
+                and math.isfinite(V[_NV0, j])
+                and math.isfinite(V[_NV1, j])
+            )
+            V[_DIV, j] = 1.0 if (V[_DIV, j] != 0.0 or not ok) else 0.0
+            V[_Q0, j] = V[_NQ0, j] if ok else V[_Q0, j]
+            V[_Q1, j] = V[_NQ1, j] if ok else V[_Q1, j]
+            V[_V0, j] = V[_NV0, j] if ok else 0.0
+            V[_V1, j] = V[_NV1, j] if ok else 0.0
+
+    # ------------------------------------------------------------------ store the block
+    for j in range(nl):
+        i = lo + j
+        for c in range(8):
+            X[i, c] = V[_Q0 + c, j]
+        LT[i, 0], LT[i, 1] = V[_LT0, j], V[_LT1, j]
+        E2[i, 0], E2[i, 1], EPS2[i], EMAX[i] = V[_E2_0, j], V[_E2_1, j], V[_EPS2, j], V[_EMAX, j]
+        TAU2[i, 0], TAU2[i, 1] = V[_TA2_0, j], V[_TA2_1, j]
+        TV[i, 0], TV[i, 1] = V[_TV0, j], V[_TV1, j]
+        DIV[i] = V[_DIV, j] != 0.0
+        LAST[i, 0], LAST[i, 1], LAST[i, 2] = V[_E0, j], V[_E1, j], V[_EPS, j]
+        LAST[i, 3], LAST[i, 4] = V[_TAU0, j], V[_TAU1, j]
+        LAST[i, 5], LAST[i, 6] = V[_UB0, j], V[_UB1, j]
+        LAST[i, 7], LAST[i, 8] = V[_P0, j], V[_P1, j]
+        LAST[i, 9], LAST[i, 10], LAST[i, 11] = V[_SL0, j], V[_SL1, j], V[_CEP, j]
+        for c in range(width):
+            S[i, c] = ST[c, j]
+
+
+@njit(cache=True, parallel=True)
+def _run_blocks(n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off, W, S,
+                lim, alpha, has_lag, REF, LN, JN, n_lines, L1, L2, mode, R, E2, EPS2, EMAX,
+                TAU2, TV, DIV, LAST, block):  # fmt: skip
+    n = X.shape[0]
+    nb = (n + block - 1) // block
+    for ib in prange(nb):
+        lo = ib * block
+        hi = min(n, lo + block)
+        _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off,
+               W, S, lim, alpha, has_lag, REF, LN, JN, n_lines, L1, L2, mode, R, E2, EPS2,
+               EMAX, TAU2, TV, DIV, LAST)  # fmt: skip
+
+
+@njit(cache=True)
+def _run_blocks_serial(n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off, W,
+                       S, lim, alpha, has_lag, REF, LN, JN, n_lines, L1, L2, mode, R, E2, EPS2,
+                       EMAX, TAU2, TV, DIV, LAST, block):  # fmt: skip
+    n = X.shape[0]
+    for lo in range(0, n, block):
+        hi = min(n, lo + block)
+        _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off,
+               W, S, lim, alpha, has_lag, REF, LN, JN, n_lines, L1, L2, mode, R, E2, EPS2,
+               EMAX, TAU2, TV, DIV, LAST)  # fmt: skip
+
+
+def run_lanes(*args, parallel: bool = True, block: int = BLOCK) -> None:
+    """Run the lane kernel over the batch in blocks of ``block`` episodes (across threads)."""
+    (_run_blocks if parallel else _run_blocks_serial)(*args, block)

@@ -1,0 +1,191 @@
+"""The SIMD lane kernel (contour_env.lanes) against the numpy engine and the scalar kernel.
+
+The lane kernel runs the scalar kernel's operations in the same order, with the elementary
+functions of contour_env.fastmath (<= 3 ulp from the C library) and sqrt(x^2 + y^2) for hypot,
+so it is held to the tolerances of tests/test_fast.py against numpy: 1e-12 on angles, positions,
+contour errors and metrics; torques (and torque RMS, chattering) to 1e-9 of their scale instead
+of 1e-10: powpos is within 2 ulp of the C library's pow where the scalar kernel calls pow
+itself, and the sliding-mode laws amplify a last-bit difference near s = 0 by ~1e6 (see
+tests/test_fast.py; measured worst case 1.2e-10 of the scale, CCCANTSMC with delta = 1e-2).
+Within the lane kernel (batch vs single episode, serial vs parallel, block boundaries) results
+are bit-identical.
+"""
+
+import numpy as np
+import pytest
+from test_fast import CONTROLLER_CONFIGS, TOL, _random_scenario
+
+from contour_env import fast, lanes
+from contour_env.contours import paper_triangle
+from contour_env.controllers import make_controller
+from contour_env.fast import FastBatchSim
+from contour_env.metrics import METRIC_NAMES
+from contour_env.plant import TwoLinkArm
+from contour_env.scenarios import Scenario, get_scenario
+from contour_env.sim import BatchSim
+from contour_env.world import (
+    ActuatorSpec,
+    BiasTorqueSpec,
+    DropoutSpec,
+    FrictionSpec,
+    SensorSpec,
+    SinusoidDisturbanceSpec,
+    StuckJointSpec,
+    TorqueLimitDropSpec,
+    WorldSpec,
+)
+
+TAU_TOL = 1e-9
+
+
+def _assert_close(a, b, what):
+    """max |a - b| <= tol * max(1, max |a|), tol = TAU_TOL for torques, TOL otherwise."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    assert a.shape == b.shape, what
+    tol = TAU_TOL if what.startswith("tau") else TOL
+    scale = max(1.0, float(np.max(np.abs(a))))
+    err = float(np.max(np.abs(a - b))) if a.size else 0.0
+    assert err <= tol * scale, f"{what}: max |diff| {err:.3e} > {tol:g} x {scale:g}"
+
+
+SEEDS = list(range(30, 39))  # 9 episodes: the lane kernel by default
+
+
+def _sims(sc, name, lanes_flag=True, **params):
+    model = TwoLinkArm(sc.params)
+    ref = BatchSim(sc, make_controller(name, model, sc.dt, **params))
+    sim = FastBatchSim(sc, make_controller(name, model, sc.dt, **params), lanes=lanes_flag)
+    return ref, sim
+
+
+def _run_tick_by_tick(ref, sim, seeds, residual=None, override=None, every=1):
+    ref.reset(seeds)
+    sim.reset(seeds)
+    assert sim._use_lanes()
+    while not sim.done:
+        n = min(every, sim.n_ticks - sim.k)
+        for _ in range(n):
+            lr = ref.tick(residual=residual, torque_override=override)
+        lf = sim.advance(n, residual, override)
+        for k in ("e", "eps", "tau", "tau_base", "p"):
+            _assert_close(lf[k], lr[k], k)
+        _assert_close(sim.q, ref.q, "q")
+    rf, rr = sim.result(), ref.result()
+    np.testing.assert_array_equal(rf.diverged, rr.diverged)
+    for k in METRIC_NAMES:
+        tol = TAU_TOL if k in ("torque_rms", "chattering") else TOL
+        np.testing.assert_allclose(rf.metrics[k], rr.metrics[k], rtol=tol, atol=0, err_msg=k)
+    return rf
+
+
+def test_the_kind_constants_mirror_the_scalar_kernel():
+    for k in ("K_FRICTION", "K_SIN", "K_STEP", "K_PAPER", "K_LOE", "K_BIAS", "K_STUCK",
+              "K_TLD", "K_DROP", "C_PID", "C_SMC", "B_SGN", "B_SAT", "B_TANH"):  # fmt: skip
+        assert getattr(lanes, k) == getattr(fast, k), k
+
+
+def test_paper_scenario_matches_numpy():
+    sc = get_scenario("paper")
+    ref, sim = _sims(sc, "CCCANTSMC")
+    res = _run_tick_by_tick(ref, sim, SEEDS, every=50)
+    assert res.metrics["contour_rms"][0] == pytest.approx(4.479e-3, rel=2e-3)  # golden value
+
+
+@pytest.mark.parametrize(("name", "params"), CONTROLLER_CONFIGS)
+def test_random_scenario_matches_numpy(name, params):
+    ref, sim = _sims(_random_scenario(duration_s=0.4), name, **params)
+    _run_tick_by_tick(ref, sim, SEEDS, every=7)
+
+
+def test_other_components_match_numpy():
+    """Stuck joint, torque-limit drop, dropout, bias, actuator lag and substeps."""
+    world = WorldSpec(
+        friction=FrictionSpec(viscous_nm_s=0.5, coulomb_nm=0.3),
+        disturbances=(SinusoidDisturbanceSpec(amplitude_nm=2.0),),
+        faults=(
+            StuckJointSpec(onset_s=(0.25, 0.35), joints=(False, True)),
+            TorqueLimitDropSpec(onset_s=0.1, limit_nm=600.0, fraction=(0.3, 0.6)),
+            DropoutSpec(onset_s=(0.05, 0.15), period_s=0.05, duty=0.3),
+            BiasTorqueSpec(onset_s=0.2, bias_nm=(-5.0, 5.0)),
+        ),
+    )
+    sc = Scenario(
+        name="others",
+        contour=paper_triangle(),
+        world=world,
+        actuator=ActuatorSpec(torque_limit_nm=600.0, time_constant_s=(0.001, 0.004)),
+        substeps=2,
+        duration_s=0.5,
+    )
+    for name in ("PID", "CCCANTSMC"):
+        ref, sim = _sims(sc, name)
+        _run_tick_by_tick(ref, sim, SEEDS, every=3)
+
+
+def test_residual_override_and_gain_scales_match_numpy():
+    sc = _random_scenario(duration_s=0.3)
+    rng = np.random.default_rng(2)
+    res = rng.normal(scale=20.0, size=(len(SEEDS), 2))
+    ref, sim = _sims(sc, "CCCANTSMC")
+    _run_tick_by_tick(ref, sim, SEEDS, residual=res, every=5)
+    ref, sim = _sims(sc, "ANTSMC")
+    over = rng.normal(scale=300.0, size=(len(SEEDS), 2))
+    _run_tick_by_tick(ref, sim, SEEDS, override=over, every=5)
+    ref, sim = _sims(sc, "CCCANTSMC")
+    for s in (ref, sim):
+        s.controller.set_gain_scale({"c1": np.linspace(0.5, 2.0, len(SEEDS)), "kd_c": 2.0})
+    _run_tick_by_tick(ref, sim, SEEDS, every=11)
+
+
+def test_lanes_match_the_scalar_kernel_and_are_exact_within_themselves():
+    sc = _random_scenario(duration_s=0.3)
+    model = TwoLinkArm(sc.params)
+    n = lanes.BLOCK + 3  # two blocks, the second one short
+    seeds = list(range(n))
+    out = {}
+    for key, kw in {
+        "scalar": dict(lanes=False),
+        "lanes": dict(lanes=True),
+        "lanes_serial": dict(lanes=True, parallel=False),
+    }.items():
+        sim = FastBatchSim(sc, make_controller("CCCANTSMC", model), **kw)
+        sim.run(seeds)
+        out[key] = (sim.q, sim.last["tau"], sim.result().metrics)
+    # Over these 259 episodes the lanes and the scalar kernel agree exactly for most and to
+    # 3.6e-12 rad at worst: seed 125, an ill-conditioned episode where the scalar kernel itself
+    # is 2.3e-10 rad from the numpy engine, its torque RMS 8.6e-6 and its chattering 6e-4
+    # (relative) apart, while the lanes are 2e-7 and 2e-5 from the scalar kernel. Hence these
+    # bounds, and 1e-12 on the well-conditioned seeds above.
+    q, tau, m = out["lanes"]
+    dq = np.max(np.abs(q - out["scalar"][0]), axis=1)
+    assert np.max(dq) < 1e-10 and np.median(dq) < 1e-14
+    assert np.max(np.abs(tau - out["scalar"][1])) < 1e-7 * max(1.0, np.max(np.abs(tau)))
+    for name, rtol in zip(METRIC_NAMES, (1e-10, 1e-10, 1e-10, 1e-10, 1e-6, 1e-4), strict=True):
+        np.testing.assert_allclose(m[name], out["scalar"][2][name], rtol=rtol, err_msg=name)
+    np.testing.assert_array_equal(out["lanes"][0], out["lanes_serial"][0])
+    np.testing.assert_array_equal(out["lanes"][1], out["lanes_serial"][1])
+    for i in (0, lanes.BLOCK - 1, lanes.BLOCK, n - 1):  # block edges: a batch of one is the same
+        one = FastBatchSim(sc, make_controller("CCCANTSMC", model), lanes=True)
+        one.run([seeds[i]])
+        np.testing.assert_array_equal(one.q[0], out["lanes"][0][i])
+        for name in METRIC_NAMES:
+            assert one.result().metrics[name][0] == out["lanes"][2][name][i]
+
+
+def test_which_batches_run_on_the_lane_kernel():
+    model = TwoLinkArm()
+    paper = get_scenario("paper")
+
+    def uses(sc, n=9, **kw):
+        sim = FastBatchSim(sc, make_controller("CCCANTSMC", model), **kw)
+        sim.reset(list(range(n)))
+        return sim._use_lanes()
+
+    assert uses(paper)
+    assert not uses(paper, n=lanes.LANES_MIN_BATCH - 1)
+    assert uses(paper, n=1, lanes=True)
+    assert not uses(paper, lanes=False)
+    assert not uses(paper, record=True)  # trajectories: the scalar kernel
+    assert not uses(paper.replace(sensor=SensorSpec(delay_ticks=2)))
+    assert not uses(paper.replace(sensor=SensorSpec(q_quantum_rad=1e-5)))
+    assert not uses(paper.replace(contour=paper_triangle(corner_radius=0.02)))  # arcs
