@@ -11,7 +11,9 @@ Figures (each also as a ratio to Acrobot-v1's steps per second measured first, i
 * ``ContourTracking-v0``'s ``env.step`` per second at its default agent period, if
   ``contour_env.env`` imports (skipped with a note otherwise);
 * batches of N = 64, 1024, 4096 episodes: episode-ticks per second summed over the batch, numpy
-  path and fast path (serial loop over episodes and ``numba.prange``).
+  path and fast path: the scalar kernel (one episode at a time) and the SIMD lane kernel
+  (``contour_env.lanes``, the default for batches of 8 or more), each serial and across the
+  cores (``numba.prange``).
 
 Rates are the best of ``--repeat`` timed runs (the first, compiling, call is timed apart and
 reported). The numpy path runs at most ``--numpy-ticks`` ticks per batch (its cost per tick is
@@ -43,6 +45,12 @@ def _best(fn, repeat: int) -> float:
         fn()
         best = min(best, time.perf_counter() - t0)
     return best
+
+
+def _path_name(lanes: bool, parallel: bool) -> str:
+    kernel = "lanes" if lanes else "scalar"
+    threads = "prange" if parallel else "serial"
+    return f"fast {kernel} {threads}" + (" (default)" if lanes and parallel else "")
 
 
 def bench_acrobot(steps: int, repeat: int) -> float:
@@ -103,12 +111,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--acrobot-steps", type=int, default=20000)
     ap.add_argument("--env-steps", type=int, default=1000)
     ap.add_argument("--numpy-ticks", type=int, default=300, help="ticks per numpy batch run")
-    ap.add_argument("--batch", type=int, nargs="+", default=[64, 1024, 4096])
+    ap.add_argument("--batch", type=int, nargs="+", help="batch sizes (default 64 1024 4096)")
     ap.add_argument("--quick", action="store_true", help="fewer repeats and steps (smoke test)")
     args = ap.parse_args(argv)
     if args.quick:
         args.repeat, args.acrobot_steps, args.env_steps, args.numpy_ticks = 1, 3000, 500, 50
-        args.batch = [64, 1024]
+        args.batch = args.batch or [64, 1024]
+    args.batch = args.batch or [64, 1024, 4096]
+    bad = [n for n in args.batch if n < 1]
+    if bad:
+        ap.error(f"--batch sizes must be >= 1, got {bad[0]}")
 
     import numba
     from rich.console import Console
@@ -169,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
         )
 
     # ------------------------------------------------------------ batches
-    first_parallel = None
+    first_batch: dict[tuple[bool, bool], float] = {}
     for n in args.batch:
         seeds = list(range(n))
         kn = min(k, args.numpy_ticks)
@@ -184,12 +196,12 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(
             dict(figure="batch", path="numpy", n=n, rate=rate, unit="episode-ticks/s", ticks=kn)
         )
-        for parallel in (False, True):
-            sim = fast.FastBatchSim(sc, make(), parallel=parallel)
-            if parallel and first_parallel is None:
+        for lanes, parallel in ((False, False), (False, True), (True, False), (True, True)):
+            sim = fast.FastBatchSim(sc, make(), parallel=parallel, lanes=lanes)
+            if (lanes, parallel) not in first_batch:
                 t0 = time.perf_counter()
                 sim.run(seeds[:8])
-                first_parallel = time.perf_counter() - t0
+                first_batch[lanes, parallel] = time.perf_counter() - t0
 
             def fast_run(sim=sim, seeds=seeds):
                 sim.reset(seeds)
@@ -199,7 +211,7 @@ def main(argv: list[str] | None = None) -> int:
             rows.append(
                 dict(
                     figure="batch",
-                    path="fast prange" if parallel else "fast serial",
+                    path=_path_name(lanes, parallel),
                     n=n,
                     rate=rate,
                     unit="episode-ticks/s",
@@ -253,8 +265,12 @@ def main(argv: list[str] | None = None) -> int:
         )
     console.print(
         f"numba {numba.__version__}, {numba.get_num_threads()} threads; import contour_env.fast "
-        f"{t_import:.2f} s; first compiled call: serial {first_serial:.2f} s, prange "
-        f"{(first_parallel or 0.0):.2f} s (compile on a cold cache, a cache load otherwise)"
+        f"{t_import:.2f} s; first compiled call (compile on a cold cache, a cache load "
+        f"otherwise): one episode {first_serial:.2f} s; batches "
+        + ", ".join(
+            f"{'lanes' if la else 'scalar'} {'prange' if pa else 'serial'} {t:.2f} s"
+            for (la, pa), t in first_batch.items()
+        )
     )
     for note in notes:
         console.print(note)
@@ -264,7 +280,13 @@ def main(argv: list[str] | None = None) -> int:
         "acrobot_steps_per_s": acro,
         "targets": targets,
         "notes": notes,
-        "first_call_s": {"serial": first_serial, "parallel": first_parallel},
+        "first_call_s": {
+            "one_episode": first_serial,
+            **{
+                f"{'lanes' if la else 'scalar'}_{'prange' if pa else 'serial'}": t
+                for (la, pa), t in first_batch.items()
+            },
+        },
         "import_fast_s": t_import,
         "machine": {
             "python": sys.version.split()[0],

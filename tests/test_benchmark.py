@@ -1,0 +1,40 @@
+"""eval/benchmark.py runs and writes its figures (a smoke run: nothing here is timed)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_quick_benchmark_writes_every_figure_as_a_ratio(tmp_path):
+    out = tmp_path / "bench.json"
+    r = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "eval" / "benchmark.py"),
+            "--quick",
+            "--batch",
+            "16",
+            "--env-steps",
+            "50",
+            "--out",
+            str(out),
+        ],  # fmt: skip
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert r.returncode == 0, r.stderr
+    data = json.loads(out.read_text())
+    acro = data["acrobot_steps_per_s"]
+    assert acro > 0
+    paths = {row["path"] for row in data["rows"] if row["figure"] == "batch"}
+    assert paths == {"numpy", "fast scalar serial", "fast scalar prange", "fast lanes serial",
+                     "fast lanes prange (default)"}  # fmt: skip
+    for row in data["rows"]:
+        assert row["rate"] > 0
+        assert abs(row["x_acrobot"] - row["rate"] / acro) <= 1e-9 * row["x_acrobot"]
+    assert set(data["targets"]) == {"single_episode_x_acrobot"}  # no N = 1024 in this run
+    assert "wrote" in r.stdout
