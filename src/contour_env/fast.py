@@ -20,7 +20,11 @@ compiled call with the residual held. It reproduces ``BatchSim`` tick for tick:
 
 Engine layout: one compiled function runs ``n`` ticks of ONE episode with its whole state in
 registers (no temporaries, no per-tick allocation); a batch is a loop over episodes, serial or
-``numba.prange`` across the cores (``parallel=None``: prange from N = 2 on). World components
+``numba.prange`` across the cores (``parallel=None``: prange from N = 2 on). Batches of
+``lanes.LANES_MIN_BATCH`` (8) or more episodes run instead on the SIMD lane kernel of
+:mod:`contour_env.lanes` (episodes side by side, blocks of 256 across the cores) wherever it
+applies: straight-piece contours, no sensor delay or quantisation, ``record=False``
+(``lanes=False`` turns it off, ``lanes=True`` forces it for any batch size). World components
 are a small table (kind, offset into a per-episode parameter row) walked in the order of
 ``World.external`` so the force sum rounds as in numpy. Memory is O(N) unless ``record=True``.
 
