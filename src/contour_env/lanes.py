@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import get_num_threads, njit, prange
 
 from contour_env.fastmath import expm1 as _expm1
 from contour_env.fastmath import fma, powpos, sincos, tanh
@@ -187,6 +187,14 @@ def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, ki
             ST[c, j] = S[lo + j, c]
     nc = kind.shape[0]
     TT = np.zeros((max(nc, 1), 3, 2, nl))
+    # Earliest fault onset of the block per component: before it no episode's fault acts.
+    ONSET = np.full(max(nc, 1), -np.inf)
+    for c in range(nc):
+        if kind[c] >= K_PAPER:
+            m = np.inf
+            for j in range(nl):
+                m = WT[off[c], j] if WT[off[c], j] < m else m
+            ONSET[c] = m
 
     ckind = cin[0]
     adaptive = cin[1] != 0
@@ -474,6 +482,10 @@ def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, ki
                     elif kd == K_STEP:
                         for j in range(nl):
                             TT[c, si, 0, j] = 1.0 if WT[o, j] <= tsi else 0.0
+                    elif kd >= K_PAPER and tsi < ONSET[c]:
+                        for j in range(nl):
+                            TT[c, si, 0, j] = -1.0
+                            TT[c, si, 1, j] = 0.0
                     elif kd >= K_PAPER:
                         for j in range(nl):
                             onset = WT[o, j]
@@ -528,6 +540,8 @@ def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, ki
                 for c in range(nc):
                     kd = kind[c]
                     o = off[c]
+                    if kd >= K_PAPER and tst < ONSET[c]:
+                        continue  # not started in any episode of the block (nothing to record)
                     if kd == K_FRICTION:
                         for j in range(nl):
                             inv = WT[o + 4, j]
@@ -691,6 +705,16 @@ def _run_blocks_serial(n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G
                EMAX, TAU2, TV, DIV, LAST)  # fmt: skip
 
 
-def run_lanes(*args, parallel: bool = True, block: int = BLOCK) -> None:
-    """Run the lane kernel over the batch in blocks of ``block`` episodes (across threads)."""
+def run_lanes(*args, parallel: bool = True, block: int | None = None) -> None:
+    """Run the lane kernel over the batch in blocks of episodes (across threads).
+
+    ``block=None``: ``BLOCK`` episodes per block, or fewer (a multiple of 8) so that a small
+    batch still gives every thread a block.
+    """
+    if block is None:
+        n = args[5].shape[0]  # X
+        threads = get_num_threads() if parallel else 1
+        block = min(BLOCK, max(8, -(-(-(-n // threads)) // 8) * 8))
+    if not 1 <= block <= BLOCK:
+        raise ValueError(f"block must be in [1, {BLOCK}], got {block}")
     (_run_blocks if parallel else _run_blocks_serial)(*args, block)
