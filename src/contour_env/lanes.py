@@ -714,7 +714,8 @@ def run_lanes(*args, parallel: bool = True, block: int | None = None) -> None:
     if block is None:
         n = args[5].shape[0]  # X
         threads = get_num_threads() if parallel else 1
-        block = min(BLOCK, max(8, -(-(-(-n // threads)) // 8) * 8))
+        per_thread = -(-n // threads)  # ceil(n / threads)
+        block = min(BLOCK, max(8, 8 * -(-per_thread // 8)))  # a multiple of 8
     if not 1 <= block <= BLOCK:
         raise ValueError(f"block must be in [1, {BLOCK}], got {block}")
     (_run_blocks if parallel else _run_blocks_serial)(*args, block)
