@@ -12,7 +12,8 @@ own conditioning, not a modelling difference: perturbing q0 by 1 ulp in the nump
 moves its torque by 6e-8 N m in the same random scenario.
 
 Within the fast path (batch vs single, serial vs parallel, advance vs tick) results are
-bit-identical. Nothing here is timed.
+bit-identical. These tests run the scalar kernel (``lanes=False``) unless they say otherwise;
+tests/test_lanes.py holds the lane kernel to the same comparisons. Nothing here is timed.
 """
 
 import gc
@@ -73,10 +74,13 @@ def _assert_same_run(ref, fast):
         np.testing.assert_allclose(fast.metrics[k], ref.metrics[k], rtol=tol, atol=0, err_msg=k)
 
 
-def _pair(sc, name, record=True, **params):
+def _pair(sc, name, record=True, lanes=False, **params):
+    """numpy and compiled simulators; the scalar kernel unless ``lanes`` (tests/test_lanes.py)."""
     model = TwoLinkArm(sc.params)
     ref = BatchSim(sc, make_controller(name, model, sc.dt, **params), record=record)
-    fast = FastBatchSim(sc, make_controller(name, model, sc.dt, **params), record=record)
+    fast = FastBatchSim(
+        sc, make_controller(name, model, sc.dt, **params), record=record, lanes=lanes
+    )
     return ref, fast
 
 
@@ -206,19 +210,22 @@ def test_signed_distance_equals_exact_error(contour):
 
 
 # ---------------------------------------------------------------- the fast path itself
-def test_batch_equals_single_episodes_and_serial_equals_parallel():
+@pytest.mark.parametrize("lanes", [False, True])
+def test_batch_equals_single_episodes_and_serial_equals_parallel(lanes):
     sc = _random_scenario(duration_s=0.4)
     model = TwoLinkArm(sc.params)
     seeds = [5, 6, 7, 8]
     runs = {}
     for parallel in (False, True):
-        sim = FastBatchSim(sc, make_controller("CCCANTSMC", model), record=True, parallel=parallel)
+        ctrl = make_controller("CCCANTSMC", model)
+        sim = FastBatchSim(sc, ctrl, record=True, parallel=parallel, lanes=lanes)
         runs[parallel] = sim.run(seeds)
     for k in ("q", "tau", "eps"):
         np.testing.assert_array_equal(runs[False].trajectories[k], runs[True].trajectories[k])
     batch = runs[True]
     for i, s in enumerate(seeds):
-        single = FastBatchSim(sc, make_controller("CCCANTSMC", model), record=True).run([s])
+        ctrl = make_controller("CCCANTSMC", model)
+        single = FastBatchSim(sc, ctrl, record=True, lanes=lanes).run([s])
         for k in ("q", "tau", "eps", "p"):
             np.testing.assert_array_equal(batch.trajectories[k][i], single.trajectories[k][0])
         for k in METRIC_NAMES:
@@ -229,8 +236,8 @@ def test_batch_equals_single_episodes_and_serial_equals_parallel():
 def test_advance_equals_ticks_with_a_held_residual():
     sc = _random_scenario(duration_s=0.3)
     model = TwoLinkArm(sc.params)
-    a = FastBatchSim(sc, make_controller("ANTSMC", model), record=True)
-    b = FastBatchSim(sc, make_controller("ANTSMC", model), record=True)
+    a = FastBatchSim(sc, make_controller("ANTSMC", model), record=True, lanes=False)
+    b = FastBatchSim(sc, make_controller("ANTSMC", model), record=True, lanes=False)
     seeds = [1, 2]
     a.reset(seeds)
     b.reset(seeds)

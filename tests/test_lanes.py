@@ -48,7 +48,7 @@ def _assert_close(a, b, what):
     assert err <= tol * scale, f"{what}: max |diff| {err:.3e} > {tol:g} x {scale:g}"
 
 
-SEEDS = list(range(30, 39))  # 9 episodes: the lane kernel by default
+SEEDS = list(range(30, 39))
 
 
 def _sims(sc, name, lanes_flag=True, **params):
@@ -122,6 +122,21 @@ def test_other_components_match_numpy():
         _run_tick_by_tick(ref, sim, SEEDS, every=3)
 
 
+@pytest.mark.parametrize("name", ["PID", "CCCANTSMC"])
+def test_recorded_trajectories_match_numpy_and_the_unrecorded_run(name):
+    sc = _random_scenario(duration_s=0.4)
+    model = TwoLinkArm(sc.params)
+    ref = BatchSim(sc, make_controller(name, model, sc.dt), record=True).run(SEEDS)
+    rec = FastBatchSim(sc, make_controller(name, model, sc.dt), record=True).run(SEEDS)
+    assert rec.trajectories is not None
+    for k in ("q", "tau", "eps", "eps_est", "p", "qd", "pd"):
+        _assert_close(rec.trajectories[k], ref.trajectories[k], k)
+    np.testing.assert_array_equal(rec.trajectories["fault"], ref.trajectories["fault"])
+    plain = FastBatchSim(sc, make_controller(name, model, sc.dt)).run(SEEDS)
+    for k in METRIC_NAMES:  # recording changes nothing
+        np.testing.assert_array_equal(rec.metrics[k], plain.metrics[k])
+
+
 def test_residual_override_and_gain_scales_match_numpy():
     sc = _random_scenario(duration_s=0.3)
     rng = np.random.default_rng(2)
@@ -182,10 +197,9 @@ def test_which_batches_run_on_the_lane_kernel():
         return sim._use_lanes()
 
     assert uses(paper)
-    assert not uses(paper, n=lanes.LANES_MIN_BATCH - 1)
-    assert uses(paper, n=1, lanes=True)
+    assert uses(paper, n=1)
     assert not uses(paper, lanes=False)
-    assert not uses(paper, record=True)  # trajectories: the scalar kernel
+    assert uses(paper, record=True)
     assert not uses(paper.replace(sensor=SensorSpec(delay_ticks=2)))
     assert not uses(paper.replace(sensor=SensorSpec(q_quantum_rad=1e-5)))
     assert not uses(paper.replace(contour=paper_triangle(corner_radius=0.02)))  # arcs

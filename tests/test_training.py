@@ -336,7 +336,7 @@ def test_named_base_controller_is_expanded_into_the_env_kwargs(tmp_path):
     s = training.prepare(args)
     assert s["base"] == "CCCANTSMC-tuned"
     assert s["env_kwargs"]["controller"] == controller
-    assert s["env_kwargs"]["controller_kwargs"] == pytest.approx(params)
+    assert s["env_kwargs"]["controller_kwargs"] == params  # copied exactly
     # An explicit controller_kwargs entry wins over the named configuration.
     args = _args("--controller", "CCCANTSMC-tuned", "--out", tmp_path,
                  "--env-kwargs", "controller_kwargs={kp_c: 7.0}")  # fmt: skip

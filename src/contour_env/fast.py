@@ -20,11 +20,10 @@ compiled call with the residual held. It reproduces ``BatchSim`` tick for tick:
 
 Engine layout: one compiled function runs ``n`` ticks of ONE episode with its whole state in
 registers (no temporaries, no per-tick allocation); a batch is a loop over episodes, serial or
-``numba.prange`` across the cores (``parallel=None``: prange from N = 2 on). Batches of
-``lanes.LANES_MIN_BATCH`` (8) or more episodes run instead on the SIMD lane kernel of
-:mod:`contour_env.lanes` (episodes side by side, blocks of 256 across the cores) wherever it
-applies: straight-piece contours, no sensor delay or quantisation, ``record=False``
-(``lanes=False`` turns it off, ``lanes=True`` forces it for any batch size). World components
+``numba.prange`` across the cores (``parallel=None``: prange from N = 2 on). Wherever it
+applies (straight-piece contours, no sensor delay or quantisation) the
+batch runs instead on the SIMD lane kernel of :mod:`contour_env.lanes` (episodes side by side,
+blocks of up to 256 across the cores); ``lanes=False`` turns it off. World components
 are a small table (kind, offset into a per-episode parameter row) walked in the order of
 ``World.external`` so the force sum rounds as in numpy. Memory is O(N) unless ``record=True``.
 
@@ -48,7 +47,7 @@ from numba.extending import intrinsic
 
 from contour_env.contours import Circle, Polyline, _left, _unit
 from contour_env.controllers import ANTSMC, CCCANTSMC, NTSMC, PID, Controller
-from contour_env.lanes import LANES_MIN_BATCH, run_lanes
+from contour_env.lanes import run_lanes
 from contour_env.metrics import OnlineMetrics
 from contour_env.plant import TwoLinkArm
 from contour_env.scenarios import Scenario
@@ -899,10 +898,9 @@ class FastBatchSim(TickClock):
         record: keep full trajectories (as ``BatchSim``).
         parallel: run episodes across cores with ``numba.prange``; None picks it for batches
             of ``PARALLEL_MIN_BATCH`` or more when numba has more than one thread.
-        lanes: run on the SIMD lane kernel of :mod:`contour_env.lanes`; None (default) picks
-            it for batches of ``LANES_MIN_BATCH`` or more where it applies (straight-piece
-            contours, no sensor delay or quantisation, ``record=False``); False never; True
-            wherever it applies, whatever the batch size.
+        lanes: run on the SIMD lane kernel of :mod:`contour_env.lanes` where it applies
+            (straight-piece contours, no sensor delay or quantisation):
+            None or True (default None); False: always the scalar kernel.
 
     Raises:
         NotImplementedError: naming the first component the fast path does not support.
@@ -1079,11 +1077,11 @@ class FastBatchSim(TickClock):
     # ---------------------------------------------------------------- ticks
     def _use_lanes(self) -> bool:
         """Whether this batch runs on the lane kernel (see contour_env.lanes)."""
-        if self.lanes is False or self.record or self._cin[9] > 0 or self._cin[10] != 0:
+        if self.lanes is False or self._cin[9] > 0 or self._cin[10] != 0:
             return False
         if self._AR.shape[0] > 0 or self._n_lines == 0:
             return False
-        return self.lanes is True or self.n >= LANES_MIN_BATCH
+        return True
 
     def tick(
         self,
@@ -1135,7 +1133,8 @@ class FastBatchSim(TickClock):
                 self._W, self._S, self._lim, self._alpha, self._has_lag, self._REF, self._LN,
                 self._JN, self._n_lines, float(self.nominal.params.L1),
                 float(self.nominal.params.L2), mode, r, met.e2, met.eps2, met.eps_max,
-                met.tau2, met.tv, self.diverged, self._LAST, parallel=bool(parallel),
+                met.tau2, met.tv, self.diverged, self._LAST, self.record, self._RQ, self._RE,
+                self._RT, self._RP, self._RF, parallel=bool(parallel),
             )  # fmt: skip
         else:
             kernel = _run_parallel if parallel else _run_serial

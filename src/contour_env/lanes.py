@@ -16,9 +16,10 @@ Same operations in the same order as the scalar kernel; the results differ only 
 ``sqrt(x*x + y*y)`` stands for ``hypot``. ``tests/test_fast.py`` checks lanes against the
 numpy engine and the scalar kernel to the same tolerances as the scalar kernel against numpy.
 
-Used by ``FastBatchSim`` for batches of at least ``LANES_MIN_BATCH`` episodes when
-:func:`lanes_supported` holds: polylines without rounded corners, every world component, no
-sensor delay or quantisation, no trajectory recording (the scalar kernel does the rest).
+Used by ``FastBatchSim`` for every batch size (one episode runs as fast as on the scalar
+kernel, and a batch then equals its episodes run one by one, bit for bit) where it applies:
+polylines without rounded corners, every world component, no sensor delay or quantisation
+(the scalar kernel does the rest), with or without recorded trajectories.
 """
 
 from __future__ import annotations
@@ -31,10 +32,8 @@ from numba import get_num_threads, njit, prange
 from contour_env.fastmath import expm1 as _expm1
 from contour_env.fastmath import fma, powpos, sincos, tanh
 
-__all__ = ["LANES_MIN_BATCH", "BLOCK", "run_lanes"]
+__all__ = ["BLOCK", "run_lanes"]
 
-#: Batches of at least this many episodes use the lane kernel (where supported).
-LANES_MIN_BATCH = 8
 #: Episodes per block (one block per thread at a time; its arrays stay in the L2 cache).
 BLOCK = 256
 
@@ -148,11 +147,14 @@ def _apow(x, p, half):
 @njit(cache=True, fastmath=_FM, error_model="numpy")
 def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off, W, S,
            lim, alpha, has_lag, REF, LN, JN, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2,
-           TV, DIV, LAST):  # fmt: skip
+           TV, DIV, LAST, rec, RQ, RE, RT, RP, RF):  # fmt: skip
     nl = hi - lo
     # One array for every per-episode variable of the block: a compile-time row stride, so
     # the vectoriser needs no run-time alias checks between them.
-    V = np.zeros((_NV, BLOCK))
+    V = np.empty((_NV, BLOCK))  # no memset: a tick-by-tick caller pays for no 200 kB
+    for c in range(_E0, _CEP + 1):  # the signals LAST reports (kept by torque override)
+        for j in range(nl):
+            V[c, j] = 0.0
     for j in range(nl):
         i = lo + j
         for c in range(8):
@@ -455,6 +457,24 @@ def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, ki
             V[_EPS2, j] = V[_EPS2, j] + signed * signed
             ae = abs(signed)
             V[_EMAX, j] = ae if (ae > V[_EMAX, j] or ae != ae) else V[_EMAX, j]
+        if rec:  # trajectories, as the scalar kernel records them
+            for j in range(nl):
+                i = lo + j
+                RQ[i, k, 0] = V[_Q0, j]
+                RQ[i, k, 1] = V[_Q1, j]
+                RE[i, k, 0] = V[_EPS, j]
+                RE[i, k, 1] = REF[k, 8] * (V[_P0, j] - REF[k, 6]) + REF[k, 9] * (
+                    V[_P1, j] - REF[k, 7]
+                )
+                RT[i, k, 0] = V[_TAU0, j]
+                RT[i, k, 1] = V[_TAU1, j]
+                RP[i, k, 0] = V[_P0, j]
+                RP[i, k, 1] = V[_P1, j]
+                act = False
+                for c in range(nc):
+                    if kind[c] >= K_PAPER and W[i, off[c]] <= t:
+                        act = True
+                RF[i, k] = act
         # -------------------------------------------------------------- true plant, RK4
         for j in range(nl):
             V[_NQ0, j] = V[_Q0, j]
@@ -682,7 +702,7 @@ def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, ki
 @njit(cache=True, parallel=True)
 def _run_blocks(n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off, W, S,
                 lim, alpha, has_lag, REF, LN, JN, n_lines, L1, L2, mode, R, E2, EPS2, EMAX,
-                TAU2, TV, DIV, LAST, block):  # fmt: skip
+                TAU2, TV, DIV, LAST, rec, RQ, RE, RT, RP, RF, block):  # fmt: skip
     n = X.shape[0]
     nb = (n + block - 1) // block
     for ib in prange(nb):
@@ -690,19 +710,19 @@ def _run_blocks(n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, kind,
         hi = min(n, lo + block)
         _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off,
                W, S, lim, alpha, has_lag, REF, LN, JN, n_lines, L1, L2, mode, R, E2, EPS2,
-               EMAX, TAU2, TV, DIV, LAST)  # fmt: skip
+               EMAX, TAU2, TV, DIV, LAST, rec, RQ, RE, RT, RP, RF)  # fmt: skip
 
 
 @njit(cache=True)
 def _run_blocks_serial(n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off, W,
                        S, lim, alpha, has_lag, REF, LN, JN, n_lines, L1, L2, mode, R, E2, EPS2,
-                       EMAX, TAU2, TV, DIV, LAST, block):  # fmt: skip
+                       EMAX, TAU2, TV, DIV, LAST, rec, RQ, RE, RT, RP, RF, block):  # fmt: skip
     n = X.shape[0]
     for lo in range(0, n, block):
         hi = min(n, lo + block)
         _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off,
                W, S, lim, alpha, has_lag, REF, LN, JN, n_lines, L1, L2, mode, R, E2, EPS2,
-               EMAX, TAU2, TV, DIV, LAST)  # fmt: skip
+               EMAX, TAU2, TV, DIV, LAST, rec, RQ, RE, RT, RP, RF)  # fmt: skip
 
 
 def run_lanes(*args, parallel: bool = True, block: int | None = None) -> None:
