@@ -152,7 +152,7 @@ def test_random_scenario_matches_batchsim(name, params):
     _assert_same_run(ref.run(seeds), fast.run(seeds))
 
 
-def test_other_components_match_batchsim():
+def _other_components_scenario():
     """Stuck joint, torque-limit drop, dropout, bias, sensor delay and quantisation, actuator
     lag, rounded corners and substeps."""
     world = WorldSpec(
@@ -165,7 +165,7 @@ def test_other_components_match_batchsim():
             BiasTorqueSpec(onset_s=0.2, bias_nm=(-5.0, 5.0)),
         ),
     )
-    sc = Scenario(
+    return Scenario(
         name="others",
         contour=paper_triangle(corner_radius=0.02),
         world=world,
@@ -174,6 +174,10 @@ def test_other_components_match_batchsim():
         substeps=2,
         duration_s=0.5,
     )
+
+
+def test_other_components_match_batchsim():
+    sc = _other_components_scenario()
     for name in ("PID", "CCCANTSMC"):
         ref, fast = _pair(sc, name)
         _assert_same_run(ref.run([1, 2, 3]), fast.run([1, 2, 3]))

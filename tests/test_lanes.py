@@ -13,26 +13,18 @@ are bit-identical.
 
 import numpy as np
 import pytest
-from test_fast import CONTROLLER_CONFIGS, TOL, _random_scenario
+from test_fast import CONTROLLER_CONFIGS, TOL, _other_components_scenario, _random_scenario
 
-from contour_env import fast, lanes
+from contour_env import lanes
 from contour_env.contours import paper_triangle
 from contour_env.controllers import make_controller
 from contour_env.fast import FastBatchSim
 from contour_env.metrics import METRIC_NAMES
 from contour_env.plant import TwoLinkArm
-from contour_env.scenarios import Scenario, get_scenario
+from contour_env.scenarios import get_scenario
 from contour_env.sim import BatchSim
 from contour_env.world import (
-    ActuatorSpec,
-    BiasTorqueSpec,
-    DropoutSpec,
-    FrictionSpec,
     SensorSpec,
-    SinusoidDisturbanceSpec,
-    StuckJointSpec,
-    TorqueLimitDropSpec,
-    WorldSpec,
 )
 
 TAU_TOL = 1e-9
@@ -78,12 +70,6 @@ def _run_tick_by_tick(ref, sim, seeds, residual=None, override=None, every=1):
     return rf
 
 
-def test_the_kind_constants_mirror_the_scalar_kernel():
-    for k in ("K_FRICTION", "K_SIN", "K_STEP", "K_PAPER", "K_LOE", "K_BIAS", "K_STUCK",
-              "K_TLD", "K_DROP", "C_PID", "C_SMC", "B_SGN", "B_SAT", "B_TANH"):  # fmt: skip
-        assert getattr(lanes, k) == getattr(fast, k), k
-
-
 def test_paper_scenario_matches_numpy():
     sc = get_scenario("paper")
     ref, sim = _sims(sc, "CCCANTSMC")
@@ -98,25 +84,10 @@ def test_random_scenario_matches_numpy(name, params):
 
 
 def test_other_components_match_numpy():
-    """Stuck joint, torque-limit drop, dropout, bias, actuator lag and substeps."""
-    world = WorldSpec(
-        friction=FrictionSpec(viscous_nm_s=0.5, coulomb_nm=0.3),
-        disturbances=(SinusoidDisturbanceSpec(amplitude_nm=2.0),),
-        faults=(
-            StuckJointSpec(onset_s=(0.25, 0.35), joints=(False, True)),
-            TorqueLimitDropSpec(onset_s=0.1, limit_nm=600.0, fraction=(0.3, 0.6)),
-            DropoutSpec(onset_s=(0.05, 0.15), period_s=0.05, duty=0.3),
-            BiasTorqueSpec(onset_s=0.2, bias_nm=(-5.0, 5.0)),
-        ),
-    )
-    sc = Scenario(
-        name="others",
-        contour=paper_triangle(),
-        world=world,
-        actuator=ActuatorSpec(torque_limit_nm=600.0, time_constant_s=(0.001, 0.004)),
-        substeps=2,
-        duration_s=0.5,
-    )
+    """Stuck joint, torque-limit drop, dropout, bias, actuator lag and substeps (the scalar
+    kernel's scenario of them, without what the lane kernel leaves to it: sensor delay and
+    quantisation, rounded corners)."""
+    sc = _other_components_scenario().replace(contour=paper_triangle(), sensor=SensorSpec())
     for name in ("PID", "CCCANTSMC"):
         ref, sim = _sims(sc, name)
         _run_tick_by_tick(ref, sim, SEEDS, every=3)

@@ -41,13 +41,28 @@ import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
-from llvmlite import ir
-from numba import get_num_threads, njit, prange, types
-from numba.extending import intrinsic
+from numba import get_num_threads, njit, prange
 
 from contour_env.contours import Circle, Polyline, _left, _unit
 from contour_env.controllers import ANTSMC, CCCANTSMC, NTSMC, PID, Controller
-from contour_env.lanes import run_lanes
+from contour_env.fastmath import fma
+from contour_env.lanes import (
+    B_SAT,
+    B_SGN,
+    B_TANH,
+    C_PID,
+    C_SMC,
+    K_BIAS,
+    K_DROP,
+    K_FRICTION,
+    K_LOE,
+    K_PAPER,
+    K_SIN,
+    K_STEP,
+    K_STUCK,
+    K_TLD,
+    run_lanes,
+)
 from contour_env.metrics import OnlineMetrics
 from contour_env.plant import TwoLinkArm
 from contour_env.scenarios import Scenario
@@ -82,11 +97,8 @@ __all__ = ["FastBatchSim", "supports", "unsupported_reason", "fast_simulate"]
 PARALLEL_MIN_BATCH = 2
 
 # ---------------------------------------------------------------------------- constants
-# World component kinds, and the layout of their row in the per-episode parameter table W.
-K_FRICTION, K_SIN, K_STEP, K_PAPER, K_LOE, K_BIAS, K_STUCK, K_TLD, K_DROP = range(9)
-# Controller kinds and boundary layers.
-C_PID, C_SMC = 0, 1
-B_SGN, B_SAT, B_TANH = 0, 1, 2
+# World component kinds (the layout of their row in the per-episode parameter table W below),
+# controller kinds and boundary layers: contour_env.lanes defines them for both kernels.
 # Columns of the packed per-tick reference REF (K + 1, 10).
 # qd(2) dqd(2) ddqd(2) pd(2) normal(2)
 # Columns of LAST (N, 12): e(2) eps tau(2) tau_base(2) p(2) s_or_e(2) ctrl_eps
@@ -94,19 +106,6 @@ _LAST_COLS = 12
 
 
 # ---------------------------------------------------------------------------- kernels
-@intrinsic
-def _fma(typingctx, x, y, z):
-    """Fused multiply-add (one rounding), as OpenBLAS's AVX kernels use in the 2x2 inverse."""
-    sig = types.float64(types.float64, types.float64, types.float64)
-
-    def codegen(context, builder, signature, args):
-        d = ir.DoubleType()
-        fn = builder.module.declare_intrinsic("llvm.fma", [d], ir.FunctionType(d, [d, d, d]))
-        return builder.call(fn, args)
-
-    return sig, codegen
-
-
 @njit(cache=True)
 def _sign(x):
     # np.sign: -1, 0, +1, and nan for nan.
@@ -584,16 +583,16 @@ def _episode(
                         iu11 = 1.0 / m12
                         iu22 = 1.0 / u22
                         x10 = 1.0 * iu22
-                        x00 = _fma(-m22, x10, 0.0) * iu11
+                        x00 = fma(-m22, x10, 0.0) * iu11
                         x11 = -l_ * iu22
-                        x01 = _fma(-m22, x11, 1.0) * iu11
+                        x01 = fma(-m22, x11, 1.0) * iu11
                     else:
                         l_ = m12 * (1.0 / m11)
                         u22 = m22 - l_ * m12
                         iu11 = 1.0 / m11
                         iu22 = 1.0 / u22
                         x10 = -l_ * iu22
-                        x00 = _fma(-m12, x10, 1.0) * iu11
+                        x00 = fma(-m12, x10, 1.0) * iu11
                         x11 = 1.0 * iu22
                         x01 = (0.0 - m12 * x11) * iu11
                     mv0 = x00 * s_0 + x10 * s_1

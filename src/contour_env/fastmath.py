@@ -27,7 +27,7 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-__all__ = ["sincos", "expm1", "tanh", "log", "exp", "powpos"]
+__all__ = ["sincos", "expm1", "tanh", "log", "exp", "powpos", "fma"]
 
 # pi/2 in parts (fdlibm e_rem_pio2.c): 33-bit heads, so fn * part is exact for |fn| < 2**20.
 _INVPIO2 = 6.36619772367581382433e-01
@@ -189,7 +189,8 @@ def tanh(x):
 
 @intrinsic
 def fma(typingctx, x, y, z):
-    """Fused multiply-add x * y + z with one rounding (llvm.fma; vectorises)."""
+    """Fused multiply-add x * y + z with one rounding (llvm.fma; vectorises). The scalar kernel's
+    2x2 inverse uses it as OpenBLAS's AVX kernels do."""
     sig = types.float64(types.float64, types.float64, types.float64)
 
     def codegen(context, builder, signature, args):

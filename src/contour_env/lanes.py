@@ -37,7 +37,8 @@ __all__ = ["BLOCK", "run_lanes"]
 #: Episodes per block (one block per thread at a time; its arrays stay in the L2 cache).
 BLOCK = 256
 
-# Mirrors contour_env.fast (kept literal here to avoid an import cycle; a test checks them).
+# World component kinds, controller kinds, boundary layers: the tables both kernels read
+# (contour_env.fast imports them from here).
 K_FRICTION, K_SIN, K_STEP, K_PAPER, K_LOE, K_BIAS, K_STUCK, K_TLD, K_DROP = range(9)
 C_PID, C_SMC = 0, 1
 B_SGN, B_SAT, B_TANH = 0, 1, 2
@@ -372,23 +373,14 @@ def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, ki
                 V[_CEP, j] = ceps
                 V[_UB0, j] = u0
                 V[_UB1, j] = u1
-            if mode == 1:
-                for j in range(nl):
-                    V[_TC0, j] = V[_UB0, j] + V[_R0, j]
-                    V[_TC1, j] = V[_UB1, j] + V[_R1, j]
-            else:
-                for j in range(nl):
-                    V[_TC0, j] = V[_UB0, j]
-                    V[_TC1, j] = V[_UB1, j]
-        if mode != 2 and ckind == C_PID:
-            if mode == 1:
-                for j in range(nl):
-                    V[_TC0, j] = V[_UB0, j] + V[_R0, j]
-                    V[_TC1, j] = V[_UB1, j] + V[_R1, j]
-            else:
-                for j in range(nl):
-                    V[_TC0, j] = V[_UB0, j]
-                    V[_TC1, j] = V[_UB1, j]
+        if mode == 1:
+            for j in range(nl):
+                V[_TC0, j] = V[_UB0, j] + V[_R0, j]
+                V[_TC1, j] = V[_UB1, j] + V[_R1, j]
+        elif mode == 0:
+            for j in range(nl):
+                V[_TC0, j] = V[_UB0, j]
+                V[_TC1, j] = V[_UB1, j]
         # -------------------------------------------------------------- actuator, metrics
         tv_on = count0 + kk > 0
         for j in range(nl):

@@ -38,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
+from contour_env.agents import AGENTS_DIR, REPO_ROOT
 from contour_env.controllers import CONTROLLERS, make_controller
 from contour_env.metrics import METRIC_NAMES
 from contour_env.plant import TwoLinkArm
@@ -55,9 +56,6 @@ log = logging.getLogger(__name__)
 
 __all__ = ["Method", "classical_methods", "evaluate", "summarize_results", "main"]
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
-AGENTS_DIR = REPO_ROOT / "agents"
-TUNED_NAME = "CCCANTSMC-tuned"
 N_BOOT = 2000
 HARM_THRESHOLD = 0.05
 #: Relative scores are ratios to this method's contour RMS, scenario by scenario.
