@@ -172,6 +172,58 @@ def test_residual_and_torque_actions_set_the_applied_torque():
     np.testing.assert_array_equal(info["torque"], [250.0, -1000.0])
 
 
+@pytest.mark.parametrize("engine", ["numpy", "fast"])
+def test_residual_after_limit_acts_on_the_saturated_base_torque(engine):
+    pytest.importorskip("numba") if engine == "fast" else None
+    # At the paper's start (q0 = [0.3, 0.3], far off the contour) CCCANTSMC commands tens of
+    # thousands of N m on both joints: the base torque is saturated.
+    kw = dict(action_mode="residual", residual_fraction=0.3, engine=engine)
+    a = np.array([-0.5, 0.5])
+    torques = {}
+    for after in (False, True):
+        env = ContourTrackingEnv(short(), residual_after_limit=after, **kw)
+        env.reset(seed=0)
+        env.step(a)
+        last = env._core._cohort[0].sim.last
+        base = last["tau_base"]
+        assert np.all(np.abs(base) > 5000.0)  # the premise: saturated far beyond the limit
+        r = a * 0.3 * 1000.0
+        if after:
+            expected = np.clip(np.clip(base, -1000.0, 1000.0) + r, -1000.0, 1000.0)
+        else:
+            expected = np.clip(base + r, -1000.0, 1000.0)
+        np.testing.assert_allclose(last["tau"], expected, rtol=0, atol=1e-9)
+        torques[after] = last["tau"][0]
+    # Clipped once, a 300 N m residual cannot move a saturated command; clipped after the
+    # base, it takes 150 N m off the limit on the joint where it opposes the base.
+    np.testing.assert_array_equal(np.abs(torques[False]), [1000.0, 1000.0])
+    assert sorted(np.abs(torques[True]).tolist()) == [850.0, 1000.0]
+
+
+def test_residual_after_limit_zero_action_is_the_base_and_fast_equals_numpy():
+    pytest.importorskip("numba")
+
+    def run(engine, after, random):
+        env = ContourTrackingEnv(short(), residual_after_limit=after, engine=engine)
+        env.reset(seed=0)
+        rng = np.random.default_rng(0)
+        act = (lambda: rng.uniform(-1, 1, 2)) if random else (lambda: np.zeros(2))
+        return np.array([env.step(act())[4]["q"] for _ in range(40)])
+
+    # A zero residual reproduces the base controller exactly with either clipping...
+    np.testing.assert_array_equal(run("numpy", True, False), run("numpy", False, False))
+    # ...the compiled engine runs the clipped-after-the-base residual like numpy...
+    q_after = run("numpy", True, True)
+    np.testing.assert_allclose(run("fast", True, True), q_after, rtol=0, atol=1e-10)
+    # ...and during the saturated start the two clippings give different runs.
+    assert np.max(np.abs(q_after - run("numpy", False, True))) > 1e-4
+
+
+def test_residual_after_limit_must_be_a_bool():
+    with pytest.raises(ValueError, match="residual_after_limit must be True or False, got 'yes'"):
+        ContourTrackingEnv(residual_after_limit="yes")
+
+
 # ---------------------------------------------------------------------------- vector env
 def test_vector_env_equals_single_envs_with_the_same_seeds_through_autoresets():
     n, kw = 4, dict(scenario=randomized(), action_mode="torque")

@@ -27,7 +27,7 @@ from contour_env.controllers import CCCANTSMC, NONSINGULAR, make_controller
 from contour_env.fast import FastBatchSim, _contour_tables, _signed_distance, supports
 from contour_env.metrics import METRIC_NAMES
 from contour_env.plant import TwoLinkArm
-from contour_env.scenarios import Scenario, get_scenario
+from contour_env.scenarios import Scenario, get_scenario, paper_scenario
 from contour_env.sim import BatchSim
 from contour_env.world import (
     ActuatorSpec,
@@ -291,6 +291,27 @@ def test_residual_and_override_paths_match_batchsim():
     lr, lf = ref.tick(), fast.tick()
     for k in ("s", "k_hat"):
         _assert_close(ref.controller.internals()[k], fast.controller.internals()[k], k)
+
+
+@pytest.mark.parametrize("lanes", [False, True])
+def test_residual_after_the_limit_matches_batchsim(lanes):
+    # The paper's start saturates the base torque for ~20 ticks: the clipping order matters.
+    sc = paper_scenario().replace(name="paper_short", duration_s=0.15)
+    ref, fast = _pair(sc, "CCCANTSMC", lanes=lanes)
+    seeds = [0, 1, 2]
+    for sim in (ref, fast):
+        sim.reset(seeds)
+    r = np.array([[-400.0, 250.0], [300.0, -100.0], [-50.0, -600.0]])
+    saturated = 0
+    for _ in range(150):
+        lr = ref.tick(residual=r, limit_base=True)
+        lf = fast.tick(residual=r, limit_base=True)
+        for k in lr:
+            _assert_close(lr[k], lf[k], k)
+        base = np.clip(lr["tau_base"], -ref.limit, ref.limit)
+        np.testing.assert_allclose(lr["tau"], np.clip(base + r, -ref.limit, ref.limit), atol=1e-9)
+        saturated += int(np.any(np.abs(lr["tau_base"]) > ref.limit))
+    assert saturated >= 5  # the premise: the residual acted on saturated commands
 
 
 def test_gain_scales_match_batchsim():

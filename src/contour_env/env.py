@@ -128,6 +128,7 @@ class EnvConfig:
         default_factory=lambda: dict(DEFAULT_REWARD_WEIGHTS)
     )
     residual_fraction: float = 0.05
+    residual_after_limit: bool = False
     gains: tuple[str, ...] = ()
     gain_bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     torque_limit_nm: float | None = 1000.0
@@ -157,6 +158,7 @@ _KWARGS = (
     "preview_s",
     "reward_weights",
     "residual_fraction",
+    "residual_after_limit",
     "gains",
     "gain_bounds",
     "torque_limit_nm",
@@ -286,6 +288,9 @@ def make_config(**kwargs: Any) -> EnvConfig:
     frac = _positive("residual_fraction", kw.get("residual_fraction", 0.05))
     if frac > 1:
         raise ValueError(f"residual_fraction must lie in (0, 1], got {frac!r}")
+    after = kw.get("residual_after_limit", False)
+    if not isinstance(after, (bool, np.bool_)):
+        raise ValueError(f"residual_after_limit must be True or False, got {after!r}")
 
     limit = kw.get("torque_limit_nm", 1000.0)
     if limit is not None:
@@ -379,6 +384,7 @@ def make_config(**kwargs: Any) -> EnvConfig:
         preview_s=preview,
         reward_weights=weights,
         residual_fraction=frac,
+        residual_after_limit=bool(after),
         gains=tuple(gains) if mode == "gains" else (),
         gain_bounds=gain_bounds if mode == "gains" else {},
         torque_limit_nm=limit,
@@ -665,7 +671,11 @@ class BatchCore:
         effort = np.zeros(sim.n)
         with np.errstate(over="ignore", invalid="ignore"):
             for j in range(n_t):
-                last = sim.tick(residual=residual, torque_override=override)
+                last = sim.tick(
+                    residual=residual,
+                    torque_override=override,
+                    limit_base=cfg.residual_after_limit,
+                )
                 if j > 0:  # the state after j ticks of this step
                     abs_eps += np.abs(last["eps"])
                     abs_e += np.abs(last["e"][:, 0]) + np.abs(last["e"][:, 1])
@@ -896,6 +906,8 @@ class ContourTrackingEnv(gym.Env):
     * ``preview_s=(0.01, 0.025, 0.05)``: look-ahead times of the reference preview [s].
     * ``reward_weights=None``: overrides of :data:`DEFAULT_REWARD_WEIGHTS` (partial dict).
     * ``residual_fraction=0.05``: residual bound as a fraction of the torque limit.
+    * ``residual_after_limit=False``: add the residual to the base torque clipped to the limit
+      (the saturated command) instead of to the raw base torque (below).
     * ``gains=None``: the schedulable gains an action scales in gains mode (default: all of
       ``controller.schedulable``, in its order).
     * ``gain_bounds=None``: ``{gain: (lo, hi)}`` replacing the controller's declared bounds
@@ -920,7 +932,10 @@ class ContourTrackingEnv(gym.Env):
 
     * ``"torque"`` (A = 2): ``tau = a * limit`` per joint; the base controller does not run.
     * ``"residual"`` (A = 2): ``tau = clip(tau_base + a * residual_fraction * limit, +-limit)``,
-      clipped once. ``a = 0`` is exactly the base controller's run.
+      clipped once. With ``residual_after_limit=True``:
+      ``tau = clip(clip(tau_base, +-limit) + a * residual_fraction * limit, +-limit)``, so a
+      residual can act while the base controller is saturated (a high-gain base may command
+      many times the limit). ``a = 0`` is exactly the base controller's run either way.
     * ``"gains"`` (A = len(gains)): each gain g of the base controller with declared bounds
       ``(lo, hi)`` (``Controller.schedulable``) is multiplied by ``hi**a`` for ``a >= 0`` and by
       ``lo**(-a)`` for ``a < 0`` (by ``1 + a (1 - lo)`` when ``lo = 0``): ``scale(0) = 1``
@@ -1021,6 +1036,7 @@ class ContourTrackingEnv(gym.Env):
         preview_s: Sequence[float] = (0.01, 0.025, 0.05),
         reward_weights: Mapping[str, float] | None = None,
         residual_fraction: float = 0.05,
+        residual_after_limit: bool = False,
         gains: Sequence[str] | None = None,
         gain_bounds: Mapping[str, Sequence[float]] | None = None,
         torque_limit_nm: float | None = 1000.0,

@@ -606,6 +606,9 @@ def _episode(
             if mode == 1:
                 tc0 = ub0 + r0
                 tc1 = ub1 + r1
+            elif mode == 3:  # the residual on the saturated base command
+                tc0 = _clip(ub0, -lim0, lim0) + r0
+                tc1 = _clip(ub1, -lim1, lim1) + r1
             else:
                 tc0 = ub0
                 tc1 = ub1
@@ -1086,21 +1089,24 @@ class FastBatchSim(TickClock):
         self,
         residual: np.ndarray | None = None,
         torque_override: np.ndarray | None = None,
+        limit_base: bool = False,
     ) -> dict[str, np.ndarray]:
         """Advance all episodes by one control period (as ``BatchSim.tick``)."""
-        return self.advance(1, residual, torque_override)
+        return self.advance(1, residual, torque_override, limit_base)
 
     def advance(
         self,
         n_ticks: int,
         residual: np.ndarray | None = None,
         torque_override: np.ndarray | None = None,
+        limit_base: bool = False,
     ) -> dict[str, np.ndarray]:
         """Run ``n_ticks`` control ticks in one compiled call (fewer if the episode ends).
 
         ``residual`` / ``torque_override`` (N, 2) are held over all of them; equal to
-        ``n_ticks`` calls of ``tick`` with the same argument. Returns ``last``, the signals of
-        the final tick.
+        ``n_ticks`` calls of ``tick`` with the same arguments (``limit_base``: the residual is
+        added to the base torque clipped to the limit). Returns ``last``, the signals of the
+        final tick.
         """
         if self.done:
             raise RuntimeError("the episode is over: call reset() first")
@@ -1111,7 +1117,7 @@ class FastBatchSim(TickClock):
         if torque_override is not None:
             mode, r = 2, torque_override
         elif residual is not None:
-            mode, r = 1, residual
+            mode, r = (3 if limit_base else 1), residual
         else:
             mode, r = 0, None
         if r is None:

@@ -377,6 +377,10 @@ def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, ki
             for j in range(nl):
                 V[_TC0, j] = V[_UB0, j] + V[_R0, j]
                 V[_TC1, j] = V[_UB1, j] + V[_R1, j]
+        elif mode == 3:  # the residual on the saturated base command
+            for j in range(nl):
+                V[_TC0, j] = _clip(V[_UB0, j], -V[_LIM0, j], V[_LIM0, j]) + V[_R0, j]
+                V[_TC1, j] = _clip(V[_UB1, j], -V[_LIM1, j], V[_LIM1, j]) + V[_R1, j]
         elif mode == 0:
             for j in range(nl):
                 V[_TC0, j] = V[_UB0, j]

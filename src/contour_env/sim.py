@@ -179,12 +179,15 @@ class BatchSim(TickClock):
         self,
         residual: np.ndarray | None = None,
         torque_override: np.ndarray | None = None,
+        limit_base: bool = False,
     ) -> dict[str, np.ndarray]:
         """Advance all episodes by one control period.
 
         ``residual`` (N, 2) [N m] is added to the base controller's torque;
         ``torque_override`` (N, 2) replaces it (the base controller is not run). The sum is
-        clipped once to the actuator's torque limit. Returns this tick's signals.
+        clipped once to the actuator's torque limit; with ``limit_base`` the base torque is
+        clipped to the limit first, so that the residual acts on the saturated command.
+        Returns this tick's signals.
         """
         if self.done:
             raise RuntimeError("the episode is over: call reset() first")
@@ -196,7 +199,12 @@ class BatchSim(TickClock):
             tau_cmd = np.asarray(torque_override, dtype=float)
         else:
             tau_base = self.controller.compute(qm, dqm, ref)
-            tau_cmd = tau_base if residual is None else tau_base + residual
+            if residual is None:
+                tau_cmd = tau_base
+            elif limit_base:
+                tau_cmd = np.clip(tau_base, -self.limit, self.limit) + residual
+            else:
+                tau_cmd = tau_base + residual
         tau_cmd = np.clip(tau_cmd, -self.limit, self.limit)
         tau = self.actuator.apply(tau_cmd, self.dt)
 

@@ -42,6 +42,7 @@ import argparse
 import ast
 import copy
 import csv
+import dataclasses
 import datetime as _dt
 import difflib
 import importlib
@@ -499,6 +500,7 @@ class ScenarioMixVecEnv(VecEnv):
         env_kwargs: Mapping[str, Any],
         engines: Mapping[str, str],
         per_scenario: Mapping[str, Mapping[str, Any]] | None = None,
+        scenario_objects: Mapping[str, Any] | None = None,
     ):
         if n_envs < len(scenarios):
             raise UsageError(
@@ -510,7 +512,7 @@ class ScenarioMixVecEnv(VecEnv):
         self.subs = [
             ContourTrackingSB3VecEnv(
                 num_envs=len(g),
-                scenario=name,
+                scenario=(scenario_objects or {}).get(name, name),
                 engine=engines[name],
                 **{**env_kwargs, **dict((per_scenario or {}).get(name, {}))},
             )
@@ -597,11 +599,14 @@ def make_train_env(
     seed: int,
     monitor_file: str | None = None,
     per_scenario: Mapping[str, Mapping[str, Any]] | None = None,
+    scenario_objects: Mapping[str, Any] | None = None,
 ):
     """The training VecEnv: the scenarios round-robin over ``n_envs`` envs, with VecMonitor.
 
-    ``per_scenario[name]`` overrides env kwargs for that scenario's envs (reward weights)."""
-    venv = ScenarioMixVecEnv(scenarios, n_envs, env_kwargs, engines, per_scenario)
+    ``per_scenario[name]`` overrides env kwargs for that scenario's envs (reward weights);
+    ``scenario_objects[name]`` is the :class:`Scenario` to run under that name (the suite's
+    scenario with a wider initial-state spread, ``--q0-spread``)."""
+    venv = ScenarioMixVecEnv(scenarios, n_envs, env_kwargs, engines, per_scenario, scenario_objects)
     venv.seed(seed)
     return VecMonitor(venv, filename=monitor_file)
 
@@ -861,6 +866,13 @@ def build_parser() -> argparse.ArgumentParser:
         "contour RMS there in mm (every scenario counts alike, as in the relative score)",
     )
     a("--residual-fraction", type=float, help="residual bound, fraction of the torque limit")
+    a(
+        "--q0-spread",
+        type=float,
+        metavar="RAD",
+        help="train from initial joint angles drawn uniformly within +-RAD of each training "
+        "scenario's start (default: the scenario's own spread, 0.02 rad in the suite)",
+    )
     a("--agent-period", type=int, help="control ticks per agent step (default 5)")
     a("--resume", metavar="CHECKPOINT.zip", help="continue training a saved model")
     a("--eval-freq", type=int, default=25_000, help="env steps between validations (0: off)")
@@ -1130,6 +1142,9 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
                     f"--resume {str(resume)!r} lies in {str(f)!r}, which --force would delete: "
                     "give the resumed run another --name"
                 )
+    q0_spread = args.q0_spread
+    if q0_spread is not None and not (0 <= q0_spread <= 1.0):
+        raise UsageError(f"--q0-spread must lie in [0, 1] rad, got {q0_spread}")
     zero = args.zero_init == "on" or (args.zero_init == "auto" and mode in ("residual", "gains"))
     return {
         "algo": algo,
@@ -1150,6 +1165,7 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
         "zero_init": zero,
         "notes": notes,
         "base": base_name if isinstance(base_name, str) and base_name in named else None,
+        "q0_spread": q0_spread,
     }
 
 
@@ -1159,7 +1175,10 @@ REWARD_SCALE_SEEDS = (20_000, 20_001, 20_002)
 
 
 def base_contour_rms(
-    scenarios: Sequence[str], env_kwargs: Mapping[str, Any], engines: Mapping[str, str]
+    scenarios: Sequence[str],
+    env_kwargs: Mapping[str, Any],
+    engines: Mapping[str, str],
+    scenario_objects: Mapping[str, Any] | None = None,
 ) -> dict[str, float]:
     """The base controller's mean contour RMS [m] per scenario (seeds REWARD_SCALE_SEEDS)."""
     from contour_env.env import make_config
@@ -1168,7 +1187,7 @@ def base_contour_rms(
     kw = {k: v for k, v in env_kwargs.items() if k in ("controller", "controller_kwargs")}
     out = {}
     for n in scenarios:
-        cfg = make_config(scenario=n, **kw)
+        cfg = make_config(scenario=(scenario_objects or {}).get(n, n), **kw)
         res = simulate(cfg.scenario, cfg.make_controller(), REWARD_SCALE_SEEDS, engine=engines[n])
         out[n] = float(np.mean(res.metrics["contour_rms"]))
     return out
@@ -1287,6 +1306,13 @@ def train_one(args, s: dict[str, Any], seed: int, folder: Path) -> dict[str, Any
     set_random_seed(seed)
 
     env_kwargs = s["env_kwargs"]
+    # --q0-spread: the training scenarios with a wider initial-state spread (validation keeps
+    # the suite's own scenarios).
+    train_objs = {n: get_scenario(n) for n in s["train"]}
+    if s["q0_spread"] is not None:
+        train_objs = {
+            n: dataclasses.replace(sc, q0_spread_rad=s["q0_spread"]) for n, sc in train_objs.items()
+        }
     engines = engines_for(s["train"], env_kwargs, args.engine)
     eval_engines = engines_for(s["val"], env_kwargs, args.eval_engine)
     per_scenario: dict[str, dict[str, Any]] = {}
@@ -1294,7 +1320,7 @@ def train_one(args, s: dict[str, Any], seed: int, folder: Path) -> dict[str, Any
     if args.reward_scale == "base":
         from contour_env.env import DEFAULT_REWARD_WEIGHTS
 
-        base_rms = base_contour_rms(s["train"], env_kwargs, engines)
+        base_rms = base_contour_rms(s["train"], env_kwargs, engines, train_objs)
         weights = {**DEFAULT_REWARD_WEIGHTS, **dict(env_kwargs.get("reward_weights") or {})}
         for n, rms in base_rms.items():
             f = 1.0 / max(rms * 1e3, 1e-6)  # reward in units of the base's contour RMS [mm]
@@ -1307,6 +1333,7 @@ def train_one(args, s: dict[str, Any], seed: int, folder: Path) -> dict[str, Any
         seed,
         str(folder / "monitor.csv"),
         per_scenario,
+        train_objs,
     )
     try:
         model, venv, vecnorm, resumed = _model_for_run(args, s, venv, seed)
@@ -1346,6 +1373,7 @@ def train_one(args, s: dict[str, Any], seed: int, folder: Path) -> dict[str, Any
         "base": s["base"],
         "reward_scale": args.reward_scale,
         "reward_scale_base_contour_rms_m": base_rms or None,
+        "q0_spread_rad": s["q0_spread"],
         "status": "running",
         "started": started,
         "timesteps_requested": s["timesteps"],
@@ -1360,7 +1388,7 @@ def train_one(args, s: dict[str, Any], seed: int, folder: Path) -> dict[str, Any
         "warmup_steps": args.warmup_steps,
         "warmup_noise": args.warmup_noise if args.warmup_steps else None,
         "train_scenarios": [
-            {"name": n, "hash": get_scenario(n).hash, "engine": engines[n]} for n in s["train"]
+            {"name": n, "hash": train_objs[n].hash, "engine": engines[n]} for n in s["train"]
         ],
         "env_scenarios": [s["train"][i % len(s["train"])] for i in range(s["n_envs"])],
         "validation_scenarios": [
