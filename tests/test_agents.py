@@ -118,6 +118,8 @@ def test_leaderboard_scores_agents_with_do_no_harm(sb3_agent, tmp_path):
             str(path),
             "--agent",
             "contour_env.agents:CCCANTSMC_POLICY",
+            "--agent",  # the same model again: scored under a second name
+            str(path),
             "--out",
             str(out),
         ],
@@ -133,6 +135,10 @@ def test_leaderboard_scores_agents_with_do_no_harm(sb3_agent, tmp_path):
         raw["CCCANTSMC-policy"]["tri_bias"]["contour_rms"]
         == raw["CCCANTSMC"]["tri_bias"]["contour_rms"]
     )
+    # --agent files are scored whether or not --methods names them.
+    twin = "tiny_ppo_model"
+    assert twin in raw
+    assert raw[twin]["tri_bias"]["contour_rms"] == raw["tiny_ppo"]["tri_bias"]["contour_rms"]
     agg = {(a["method"], a["group"]): a for a in doc["summary"]["aggregate"]}
     assert agg[("tiny_ppo", "all")]["harm_scenarios"] is not None
     assert agg[("CCCANTSMC-policy", "all")]["harm_scenarios"] == []

@@ -193,3 +193,25 @@ def test_scenario_file_errors(tmp_path):
         load_suite(f)
     with pytest.raises(ValueError, match="does not exist"):
         load_suite(tmp_path / "missing.yaml")
+
+
+def test_method_selection_keeps_given_agents_and_their_bases():
+    from contour_env.leaderboard import Method, select_methods
+
+    pool = [
+        Method("PID", "classical", "PID"),
+        Method("CCCANTSMC", "classical"),
+        Method("CCCANTSMC-tuned", "classical"),
+    ]
+    a = Method(
+        "run_seed0", "agent", "CCCANTSMC", {}, "runs/run_seed0/best_model.zip", "CCCANTSMC-tuned"
+    )
+    b = Method("run_seed0", "agent", "CCCANTSMC", {}, "runs/run_seed0/model.zip", "CCCANTSMC-tuned")
+    got = select_methods(pool, [a, b], "PID")
+    # The agents whatever --methods says, told apart by file name, and their base scored too.
+    assert [m.name for m in got] == ["CCCANTSMC-tuned", "PID", "run_seed0", "run_seed0_model"]
+    assert [m.name for m in select_methods(pool, [], None)] == [m.name for m in pool]
+    with pytest.raises(ValueError, match="unknown method 'PIX'"):
+        select_methods(pool, [a], "PIX")
+    with pytest.raises(ValueError, match="a method named 'run_seed0_model' is already scored"):
+        select_methods(pool, [a, b, b], None)

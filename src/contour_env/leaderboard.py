@@ -114,6 +114,27 @@ def agent_method(path: str) -> Method:
     return Method(str(name), "agent", base, {}, path, base)
 
 
+def select_methods(pool: list[Method], given: list[Method], picked: str | None) -> list[Method]:
+    """The methods to score: those of ``pool`` named in ``picked`` (comma-separated, None:
+    all), every agent of ``given`` (``--agent``; one whose name is taken gets its file name
+    appended, as when both files of a run are scored), and the base controller of every agent
+    scored, so that its do-no-harm column is computed."""
+    taken = {m.name for m in pool}
+    extra: list[Method] = []
+    for m in given:
+        if m.name in taken and m.path:
+            m = dataclasses.replace(m, name=f"{m.name}_{Path(m.path).stem}")
+        if m.name in taken:
+            raise ValueError(f"--agent {m.path!r}: a method named {m.name!r} is already scored")
+        taken.add(m.name)
+        extra.append(m)
+    names = set(_pick(picked, [m.name for m in pool + extra], "method"))
+    out = [m for m in pool if m.name in names] + extra
+    bases = {m.base for m in out if m.kind == "agent" and m.base}
+    scored = {m.name for m in out}
+    return [m for m in pool if m.name in bases - scored] + out
+
+
 # ---------------------------------------------------------------- running
 def _run_classical(
     method: Method, scenario: Scenario, seeds: Sequence[int], record: bool, engine: str = "auto"
@@ -601,7 +622,10 @@ def build_parser() -> argparse.ArgumentParser:
         prog="python eval/leaderboard.py",
         description="Score every method on the scenario suite and write the leaderboard.",
     )
-    ap.add_argument("--methods", help="comma-separated method names (default: all)")
+    ap.add_argument(
+        "--methods",
+        help="comma-separated method names (default: all); --agent files are always scored",
+    )
     ap.add_argument("--scenarios", help="comma-separated scenario names (default: the split)")
     ap.add_argument(
         "--split",
@@ -668,9 +692,7 @@ def _main(args) -> int:
     methods = classical_methods()
     if not args.no_agents:
         methods += shipped_agents()
-    methods += [agent_method(p) for p in args.agent]
-    names = _pick(args.methods, [m.name for m in methods], "method")
-    methods = [m for m in methods if m.name in names]
+    methods = select_methods(methods, [agent_method(p) for p in args.agent], args.methods)
 
     splits = dict(SPLITS)
     scenarios: list[Scenario] = []
