@@ -143,3 +143,21 @@ def test_leaderboard_scores_agents_with_do_no_harm(sb3_agent, tmp_path):
     assert agg[("tiny_ppo", "all")]["harm_scenarios"] is not None
     assert agg[("CCCANTSMC-policy", "all")]["harm_scenarios"] == []
     assert agg[("tiny_ppo", "all")]["residual_share"] is not None
+
+
+SHIPPED = sorted((ROOT / "agents").glob("*/model.zip"))
+
+
+@pytest.mark.parametrize("model", SHIPPED, ids=lambda p: p.parent.name)
+def test_shipped_agent_was_trained_within_the_rules_and_runs(model):
+    from contour_env.scenarios import scenarios_in_split
+
+    cfg = yaml.safe_load((model.parent / "config.yaml").read_text())
+    train = set(scenarios_in_split("train"))
+    assert cfg["train_scenarios"] and {s["name"] for s in cfg["train_scenarios"]} <= train
+    assert 0 < cfg["wall_time_s"] <= 30 * 60  # the training budget, recorded by train.py
+    assert model.stat().st_size < 1_000_000  # small enough to commit
+    sc = get_scenario("tri_nominal").replace(name="tri_short", duration_s=0.05)
+    res, share = run_agent(str(model), sc, [0, 1])
+    assert np.all(np.isfinite(res.metrics["contour_rms"]))
+    assert res.metrics["contour_rms"].shape == (2,)
