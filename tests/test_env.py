@@ -528,10 +528,11 @@ def test_record_video_writes_a_file(tmp_path):
     from gymnasium.wrappers import RecordVideo
 
     env = gym.make("ContourTracking-v0", scenario=short(0.05), render_mode="rgb_array")
-    env = RecordVideo(env, str(tmp_path), episode_trigger=lambda e: True, disable_logger=True)
+    folder = tmp_path / "videos"  # a new folder (RecordVideo warns about an existing one)
+    env = RecordVideo(env, str(folder), episode_trigger=lambda e: True, disable_logger=True)
     run_episode(env, lambda i: np.zeros(2))
     env.close()
-    assert list(tmp_path.glob("*.mp4"))
+    assert list(folder.glob("*.mp4"))
 
 
 # ---------------------------------------------------------------------------- SB3
