@@ -51,11 +51,11 @@ TAU_TOL = 1e-10
 SIGNALS = ("q", "tau", "eps", "eps_est", "p", "qd", "pd")
 
 
-def _assert_close(a, b, what):
-    """max |a - b| <= tol * max(1, max |a|), tol = TAU_TOL for torques, TOL otherwise."""
+def _assert_close(a, b, what, tau_tol=TAU_TOL):
+    """max |a - b| <= tol * max(1, max |a|), tol = tau_tol for torques, TOL otherwise."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     assert a.shape == b.shape, what
-    tol = TAU_TOL if what.startswith("tau") else TOL
+    tol = tau_tol if what.startswith("tau") else TOL
     scale = max(1.0, float(np.max(np.abs(a))))
     err = float(np.max(np.abs(a - b))) if a.size else 0.0
     assert err <= tol * scale, f"{what}: max |diff| {err:.3e} > {tol:g} x {scale:g}"

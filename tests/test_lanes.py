@@ -13,6 +13,7 @@ are bit-identical.
 
 import numpy as np
 import pytest
+import test_fast
 from test_fast import CONTROLLER_CONFIGS, TOL, _other_components_scenario, _random_scenario
 
 from contour_env import lanes
@@ -31,13 +32,8 @@ TAU_TOL = 1e-9
 
 
 def _assert_close(a, b, what):
-    """max |a - b| <= tol * max(1, max |a|), tol = TAU_TOL for torques, TOL otherwise."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    assert a.shape == b.shape, what
-    tol = TAU_TOL if what.startswith("tau") else TOL
-    scale = max(1.0, float(np.max(np.abs(a))))
-    err = float(np.max(np.abs(a - b))) if a.size else 0.0
-    assert err <= tol * scale, f"{what}: max |diff| {err:.3e} > {tol:g} x {scale:g}"
+    """test_fast's check with the lane kernel's torque tolerance."""
+    test_fast._assert_close(a, b, what, tau_tol=TAU_TOL)
 
 
 SEEDS = list(range(30, 39))
