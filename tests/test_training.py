@@ -386,22 +386,20 @@ def test_unknown_reward_scale_fails_in_one_line(tmp_path):
 
 
 def test_q0_spread_widens_the_training_starts_only(tmp_path):
-    import dataclasses
-
     s = training.prepare(_args("--q0-spread", "0.25", "--out", tmp_path))
     assert s["q0_spread"] == 0.25
     assert training.prepare(_args("--out", tmp_path))["q0_spread"] is None
     sc = get_scenario("tri_nominal")
-    wide = {"tri_nominal": dataclasses.replace(sc, q0_spread_rad=0.25)}
+    wide = [sc.replace(q0_spread_rad=0.25)]
     engines = {"tri_nominal": "numpy"}
-    venv = training.make_train_env(["tri_nominal"], 8, {}, engines, seed=0, scenario_objects=wide)
+    venv = training.make_train_env(wide, 8, {}, engines, seed=0)
     e0 = venv.reset()[:, 0:2] * 0.1  # joint error at t = 0: q0 - the reference's start [rad]
     assert np.max(np.abs(e0)) <= 0.25 + 1e-6
     assert np.max(np.abs(e0)) > 0.1  # the suite's own spread is 0.02 rad
     narrow = training.make_train_env(["tri_nominal"], 8, {}, engines, seed=0).reset()[:, 0:2]
     assert np.max(np.abs(narrow * 0.1)) <= 0.02 + 1e-6
     # The reward scale is measured on the scenarios trained on.
-    rms_wide = training.base_contour_rms(["tri_nominal"], {}, engines, wide)["tri_nominal"]
+    rms_wide = training.base_contour_rms(wide, {}, engines)["tri_nominal"]
     rms = training.base_contour_rms(["tri_nominal"], {}, engines)["tri_nominal"]
     assert rms_wide > 3 * rms
 

@@ -42,7 +42,6 @@ import argparse
 import ast
 import copy
 import csv
-import dataclasses
 import datetime as _dt
 import difflib
 import importlib
@@ -461,6 +460,11 @@ def _plain(x: Any) -> Any:
 
 
 # ====================================================================== environments
+def _scenario_name(scenario: Any) -> str:
+    """The name of a suite scenario given by name or as a Scenario."""
+    return scenario if isinstance(scenario, str) else scenario.name
+
+
 def _fast_supported(env_kwargs: Mapping[str, Any], scenario: str) -> str | None:
     """None if the fast engine runs ``scenario`` with these env kwargs, else why not."""
     try:
@@ -488,38 +492,37 @@ def engines_for(
 class ScenarioMixVecEnv(VecEnv):
     """Several scenarios as one SB3 ``VecEnv``: one batched env per scenario, concatenated.
 
-    Env ``i`` runs ``scenarios[i % len(scenarios)]``; the envs of one scenario share one
-    :class:`~contour_env.sb3.ContourTrackingSB3VecEnv` (one batched simulation).
-    ``seed(s)`` gives env i the seed ``s + i``.
+    Env ``i`` runs ``scenarios[i % len(scenarios)]`` (a suite name or a Scenario); the envs of
+    one scenario share one :class:`~contour_env.sb3.ContourTrackingSB3VecEnv` (one batched
+    simulation). ``seed(s)`` gives env i the seed ``s + i``.
     """
 
     def __init__(
         self,
-        scenarios: Sequence[str],
+        scenarios: Sequence[Any],
         n_envs: int,
         env_kwargs: Mapping[str, Any],
         engines: Mapping[str, str],
         per_scenario: Mapping[str, Mapping[str, Any]] | None = None,
-        scenario_objects: Mapping[str, Any] | None = None,
     ):
         if n_envs < len(scenarios):
             raise UsageError(
                 f"--n-envs {n_envs} is fewer than the {len(scenarios)} training scenarios "
                 "(each env runs one scenario): raise --n-envs or pass fewer --scenarios"
             )
-        self.scenarios = list(scenarios)
+        self.scenarios = [_scenario_name(sc) for sc in scenarios]
         groups = [list(range(j, n_envs, len(scenarios))) for j in range(len(scenarios))]
         self.subs = [
             ContourTrackingSB3VecEnv(
                 num_envs=len(g),
-                scenario=(scenario_objects or {}).get(name, name),
+                scenario=sc,
                 engine=engines[name],
                 **{**env_kwargs, **dict((per_scenario or {}).get(name, {}))},
             )
-            for name, g in zip(scenarios, groups, strict=True)
+            for sc, name, g in zip(scenarios, self.scenarios, groups, strict=True)
         ]
         self.groups = [np.asarray(g, dtype=np.int64) for g in groups]
-        self.env_scenario = [scenarios[i % len(scenarios)] for i in range(n_envs)]
+        self.env_scenario = [self.scenarios[i % len(scenarios)] for i in range(n_envs)]
         first = self.subs[0]
         super().__init__(n_envs, first.observation_space, first.action_space)
         self.metadata = first.metadata
@@ -599,14 +602,13 @@ def make_train_env(
     seed: int,
     monitor_file: str | None = None,
     per_scenario: Mapping[str, Mapping[str, Any]] | None = None,
-    scenario_objects: Mapping[str, Any] | None = None,
 ):
     """The training VecEnv: the scenarios round-robin over ``n_envs`` envs, with VecMonitor.
 
-    ``per_scenario[name]`` overrides env kwargs for that scenario's envs (reward weights);
-    ``scenario_objects[name]`` is the :class:`Scenario` to run under that name (the suite's
-    scenario with a wider initial-state spread, ``--q0-spread``)."""
-    venv = ScenarioMixVecEnv(scenarios, n_envs, env_kwargs, engines, per_scenario, scenario_objects)
+    ``scenarios``: suite names or :class:`Scenario` objects (e.g. a suite scenario with a wider
+    initial-state spread, ``--q0-spread``), keyed by name in ``engines`` and ``per_scenario``;
+    ``per_scenario[name]`` overrides env kwargs for that scenario's envs (reward weights)."""
+    venv = ScenarioMixVecEnv(scenarios, n_envs, env_kwargs, engines, per_scenario)
     venv.seed(seed)
     return VecMonitor(venv, filename=monitor_file)
 
@@ -1175,19 +1177,18 @@ REWARD_SCALE_SEEDS = (20_000, 20_001, 20_002)
 
 
 def base_contour_rms(
-    scenarios: Sequence[str],
-    env_kwargs: Mapping[str, Any],
-    engines: Mapping[str, str],
-    scenario_objects: Mapping[str, Any] | None = None,
+    scenarios: Sequence[Any], env_kwargs: Mapping[str, Any], engines: Mapping[str, str]
 ) -> dict[str, float]:
-    """The base controller's mean contour RMS [m] per scenario (seeds REWARD_SCALE_SEEDS)."""
+    """The base controller's mean contour RMS [m] per scenario (names or Scenario objects;
+    seeds REWARD_SCALE_SEEDS), keyed by name."""
     from contour_env.env import make_config
     from contour_env.sim import simulate
 
     kw = {k: v for k, v in env_kwargs.items() if k in ("controller", "controller_kwargs")}
     out = {}
-    for n in scenarios:
-        cfg = make_config(scenario=(scenario_objects or {}).get(n, n), **kw)
+    for sc in scenarios:
+        n = _scenario_name(sc)
+        cfg = make_config(scenario=sc, **kw)
         res = simulate(cfg.scenario, cfg.make_controller(), REWARD_SCALE_SEEDS, engine=engines[n])
         out[n] = float(np.mean(res.metrics["contour_rms"]))
     return out
@@ -1310,9 +1311,7 @@ def train_one(args, s: dict[str, Any], seed: int, folder: Path) -> dict[str, Any
     # the suite's own scenarios).
     train_objs = {n: get_scenario(n) for n in s["train"]}
     if s["q0_spread"] is not None:
-        train_objs = {
-            n: dataclasses.replace(sc, q0_spread_rad=s["q0_spread"]) for n, sc in train_objs.items()
-        }
+        train_objs = {n: sc.replace(q0_spread_rad=s["q0_spread"]) for n, sc in train_objs.items()}
     engines = engines_for(s["train"], env_kwargs, args.engine)
     eval_engines = engines_for(s["val"], env_kwargs, args.eval_engine)
     per_scenario: dict[str, dict[str, Any]] = {}
@@ -1320,20 +1319,19 @@ def train_one(args, s: dict[str, Any], seed: int, folder: Path) -> dict[str, Any
     if args.reward_scale == "base":
         from contour_env.env import DEFAULT_REWARD_WEIGHTS
 
-        base_rms = base_contour_rms(s["train"], env_kwargs, engines, train_objs)
+        base_rms = base_contour_rms(list(train_objs.values()), env_kwargs, engines)
         weights = {**DEFAULT_REWARD_WEIGHTS, **dict(env_kwargs.get("reward_weights") or {})}
         for n, rms in base_rms.items():
             f = 1.0 / max(rms * 1e3, 1e-6)  # reward in units of the base's contour RMS [mm]
             per_scenario[n] = {"reward_weights": {k: v * f for k, v in weights.items()}}
     venv = make_train_env(
-        s["train"],
+        list(train_objs.values()),
         s["n_envs"],
         env_kwargs,
         engines,
         seed,
         str(folder / "monitor.csv"),
         per_scenario,
-        train_objs,
     )
     try:
         model, venv, vecnorm, resumed = _model_for_run(args, s, venv, seed)
