@@ -171,9 +171,10 @@ def run_agent(
     base controller (as the leaderboard's classical runs do), else numpy.
 
     Returns ``(SimResult, residual_share)``; ``residual_share`` (one per episode) is the RMS of
-    the agent's residual torque over the RMS of the applied torque (NaN outside residual mode).
+    the agent's residual torque (as commanded, after the dead zone) over the RMS of the applied
+    torque (NaN outside residual mode).
     """
-    from contour_env.env import BatchCore, make_config
+    from contour_env.env import BatchCore, make_config, residual_action
 
     if isinstance(path_or_policy, (str, Path)):
         cfg = load_agent_config(str(path_or_policy))
@@ -218,7 +219,8 @@ def run_agent(
         start = np.zeros(n, dtype=bool)
         n_t = min(ecfg.agent_period, sim.n_ticks - sim.k)
         if ecfg.action_mode == "residual":
-            res_sq[live] += n_t * np.mean((action[live] * bound[live]) ** 2, axis=1)
+            u = residual_action(action[live], ecfg.residual_deadzone)
+            res_sq[live] += n_t * np.mean((u * bound[live]) ** 2, axis=1)
         ticks += n_t
         batch = core.step(slots[live], action[live])
         obs = obs.copy()

@@ -102,6 +102,7 @@ DEFAULT_REWARD_WEIGHTS = {
     "effort": 0.01,
     "action_rate": 0.05,
     "termination": 10.0,
+    "residual": 0.0,
 }
 #: Scales of the reward terms.
 REWARD_SCALES = {"contour_m": 1e-3, "joint_rad": 1e-2}
@@ -129,6 +130,7 @@ class EnvConfig:
     )
     residual_fraction: float = 0.05
     residual_after_limit: bool = False
+    residual_deadzone: float = 0.0
     gains: tuple[str, ...] = ()
     gain_bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     torque_limit_nm: float | None = 1000.0
@@ -159,6 +161,7 @@ _KWARGS = (
     "reward_weights",
     "residual_fraction",
     "residual_after_limit",
+    "residual_deadzone",
     "gains",
     "gain_bounds",
     "torque_limit_nm",
@@ -291,6 +294,13 @@ def make_config(**kwargs: Any) -> EnvConfig:
     after = kw.get("residual_after_limit", False)
     if not isinstance(after, (bool, np.bool_)):
         raise ValueError(f"residual_after_limit must be True or False, got {after!r}")
+    dead = kw.get("residual_deadzone", 0.0)
+    try:
+        dead_f = float(dead)
+    except (TypeError, ValueError):
+        dead_f = math.nan
+    if isinstance(dead, (bool, np.bool_)) or not 0.0 <= dead_f < 1.0:
+        raise ValueError(f"residual_deadzone must be a number in [0, 1), got {dead!r}")
 
     limit = kw.get("torque_limit_nm", 1000.0)
     if limit is not None:
@@ -385,6 +395,7 @@ def make_config(**kwargs: Any) -> EnvConfig:
         reward_weights=weights,
         residual_fraction=frac,
         residual_after_limit=bool(after),
+        residual_deadzone=dead_f,
         gains=tuple(gains) if mode == "gains" else (),
         gain_bounds=gain_bounds if mode == "gains" else {},
         torque_limit_nm=limit,
@@ -392,6 +403,17 @@ def make_config(**kwargs: Any) -> EnvConfig:
         engine=engine,
         **bounds,
     )
+
+
+def residual_action(action: np.ndarray, deadzone: float) -> np.ndarray:
+    """The applied residual action (in units of the residual bound) for a residual-mode action.
+
+    ``sign(a) max(|a| - d, 0) / (1 - d)`` elementwise: zero for ``|a| <= d``, then linear up to
+    1 at ``|a| = 1``, so the bound is still reached. ``d = 0`` returns ``a`` itself.
+    """
+    if deadzone == 0.0:
+        return action
+    return np.sign(action) * (np.maximum(np.abs(action) - deadzone, 0.0) / (1.0 - deadzone))
 
 
 def obs_layout(cfg: EnvConfig) -> tuple[dict[str, slice], list[str]]:
@@ -660,7 +682,8 @@ class BatchCore:
         if cfg.action_mode == "torque":
             override = act * c.scale
         elif cfg.action_mode == "residual":
-            residual = act * (cfg.residual_fraction * c.scale)
+            applied = residual_action(act, cfg.residual_deadzone)
+            residual = applied * (cfg.residual_fraction * c.scale)
         else:
             g = self._gain_scale(act)
             sim.controller.set_gain_scale(
@@ -691,7 +714,7 @@ class BatchCore:
         reason = self._failure(c, rows, sig)
         terminated = np.array([r is not None for r in reason], dtype=bool)
         remaining = -(-(sim.n_ticks - sim.k) // cfg.agent_period)
-        t_arr = np.empty((len(DEFAULT_REWARD_WEIGHTS), len(rows)))  # rows: contour .. termination
+        t_arr = np.empty((len(DEFAULT_REWARD_WEIGHTS), len(rows)))  # rows: contour .. residual
         t_arr[0] = abs_eps / (n_t * REWARD_SCALES["contour_m"])
         t_arr[1] = abs_e / (n_t * REWARD_SCALES["joint_rad"])
         t_arr[2] = effort[rows] / n_t
@@ -699,12 +722,17 @@ class BatchCore:
         for i in range(1, da.shape[1]):
             t_arr[3] += da[:, i] * da[:, i]
         t_arr[4] = np.where(terminated, float(remaining), 0.0)
+        if cfg.action_mode == "residual":
+            u = applied[rows]
+            t_arr[5] = np.sum(u * u, axis=1)
+        else:
+            t_arr[5] = 0.0
         if not np.all(np.isfinite(t_arr)):
             t_arr = np.nan_to_num(t_arr, nan=_BIG, posinf=_BIG)
         np.clip(t_arr, 0.0, _BIG, out=t_arr)
         w = self.weights
         reward = -(w[0] * t_arr[0] + w[1] * t_arr[1] + w[2] * t_arr[2] + w[3] * t_arr[3])
-        reward -= w[4] * t_arr[4]
+        reward -= w[4] * t_arr[4] + w[5] * t_arr[5]
         terms = dict(zip(DEFAULT_REWARD_WEIGHTS, t_arr, strict=True))
         truncated = (sim.k >= sim.n_ticks) & ~terminated
         info = self._info(c, rows, sig, terms, reason)
@@ -908,6 +936,8 @@ class ContourTrackingEnv(gym.Env):
     * ``residual_fraction=0.05``: residual bound as a fraction of the torque limit.
     * ``residual_after_limit=False``: add the residual to the base torque clipped to the limit
       (the saturated command) instead of to the raw base torque (below).
+    * ``residual_deadzone=0.0``: in residual mode, actions with ``|a_i| <= d`` apply no
+      residual on that joint (below); ``0 <= d < 1``.
     * ``gains=None``: the schedulable gains an action scales in gains mode (default: all of
       ``controller.schedulable``, in its order).
     * ``gain_bounds=None``: ``{gain: (lo, hi)}`` replacing the controller's declared bounds
@@ -936,6 +966,9 @@ class ContourTrackingEnv(gym.Env):
       ``tau = clip(clip(tau_base, +-limit) + a * residual_fraction * limit, +-limit)``, so a
       residual can act while the base controller is saturated (a high-gain base may command
       many times the limit). ``a = 0`` is exactly the base controller's run either way.
+      With ``residual_deadzone=d > 0``, ``a`` in these formulas is replaced by
+      ``u = sign(a) max(|a| - d, 0) / (1 - d)`` (:func:`residual_action`): any ``|a_i| <= d`` is
+      exactly the base controller's torque on joint i, and ``|a_i| = 1`` still gives the bound.
     * ``"gains"`` (A = len(gains)): each gain g of the base controller with declared bounds
       ``(lo, hi)`` (``Controller.schedulable``) is multiplied by ``hi**a`` for ``a >= 0`` and by
       ``lo**(-a)`` for ``a < 0`` (by ``1 + a (1 - lo)`` when ``lo = 0``): ``scale(0) = 1``
@@ -982,15 +1015,17 @@ class ContourTrackingEnv(gym.Env):
 
     ## Reward
 
-    ``r = -(w_contour C + w_joint J + w_effort E + w_action_rate R + w_termination F)``, with
-    the terms averaged over the ``n`` ticks of the step (states after each tick, so every one
-    follows the action): ``C = mean |eps| / 1 mm`` (eps: exact contour error),
-    ``J = mean (|e1| + |e2|) / 0.01 rad``, ``E = mean sum_j (tau_j / limit_j)^2`` (applied
-    torque), ``R = sum_i (a_i - a_prev,i)^2`` (a_prev = 0 after reset), ``F`` = the number of
-    agent steps left when the episode fails (0 otherwise). Defaults
+    ``r = -(w_contour C + w_joint J + w_effort E + w_action_rate R + w_termination F
+    + w_residual Q)``, with the terms averaged over the ``n`` ticks of the step (states after
+    each tick, so every one follows the action): ``C = mean |eps| / 1 mm`` (eps: exact contour
+    error), ``J = mean (|e1| + |e2|) / 0.01 rad``, ``E = mean sum_j (tau_j / limit_j)^2``
+    (applied torque), ``R = sum_i (a_i - a_prev,i)^2`` (a_prev = 0 after reset), ``F`` = the
+    number of agent steps left when the episode fails (0 otherwise), ``Q = sum_i u_i^2`` with
+    ``u`` the applied residual action after the dead zone (residual mode; 0 otherwise). Defaults
     :data:`DEFAULT_REWARD_WEIGHTS`: contour 1, joint 0.1, effort 0.01, action_rate 0.05,
-    termination 10 (a failure costs as much as a 10 mm error for the rest of the episode).
-    ``info["reward_terms"]`` holds C, J, E, R, F (unweighted).
+    termination 10 (a failure costs as much as a 10 mm error for the rest of the episode),
+    residual 0. ``info["reward_terms"]`` holds C, J, E, R, F, Q (unweighted), keyed by the
+    weights' names.
 
     ## Episode end
 
@@ -1037,6 +1072,7 @@ class ContourTrackingEnv(gym.Env):
         reward_weights: Mapping[str, float] | None = None,
         residual_fraction: float = 0.05,
         residual_after_limit: bool = False,
+        residual_deadzone: float = 0.0,
         gains: Sequence[str] | None = None,
         gain_bounds: Mapping[str, Sequence[float]] | None = None,
         torque_limit_nm: float | None = 1000.0,
