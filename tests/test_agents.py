@@ -38,6 +38,29 @@ def test_controller_policy_has_the_sb3_predict_signature():
     assert action.shape == (5, 2)
 
 
+class _Constant:
+    """A residual policy that always outputs ``action``."""
+
+    def __init__(self, action, **env_kwargs):
+        self.action = np.asarray(action, dtype=float)
+        self.env_kwargs = {"action_mode": "residual", **env_kwargs}
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.tile(self.action, (len(obs), 1)), None
+
+
+def test_residual_share_counts_the_residual_after_the_dead_zone():
+    sc = get_scenario("tri_nominal").replace(duration_s=0.3)
+    kw = dict(residual_fraction=0.01, residual_deadzone=0.5)
+    inside, share_in = run_agent(_Constant([0.5, -0.4], **kw), sc, [0, 1])
+    base, _ = run_agent(ControllerPolicy("CCCANTSMC"), sc, [0, 1])
+    np.testing.assert_array_equal(share_in, 0.0)
+    np.testing.assert_array_equal(inside.metrics["contour_rms"], base.metrics["contour_rms"])
+    # Outside the zone: |u| = (0.75 - 0.5) / 0.5 = 0.5 on both joints, 5 N m of the 10 N m bound.
+    res, share = run_agent(_Constant([0.75, -0.75], **kw), sc, [0, 1])
+    np.testing.assert_allclose(share * res.metrics["torque_rms"], 5.0, rtol=1e-9)
+
+
 @pytest.fixture(scope="module")
 def sb3_agent(tmp_path_factory):
     from stable_baselines3 import PPO

@@ -224,6 +224,64 @@ def test_residual_after_limit_must_be_a_bool():
         ContourTrackingEnv(residual_after_limit="yes")
 
 
+@pytest.mark.parametrize("engine", ["numpy", "fast"])
+def test_residual_deadzone_applies_nothing_inside_and_the_rescaled_residual_outside(engine):
+    pytest.importorskip("numba") if engine == "fast" else None
+    kw = dict(action_mode="residual", residual_fraction=0.3, residual_after_limit=True)
+    env = ContourTrackingEnv(short(), residual_deadzone=0.2, engine=engine, **kw)
+    env.reset(seed=0)
+    env.step(np.array([-0.6, 0.15]))
+    last = env._core._cohort[0].sim.last
+    base = np.clip(last["tau_base"], -1000.0, 1000.0)
+    assert np.all(np.abs(base) == 1000.0)  # saturated start: a residual shows in the torque
+    # Joint 1: (0.6 - 0.2) / (1 - 0.2) = 0.5 of the 300 N m bound, with the action's sign;
+    # joint 2: 0.15 lies inside the dead zone, so its torque is the base's exactly.
+    expected = np.clip(base + np.array([-150.0, 0.0]), -1000.0, 1000.0)
+    np.testing.assert_allclose(last["tau"], expected, rtol=0, atol=1e-9)
+    assert last["tau"][0, 1] == base[0, 1]
+    # Full action still reaches the bound.
+    env.reset(seed=0)
+    env.step(np.array([-1.0, -1.0]))
+    last = env._core._cohort[0].sim.last
+    base = np.clip(last["tau_base"], -1000.0, 1000.0)
+    np.testing.assert_allclose(last["tau"], np.clip(base - 300.0, -1000, 1000), atol=1e-9)
+
+
+def test_residual_deadzone_actions_inside_reproduce_the_base_run_exactly():
+    def run(deadzone, lo, hi):
+        env = ContourTrackingEnv(randomized(), residual_deadzone=deadzone, residual_fraction=0.5)
+        env.reset(seed=3)
+        rng = np.random.default_rng(0)
+        return np.array([env.step(rng.uniform(lo, hi, 2))[4]["q"] for _ in range(40)])
+
+    base = run(0.0, 0.0, 0.0)
+    np.testing.assert_array_equal(run(0.25, -0.25, 0.25), base)
+    # The same actions without the dead zone move the arm.
+    assert np.max(np.abs(run(0.0, -0.25, 0.25) - base)) > 1e-6
+
+
+@pytest.mark.parametrize("bad", [1.0, -0.1, "x", True, float("nan")])
+def test_residual_deadzone_must_lie_in_0_1(bad):
+    with pytest.raises(ValueError, match=r"residual_deadzone must be a number in \[0, 1\), got"):
+        ContourTrackingEnv(residual_deadzone=bad)
+
+
+def test_residual_reward_term_is_the_squared_applied_residual_action():
+    w = {"residual": 3.0}
+    env = ContourTrackingEnv(short(), residual_deadzone=0.2, reward_weights=w)
+    env.reset(seed=0)
+    _, rew, _, _, info = env.step(np.array([0.6, -0.1]))
+    terms = info["reward_terms"]
+    assert terms["residual"] == pytest.approx(0.5**2, rel=1e-12)  # joint 2 inside the zone
+    weights = {**DEFAULT_REWARD_WEIGHTS, **w}
+    assert rew == pytest.approx(-sum(weights[k] * v for k, v in terms.items()), rel=1e-12)
+    # Off by default; nothing to penalise outside residual mode.
+    env = ContourTrackingEnv(short(), action_mode="gains", reward_weights=w)
+    env.reset(seed=0)
+    assert env.step(np.full(env.action_space.shape, 0.5))[4]["reward_terms"]["residual"] == 0.0
+    assert DEFAULT_REWARD_WEIGHTS["residual"] == 0.0
+
+
 # ---------------------------------------------------------------------------- vector env
 def test_vector_env_equals_single_envs_with_the_same_seeds_through_autoresets():
     n, kw = 4, dict(scenario=randomized(), action_mode="torque")
