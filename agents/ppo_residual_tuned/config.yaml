@@ -38,8 +38,10 @@ env_kwargs:
     effort: 0.01
     action_rate: 0.05
     termination: 10.0
+    residual: 1.0
   residual_fraction: 0.5
   residual_after_limit: true
+  residual_deadzone: 0.1
   gain_bounds: {}
   torque_limit_nm: 1000.0
   max_contour_error_m: 0.1
@@ -59,7 +61,7 @@ reward_scale_base_contour_rms_m:
   circle_bias: 0.0020591711946928667
 q0_spread_rad: 0.25
 status: done
-started: '2026-12-14T03:50:15+00:00'
+started: '2026-12-14T05:38:18+00:00'
 timesteps_requested: 3000000
 n_envs: 9
 hyperparams_file: /work/main/agents/hyperparams/ppo_residual.yml
@@ -189,11 +191,13 @@ cli:
   seeds: null
   n_envs: null
   out: runs
-  name: ppo_residual_sat
+  name: ppo_residual_dz
   conf_file: null
   hyperparams: []
   env_kwargs:
   - residual_after_limit=true
+  - residual_deadzone=0.1
+  - 'reward_weights={residual: 1.0}'
   controller: CCCANTSMC-tuned
   reward_scale: base
   residual_fraction: 0.5
@@ -214,7 +218,7 @@ cli:
   device: cpu
   max_minutes: 28.0
   verbose: 0
-  progress_bar: false
+  progress_bar: null
   force: false
   export: null
   export_model: best
@@ -229,6 +233,8 @@ cli:
   - '0.5'
   - --env-kwargs
   - residual_after_limit=true
+  - residual_deadzone=0.1
+  - 'reward_weights={residual: 1.0}'
   - --q0-spread
   - '0.25'
   - --reward-scale
@@ -240,10 +246,9 @@ cli:
   - --eval-freq
   - '50000'
   - --name
-  - ppo_residual_sat
+  - ppo_residual_dz
   - --seed
   - '2'
-  - --no-progress-bar
 versions:
   python: 3.11.7
   numpy: 2.4.6
@@ -254,24 +259,24 @@ versions:
   numba: 0.68.1
   contour_env: 0.1.0
 git:
-  commit: d3b2af8a2788a98065612fd0eb128d37138f3355
-  dirty: true
-finished: '2026-12-14T04:18:21+00:00'
-wall_time_s: 1686.5
-num_timesteps: 945009
-train_steps: 945009
-train_time_s: 1566.3
-env_steps_per_s: 603.3
-validation_time_s: 115.1
+  commit: d4c91bfcea28fc092b2af6e866fe0d1f2966fdd6
+  dirty: false
+finished: '2026-12-14T06:06:24+00:00'
+wall_time_s: 1685.5
+num_timesteps: 1056312
+train_steps: 1056312
+train_time_s: 1566.5
+env_steps_per_s: 674.3
+validation_time_s: 114.3
 best:
-  val_score: 0.7709222717785961
-  timesteps: 300024
-final_val_score: 0.9759451281282451
+  val_score: 0.8262832357469841
+  timesteps: 500040
+final_val_score: 0.9944542155931151
 notes:
 - stopped at the --max-minutes limit
 exported:
-  from: runs/ppo_residual_sat_seed2
+  from: runs/ppo_residual_dz_seed2
   model: best_model.zip
-  timesteps: 300024
-  val_score: 0.7709222717785961
-  run_name: ppo_residual_sat_seed2
+  timesteps: 500040
+  val_score: 0.8262832357469841
+  run_name: ppo_residual_dz_seed2

@@ -17,6 +17,8 @@ directly).
 :func:`run_agent` runs one agent on one scenario for a list of episode seeds, as one batch,
 with the env's failure bounds lifted (episodes run their full length like the classical
 controllers'), and returns the same :class:`~contour_env.sim.SimResult` as a classical run.
+SB3 models act through :class:`RowwisePredictor`: one observation at a time, so that an
+episode's actions depend on its own observations only, not on the batch it runs in.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from contour_env.scenarios import Scenario
 
 __all__ = [
     "ControllerPolicy",
+    "RowwisePredictor",
     "load_agent_config",
     "load_policy",
     "named_controllers",
@@ -127,6 +130,59 @@ def load_agent_config(path: str) -> dict:
     return cfg
 
 
+class RowwisePredictor:
+    """An SB3 model's ``predict``, evaluated one observation at a time.
+
+    A batched float32 matrix product rounds a row differently with the size of the batch
+    (last-bit differences, ~1e-7 in the action), and chaotic faulted episodes amplify that:
+    with the batched ``predict`` one ``tri_stuck`` episode of a residual agent scored 131.8 mm
+    in a batch of 10 seeds and 159.0 mm in a batch of 50. Row by row, an episode is the same
+    whatever episodes run beside it, as the classical controllers' episodes are. The actions
+    are post-processed as SB3's ``BasePolicy.predict`` does (unscaled when the policy squashes,
+    else clipped to the action space). Recurrent policies keep the model's own (batched)
+    ``predict``: use :func:`rowwise` to choose.
+    """
+
+    def __init__(self, model) -> None:
+        self.model = model
+        self.policy = model.policy
+        self.observation_space = model.observation_space
+        self.action_space = model.action_space
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        import torch as th
+        from gymnasium import spaces
+
+        pol = self.policy
+        pol.set_training_mode(False)
+        obs = np.asarray(observation)
+        single = obs.ndim == len(self.observation_space.shape)
+        obs_t, _ = pol.obs_to_tensor(obs[None] if single else obs)
+        with th.no_grad():
+            rows = [
+                pol._predict(obs_t[i : i + 1], deterministic=deterministic)
+                for i in range(len(obs_t))
+            ]
+        actions = th.cat(rows).cpu().numpy().reshape((-1, *self.action_space.shape))
+        if isinstance(self.action_space, spaces.Box):
+            if pol.squash_output:
+                actions = pol.unscale_action(actions)
+            else:
+                actions = np.clip(actions, self.action_space.low, self.action_space.high)
+        return (actions[0] if single else actions), state
+
+
+def rowwise(model):
+    """``model`` as a :class:`RowwisePredictor` where that applies (a non-recurrent SB3 model),
+    else ``model`` itself."""
+    from stable_baselines3.common.policies import BasePolicy
+
+    pol = getattr(model, "policy", None)
+    if not isinstance(pol, BasePolicy) or type(pol).__name__.startswith("Recurrent"):
+        return model
+    return RowwisePredictor(model)
+
+
 def load_policy(path: str, cfg: dict):
     """The object with ``predict`` and, if any, the VecNormalize statistics."""
     if cfg.get("object") is not None:
@@ -138,7 +194,7 @@ def load_policy(path: str, cfg: dict):
     else:
         mod = importlib.import_module("stable_baselines3")
         cls = getattr(mod, algo.upper())
-    model = cls.load(path, device="cpu")
+    model = rowwise(cls.load(path, device="cpu"))
     norm = None
     stats = Path(path).parent / "vecnormalize.pkl"
     if stats.exists():

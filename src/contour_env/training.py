@@ -663,7 +663,10 @@ class _EvalPolicy:
     """A model as a run_agent policy: env kwargs of the agent, observations normalised."""
 
     def __init__(self, model, env_kwargs: Mapping[str, Any], vecnorm=None):
+        from contour_env.agents import rowwise
+
         self.model = model
+        self.predictor = rowwise(model)  # as the leaderboard runs it
         self.env_kwargs = dict(env_kwargs)
         self.vecnorm = vecnorm
         self.observation_space = model.observation_space
@@ -674,7 +677,7 @@ class _EvalPolicy:
         obs = observation
         if self.vecnorm is not None:
             obs = self.vecnorm.normalize_obs(observation)
-        return self.model.predict(
+        return self.predictor.predict(
             obs, state=state, episode_start=episode_start, deterministic=deterministic
         )
 
