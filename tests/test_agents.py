@@ -86,13 +86,16 @@ def test_an_sb3_agents_episode_does_not_depend_on_the_batch_it_runs_in(sb3_agent
     for k, v in alone.metrics.items():
         assert v[0] == batch.metrics[k][3], k
     # The row-wise predictor gives the model's own actions, to float32 rounding.
-    from contour_env.agents import RowwisePredictor
+    from contour_env.agents import RowwisePredictor, rowwise
 
     obs = np.random.default_rng(0).normal(size=(7, *model.observation_space.shape))
     obs = obs.astype(np.float32)
     ours = RowwisePredictor(model).predict(obs)[0]
     np.testing.assert_allclose(ours, model.predict(obs, deterministic=True)[0], atol=1e-6)
     assert RowwisePredictor(model).predict(obs[0])[0].shape == model.action_space.shape
+    # Anything that is not an SB3 model keeps its own predict.
+    pol = ControllerPolicy("PID")
+    assert rowwise(pol) is pol and isinstance(rowwise(model), RowwisePredictor)
 
 
 def test_sb3_model_file_runs_and_reproduces(sb3_agent):

@@ -173,12 +173,17 @@ class RowwisePredictor:
 
 
 def rowwise(model):
-    """``model`` as a :class:`RowwisePredictor` where that applies (a non-recurrent SB3 model),
-    else ``model`` itself."""
+    """``model`` as a :class:`RowwisePredictor` where that applies (a non-recurrent SB3 model
+    with a Box observation space, as this env's), else ``model`` itself."""
+    from gymnasium import spaces
     from stable_baselines3.common.policies import BasePolicy
 
     pol = getattr(model, "policy", None)
-    if not isinstance(pol, BasePolicy) or type(pol).__name__.startswith("Recurrent"):
+    if (
+        not isinstance(pol, BasePolicy)
+        or type(pol).__name__.startswith("Recurrent")
+        or not isinstance(getattr(model, "observation_space", None), spaces.Box)
+    ):
         return model
     return RowwisePredictor(model)
 
