@@ -186,6 +186,22 @@ def test_leaderboard_scores_agents_with_do_no_harm(sb3_agent, tmp_path):
     assert agg[("tiny_ppo", "all")]["harm_scenarios"] is not None
     assert agg[("CCCANTSMC-policy", "all")]["harm_scenarios"] == []
     assert agg[("tiny_ppo", "all")]["residual_share"] is not None
+    # Per scenario the check reads agent / base with a paired bootstrap interval.
+    row = next(
+        r
+        for r in doc["summary"]["per_scenario"]
+        if r["method"] == "tiny_ppo" and r["scenario"] == "tri_bias"
+    )
+    ratio = np.mean(raw["tiny_ppo"]["tri_bias"]["contour_rms"]) / np.mean(
+        raw["CCCANTSMC"]["tri_bias"]["contour_rms"]
+    )
+    assert row["vs_base"] == pytest.approx(ratio, rel=1e-12)
+    assert row["vs_base_lo"] <= row["vs_base"] <= row["vs_base_hi"]
+    assert row["harm"] == (ratio > 1.05)
+    md = (out / "leaderboard.md").read_text()
+    assert "## Do-no-harm: contour RMS / the base controller's" in md
+    assert f"{ratio:.3f} [{row['vs_base_lo']:.3f}, {row['vs_base_hi']:.3f}]" in md
+    assert "vs_base_lo" in (out / "leaderboard.csv").read_text().splitlines()[0]
 
 
 SHIPPED = sorted((ROOT / "agents").glob("*/model.zip"))

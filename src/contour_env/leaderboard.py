@@ -294,6 +294,11 @@ def summarize_results(
             if m.base is not None and m.base in means:
                 worse = means[m.name] > (1 + HARM_THRESHOLD) * means[m.base]
                 row["harm"] = bool(worse)
+                # The ratio the check reads, with its paired bootstrap interval: how far the
+                # seeds at hand can tell the agent from its base on this scenario.
+                row["vs_base"], row["vs_base_lo"], row["vs_base_hi"] = relative_ci(
+                    [s["contour_rms"]], [scores[m.base][sname]["contour_rms"]]
+                )
             per_scenario.append(row)
 
     groups = {"all": list(scenario_names)}
@@ -434,6 +439,31 @@ def render_markdown(summary: dict, paper_rows: list[dict] | None, prov: dict) ->
         split = next(x["split"] for x in summary["per_scenario"] if x["scenario"] == s)
         w(f"| {s} | {split} | " + " | ".join(cells) + " |\n")
     w("\n")
+    agents = [
+        m
+        for m in methods
+        if any("vs_base" in r for r in summary["per_scenario"] if r["method"] == m)
+    ]
+    if agents:
+        w(
+            "## Do-no-harm: contour RMS / the base controller's (paired 95 % CI; "
+            f"⚠ above {1 + HARM_THRESHOLD:g})\n\n"
+        )
+        w("| scenario | " + " | ".join(agents) + " |\n")
+        w("|---|" + "---|" * len(agents) + "\n")
+        for s in scen:
+            cells = []
+            for m in agents:
+                r = next(
+                    x for x in summary["per_scenario"] if x["scenario"] == s and x["method"] == m
+                )
+                mark = " ⚠" if r.get("harm") else ""
+                cells.append(
+                    f"{_fmt(r['vs_base'], 3)} [{_fmt(r['vs_base_lo'], 3)}, "
+                    f"{_fmt(r['vs_base_hi'], 3)}]{mark}"
+                )
+            w(f"| {s} | " + " | ".join(cells) + " |\n")
+        w("\n")
     if paper_rows:
         w("## The paper scenario beside the paper's Table 2\n\n")
         w(
@@ -457,7 +487,7 @@ def render_csv(summary: dict) -> str:
     cols = ["method", "scenario", "split", "rank", "n_seeds"]
     for k in SCORES:
         cols += [k, f"{k}_lo", f"{k}_hi"]
-    cols.append("harm")
+    cols += ["harm", "vs_base", "vs_base_lo", "vs_base_hi"]
     wr = csv.DictWriter(out, fieldnames=cols, extrasaction="ignore")
     wr.writeheader()
     for r in summary["per_scenario"]:
