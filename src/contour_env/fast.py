@@ -61,6 +61,7 @@ from contour_env.lanes import (
     K_STEP,
     K_STUCK,
     K_TLD,
+    controller_constants,
     run_lanes,
 )
 from contour_env.metrics import OnlineMetrics
@@ -382,27 +383,11 @@ def _episode(
     lt1 = LT[i, 1]
     a, b, d, g1, g2 = PP[i, 0], PP[i, 1], PP[i, 2], PP[i, 3], PP[i, 4]
     ca, cb, cd, cg1, cg2 = PP[i, 5], PP[i, 6], PP[i, 7], PP[i, 8], PP[i, 9]
-    ckind = cin[0]
-    adaptive = cin[1] != 0
-    contour = cin[2] != 0
-    boundary = cin[3]
-    ab_half = cin[4] != 0
-    eta_half = cin[5] != 0
-    mu_half = cin[6] != 0
-    ab_ge1 = cin[7] != 0
-    eta_ge1 = cin[8] != 0
+    (ckind, adaptive, contour, boundary, ab_half, eta_half, mu_half, ab_ge1, eta_ge1,
+     ab, ab1, eta, eta1, mu, delta, phi, k_bound, xi, leak, k_max, cdt, cl1, cl2,
+     ) = controller_constants(cin, cfl)  # fmt: skip
     n_delay = cin[9]
     has_quant = cin[10] != 0
-    ab, ab1, eta, eta1, mu, delta, phi = cfl[0], cfl[1], cfl[2], cfl[3], cfl[4], cfl[5], cfl[6]
-    k_bound, xi, leak, k_max, cdt, cl1, cl2 = (
-        cfl[7],
-        cfl[8],
-        cfl[9],
-        cfl[10],
-        cfl[11],
-        cfl[12],
-        cfl[13],
-    )
     g_0, g_1, g_2, g_3, g_4, g_5, kpc, kdc = (
         G[i, 0],
         G[i, 1],

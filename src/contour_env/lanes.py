@@ -145,6 +145,20 @@ def _apow(x, p, half):
     return math.sqrt(a) if half else powpos(a, p)
 
 
+@njit(cache=True, inline="always")
+def controller_constants(cin, cfl):
+    """The controller's flags and constants from the packed ``cin`` (ints) and ``cfl`` (floats)
+    (:mod:`contour_env.fast` packs them), unpacked in one place for both kernels: kind,
+    adaptive, contour, boundary, ab_half, eta_half, mu_half, ab_ge1, eta_ge1, then ab, ab1, eta,
+    eta1, mu, delta, phi, k_bound, xi, leak, k_max, cdt, cl1, cl2."""
+    return (
+        cin[0], cin[1] != 0, cin[2] != 0, cin[3], cin[4] != 0, cin[5] != 0, cin[6] != 0,
+        cin[7] != 0, cin[8] != 0,
+        cfl[0], cfl[1], cfl[2], cfl[3], cfl[4], cfl[5], cfl[6],
+        cfl[7], cfl[8], cfl[9], cfl[10], cfl[11], cfl[12], cfl[13],
+    )  # fmt: skip
+
+
 @njit(cache=True, fastmath=_FM, error_model="numpy")
 def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off, W, S,
            lim, alpha, has_lag, REF, LN, JN, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2,
@@ -199,19 +213,9 @@ def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, ki
                 m = WT[off[c], j] if WT[off[c], j] < m else m
             ONSET[c] = m
 
-    ckind = cin[0]
-    adaptive = cin[1] != 0
-    contour = cin[2] != 0
-    boundary = cin[3]
-    ab_half = cin[4] != 0
-    eta_half = cin[5] != 0
-    mu_half = cin[6] != 0
-    ab_ge1 = cin[7] != 0
-    eta_ge1 = cin[8] != 0
-    ab, ab1, eta, eta1, mu, delta, phi = cfl[0], cfl[1], cfl[2], cfl[3], cfl[4], cfl[5], cfl[6]
-    k_bound, xi, leak, k_max, cdt, cl1, cl2 = (
-        cfl[7], cfl[8], cfl[9], cfl[10], cfl[11], cfl[12], cfl[13],
-    )  # fmt: skip
+    (ckind, adaptive, contour, boundary, ab_half, eta_half, mu_half, ab_ge1, eta_ge1,
+     ab, ab1, eta, eta1, mu, delta, phi, k_bound, xi, leak, k_max, cdt, cl1, cl2,
+     ) = controller_constants(cin, cfl)  # fmt: skip
     h = dt / substeps
     hh2 = 0.5 * h
     h6 = h / 6.0
