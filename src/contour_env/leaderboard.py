@@ -427,23 +427,19 @@ def render_markdown(summary: dict, paper_rows: list[dict] | None, prov: dict) ->
     w("| scenario | split | " + " | ".join(methods) + " |\n")
     w("|---|---|" + "---|" * len(methods) + "\n")
     scen = list(dict.fromkeys(r["scenario"] for r in summary["per_scenario"]))
+    row_of = {(r["scenario"], r["method"]): r for r in summary["per_scenario"]}
     for s in scen:
         cells = []
         for m in methods:
-            r = next(x for x in summary["per_scenario"] if x["scenario"] == s and x["method"] == m)
+            r = row_of[s, m]
             mark = " ⚠" if r.get("harm") else ""
             cells.append(
                 f"{_fmt(r['contour_rms'], 3, 1e3)} [{_fmt(r['contour_rms_lo'], 3, 1e3)}"
                 f", {_fmt(r['contour_rms_hi'], 3, 1e3)}] ({r['rank']}){mark}"
             )
-        split = next(x["split"] for x in summary["per_scenario"] if x["scenario"] == s)
-        w(f"| {s} | {split} | " + " | ".join(cells) + " |\n")
+        w(f"| {s} | {row_of[s, methods[0]]['split']} | " + " | ".join(cells) + " |\n")
     w("\n")
-    agents = [
-        m
-        for m in methods
-        if any("vs_base" in r for r in summary["per_scenario"] if r["method"] == m)
-    ]
+    agents = [m for m in methods if "vs_base" in row_of[scen[0], m]]
     if agents:
         w(
             "## Do-no-harm: contour RMS / the base controller's (paired 95 % CI; "
@@ -454,9 +450,7 @@ def render_markdown(summary: dict, paper_rows: list[dict] | None, prov: dict) ->
         for s in scen:
             cells = []
             for m in agents:
-                r = next(
-                    x for x in summary["per_scenario"] if x["scenario"] == s and x["method"] == m
-                )
+                r = row_of[s, m]
                 mark = " ⚠" if r.get("harm") else ""
                 cells.append(
                     f"{_fmt(r['vs_base'], 3)} [{_fmt(r['vs_base_lo'], 3)}, "
