@@ -381,6 +381,22 @@ def _fmt(x, nd=3, scale=1.0):
     return "-" if x is None else f"{x * scale:.{nd}f}"
 
 
+def _ci(r: dict, key: str, nd: int = 3, scale: float = 1.0) -> str:
+    """``r[key]`` with its interval ``r[key_lo]``, ``r[key_hi]``: ``value [lo, hi]``."""
+    return (
+        f"{_fmt(r[key], nd, scale)} [{_fmt(r[f'{key}_lo'], nd, scale)}, "
+        f"{_fmt(r[f'{key}_hi'], nd, scale)}]"
+    )
+
+
+def _scenario_table(w, scen, methods, row_of, cell, with_split: bool) -> None:
+    """One line per scenario, one ``cell(row)`` per method, ⚠ where the agent does harm."""
+    for s in scen:
+        cells = [cell(row_of[s, m]) + (" ⚠" if row_of[s, m].get("harm") else "") for m in methods]
+        split = f"{row_of[s, methods[0]]['split']} | " if with_split else ""
+        w(f"| {s} | {split}" + " | ".join(cells) + " |\n")
+
+
 def render_markdown(summary: dict, paper_rows: list[dict] | None, prov: dict) -> str:
     out = io.StringIO()
     w = out.write
@@ -413,9 +429,7 @@ def render_markdown(summary: dict, paper_rows: list[dict] | None, prov: dict) ->
                 "-" if r["harm_scenarios"] is None else (", ".join(r["harm_scenarios"]) or "none")
             )
             w(
-                f"| {r['method']} | {_fmt(r['rel_contour'], 3)} [{_fmt(r['rel_contour_lo'], 3)}, "
-                f"{_fmt(r['rel_contour_hi'], 3)}] | {_fmt(r['contour_rms'], 3, 1e3)} "
-                f"[{_fmt(r['contour_rms_lo'], 3, 1e3)}, {_fmt(r['contour_rms_hi'], 3, 1e3)}] | "
+                f"| {r['method']} | {_ci(r, 'rel_contour')} | {_ci(r, 'contour_rms', 3, 1e3)} | "
                 f"{_fmt(r['contour_max'], 2, 1e3)} | {_fmt(r['joint1_rms'], 2, 1e3)} | "
                 f"{_fmt(r['joint2_rms'], 2, 1e3)} | {_fmt(r['torque_rms'], 1)} | "
                 f"{_fmt(r['chattering'], 1, 1e-3)} | {_fmt(r['residual_share'], 3)} | "
@@ -428,16 +442,9 @@ def render_markdown(summary: dict, paper_rows: list[dict] | None, prov: dict) ->
     w("|---|---|" + "---|" * len(methods) + "\n")
     scen = list(dict.fromkeys(r["scenario"] for r in summary["per_scenario"]))
     row_of = {(r["scenario"], r["method"]): r for r in summary["per_scenario"]}
-    for s in scen:
-        cells = []
-        for m in methods:
-            r = row_of[s, m]
-            mark = " ⚠" if r.get("harm") else ""
-            cells.append(
-                f"{_fmt(r['contour_rms'], 3, 1e3)} [{_fmt(r['contour_rms_lo'], 3, 1e3)}"
-                f", {_fmt(r['contour_rms_hi'], 3, 1e3)}] ({r['rank']}){mark}"
-            )
-        w(f"| {s} | {row_of[s, methods[0]]['split']} | " + " | ".join(cells) + " |\n")
+    _scenario_table(
+        w, scen, methods, row_of, lambda r: f"{_ci(r, 'contour_rms', 3, 1e3)} ({r['rank']})", True
+    )
     w("\n")
     agents = [m for m in methods if "vs_base" in row_of[scen[0], m]]
     if agents:
@@ -447,16 +454,7 @@ def render_markdown(summary: dict, paper_rows: list[dict] | None, prov: dict) ->
         )
         w("| scenario | " + " | ".join(agents) + " |\n")
         w("|---|" + "---|" * len(agents) + "\n")
-        for s in scen:
-            cells = []
-            for m in agents:
-                r = row_of[s, m]
-                mark = " ⚠" if r.get("harm") else ""
-                cells.append(
-                    f"{_fmt(r['vs_base'], 3)} [{_fmt(r['vs_base_lo'], 3)}, "
-                    f"{_fmt(r['vs_base_hi'], 3)}]{mark}"
-                )
-            w(f"| {s} | " + " | ".join(cells) + " |\n")
+        _scenario_table(w, scen, agents, row_of, lambda r: _ci(r, "vs_base"), False)
         w("\n")
     if paper_rows:
         w("## The paper scenario beside the paper's Table 2\n\n")
