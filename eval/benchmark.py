@@ -9,10 +9,10 @@ Figures (each also as a ratio to Acrobot-v1's steps per second measured first, i
   RK4 step + controller + metrics), numpy path (``sim.BatchSim``) and fast path
   (``fast.FastBatchSim``: one compiled call per episode, and one ``tick()`` call per tick);
 * ``ContourTracking-v0``'s ``env.step`` per second at its default agent period, if
-  ``contour_env.env`` imports (skipped with a note otherwise);
+  ``contour_env.envs.env`` imports (skipped with a note otherwise);
 * batches of N = 64, 1024, 4096 episodes: episode-ticks per second summed over the batch, numpy
   path and fast path: the scalar kernel (one episode at a time) and the SIMD lane kernel
-  (``contour_env.lanes``, the default for batches of 8 or more), each serial and across the
+  (``contour_env.engine.lanes``, the default for batches of 8 or more), each serial and across the
   cores (``numba.prange``).
 
 Rates are the best of ``--repeat`` timed runs (the first, compiling, call is timed apart and
@@ -71,9 +71,9 @@ def bench_acrobot(steps: int, repeat: int) -> float:
 
 
 def _sim_parts(controller: str = "CCCANTSMC"):
-    from contour_env.controllers import make_controller
-    from contour_env.plant import TwoLinkArm
-    from contour_env.scenarios import get_scenario
+    from contour_env.control.laws import make_controller
+    from contour_env.model.plant import TwoLinkArm
+    from contour_env.model.scenarios import get_scenario
 
     sc = get_scenario("paper")
     return sc, (lambda: make_controller(controller, TwoLinkArm(sc.params), sc.dt))
@@ -83,7 +83,7 @@ def bench_env(steps: int, repeat: int) -> tuple[float | None, str]:
     try:
         import gymnasium as gym
 
-        import contour_env.env  # noqa: F401  (registers ContourTracking-v0)
+        import contour_env.envs.env  # noqa: F401  (registers ContourTracking-v0)
 
         env = gym.make("ContourTracking-v0")
     except Exception as exc:  # the env is optional here: report why it was skipped
@@ -126,10 +126,10 @@ def main(argv: list[str] | None = None) -> int:
     from rich.console import Console
     from rich.table import Table
 
-    from contour_env.sim import BatchSim
+    from contour_env.engine.numpy_sim import BatchSim
 
     t_import = time.perf_counter()
-    from contour_env import fast
+    from contour_env.engine import compiled as fast
 
     t_import = time.perf_counter() - t_import
 
@@ -264,9 +264,9 @@ def main(argv: list[str] | None = None) -> int:
             f"{name}: {t['got']:.1f} (target {t['target']:g}): {'met' if t['met'] else 'NOT met'}"
         )
     console.print(
-        f"numba {numba.__version__}, {numba.get_num_threads()} threads; import contour_env.fast "
-        f"{t_import:.2f} s; first compiled call (compile on a cold cache, a cache load "
-        f"otherwise): one episode {first_serial:.2f} s; batches "
+        f"numba {numba.__version__}, {numba.get_num_threads()} threads; import "
+        f"contour_env.engine.compiled {t_import:.2f} s; first compiled call (compile on a cold "
+        f"cache, a cache load otherwise): one episode {first_serial:.2f} s; batches "
         + ", ".join(
             f"{'lanes' if la else 'scalar'} {'prange' if pa else 'serial'} {t:.2f} s"
             for (la, pa), t in first_batch.items()

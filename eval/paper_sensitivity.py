@@ -15,10 +15,10 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from contour_env.controllers import CONTROLLERS
-from contour_env.paper import run_paper_table
-from contour_env.scenarios import get_scenario
-from contour_env.world import ActuatorSpec
+from contour_env.bench.paper import run_paper_table
+from contour_env.control.laws import CONTROLLERS
+from contour_env.model.scenarios import get_scenario
+from contour_env.model.world import ActuatorSpec
 
 
 def _table(title, header, rows):

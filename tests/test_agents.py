@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 import yaml
 
-from contour_env.agents import ControllerPolicy, load_agent_config, run_agent
-from contour_env.controllers import CONTROLLERS, make_controller
-from contour_env.plant import TwoLinkArm
-from contour_env.scenarios import get_scenario
-from contour_env.sim import simulate
+from contour_env.control.laws import CONTROLLERS, make_controller
+from contour_env.engine import simulate
+from contour_env.learn.agents import ControllerPolicy, load_agent_config, run_agent
+from contour_env.model.plant import TwoLinkArm
+from contour_env.model.scenarios import get_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -65,7 +65,7 @@ def test_residual_share_counts_the_residual_after_the_dead_zone():
 def sb3_agent(tmp_path_factory):
     from stable_baselines3 import PPO
 
-    from contour_env.sb3 import ContourTrackingSB3VecEnv
+    from contour_env.envs.sb3 import ContourTrackingSB3VecEnv
 
     d = tmp_path_factory.mktemp("agent") / "tiny_ppo"
     d.mkdir()
@@ -86,7 +86,7 @@ def test_an_sb3_agents_episode_does_not_depend_on_the_batch_it_runs_in(sb3_agent
     for k, v in alone.metrics.items():
         assert v[0] == batch.metrics[k][3], k
     # The row-wise predictor gives the model's own actions, to float32 rounding.
-    from contour_env.agents import RowwisePredictor, rowwise
+    from contour_env.learn.agents import RowwisePredictor, rowwise
 
     obs = np.random.default_rng(0).normal(size=(7, *model.observation_space.shape))
     obs = obs.astype(np.float32)
@@ -133,8 +133,8 @@ def test_mismatched_spaces_one_line(sb3_agent, tmp_path):
     "spec,pattern",
     [
         ("nowhere.zip", "does not exist"),
-        ("contour_env.agents:NOPE", "cannot import it"),
-        ("contour_env.plant:DEFAULT_PARAMS", "has no predict"),
+        ("contour_env.learn.agents:NOPE", "cannot import it"),
+        ("contour_env.model.plant:DEFAULT_PARAMS", "has no predict"),
     ],
 )
 def test_bad_agent_specs(spec, pattern):
@@ -160,7 +160,7 @@ def test_leaderboard_scores_agents_with_do_no_harm(sb3_agent, tmp_path):
             "--agent",
             str(path),
             "--agent",
-            "contour_env.agents:CCCANTSMC_POLICY",
+            "contour_env.learn.agents:CCCANTSMC_POLICY",
             "--agent",  # the same model again: scored under a second name
             str(path),
             "--out",
@@ -209,7 +209,7 @@ SHIPPED = sorted((ROOT / "agents").glob("*/model.zip"))
 
 @pytest.mark.parametrize("model", SHIPPED, ids=lambda p: p.parent.name)
 def test_shipped_agent_was_trained_within_the_rules_and_runs(model):
-    from contour_env.scenarios import scenarios_in_split
+    from contour_env.model.scenarios import scenarios_in_split
 
     cfg = yaml.safe_load((model.parent / "config.yaml").read_text())
     train = set(scenarios_in_split("train"))
@@ -220,3 +220,12 @@ def test_shipped_agent_was_trained_within_the_rules_and_runs(model):
     res, share = run_agent(str(model), sc, [0, 1])
     assert np.all(np.isfinite(res.metrics["contour_rms"]))
     assert res.metrics["contour_rms"].shape == (2,)
+
+
+def test_v01_module_paths_in_agent_specs_still_load():
+    """v0.2 moved the flat modules into subpackages; a v0.1 spec resolves to the same object."""
+    from contour_env.learn import agents
+
+    old = load_agent_config("contour_env.agents:CCCANTSMC_POLICY")
+    new = load_agent_config("contour_env.learn.agents:CCCANTSMC_POLICY")
+    assert old["object"] is new["object"] is agents.CCCANTSMC_POLICY

@@ -1,4 +1,4 @@
-"""Tests of the reference contours (contour_env.contours)."""
+"""Tests of the reference contours (contour_env.model.contours)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from matplotlib.path import Path
 
-from contour_env.contours import (
+from contour_env.model.contours import (
     Circle,
     Lissajous,
     ParametricCurve,
@@ -17,7 +17,7 @@ from contour_env.contours import (
     joint_reference,
     paper_triangle,
 )
-from contour_env.plant import ArmParams, TwoLinkArm
+from contour_env.model.plant import ArmParams, TwoLinkArm
 
 CORNERS = (1.0, 2.0)
 

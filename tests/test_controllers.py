@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from contour_env.controllers import (
+from contour_env.control.laws import (
     ANTSMC,
     CCCANTSMC,
     CONTROLLERS,
@@ -14,7 +14,7 @@ from contour_env.controllers import (
     make_controller,
     sig,
 )
-from contour_env.plant import DEFAULT_PARAMS, TwoLinkArm
+from contour_env.model.plant import DEFAULT_PARAMS, TwoLinkArm
 
 ARM = TwoLinkArm(DEFAULT_PARAMS)
 Q_STAR = ARM.inverse_kinematics(np.array([0.2, 0.15]), elbow=1)

@@ -9,18 +9,18 @@ import numpy as np
 import pytest
 
 import contour_env
-from contour_env.controllers import make_controller
-from contour_env.env import (
+from contour_env.control.laws import make_controller
+from contour_env.engine import simulate
+from contour_env.envs.env import (
     DEFAULT_REWARD_WEIGHTS,
     OBS_CLIP,
     TERMINATION_REASONS,
     ContourTrackingEnv,
 )
-from contour_env.plant import TwoLinkArm
-from contour_env.scenarios import get_scenario, paper_scenario
-from contour_env.sim import simulate
-from contour_env.vector import ContourTrackingVectorEnv
-from contour_env.world import ActuatorSpec, SensorSpec, UncertaintySpec
+from contour_env.envs.vector import ContourTrackingVectorEnv
+from contour_env.model.plant import TwoLinkArm
+from contour_env.model.scenarios import get_scenario, paper_scenario
+from contour_env.model.world import ActuatorSpec, SensorSpec, UncertaintySpec
 
 MODES = ("residual", "torque", "gains")
 
@@ -66,7 +66,7 @@ def base_run():
 def test_import_registers_the_env_and_make_works_without_the_import():
     assert contour_env.ENV_ID in gym.registry
     spec = gym.registry[contour_env.ENV_ID]
-    assert spec.vector_entry_point == "contour_env.vector:ContourTrackingVectorEnv"
+    assert spec.vector_entry_point == "contour_env.envs.vector:ContourTrackingVectorEnv"
     code = (
         "import sys, gymnasium as gym\n"
         "assert 'contour_env' not in sys.modules\n"
@@ -595,7 +595,7 @@ def test_record_video_writes_a_file(tmp_path):
 
 # ---------------------------------------------------------------------------- SB3
 def test_sb3_vecenv_autoresets_with_terminal_observation():
-    sb3 = pytest.importorskip("contour_env.sb3")
+    sb3 = pytest.importorskip("contour_env.envs.sb3")
     venv = sb3.ContourTrackingSB3VecEnv(num_envs=2, scenario=short(0.02))  # 4 agent steps
     venv.seed(3)
     obs0 = venv.reset()
@@ -622,7 +622,7 @@ def test_sb3_ppo_and_sac_train_on_the_vecenv():
     pytest.importorskip("stable_baselines3")
     from stable_baselines3 import PPO, SAC
 
-    from contour_env.sb3 import ContourTrackingSB3VecEnv
+    from contour_env.envs.sb3 import ContourTrackingSB3VecEnv
 
     venv = ContourTrackingSB3VecEnv(num_envs=2, scenario=short(0.1))
     model = PPO("MlpPolicy", venv, n_steps=32, batch_size=32, n_epochs=1, seed=0, device="cpu")
@@ -639,7 +639,7 @@ def test_sb3_ppo_and_sac_train_on_the_vecenv():
 # ---------------------------------------------------------------------------- fast engine
 def test_fast_engine_gives_the_numpy_engines_episodes():
     pytest.importorskip("numba")
-    fast = pytest.importorskip("contour_env.fast")
+    fast = pytest.importorskip("contour_env.engine.compiled")
     with pytest.raises(ValueError, match="engine"):
         ContourTrackingEnv(engine="numba")
     for mode in ("residual", "gains"):

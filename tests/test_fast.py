@@ -1,4 +1,5 @@
-"""The compiled fast path (contour_env.fast) against the numpy reference (contour_env.sim).
+"""The compiled fast path (contour_env.engine.compiled) against the numpy reference
+(contour_env.engine.numpy_sim).
 
 The two paths do the same floating-point operations in the same order; they differ only in the
 last bit of a few transcendental functions (numpy's SIMD tanh, expm1 and power against the C
@@ -22,14 +23,14 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from contour_env.contours import Circle, Lissajous, Polyline, paper_triangle
-from contour_env.controllers import CCCANTSMC, NONSINGULAR, make_controller
-from contour_env.fast import FastBatchSim, _contour_tables, _signed_distance, supports
-from contour_env.metrics import METRIC_NAMES
-from contour_env.plant import TwoLinkArm
-from contour_env.scenarios import Scenario, get_scenario, paper_scenario
-from contour_env.sim import BatchSim
-from contour_env.world import (
+from contour_env.control.laws import CCCANTSMC, NONSINGULAR, make_controller
+from contour_env.engine.compiled import FastBatchSim, _contour_tables, _signed_distance, supports
+from contour_env.engine.numpy_sim import BatchSim
+from contour_env.model.contours import Circle, Lissajous, Polyline, paper_triangle
+from contour_env.model.metrics import METRIC_NAMES
+from contour_env.model.plant import TwoLinkArm
+from contour_env.model.scenarios import Scenario, get_scenario, paper_scenario
+from contour_env.model.world import (
     ActuatorSpec,
     BiasTorqueSpec,
     DropoutSpec,

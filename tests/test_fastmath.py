@@ -1,4 +1,4 @@
-"""contour_env.fastmath against the C library (math.*), in units in the last place."""
+"""contour_env.engine.fastmath against the C library (math.*), in units in the last place."""
 
 import math
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from contour_env import fastmath as fm
+from contour_env.engine import fastmath as fm
 
 
 @njit(cache=True)

@@ -1,7 +1,8 @@
-"""The SIMD lane kernel (contour_env.lanes) against the numpy engine and the scalar kernel.
+"""The SIMD lane kernel (contour_env.engine.lanes) against the numpy engine and the scalar kernel.
 
 The lane kernel runs the scalar kernel's operations in the same order, with the elementary
-functions of contour_env.fastmath (<= 3 ulp from the C library) and sqrt(x^2 + y^2) for hypot,
+functions of contour_env.engine.fastmath (<= 3 ulp from the C library) and sqrt(x^2 + y^2) for
+hypot,
 so it is held to the tolerances of tests/test_fast.py against numpy: 1e-12 on angles, positions,
 contour errors and metrics; torques (and torque RMS, chattering) to 1e-9 of their scale instead
 of 1e-10: powpos is within 2 ulp of the C library's pow where the scalar kernel calls pow
@@ -16,15 +17,15 @@ import pytest
 import test_fast
 from test_fast import CONTROLLER_CONFIGS, TOL, _other_components_scenario, _random_scenario
 
-from contour_env import lanes
-from contour_env.contours import paper_triangle
-from contour_env.controllers import make_controller
-from contour_env.fast import FastBatchSim
-from contour_env.metrics import METRIC_NAMES
-from contour_env.plant import TwoLinkArm
-from contour_env.scenarios import get_scenario
-from contour_env.sim import BatchSim
-from contour_env.world import (
+from contour_env.control.laws import make_controller
+from contour_env.engine import lanes
+from contour_env.engine.compiled import FastBatchSim
+from contour_env.engine.numpy_sim import BatchSim
+from contour_env.model.contours import paper_triangle
+from contour_env.model.metrics import METRIC_NAMES
+from contour_env.model.plant import TwoLinkArm
+from contour_env.model.scenarios import get_scenario
+from contour_env.model.world import (
     SensorSpec,
 )
 

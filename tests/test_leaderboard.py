@@ -8,11 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from contour_env import metrics
-from contour_env.controllers import make_controller
-from contour_env.leaderboard import aggregate_ci, bootstrap_ci
-from contour_env.plant import TwoLinkArm
-from contour_env.scenarios import (
+from contour_env.bench.leaderboard import aggregate_ci, bootstrap_ci
+from contour_env.control.laws import make_controller
+from contour_env.engine import simulate
+from contour_env.model import metrics
+from contour_env.model.plant import TwoLinkArm
+from contour_env.model.scenarios import (
     SPLITS,
     Scenario,
     get_scenario,
@@ -20,7 +21,6 @@ from contour_env.scenarios import (
     paper_scenario,
     scenarios_in_split,
 )
-from contour_env.sim import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -196,7 +196,7 @@ def test_scenario_file_errors(tmp_path):
 
 
 def test_method_selection_keeps_given_agents_and_their_bases():
-    from contour_env.leaderboard import Method, select_methods
+    from contour_env.bench.leaderboard import Method, select_methods
 
     pool = [
         Method("PID", "classical", "PID"),

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from contour_env.plant import DEFAULT_PARAMS, ArmParams, TwoLinkArm
+from contour_env.model.plant import DEFAULT_PARAMS, ArmParams, TwoLinkArm
 
 ARM = TwoLinkArm(DEFAULT_PARAMS)
 RNG = np.random.default_rng(1234)

@@ -3,14 +3,14 @@
 import numpy as np
 import pytest
 
-from contour_env import metrics
-from contour_env.contours import Circle, paper_triangle
-from contour_env.controllers import CONTROLLERS, make_controller
-from contour_env.paper import PAPER_TABLE2, improvements, main, run_paper_table
-from contour_env.plant import TwoLinkArm
-from contour_env.scenarios import Scenario, get_scenario
-from contour_env.sim import BatchSim, simulate
-from contour_env.world import (
+from contour_env.bench.paper import PAPER_TABLE2, improvements, main, run_paper_table
+from contour_env.control.laws import CONTROLLERS, make_controller
+from contour_env.engine import BatchSim, simulate
+from contour_env.model import metrics
+from contour_env.model.contours import Circle, paper_triangle
+from contour_env.model.plant import TwoLinkArm
+from contour_env.model.scenarios import Scenario, get_scenario
+from contour_env.model.world import (
     ActuatorSpec,
     NoiseDisturbanceSpec,
     SensorSpec,

@@ -1,4 +1,4 @@
-"""The training command (train/train.py, contour_env.training): smoke runs, resume, reload,
+"""The training command (train/train.py, contour_env.learn.training): smoke runs, resume, reload,
 the zero-initialised policy and the one-line errors.
 
 The CLI runs are subprocesses of a few hundred steps with tiny networks on one training and one
@@ -19,12 +19,12 @@ import yaml
 
 pytest.importorskip("stable_baselines3")
 
-from contour_env import training  # noqa: E402
-from contour_env.agents import load_agent_config, run_agent  # noqa: E402
-from contour_env.controllers import make_controller  # noqa: E402
-from contour_env.plant import TwoLinkArm  # noqa: E402
-from contour_env.scenarios import SUITE_VERSION, get_scenario  # noqa: E402
-from contour_env.sim import simulate  # noqa: E402
+from contour_env.control.laws import make_controller  # noqa: E402
+from contour_env.engine import simulate  # noqa: E402
+from contour_env.learn import training  # noqa: E402
+from contour_env.learn.agents import load_agent_config, run_agent  # noqa: E402
+from contour_env.model.plant import TwoLinkArm  # noqa: E402
+from contour_env.model.scenarios import SUITE_VERSION, get_scenario  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 TRAIN = ROOT / "train" / "train.py"
@@ -82,7 +82,7 @@ def runs(tmp_path_factory):
 
 def _fast_or_numpy():
     try:
-        import contour_env.fast  # noqa: F401
+        import contour_env.engine.compiled  # noqa: F401
     except ImportError:
         return "numpy"
     return "fast"
@@ -324,8 +324,8 @@ def _args(*argv):
 
 
 def test_named_base_controller_is_expanded_into_the_env_kwargs(tmp_path):
-    from contour_env.agents import named_controllers
-    from contour_env.leaderboard import agent_method
+    from contour_env.bench.leaderboard import agent_method
+    from contour_env.learn.agents import named_controllers
 
     named = named_controllers()
     if "CCCANTSMC-tuned" not in named:
@@ -360,7 +360,7 @@ def test_reward_scale_base_divides_each_scenarios_reward_by_the_base_rms():
         ctrl = make_controller("CCCANTSMC", TwoLinkArm(sc.params), sc.dt)
         res = simulate(sc, ctrl, training.REWARD_SCALE_SEEDS, engine="numpy")
         assert rms[n] == pytest.approx(float(np.mean(res.metrics["contour_rms"])), rel=1e-12)
-    from contour_env.env import DEFAULT_REWARD_WEIGHTS
+    from contour_env.envs.env import DEFAULT_REWARD_WEIGHTS
 
     per = {
         n: {"reward_weights": {k: v / (rms[n] * 1e3) for k, v in DEFAULT_REWARD_WEIGHTS.items()}}

@@ -1,4 +1,5 @@
-"""Tests of contour_env.world and contour_env.rng: fault profiles, the paper fault, the fault
+"""Tests of contour_env.model.world and contour_env.model.rng: fault profiles, the paper fault, the
+fault
 library, friction, disturbances, sensors, actuators, seeding and validation."""
 
 from __future__ import annotations
@@ -10,9 +11,9 @@ import math
 import numpy as np
 import pytest
 
-from contour_env import world as w
-from contour_env.plant import DEFAULT_PARAMS, ArmParams, TwoLinkArm
-from contour_env.rng import COMPONENTS, batch_generators, episode_generators
+from contour_env.model import world as w
+from contour_env.model.plant import DEFAULT_PARAMS, ArmParams, TwoLinkArm
+from contour_env.model.rng import COMPONENTS, batch_generators, episode_generators
 
 SEEDS = [11, 22, 33, 44, 55]
 

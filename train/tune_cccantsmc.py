@@ -1,6 +1,7 @@
-"""Thin front end: Optuna search of CCCANTSMC's gains on the train split (contour_env.tuning)."""
+"""Thin front end: Optuna search of CCCANTSMC's gains on the train split
+(contour_env.learn.tuning)."""
 
-from contour_env.tuning import main
+from contour_env.learn.tuning import main
 
 if __name__ == "__main__":
     raise SystemExit(main())

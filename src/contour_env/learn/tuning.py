@@ -22,12 +22,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from contour_env.controllers import make_controller
-from contour_env.plant import TwoLinkArm
-from contour_env.scenarios import SUITE_VERSION, get_scenario, scenarios_in_split
-from contour_env.sim import simulate
+from contour_env.control.laws import make_controller
+from contour_env.engine import simulate
+from contour_env.model.plant import TwoLinkArm
+from contour_env.model.scenarios import SUITE_VERSION, get_scenario, scenarios_in_split
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
+REPO_ROOT = Path(__file__).resolve().parents[3]
 DEFAULT_OUT = REPO_ROOT / "agents" / "cccantsmc_tuned.yaml"
 
 #: name -> (low, high, log scale). Multipliers of Table 1 for the vectors, absolute otherwise.

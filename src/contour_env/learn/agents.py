@@ -16,7 +16,8 @@ directly).
 
 :func:`run_agent` runs one agent on one scenario for a list of episode seeds, as one batch,
 with the env's failure bounds lifted (episodes run their full length like the classical
-controllers'), and returns the same :class:`~contour_env.sim.SimResult` as a classical run.
+controllers'), and returns the same :class:`~contour_env.engine.numpy_sim.SimResult` as a classical
+run.
 SB3 models act through :class:`RowwisePredictor`: one observation at a time, so that an
 episode's actions depend on its own observations only, not on the batch it runs in.
 """
@@ -31,7 +32,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from contour_env.scenarios import Scenario
+from contour_env.model.scenarios import Scenario
 
 __all__ = [
     "ControllerPolicy",
@@ -45,7 +46,7 @@ __all__ = [
 
 SB3_ALGOS = ("sac", "td3", "ppo", "a2c", "ddpg", "tqc", "recurrentppo", "crossq")
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
+REPO_ROOT = Path(__file__).resolve().parents[3]
 AGENTS_DIR = REPO_ROOT / "agents"
 #: Shipped controller configurations: a YAML with ``name``, ``controller`` and ``params``.
 NAMED_CONTROLLER_FILES = (AGENTS_DIR / "cccantsmc_tuned.yaml",)
@@ -87,8 +88,19 @@ class ControllerPolicy:
         return np.zeros(shape, dtype=np.float32), state
 
 
+#: v0.1's flat module paths, for ``module:object`` agent specs written before v0.2 moved them
+#: into subpackages (``contour_env.agents:CCCANTSMC_POLICY`` keeps working).
+MOVED_MODULES = {
+    "contour_env.agents": "contour_env.learn.agents",
+    "contour_env.controllers": "contour_env.control.laws",
+    "contour_env.plant": "contour_env.model.plant",
+    "contour_env.env": "contour_env.envs.env",
+}
+
+
 def _import_object(spec: str) -> Any:
     mod, _, attr = spec.partition(":")
+    mod = MOVED_MODULES.get(mod, mod)
     try:
         obj = getattr(importlib.import_module(mod), attr)
     except (ImportError, AttributeError) as exc:
@@ -235,7 +247,7 @@ def run_agent(
     the agent's residual torque (as commanded, after the dead zone) over the RMS of the applied
     torque (NaN outside residual mode).
     """
-    from contour_env.env import BatchCore, make_config, residual_action
+    from contour_env.envs.env import BatchCore, make_config, residual_action
 
     if isinstance(path_or_policy, (str, Path)):
         cfg = load_agent_config(str(path_or_policy))
@@ -253,7 +265,7 @@ def run_agent(
         max_contour_error_m=np.inf, max_joint_error_rad=np.inf, max_joint_speed_rad_s=np.inf
     )
     if engine == "auto":
-        from contour_env import fast
+        from contour_env.engine import compiled as fast
 
         probe = make_config(scenario=scenario, **kwargs)
         engine = "fast" if fast.supports(scenario, probe.make_controller()) else "numpy"
@@ -307,7 +319,7 @@ def run_agent(
     return result, share
 
 
-#: The classical controllers as policies, for ``--agent contour_env.agents:CCCANTSMC_POLICY``.
+#: The classical controllers as policies, for ``--agent contour_env.learn.agents:CCCANTSMC_POLICY``.
 PID_POLICY = ControllerPolicy("PID")
 NTSMC_POLICY = ControllerPolicy("NTSMC")
 ANTSMC_POLICY = ControllerPolicy("ANTSMC")

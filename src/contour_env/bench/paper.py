@@ -1,6 +1,6 @@
 """The paper scenario side by side with the paper's Table 2, and its Figs. 6 to 8.
 
-``run_paper_table()`` is the function the leaderboard reuses; ``python -m contour_env.paper``
+``run_paper_table()`` is the function the leaderboard reuses; ``python -m contour_env.bench.paper``
 (or ``python eval/paper.py``) prints the table and writes the figures.
 """
 
@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from contour_env.controllers import CONTROLLERS, make_controller
-from contour_env.plant import TwoLinkArm
-from contour_env.scenarios import Scenario, get_scenario
-from contour_env.sim import SimResult, simulate
+from contour_env.control.laws import CONTROLLERS, make_controller
+from contour_env.engine import SimResult, simulate
+from contour_env.model.plant import TwoLinkArm
+from contour_env.model.scenarios import Scenario, get_scenario
 
 __all__ = ["PAPER_TABLE2", "PAPER_IMPROVEMENT", "run_paper_table", "improvements", "main"]
 
@@ -199,7 +199,7 @@ def plot_figures(results: dict[str, SimResult], scenario: Scenario, out_dir: Pat
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
-        prog="python -m contour_env.paper",
+        prog="python -m contour_env.bench.paper",
         description="Run PID, NTSMC, ANTSMC and CCCANTSMC on the paper scenario and print "
         "Table 2 beside the paper's numbers; write Figs. 6-8 as PNG.",
     )

@@ -37,7 +37,7 @@ from fractions import Fraction
 import numpy as np
 from numpy.typing import ArrayLike
 
-from contour_env.plant import TwoLinkArm
+from contour_env.model.plant import TwoLinkArm
 
 __all__ = [
     "Contour",

@@ -1,10 +1,10 @@
 """Gymnasium environment: learning-augmented contour control of the two-link arm.
 
 ``ContourTrackingEnv`` (registered as ``ContourTracking-v0``) is one episode;
-:class:`contour_env.vector.ContourTrackingVectorEnv` runs N of them as arrays and
-:mod:`contour_env.sb3` exposes the same batch as a Stable-Baselines3 ``VecEnv``. All three are
+:class:`contour_env.envs.vector.ContourTrackingVectorEnv` runs N of them as arrays and
+:mod:`contour_env.envs.sb3` exposes the same batch as a Stable-Baselines3 ``VecEnv``. All three are
 thin front ends over :class:`BatchCore`, which steps a batch of episodes on
-:class:`contour_env.sim.BatchSim` (one control tick = 1 ms; the agent acts every
+:class:`contour_env.engine.numpy_sim.BatchSim` (one control tick = 1 ms; the agent acts every
 ``agent_period`` ticks), so one env and N envs compute the same numbers.
 
 Per-episode resets inside a batch: ``BatchSim`` keeps one clock for its whole batch, so the
@@ -27,11 +27,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from contour_env.contours import Polyline
-from contour_env.controllers import Controller, make_controller
-from contour_env.plant import TwoLinkArm
-from contour_env.scenarios import Scenario, get_scenario
-from contour_env.sim import BatchSim, RefGrid
+from contour_env.control.laws import Controller, make_controller
+from contour_env.engine.numpy_sim import BatchSim, RefGrid
+from contour_env.model.contours import Polyline
+from contour_env.model.plant import TwoLinkArm
+from contour_env.model.scenarios import Scenario, get_scenario
 
 __all__ = [
     "ContourTrackingEnv",
@@ -374,7 +374,7 @@ def make_config(**kwargs: Any) -> EnvConfig:
         raise ValueError(f"engine must be one of {', '.join(map(repr, ENGINES))}, got {engine!r}")
     if engine == "fast":
         try:
-            from contour_env.fast import unsupported_reason
+            from contour_env.engine.compiled import unsupported_reason
         except ImportError as exc:  # numba missing
             raise ValueError(f"engine='fast' needs numba: {exc}") from None
         why = unsupported_reason(scenario, probe)
@@ -566,7 +566,7 @@ class BatchCore:
         if self._pool:
             return self._pool.pop()
         if self.cfg.engine == "fast":
-            from contour_env.fast import FastBatchSim
+            from contour_env.engine.compiled import FastBatchSim
 
             # Serial kernels: the env calls one tick at a time, where a thread pool's fork and
             # join cost more than the batch (measured on 2 cores).
@@ -866,7 +866,7 @@ class BatchCore:
     # ------------------------------------------------------------------ render
     def renderer(self):
         if not hasattr(self, "_renderer"):
-            from contour_env.render import ArmRenderer
+            from contour_env.envs.render import ArmRenderer
 
             self._renderer = ArmRenderer(
                 self.scenario.params, self.scenario.contour, self.ref.qd, self.cfg.render_size
@@ -923,11 +923,11 @@ class ContourTrackingEnv(gym.Env):
 
     ## Keyword arguments
 
-    * ``scenario="paper"``: a registered name (:func:`contour_env.scenarios.get_scenario`; an
+    * ``scenario="paper"``: a registered name (:func:`contour_env.model.scenarios.get_scenario`; an
       unknown name lists the valid ones and the nearest) or a :class:`Scenario`.
     * ``action_mode="residual"``: ``"residual"``, ``"torque"`` or ``"gains"`` (below).
     * ``controller="CCCANTSMC"``: the base controller, a name of
-      :data:`contour_env.controllers.CONTROLLERS` or a :class:`Controller` (deep-copied per
+      :data:`contour_env.control.laws.CONTROLLERS` or a :class:`Controller` (deep-copied per
       batch); ``controller_kwargs={}`` are its parameters (names only).
     * ``agent_period=5``: control ticks per agent step.
     * ``obs_features=DEFAULT_OBS_FEATURES``: feature groups of the observation (table below).
@@ -949,8 +949,10 @@ class ContourTrackingEnv(gym.Env):
     * ``max_contour_error_m=0.1``, ``max_joint_error_rad=1.0``, ``max_joint_speed_rad_s=50.0``:
       failure bounds (termination below).
     * ``render_mode=None`` or ``"rgb_array"``; ``render_size=400`` [px].
-    * ``engine="numpy"``: ``"numpy"`` steps :class:`contour_env.sim.BatchSim`, ``"fast"`` the
-      compiled :class:`contour_env.fast.FastBatchSim` (numba; same episodes to ~1e-13, several
+    * ``engine="numpy"``: ``"numpy"`` steps :class:`contour_env.engine.numpy_sim.BatchSim`,
+      ``"fast"`` the
+      compiled :class:`contour_env.engine.compiled.FastBatchSim` (numba; same episodes to ~1e-13,
+      several
       times faster; raises ValueError for a scenario it does not support).
 
     A bad value raises ValueError naming the keyword (an unknown keyword too).
@@ -1042,19 +1044,19 @@ class ContourTrackingEnv(gym.Env):
     ``t`` [s], ``q``, ``dq``, ``contour_error`` (exact, [m]) and ``joint_error`` (e, [rad]) of the
     current state, ``torque`` (applied at the last tick, [N m]), ``fault_active``,
     ``reward_terms``, ``termination_reason``; ``episode_seed`` after reset; at the episode's
-    end ``episode_metrics``, the scores of :mod:`contour_env.metrics` over the ticks run.
+    end ``episode_metrics``, the scores of :mod:`contour_env.model.metrics` over the ticks run.
 
     ## Vectorised
 
     ``gym.make_vec("ContourTracking-v0", num_envs=N)`` gives the native batched
-    :class:`contour_env.vector.ContourTrackingVectorEnv` (autoreset ``NEXT_STEP``);
-    :class:`contour_env.sb3.ContourTrackingSB3VecEnv` is the same batch as an SB3 ``VecEnv``.
+    :class:`contour_env.envs.vector.ContourTrackingVectorEnv` (autoreset ``NEXT_STEP``);
+    :class:`contour_env.envs.sb3.ContourTrackingSB3VecEnv` is the same batch as an SB3 ``VecEnv``.
 
     ## Seeding
 
     ``reset(seed=s)`` seeds ``self.np_random``; each episode's seed is
     ``np_random.integers(2**63)`` and seeds all the scenario's random parts
-    (:mod:`contour_env.rng`). ``options={"episode_seed": k}`` pins the episode seed instead.
+    (:mod:`contour_env.model.rng`). ``options={"episode_seed": k}`` pins the episode seed instead.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 200}

@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from contour_env.contours import (
+from contour_env.model.contours import (
     Circle,
     Contour,
     Lissajous,
@@ -42,8 +42,8 @@ from contour_env.contours import (
     check_reachable,
     paper_triangle,
 )
-from contour_env.plant import DEFAULT_PARAMS, ArmParams, TwoLinkArm
-from contour_env.world import (
+from contour_env.model.plant import DEFAULT_PARAMS, ArmParams, TwoLinkArm
+from contour_env.model.world import (
     ActuatorSpec,
     FrictionSpec,
     PaperFaultSpec,
@@ -308,7 +308,7 @@ SCENARIOS: dict[str, Scenario] = {}
 #: The split of each registered suite scenario: "train", "validation" or "test".
 SPLITS: dict[str, str] = {}
 SPLIT_NAMES = ("train", "validation", "test")
-SUITE_PATH = Path(__file__).parent / "data" / "suite.yaml"
+SUITE_PATH = Path(__file__).resolve().parents[1] / "data" / "suite.yaml"
 
 
 def register_scenario(

@@ -1,18 +1,19 @@
-"""The lane kernel of :class:`contour_env.fast.FastBatchSim`: episodes side by side in SIMD.
+"""The lane kernel of :class:`contour_env.engine.compiled.FastBatchSim`: episodes side by side in
+SIMD.
 
-The scalar kernel (:func:`contour_env.fast._episode`) runs one episode at a time with its
+The scalar kernel (:func:`contour_env.engine.compiled._episode`) runs one episode at a time with its
 state in registers; two thirds of its time went to C-library calls (sin/cos, tanh, pow), which
 also keep the compiler from vectorising anything. Here a block of episodes advances tick by
 tick: the state lives in one array per variable (structure of arrays), and every stage of a
 tick (sensor-free control law, actuator, forward kinematics, distance to each straight piece,
 metrics, the four RK4 stages with every world component) is a loop over the episodes of the
 block with no calls and no branches on the episode (selects only), the elementary functions
-coming from :mod:`contour_env.fastmath`. LLVM turns these loops into AVX2/AVX-512 code.
+coming from :mod:`contour_env.engine.fastmath`. LLVM turns these loops into AVX2/AVX-512 code.
 Branches on the scenario's structure (component kinds, controller options) sit outside the
 loops: they are the same for every episode.
 
 Same operations in the same order as the scalar kernel; the results differ only where
-:mod:`contour_env.fastmath` rounds differently from the C library (<= 3 ulp) and where
+:mod:`contour_env.engine.fastmath` rounds differently from the C library (<= 3 ulp) and where
 ``sqrt(x*x + y*y)`` stands for ``hypot``. ``tests/test_fast.py`` checks lanes against the
 numpy engine and the scalar kernel to the same tolerances as the scalar kernel against numpy.
 
@@ -29,8 +30,8 @@ import math
 import numpy as np
 from numba import get_num_threads, njit, prange
 
-from contour_env.fastmath import expm1 as _expm1
-from contour_env.fastmath import fma, powpos, sincos, tanh
+from contour_env.engine.fastmath import expm1 as _expm1
+from contour_env.engine.fastmath import fma, powpos, sincos, tanh
 
 __all__ = ["BLOCK", "run_lanes"]
 
@@ -38,7 +39,7 @@ __all__ = ["BLOCK", "run_lanes"]
 BLOCK = 256
 
 # World component kinds, controller kinds, boundary layers: the tables both kernels read
-# (contour_env.fast imports them from here).
+# (contour_env.engine.compiled imports them from here).
 K_FRICTION, K_SIN, K_STEP, K_PAPER, K_LOE, K_BIAS, K_STUCK, K_TLD, K_DROP = range(9)
 C_PID, C_SMC = 0, 1
 B_SGN, B_SAT, B_TANH = 0, 1, 2
@@ -148,7 +149,7 @@ def _apow(x, p, half):
 @njit(cache=True, inline="always")
 def controller_constants(cin, cfl):
     """The controller's flags and constants from the packed ``cin`` (ints) and ``cfl`` (floats)
-    (:mod:`contour_env.fast` packs them), unpacked in one place for both kernels: kind,
+    (:mod:`contour_env.engine.compiled` packs them), unpacked in one place for both kernels: kind,
     adaptive, contour, boundary, ab_half, eta_half, mu_half, ab_ge1, eta_ge1, then ab, ab1, eta,
     eta1, mu, delta, phi, k_bound, xi, leak, k_max, cdt, cl1, cl2."""
     return (

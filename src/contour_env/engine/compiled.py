@@ -1,4 +1,5 @@
-"""A compiled (numba) twin of :class:`contour_env.sim.BatchSim`: same episodes, much faster.
+"""A compiled (numba) twin of :class:`contour_env.engine.numpy_sim.BatchSim`: same episodes, much
+faster.
 
 ``FastBatchSim(scenario, controller)`` has the public surface of ``BatchSim`` (``reset``,
 ``tick``, ``run``, ``result``, ``q``, ``dq``, ``k``, ``t``, ``done``, ``n``, ``last``,
@@ -9,7 +10,7 @@ compiled call with the residual held. It reproduces ``BatchSim`` tick for tick:
   ``BatchSim.reset``), and only the resulting arrays go into the kernel, so both paths see the
   same episode for the same seed;
 * the reference is ``sim.RefGrid`` (precomputed on the tick grid), the metrics accumulate into
-  a :class:`~contour_env.metrics.OnlineMetrics` whose ``result()`` gives the scores;
+  a :class:`~contour_env.model.metrics.OnlineMetrics` whose ``result()`` gives the scores;
 * the kernel performs the floating-point operations of the numpy code in the same order (the
   2x2 inverse of the adaptive law as OpenBLAS's LU does it, with its fused multiply-add). The
   two paths still differ in the last bit where numpy's SIMD ``tanh``, ``expm1`` and ``power``
@@ -22,7 +23,8 @@ Engine layout: one compiled function runs ``n`` ticks of ONE episode with its wh
 registers (no temporaries, no per-tick allocation); a batch is a loop over episodes, serial or
 ``numba.prange`` across the cores (``parallel=None``: prange from N = 2 on). Wherever it
 applies (straight-piece contours, no sensor delay or quantisation) the
-batch runs instead on the SIMD lane kernel of :mod:`contour_env.lanes` (episodes side by side,
+batch runs instead on the SIMD lane kernel of :mod:`contour_env.engine.lanes` (episodes side by
+side,
 blocks of up to 256 across the cores); ``lanes=False`` turns it off. World components
 are a small table (kind, offset into a per-episode parameter row) walked in the order of
 ``World.external`` so the force sum rounds as in numpy. Memory is O(N) unless ``record=True``.
@@ -43,10 +45,9 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numba import get_num_threads, njit, prange
 
-from contour_env.contours import Circle, Polyline, _left, _unit
-from contour_env.controllers import ANTSMC, CCCANTSMC, NTSMC, PID, Controller
-from contour_env.fastmath import fma
-from contour_env.lanes import (
+from contour_env.control.laws import ANTSMC, CCCANTSMC, NTSMC, PID, Controller
+from contour_env.engine.fastmath import fma
+from contour_env.engine.lanes import (
     B_SAT,
     B_SGN,
     B_TANH,
@@ -64,11 +65,12 @@ from contour_env.lanes import (
     controller_constants,
     run_lanes,
 )
-from contour_env.metrics import OnlineMetrics
-from contour_env.plant import TwoLinkArm
-from contour_env.scenarios import Scenario
-from contour_env.sim import RefGrid, SimResult, TickClock, sample_episodes
-from contour_env.world import (
+from contour_env.engine.numpy_sim import RefGrid, SimResult, TickClock, sample_episodes
+from contour_env.model.contours import Circle, Polyline, _left, _unit
+from contour_env.model.metrics import OnlineMetrics
+from contour_env.model.plant import TwoLinkArm
+from contour_env.model.scenarios import Scenario
+from contour_env.model.world import (
     BiasTorque,
     BiasTorqueSpec,
     Dropout,
@@ -99,7 +101,7 @@ PARALLEL_MIN_BATCH = 2
 
 # ---------------------------------------------------------------------------- constants
 # World component kinds (the layout of their row in the per-episode parameter table W below),
-# controller kinds and boundary layers: contour_env.lanes defines them for both kernels.
+# controller kinds and boundary layers: contour_env.engine.lanes defines them for both kernels.
 # Columns of the packed per-tick reference REF (K + 1, 10).
 # qd(2) dqd(2) ddqd(2) pd(2) normal(2)
 # Columns of LAST (N, 12): e(2) eps tau(2) tau_base(2) p(2) s_or_e(2) ctrl_eps
@@ -862,7 +864,7 @@ def _world_table(world, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             else:
                 raise NotImplementedError(
                     f"FastBatchSim does not support the world component {type(p).__name__}; "
-                    "use contour_env.sim.BatchSim"
+                    "use contour_env.engine.numpy_sim.BatchSim"
                 )
         # Every row gets at least 3 slots so the stuck-joint state (S) fits at the offset.
         while len(c) < 3:
@@ -885,7 +887,7 @@ class FastBatchSim(TickClock):
         record: keep full trajectories (as ``BatchSim``).
         parallel: run episodes across cores with ``numba.prange``; None picks it for batches
             of ``PARALLEL_MIN_BATCH`` or more when numba has more than one thread.
-        lanes: run on the SIMD lane kernel of :mod:`contour_env.lanes` where it applies
+        lanes: run on the SIMD lane kernel of :mod:`contour_env.engine.lanes` where it applies
             (straight-piece contours, no sensor delay or quantisation):
             None or True (default None); False: always the scalar kernel.
 
@@ -904,7 +906,7 @@ class FastBatchSim(TickClock):
         reason = unsupported_reason(scenario, controller)
         if reason is not None:
             raise NotImplementedError(
-                f"FastBatchSim does not support {reason}; use contour_env.sim.BatchSim"
+                f"FastBatchSim does not support {reason}; use contour_env.engine.numpy_sim.BatchSim"
             )
         self.scenario = scenario
         self.controller = controller
@@ -1063,7 +1065,7 @@ class FastBatchSim(TickClock):
 
     # ---------------------------------------------------------------- ticks
     def _use_lanes(self) -> bool:
-        """Whether this batch runs on the lane kernel (see contour_env.lanes)."""
+        """Whether this batch runs on the lane kernel (see contour_env.engine.lanes)."""
         if self.lanes is False or self._cin[9] > 0 or self._cin[10] != 0:
             return False
         if self._AR.shape[0] > 0 or self._n_lines == 0:

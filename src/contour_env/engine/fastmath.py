@@ -1,4 +1,4 @@
-"""Branch-free elementary functions for the lane kernel of :mod:`contour_env.lanes` (numba).
+"""Branch-free elementary functions for the lane kernel of :mod:`contour_env.engine.lanes` (numba).
 
 The C library's ``sin``, ``cos``, ``tanh``, ``expm1`` and ``pow`` are opaque calls: a loop
 that calls them cannot be vectorised, and they took about two thirds of the scalar kernel's

@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from contour_env.plant import TwoLinkArm
+from contour_env.model.plant import TwoLinkArm
 
 __all__ = [
     "Reference",

@@ -22,7 +22,7 @@ Specs and instances
 A *spec* is a frozen, serialisable dataclass of plain floats and tuples (``to_dict`` /
 ``from_dict``; :func:`spec_from_dict` dispatches on the ``"type"`` key). Its ``sample(gens)``
 takes one ``numpy.random.Generator`` per episode (that episode's generator of the spec's
-component, see :mod:`contour_env.rng`) and returns an *instance* holding per-episode arrays of
+component, see :mod:`contour_env.model.rng`) and returns an *instance* holding per-episode arrays of
 leading size N = ``len(gens)``. Instance methods take (N, 2) states and return (N, 2).
 
 Every random number of an episode is drawn from that episode's own generator, so one episode
@@ -52,7 +52,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from contour_env.plant import DEFAULT_PARAMS, ArmParams
+from contour_env.model.plant import DEFAULT_PARAMS, ArmParams
 
 __all__ = [
     "Range",
@@ -1438,7 +1438,7 @@ _FAULT_SPECS = (
 class WorldSpec(_Spec):
     """Friction, disturbances and faults of a scenario.
 
-    ``sample(batch)`` takes the per-episode dicts of :func:`contour_env.rng.batch_generators`
+    ``sample(batch)`` takes the per-episode dicts of :func:`contour_env.model.rng.batch_generators`
     and draws friction from the ``"friction"`` stream, the disturbances in order from the
     ``"disturbance"`` stream and the faults in order from the ``"fault"`` stream.
     """
@@ -1476,7 +1476,7 @@ class WorldSpec(_Spec):
         if isinstance(batch, Mapping) or not isinstance(batch, Sequence) or len(batch) == 0:
             raise ValueError(
                 "WorldSpec.sample: batch must be a non-empty list of per-episode generator dicts "
-                f"(contour_env.rng.batch_generators), got {type(batch).__name__}"
+                f"(contour_env.model.rng.batch_generators), got {type(batch).__name__}"
             )
         n = len(batch)
 

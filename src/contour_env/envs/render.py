@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from contour_env.contours import Contour
-from contour_env.plant import ArmParams
+from contour_env.model.contours import Contour
+from contour_env.model.plant import ArmParams
 
 __all__ = ["ArmRenderer"]
 

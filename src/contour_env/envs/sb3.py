@@ -1,7 +1,7 @@
 """A Stable-Baselines3 ``VecEnv`` over the batched environment (imports SB3; optional).
 
     from stable_baselines3 import PPO
-    from contour_env.sb3 import ContourTrackingSB3VecEnv
+    from contour_env.envs.sb3 import ContourTrackingSB3VecEnv
 
     venv = ContourTrackingSB3VecEnv(num_envs=16, action_mode="residual")
     model = PPO("MlpPolicy", venv).learn(100_000)
@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
-from contour_env.env import (
+from contour_env.envs.env import (
     _KWARGS,
     BatchCore,
     _check_render_mode,
@@ -33,7 +33,7 @@ from contour_env.env import (
     make_config,
     make_spaces,
 )
-from contour_env.vector import SlotSeeds
+from contour_env.envs.vector import SlotSeeds
 
 __all__ = ["ContourTrackingSB3VecEnv"]
 
@@ -44,7 +44,7 @@ class ContourTrackingSB3VecEnv(VecEnv):
     Args:
         num_envs: number of sub-environments.
         render_mode: None or ``"rgb_array"``.
-        **kwargs: the keyword arguments of :class:`contour_env.env.ContourTrackingEnv`.
+        **kwargs: the keyword arguments of :class:`contour_env.envs.env.ContourTrackingEnv`.
     """
 
     def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs: Any):

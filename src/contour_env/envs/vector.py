@@ -2,7 +2,7 @@
 
 ``gym.make_vec("ContourTracking-v0", num_envs=N, vectorization_mode="vector_entry_point")``
 builds :class:`ContourTrackingVectorEnv`. It takes the keyword arguments of
-:class:`contour_env.env.ContourTrackingEnv` and computes exactly what N single environments
+:class:`contour_env.envs.env.ContourTrackingEnv` and computes exactly what N single environments
 with the same seeds compute (seed ``s`` gives sub-environment ``i`` the seed ``s + i``, as
 Gymnasium's ``SyncVectorEnv`` does).
 
@@ -23,7 +23,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from contour_env.env import (
+from contour_env.envs.env import (
     _KWARGS,
     BatchCore,
     StepBatch,
@@ -140,7 +140,7 @@ class ContourTrackingVectorEnv(VectorEnv):
     Args:
         num_envs: number of sub-environments N.
         render_mode: None or ``"rgb_array"`` (``render()`` returns one frame per sub-env).
-        **kwargs: the keyword arguments of :class:`contour_env.env.ContourTrackingEnv`.
+        **kwargs: the keyword arguments of :class:`contour_env.envs.env.ContourTrackingEnv`.
 
     ``step(actions)`` takes actions of shape (N, A) and returns observations (N, D) float32,
     rewards (N,) float64, terminations and truncations (N,) bool, and infos as arrays with

@@ -1,6 +1,6 @@
 """The evaluation leaderboard: every method, one scenario suite, honest statistics, pictures.
 
-``python eval/leaderboard.py`` (or ``python -m contour_env.leaderboard``) scores the classical
+``python eval/leaderboard.py`` (or ``python -m contour_env.bench.leaderboard``) scores the classical
 controllers with the paper's gains, ``CCCANTSMC-tuned`` when its configuration is shipped, and
 every shipped agent, on the whole suite with 10 seeds per scenario, and writes
 ``leaderboard.md``, ``leaderboard.csv``, ``leaderboard.json`` and PNG plots to the output
@@ -38,11 +38,12 @@ from pathlib import Path
 
 import numpy as np
 
-from contour_env.agents import AGENTS_DIR, REPO_ROOT
-from contour_env.controllers import CONTROLLERS, make_controller
-from contour_env.metrics import METRIC_NAMES
-from contour_env.plant import TwoLinkArm
-from contour_env.scenarios import (
+from contour_env.control.laws import CONTROLLERS, make_controller
+from contour_env.engine import simulate
+from contour_env.learn.agents import AGENTS_DIR, REPO_ROOT
+from contour_env.model.metrics import METRIC_NAMES
+from contour_env.model.plant import TwoLinkArm
+from contour_env.model.scenarios import (
     SPLITS,
     SUITE_VERSION,
     Scenario,
@@ -50,7 +51,6 @@ from contour_env.scenarios import (
     load_suite,
     scenarios_in_split,
 )
-from contour_env.sim import simulate
 
 log = logging.getLogger(__name__)
 
@@ -69,7 +69,7 @@ SCORES = (*METRIC_NAMES, "residual_share")
 class Method:
     """One entry of the leaderboard.
 
-    ``kind`` is "classical" (a controller of ``contour_env.controllers`` with ``params``) or
+    ``kind`` is "classical" (a controller of ``contour_env.control.laws`` with ``params``) or
     "agent" (an SB3 model file or a Python object with ``predict``, acting in the env).
     ``base`` names the method a do-no-harm check compares against (agents only).
     """
@@ -84,7 +84,7 @@ class Method:
 
 def classical_methods() -> list[Method]:
     """The four controllers with Table 1 gains, and CCCANTSMC-tuned if it is shipped."""
-    from contour_env.agents import named_controllers
+    from contour_env.learn.agents import named_controllers
 
     out = [Method(name, "classical", name) for name in CONTROLLERS]
     for name, (controller, params) in named_controllers().items():
@@ -104,7 +104,7 @@ def shipped_agents() -> list[Method]:
 def agent_method(path: str) -> Method:
     """A Method for ``--agent PATH``: an SB3 ``.zip`` (with ``config.yaml`` beside it, giving
     the env's keyword arguments) or ``module:attribute`` naming an object with ``predict``."""
-    from contour_env.agents import load_agent_config
+    from contour_env.learn.agents import load_agent_config
 
     cfg = load_agent_config(path)
     base = cfg.get("base") or cfg.get("env_kwargs", {}).get("controller", "CCCANTSMC")
@@ -161,7 +161,7 @@ def _job(args) -> tuple[str, str, dict, dict | None]:
         m = {k: np.asarray(v, dtype=float) for k, v in res.metrics.items()}
         m["residual_share"] = np.full(len(seeds), np.nan)
     else:
-        from contour_env.agents import run_agent
+        from contour_env.learn.agents import run_agent
 
         res, share = run_agent(method.path, scenario, seeds, record=record, engine=engine)
         m = {k: np.asarray(v, dtype=float) for k, v in res.metrics.items()}
@@ -493,7 +493,7 @@ def plot_all(summary: dict, scores: dict, trajs: dict, out: Path, paper_results)
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from contour_env.paper import _save_atomic, plot_figures
+    from contour_env.bench.paper import _save_atomic, plot_figures
 
     paths = []
     if paper_results:
@@ -745,7 +745,7 @@ def _main(args) -> int:
     if any(s.name == "paper" for s in scenarios) and get_scenario("paper").hash == next(
         s.hash for s in scenarios if s.name == "paper"
     ):
-        from contour_env.paper import run_paper_table, table_rows
+        from contour_env.bench.paper import run_paper_table, table_rows
 
         paper_results = run_paper_table("paper", record=not args.no_plots)
         paper_rows = table_rows(paper_results)

@@ -10,7 +10,7 @@ One control tick (DESIGN.md)::
     q, dq          <- RK4 step of the true plant with tau_applied held, + world forces
 
 The reference is precomputed on the tick grid once per simulator. Metrics accumulate online
-(:class:`~contour_env.metrics.OnlineMetrics`); full trajectories are kept only when asked.
+(:class:`~contour_env.model.metrics.OnlineMetrics`); full trajectories are kept only when asked.
 """
 
 from __future__ import annotations
@@ -20,14 +20,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from contour_env.contours import joint_reference
-from contour_env.controllers import Controller, Reference
-from contour_env.metrics import OnlineMetrics
-from contour_env.plant import TwoLinkArm
-from contour_env.rng import batch_generators
-from contour_env.scenarios import Scenario
+from contour_env.control.laws import Controller, Reference
+from contour_env.model.contours import joint_reference
+from contour_env.model.metrics import OnlineMetrics
+from contour_env.model.plant import TwoLinkArm
+from contour_env.model.rng import batch_generators
+from contour_env.model.scenarios import Scenario
 
-__all__ = ["BatchSim", "SimResult", "simulate", "make_sim", "ENGINES"]
+__all__ = ["BatchSim", "RefGrid", "SimResult", "TickClock", "sample_episodes"]
 
 
 @dataclass
@@ -264,43 +264,3 @@ class BatchSim(TickClock):
         for v in metrics.values():
             v[self.diverged] = np.inf
         return SimResult(metrics, traj, list(self.seeds), self.diverged.copy())
-
-
-ENGINES = ("numpy", "fast", "auto")
-
-
-def make_sim(
-    scenario: Scenario,
-    controller: Controller,
-    record: bool = False,
-    engine: str = "numpy",
-    parallel: bool | None = False,
-):
-    """A simulator: ``BatchSim`` ("numpy"), the compiled ``FastBatchSim`` ("fast"), or the
-    compiled one where it supports the scenario and controller and numpy otherwise ("auto").
-
-    Both give the same episodes (joint angles and contour errors to ~1e-15, torques to ~1e-10
-    of their scale; see ``contour_env.fast``).
-    """
-    if engine not in ENGINES:
-        raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
-    if engine in ("fast", "auto"):
-        from contour_env import fast
-
-        if engine == "fast" or fast.supports(scenario, controller):
-            return fast.FastBatchSim(scenario, controller, record=record, parallel=parallel)
-    return BatchSim(scenario, controller, record=record)
-
-
-def simulate(
-    scenario: Scenario,
-    controller: Controller,
-    seeds: Sequence[int] = (0,),
-    record: bool = False,
-    engine: str = "numpy",
-) -> SimResult:
-    """Run ``len(seeds)`` episodes of ``scenario`` with ``controller`` as one batch.
-
-    ``engine`` as in :func:`make_sim` (the compiled engine runs serially here).
-    """
-    return make_sim(scenario, controller, record=record, engine=engine).run(seeds)

@@ -7,7 +7,7 @@ seed, ``DIR/<name>_seed<k>/`` (default ``runs/sac_residual_seed0/``):
 
 * ``model.zip`` (final), ``best_model.zip`` (best validation score, the untrained policy
   included), ``config.yaml`` (everything the run depends on; loadable by
-  :func:`contour_env.agents.load_agent_config`, so ``run_agent("runs/.../model.zip", ...)``
+  :func:`contour_env.learn.agents.load_agent_config`, so ``run_agent("runs/.../model.zip", ...)``
   and the leaderboard's ``--agent`` read it), ``learning_curve.csv``, ``evaluations.json``
   (every validation evaluation, per scenario and seed), ``monitor.csv`` (training episodes),
   ``logs/`` (SB3's progress.csv and, if tensorboard is installed, TensorBoard events),
@@ -29,7 +29,7 @@ controller, or its nominal gains); SAC's state-dependent log-std starts at ``--i
 
 Evaluation: on the validation split (``--eval-seeds`` episode seeds from
 ``--eval-first-seed``, distinct from the leaderboard's 0..9) with
-:func:`contour_env.agents.run_agent`; the score is the leaderboard's headline aggregate, the
+:func:`contour_env.learn.agents.run_agent`; the score is the leaderboard's headline aggregate, the
 geometric mean over scenarios of the agent's mean contour RMS over CCCANTSMC's (paper gains),
 run through the same code path, seeds paired. Lower is better; 1.0 is CCCANTSMC.
 
@@ -66,7 +66,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
 from stable_baselines3.common.vec_env import VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from contour_env.sb3 import ContourTrackingSB3VecEnv
+from contour_env.envs.sb3 import ContourTrackingSB3VecEnv
 
 __all__ = [
     "ENV_ID",
@@ -84,7 +84,7 @@ __all__ = [
 ]
 
 ENV_ID = "ContourTracking-v0"
-REPO_ROOT = Path(__file__).resolve().parents[2]
+REPO_ROOT = Path(__file__).resolve().parents[3]
 HYPERPARAMS_DIR = REPO_ROOT / "agents" / "hyperparams"
 CORE_ALGOS = ("sac", "td3", "ppo")
 CONTRIB_ALGOS = {"tqc": "TQC", "recurrentppo": "RecurrentPPO"}
@@ -468,10 +468,10 @@ def _scenario_name(scenario: Any) -> str:
 def _fast_supported(env_kwargs: Mapping[str, Any], scenario: str) -> str | None:
     """None if the fast engine runs ``scenario`` with these env kwargs, else why not."""
     try:
-        from contour_env import fast
+        from contour_env.engine import compiled as fast
     except ImportError as exc:
-        return f"contour_env.fast does not import ({exc})"
-    from contour_env.env import make_config
+        return f"contour_env.engine.compiled does not import ({exc})"
+    from contour_env.envs.env import make_config
 
     cfg = make_config(scenario=scenario, **env_kwargs)
     check = getattr(fast, "unsupported_reason", None)
@@ -483,7 +483,7 @@ def _fast_supported(env_kwargs: Mapping[str, Any], scenario: str) -> str | None:
 def engines_for(
     scenarios: Sequence[str], env_kwargs: Mapping[str, Any], engine: str
 ) -> dict[str, str]:
-    """The engine of each scenario: ``fast`` where ``contour_env.fast`` supports it."""
+    """The engine of each scenario: ``fast`` where ``contour_env.engine.compiled`` supports it."""
     if engine == "numpy":  # "fast" and "auto": fast where supported
         return {s: "numpy" for s in scenarios}
     return {s: "fast" if _fast_supported(env_kwargs, s) is None else "numpy" for s in scenarios}
@@ -493,7 +493,7 @@ class ScenarioMixVecEnv(VecEnv):
     """Several scenarios as one SB3 ``VecEnv``: one batched env per scenario, concatenated.
 
     Env ``i`` runs ``scenarios[i % len(scenarios)]`` (a suite name or a Scenario); the envs of
-    one scenario share one :class:`~contour_env.sb3.ContourTrackingSB3VecEnv` (one batched
+    one scenario share one :class:`~contour_env.envs.sb3.ContourTrackingSB3VecEnv` (one batched
     simulation). ``seed(s)`` gives env i the seed ``s + i``.
     """
 
@@ -663,7 +663,7 @@ class _EvalPolicy:
     """A model as a run_agent policy: env kwargs of the agent, observations normalised."""
 
     def __init__(self, model, env_kwargs: Mapping[str, Any], vecnorm=None):
-        from contour_env.agents import rowwise
+        from contour_env.learn.agents import rowwise
 
         self.model = model
         self.predictor = rowwise(model)  # as the leaderboard runs it
@@ -684,7 +684,7 @@ class _EvalPolicy:
 
 def _run_agent(policy, scenario, seeds, engine: str):
     """run_agent on ``engine`` (its ``engine`` argument where it has one, else env_kwargs)."""
-    from contour_env.agents import run_agent
+    from contour_env.learn.agents import run_agent
 
     if "engine" in inspect.signature(run_agent).parameters:
         return run_agent(policy, scenario, seeds, engine=engine)
@@ -697,7 +697,7 @@ class Validator:
 
     ``score = exp(mean_s log(mean(agent_s) / mean(ref_s)))`` over the scenarios s, with the
     contour RMS of each episode seed, the reference CCCANTSMC (paper gains) run through
-    :func:`contour_env.agents.run_agent` with the same seeds and engine.
+    :func:`contour_env.learn.agents.run_agent` with the same seeds and engine.
     """
 
     def __init__(
@@ -708,8 +708,8 @@ class Validator:
         engines: Mapping[str, str],
         reference: str = "CCCANTSMC",
     ):
-        from contour_env.agents import ControllerPolicy
-        from contour_env.scenarios import get_scenario
+        from contour_env.learn.agents import ControllerPolicy
+        from contour_env.model.scenarios import get_scenario
 
         self.scenarios = {n: get_scenario(n) for n in scenarios}
         self.seeds = [int(s) for s in seeds]
@@ -885,7 +885,11 @@ def build_parser() -> argparse.ArgumentParser:
     a("--eval-first-seed", type=int, default=10_000, help="first validation episode seed")
     a("--eval-engine", default="fast", help="validation engine: fast (where supported) or numpy")
     a("--checkpoint-freq", type=int, default=50_000, help="env steps between checkpoints")
-    a("--engine", default="fast", help="fast (where contour_env.fast supports it) or numpy")
+    a(
+        "--engine",
+        default="fast",
+        help="fast (where contour_env.engine.compiled supports it) or numpy",
+    )
     a("--warmup-steps", type=int, default=0, help="base-controller steps first (SAC/TD3/TQC)")
     a("--warmup-noise", type=float, default=0.1, help="action noise std of the warm-up steps")
     a("--zero-init", default="auto", help="auto (residual, gains), on or off")
@@ -988,7 +992,7 @@ def _parse_kv(items: Sequence[str], what: str) -> dict[str, Any]:
 
 def _agent_env_kwargs(cfg) -> dict[str, Any]:
     """The env kwargs that define the agent's env (for config.yaml and run_agent)."""
-    from contour_env.env import _KWARGS
+    from contour_env.envs.env import _KWARGS
 
     out = {}
     for k in _KWARGS:
@@ -1008,8 +1012,8 @@ def _agent_env_kwargs(cfg) -> dict[str, Any]:
 
 def prepare(args: argparse.Namespace) -> dict[str, Any]:
     """Validate every argument and resolve the settings (nothing is built or written)."""
-    from contour_env.env import ACTION_MODES, make_config
-    from contour_env.scenarios import SCENARIOS, scenarios_in_split
+    from contour_env.envs.env import ACTION_MODES, make_config
+    from contour_env.model.scenarios import SCENARIOS, scenarios_in_split
 
     if args.algo is None:
         raise UsageError("--algo is required: sac, td3, ppo (tqc, recurrentppo with sb3-contrib)")
@@ -1087,7 +1091,7 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
     env_kwargs["action_mode"] = mode
     # A shipped named configuration (CCCANTSMC-tuned) as the base: its controller and gains
     # go into env_kwargs explicitly, so the run does not depend on the file changing later.
-    from contour_env.agents import named_controllers
+    from contour_env.learn.agents import named_controllers
 
     base_name = env_kwargs.get("controller", "CCCANTSMC")
     named = named_controllers()
@@ -1184,8 +1188,8 @@ def base_contour_rms(
 ) -> dict[str, float]:
     """The base controller's mean contour RMS [m] per scenario (names or Scenario objects;
     seeds REWARD_SCALE_SEEDS), keyed by name."""
-    from contour_env.env import make_config
-    from contour_env.sim import simulate
+    from contour_env.engine import simulate
+    from contour_env.envs.env import make_config
 
     kw = {k: v for k, v in env_kwargs.items() if k in ("controller", "controller_kwargs")}
     out = {}
@@ -1299,7 +1303,7 @@ def train_one(args, s: dict[str, Any], seed: int, folder: Path) -> dict[str, Any
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.utils import set_random_seed
 
-    from contour_env.scenarios import SUITE_VERSION, get_scenario
+    from contour_env.model.scenarios import SUITE_VERSION, get_scenario
 
     t0 = time.time()
     started = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
@@ -1320,7 +1324,7 @@ def train_one(args, s: dict[str, Any], seed: int, folder: Path) -> dict[str, Any
     per_scenario: dict[str, dict[str, Any]] = {}
     base_rms: dict[str, float] = {}
     if args.reward_scale == "base":
-        from contour_env.env import DEFAULT_REWARD_WEIGHTS
+        from contour_env.envs.env import DEFAULT_REWARD_WEIGHTS
 
         base_rms = base_contour_rms(list(train_objs.values()), env_kwargs, engines)
         weights = {**DEFAULT_REWARD_WEIGHTS, **dict(env_kwargs.get("reward_weights") or {})}

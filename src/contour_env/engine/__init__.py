@@ -1,0 +1,60 @@
+"""The engines that step the plant under a controller, tick by tick, for a batch of episodes.
+
+* :mod:`~contour_env.engine.numpy_sim`: ``BatchSim``, the reference simulator in numpy, and the
+  pieces every engine shares (``RefGrid``, ``TickClock``, ``sample_episodes``, ``SimResult``);
+* :mod:`~contour_env.engine.compiled`: ``FastBatchSim``, the same episodes compiled with numba;
+* :mod:`~contour_env.engine.lanes`: the compiled per-lane kernels (scalar and batched);
+* :mod:`~contour_env.engine.fastmath`: exactly rounded ``fma``, ``sincos``, ... for the kernels.
+
+:func:`make_sim` is the one front door; it imports the compiled engine only when asked for, so
+``numpy_sim`` never imports ``compiled`` (the dependency runs one way).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from contour_env.control.laws import Controller
+from contour_env.engine.numpy_sim import BatchSim, SimResult
+from contour_env.model.scenarios import Scenario
+
+__all__ = ["ENGINES", "BatchSim", "SimResult", "make_sim", "simulate"]
+
+ENGINES = ("numpy", "fast", "auto")
+
+
+def make_sim(
+    scenario: Scenario,
+    controller: Controller,
+    record: bool = False,
+    engine: str = "numpy",
+    parallel: bool | None = False,
+):
+    """A simulator: ``BatchSim`` ("numpy"), the compiled ``FastBatchSim`` ("fast"), or the
+    compiled one where it supports the scenario and controller and numpy otherwise ("auto").
+
+    Both give the same episodes (joint angles and contour errors to ~1e-15, torques to ~1e-10
+    of their scale; see ``contour_env.engine.compiled``).
+    """
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
+    if engine in ("fast", "auto"):
+        from contour_env.engine import compiled as fast
+
+        if engine == "fast" or fast.supports(scenario, controller):
+            return fast.FastBatchSim(scenario, controller, record=record, parallel=parallel)
+    return BatchSim(scenario, controller, record=record)
+
+
+def simulate(
+    scenario: Scenario,
+    controller: Controller,
+    seeds: Sequence[int] = (0,),
+    record: bool = False,
+    engine: str = "numpy",
+) -> SimResult:
+    """Run ``len(seeds)`` episodes of ``scenario`` with ``controller`` as one batch.
+
+    ``engine`` as in :func:`make_sim` (the compiled engine runs serially here).
+    """
+    return make_sim(scenario, controller, record=record, engine=engine).run(seeds)
