@@ -38,10 +38,20 @@ from pathlib import Path
 
 import numpy as np
 
+from contour_env.bench.plots import plot_all
+from contour_env.bench.stats import (
+    HARM_THRESHOLD,
+    N_BOOT,
+    REFERENCE,
+    SCORES,
+    aggregate_ci,
+    bootstrap_ci,
+    relative_ci,
+    summarize_results,
+)
 from contour_env.control.laws import CONTROLLERS, make_controller
 from contour_env.engine import simulate
 from contour_env.learn.agents import AGENTS_DIR, REPO_ROOT
-from contour_env.model.metrics import METRIC_NAMES
 from contour_env.model.plant import TwoLinkArm
 from contour_env.model.scenarios import (
     SPLITS,
@@ -54,15 +64,22 @@ from contour_env.model.scenarios import (
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Method", "classical_methods", "evaluate", "summarize_results", "main"]
-
-N_BOOT = 2000
-HARM_THRESHOLD = 0.05
-#: Relative scores are ratios to this method's contour RMS, scenario by scenario.
-REFERENCE = "CCCANTSMC"
-
-#: Scores reported per method and scenario (``residual_share`` only for residual agents).
-SCORES = (*METRIC_NAMES, "residual_share")
+# The statistics (bench.stats) and the plots (bench.plots) are re-exported here.
+__all__ = [
+    "Method",
+    "classical_methods",
+    "evaluate",
+    "summarize_results",
+    "main",
+    "HARM_THRESHOLD",
+    "N_BOOT",
+    "REFERENCE",
+    "SCORES",
+    "aggregate_ci",
+    "bootstrap_ci",
+    "relative_ci",
+    "plot_all",
+]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -225,116 +242,6 @@ def evaluate(
     return scores, trajs
 
 
-# ---------------------------------------------------------------- statistics
-def bootstrap_ci(x: np.ndarray, n_boot: int = N_BOOT, seed: int = 0) -> tuple[float, float]:
-    """95 % percentile bootstrap interval of the mean of ``x`` (over seeds)."""
-    x = np.asarray(x, dtype=float)
-    if x.size == 0 or np.all(np.isnan(x)):
-        return (float("nan"), float("nan"))
-    rng = np.random.default_rng(seed)
-    idx = rng.integers(0, x.size, size=(n_boot, x.size))
-    means = np.mean(x[idx], axis=1)
-    lo, hi = np.percentile(means, [2.5, 97.5])
-    return float(lo), float(hi)
-
-
-def aggregate_ci(per_scenario: list[np.ndarray], n_boot: int = N_BOOT, seed: int = 0):
-    """Mean over scenarios of per-scenario means, with seeds resampled in every scenario."""
-    rng = np.random.default_rng(seed)
-    boots = np.zeros(n_boot)
-    for x in per_scenario:
-        idx = rng.integers(0, x.size, size=(n_boot, x.size))
-        boots += np.mean(x[idx], axis=1)
-    boots /= len(per_scenario)
-    mean = float(np.mean([np.mean(x) for x in per_scenario]))
-    lo, hi = np.percentile(boots, [2.5, 97.5])
-    return mean, float(lo), float(hi)
-
-
-def relative_ci(xs: list[np.ndarray], refs: list[np.ndarray], n_boot: int = N_BOOT, seed: int = 0):
-    """Geometric mean over scenarios of mean(method) / mean(reference), with the seeds
-    (paired: the same seed is the same episode for both) resampled in every scenario."""
-    rng = np.random.default_rng(seed)
-    logs = np.zeros(n_boot)
-    point = 0.0
-    for x, r in zip(xs, refs, strict=True):
-        idx = rng.integers(0, x.size, size=(n_boot, x.size))
-        logs += np.log(np.mean(x[idx], axis=1) / np.mean(r[idx], axis=1))
-        point += np.log(np.mean(x) / np.mean(r))
-    n = len(xs)
-    lo, hi = np.exp(np.percentile(logs / n, [2.5, 97.5]))
-    return float(np.exp(point / n)), float(lo), float(hi)
-
-
-def summarize_results(
-    scores: dict, methods: Sequence[Method], scenario_names: Sequence[str], splits: dict[str, str]
-) -> dict:
-    """Per-scenario and aggregate statistics, ranks and the do-no-harm check."""
-    per_scenario = []
-    for sname in scenario_names:
-        means = {m.name: float(np.mean(scores[m.name][sname]["contour_rms"])) for m in methods}
-        order = sorted(means, key=means.get)
-        ranks = {name: order.index(name) + 1 for name in means}
-        for m in methods:
-            s = scores[m.name][sname]
-            row = {
-                "method": m.name,
-                "scenario": sname,
-                "split": splits.get(sname, "custom"),
-                "rank": ranks[m.name],
-                "n_seeds": int(len(s["contour_rms"])),
-            }
-            for k in SCORES:
-                x = s[k]
-                if np.all(np.isnan(x)):
-                    row[k] = row[f"{k}_lo"] = row[f"{k}_hi"] = None
-                    continue
-                lo, hi = bootstrap_ci(x)
-                row[k], row[f"{k}_lo"], row[f"{k}_hi"] = float(np.mean(x)), lo, hi
-            if m.base is not None and m.base in means:
-                worse = means[m.name] > (1 + HARM_THRESHOLD) * means[m.base]
-                row["harm"] = bool(worse)
-                # The ratio the check reads, with its paired bootstrap interval: how far the
-                # seeds at hand can tell the agent from its base on this scenario.
-                row["vs_base"], row["vs_base_lo"], row["vs_base_hi"] = relative_ci(
-                    [s["contour_rms"]], [scores[m.base][sname]["contour_rms"]]
-                )
-            per_scenario.append(row)
-
-    groups = {"all": list(scenario_names)}
-    for sp in ("train", "validation", "test", "custom"):
-        names = [n for n in scenario_names if splits.get(n, "custom") == sp]
-        if names and len(names) < len(scenario_names):
-            groups[sp] = names
-    aggregate = []
-    ref = REFERENCE if any(m.name == REFERENCE for m in methods) else methods[0].name
-    for gname, names in groups.items():
-        for m in methods:
-            row = {"method": m.name, "group": gname, "n_scenarios": len(names), "reference": ref}
-            row["rel_contour"], row["rel_contour_lo"], row["rel_contour_hi"] = relative_ci(
-                [scores[m.name][n]["contour_rms"] for n in names],
-                [scores[ref][n]["contour_rms"] for n in names],
-            )
-            for k in SCORES:
-                xs = [scores[m.name][n][k] for n in names]
-                if all(np.all(np.isnan(x)) for x in xs):
-                    row[k] = row[f"{k}_lo"] = row[f"{k}_hi"] = None
-                    continue
-                row[k], row[f"{k}_lo"], row[f"{k}_hi"] = aggregate_ci(xs)
-            ranks = [
-                r["rank"] for r in per_scenario if r["method"] == m.name and r["scenario"] in names
-            ]
-            row["mean_rank"] = float(np.mean(ranks))
-            harms = [
-                r["scenario"]
-                for r in per_scenario
-                if r["method"] == m.name and r["scenario"] in names and r.get("harm")
-            ]
-            row["harm_scenarios"] = harms if m.base is not None else None
-            aggregate.append(row)
-    return {"per_scenario": per_scenario, "aggregate": aggregate}
-
-
 # ---------------------------------------------------------------- provenance and output
 def provenance(methods, scenarios, seeds, suite_path: str) -> dict:
     def git(*a):
@@ -485,101 +392,6 @@ def render_csv(summary: dict) -> str:
     for r in summary["per_scenario"]:
         wr.writerow(r)
     return out.getvalue()
-
-
-def plot_all(summary: dict, scores: dict, trajs: dict, out: Path, paper_results) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from contour_env.bench.paper import _save_atomic, plot_figures
-
-    paths = []
-    if paper_results:
-        paths += plot_figures(paper_results, get_scenario("paper"), out)
-    agg = [r for r in summary["aggregate"] if r["group"] == "all"]
-    agg.sort(key=lambda r: r["contour_rms"])
-    names = [r["method"] for r in agg]
-    mean = np.array([r["contour_rms"] for r in agg]) * 1e3
-    err = (
-        np.array(
-            [
-                [r["contour_rms"] - r["contour_rms_lo"], r["contour_rms_hi"] - r["contour_rms"]]
-                for r in agg
-            ]
-        ).T
-        * 1e3
-    )
-    fig, ax = plt.subplots(figsize=(8, 4))
-    ax.bar(names, mean, yerr=err, capsize=4, color="tab:blue")
-    ax.set_ylabel("contour RMS [mm], mean over scenarios")
-    ax.set_title("contour RMS with 95 % bootstrap intervals")
-    ax.grid(axis="y", alpha=0.3)
-    fig.autofmt_xdate(rotation=20)
-    fig.tight_layout()
-    p = out / "bar_contour_rms.png"
-    _save_atomic(fig, p)
-    plt.close(fig)
-    paths.append(p)
-
-    fig, ax = plt.subplots(figsize=(7, 5))
-    for r in agg:
-        ax.errorbar(
-            r["chattering"] * 1e-3,
-            r["contour_rms"] * 1e3,
-            yerr=[
-                [1e3 * (r["contour_rms"] - r["contour_rms_lo"])],
-                [1e3 * (r["contour_rms_hi"] - r["contour_rms"])],
-            ],
-            fmt="o",
-            capsize=3,
-            label=r["method"],
-        )
-    ax.set_xlabel("chattering [kN m / s] (lower is smoother)")
-    ax.set_ylabel("contour RMS [mm]")
-    ax.set_title("accuracy against smoothness (Pareto view)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    p = out / "pareto_contour_vs_chattering.png"
-    _save_atomic(fig, p)
-    plt.close(fig)
-    paths.append(p)
-
-    # Per-method paths and errors over time on every recorded scenario.
-    for sname in sorted({s for m in trajs.values() for s in m}):
-        fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
-        sc = get_scenario(sname) if sname in SPLITS else None
-        if sc is not None:
-            c = sc.contour.sample(1500)
-            axes[0].plot(c[:, 0], c[:, 1], "k--", lw=1.5, label="contour")
-        for mname, per in trajs.items():
-            if sname not in per:
-                continue
-            tr = per[sname]
-            axes[0].plot(tr["p"][0, :, 0], tr["p"][0, :, 1], lw=1, label=mname)
-            axes[1].plot(tr["t"], 1e3 * tr["eps"][0], lw=1, label=mname)
-            e = tr["q"][0] - tr["qd"][0]
-            axes[2].plot(tr["t"], 1e3 * np.linalg.norm(e, axis=1), lw=1, label=mname)
-        axes[0].set_aspect("equal")
-        axes[0].set_title(f"{sname}: tip path (seed {trajs_seed})")
-        axes[1].set_title("exact contour error [mm]")
-        axes[2].set_title("joint error norm [mrad]")
-        for ax in axes:
-            ax.grid(alpha=0.3)
-        axes[1].set_xlabel("t [s]")
-        axes[2].set_xlabel("t [s]")
-        axes[0].legend(fontsize=7)
-        fig.tight_layout()
-        p = out / f"traces_{sname}.png"
-        _save_atomic(fig, p)
-        plt.close(fig)
-        paths.append(p)
-    return paths
-
-
-trajs_seed = 0
 
 
 def print_summary(summary: dict) -> None:

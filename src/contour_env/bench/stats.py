@@ -1,0 +1,149 @@
+"""The leaderboard's statistics: bootstrap intervals over seeds, paired ratios to a reference,
+and the per-scenario and aggregate summary of a run (``summarize_results``).
+
+Per scenario and method, each score is the mean over seeds with a 95 % percentile bootstrap
+interval (resampling seeds, 2000 resamples, fixed generator). Aggregates (per split and over the
+whole selection) are the mean over scenarios of the per-scenario means; their interval resamples
+the seeds of every scenario jointly. The headline is relative: the geometric mean over scenarios
+of a method's contour RMS divided by the reference's (CCCANTSMC with the paper's gains), seeds
+paired.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from contour_env.model.metrics import METRIC_NAMES
+
+__all__ = [
+    "N_BOOT",
+    "HARM_THRESHOLD",
+    "REFERENCE",
+    "SCORES",
+    "bootstrap_ci",
+    "aggregate_ci",
+    "relative_ci",
+    "summarize_results",
+]
+
+N_BOOT = 2000
+HARM_THRESHOLD = 0.05
+#: Relative scores are ratios to this method's contour RMS, scenario by scenario.
+REFERENCE = "CCCANTSMC"
+
+#: Scores reported per method and scenario (``residual_share`` only for residual agents).
+SCORES = (*METRIC_NAMES, "residual_share")
+
+
+def bootstrap_ci(x: np.ndarray, n_boot: int = N_BOOT, seed: int = 0) -> tuple[float, float]:
+    """95 % percentile bootstrap interval of the mean of ``x`` (over seeds)."""
+    x = np.asarray(x, dtype=float)
+    if x.size == 0 or np.all(np.isnan(x)):
+        return (float("nan"), float("nan"))
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, x.size, size=(n_boot, x.size))
+    means = np.mean(x[idx], axis=1)
+    lo, hi = np.percentile(means, [2.5, 97.5])
+    return float(lo), float(hi)
+
+
+def aggregate_ci(per_scenario: list[np.ndarray], n_boot: int = N_BOOT, seed: int = 0):
+    """Mean over scenarios of per-scenario means, with seeds resampled in every scenario."""
+    rng = np.random.default_rng(seed)
+    boots = np.zeros(n_boot)
+    for x in per_scenario:
+        idx = rng.integers(0, x.size, size=(n_boot, x.size))
+        boots += np.mean(x[idx], axis=1)
+    boots /= len(per_scenario)
+    mean = float(np.mean([np.mean(x) for x in per_scenario]))
+    lo, hi = np.percentile(boots, [2.5, 97.5])
+    return mean, float(lo), float(hi)
+
+
+def relative_ci(xs: list[np.ndarray], refs: list[np.ndarray], n_boot: int = N_BOOT, seed: int = 0):
+    """Geometric mean over scenarios of mean(method) / mean(reference), with the seeds
+    (paired: the same seed is the same episode for both) resampled in every scenario."""
+    rng = np.random.default_rng(seed)
+    logs = np.zeros(n_boot)
+    point = 0.0
+    for x, r in zip(xs, refs, strict=True):
+        idx = rng.integers(0, x.size, size=(n_boot, x.size))
+        logs += np.log(np.mean(x[idx], axis=1) / np.mean(r[idx], axis=1))
+        point += np.log(np.mean(x) / np.mean(r))
+    n = len(xs)
+    lo, hi = np.exp(np.percentile(logs / n, [2.5, 97.5]))
+    return float(np.exp(point / n)), float(lo), float(hi)
+
+
+def summarize_results(
+    scores: dict, methods: Sequence, scenario_names: Sequence[str], splits: dict[str, str]
+) -> dict:
+    """Per-scenario and aggregate statistics, ranks and the do-no-harm check.
+
+    ``methods`` are the leaderboard's ``Method`` entries (their ``name`` and ``base`` are read).
+    """
+    per_scenario = []
+    for sname in scenario_names:
+        means = {m.name: float(np.mean(scores[m.name][sname]["contour_rms"])) for m in methods}
+        order = sorted(means, key=means.get)
+        ranks = {name: order.index(name) + 1 for name in means}
+        for m in methods:
+            s = scores[m.name][sname]
+            row = {
+                "method": m.name,
+                "scenario": sname,
+                "split": splits.get(sname, "custom"),
+                "rank": ranks[m.name],
+                "n_seeds": int(len(s["contour_rms"])),
+            }
+            for k in SCORES:
+                x = s[k]
+                if np.all(np.isnan(x)):
+                    row[k] = row[f"{k}_lo"] = row[f"{k}_hi"] = None
+                    continue
+                lo, hi = bootstrap_ci(x)
+                row[k], row[f"{k}_lo"], row[f"{k}_hi"] = float(np.mean(x)), lo, hi
+            if m.base is not None and m.base in means:
+                worse = means[m.name] > (1 + HARM_THRESHOLD) * means[m.base]
+                row["harm"] = bool(worse)
+                # The ratio the check reads, with its paired bootstrap interval: how far the
+                # seeds at hand can tell the agent from its base on this scenario.
+                row["vs_base"], row["vs_base_lo"], row["vs_base_hi"] = relative_ci(
+                    [s["contour_rms"]], [scores[m.base][sname]["contour_rms"]]
+                )
+            per_scenario.append(row)
+
+    groups = {"all": list(scenario_names)}
+    for sp in ("train", "validation", "test", "custom"):
+        names = [n for n in scenario_names if splits.get(n, "custom") == sp]
+        if names and len(names) < len(scenario_names):
+            groups[sp] = names
+    aggregate = []
+    ref = REFERENCE if any(m.name == REFERENCE for m in methods) else methods[0].name
+    for gname, names in groups.items():
+        for m in methods:
+            row = {"method": m.name, "group": gname, "n_scenarios": len(names), "reference": ref}
+            row["rel_contour"], row["rel_contour_lo"], row["rel_contour_hi"] = relative_ci(
+                [scores[m.name][n]["contour_rms"] for n in names],
+                [scores[ref][n]["contour_rms"] for n in names],
+            )
+            for k in SCORES:
+                xs = [scores[m.name][n][k] for n in names]
+                if all(np.all(np.isnan(x)) for x in xs):
+                    row[k] = row[f"{k}_lo"] = row[f"{k}_hi"] = None
+                    continue
+                row[k], row[f"{k}_lo"], row[f"{k}_hi"] = aggregate_ci(xs)
+            ranks = [
+                r["rank"] for r in per_scenario if r["method"] == m.name and r["scenario"] in names
+            ]
+            row["mean_rank"] = float(np.mean(ranks))
+            harms = [
+                r["scenario"]
+                for r in per_scenario
+                if r["method"] == m.name and r["scenario"] in names and r.get("harm")
+            ]
+            row["harm_scenarios"] = harms if m.base is not None else None
+            aggregate.append(row)
+    return {"per_scenario": per_scenario, "aggregate": aggregate}
