@@ -10,7 +10,12 @@ Definitions (eq. 46 of the paper for the RMS):
 * contour RMS and max: of the exact signed distance from the tip to the contour [m];
 * torque RMS: sqrt(mean_k tau_j(k)^2) per joint [N m] of the applied torque;
 * chattering: total variation of the applied torque per second,
-  sum_k |tau_j(k+1) - tau_j(k)| / (T dt) [N m / s], per joint.
+  sum_k |tau_j(k+1) - tau_j(k)| / (T dt) [N m / s], per joint;
+* saturation share (``saturation_share``, in [0, 1]): the fraction of ticks at which the drive's
+  command was at its torque limit on either joint, i.e. the command before the clip had
+  |tau_cmd_j| >= limit_j. It is reported only where the engine passes ``saturated`` (the clip's
+  input is not visible from the applied torque once a drive lag filters it); it is not in
+  ``METRIC_NAMES``, so a result without it is still complete.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ __all__ = [
     "contour_max",
     "torque_rms",
     "chattering",
+    "saturation_share",
     "summarize",
     "OnlineMetrics",
     "METRIC_NAMES",
@@ -84,8 +90,26 @@ def chattering(tau: np.ndarray, dt: float) -> np.ndarray:
     return _ret(tv / (a.shape[1] * dt), single)
 
 
-def summarize(e: np.ndarray, eps: np.ndarray, tau: np.ndarray, dt: float) -> dict:
-    """All scores of whole trajectories as a dict of arrays of shape (N,) (or scalars)."""
+def saturation_share(saturated: np.ndarray) -> np.ndarray:
+    """Fraction of ticks at the torque limit on either joint: ``saturated`` (T,) or (N, T) of
+    bools (one per tick), or (T, 2) / (N, T, 2) (one per joint) -> () or (N,)."""
+    a = np.asarray(saturated, dtype=bool)
+    if a.ndim >= 2 and a.shape[-1] == 2 and a.ndim in (2, 3):
+        a = np.any(a, axis=-1)
+    b, single = _batched(a, 1)
+    return _ret(np.mean(b, axis=1), single)
+
+
+def summarize(
+    e: np.ndarray,
+    eps: np.ndarray,
+    tau: np.ndarray,
+    dt: float,
+    saturated: np.ndarray | None = None,
+) -> dict:
+    """All scores of whole trajectories as a dict of arrays of shape (N,) (or scalars);
+    ``saturation_share`` too when ``saturated`` (per tick, as for :func:`saturation_share`)
+    is given."""
     jr = joint_rms(e)
     tr = torque_rms(tau)
     ch = chattering(tau, dt)
@@ -97,11 +121,16 @@ def summarize(e: np.ndarray, eps: np.ndarray, tau: np.ndarray, dt: float) -> dic
         # One figure per run: RMS over both joints, and chattering summed over the joints.
         "torque_rms": np.sqrt(np.mean(tr * tr, axis=-1)),
         "chattering": np.sum(ch, axis=-1),
-    }
+    } | ({} if saturated is None else {"saturation_share": saturation_share(saturated)})
 
 
 class OnlineMetrics:
-    """Running sums for the scores of ``summarize``, O(N) memory for N episodes."""
+    """Running sums for the scores of ``summarize``, O(N) memory for N episodes.
+
+    ``sat`` counts the ticks at the torque limit; an engine that passes ``saturated`` to
+    :meth:`update` (or, for a compiled kernel, adds to ``sat`` in place and sets
+    ``sat_known = True``) gets ``saturation_share`` in :meth:`result`.
+    """
 
     def __init__(self, n: int, dt: float) -> None:
         self.n, self.dt = n, dt
@@ -111,11 +140,24 @@ class OnlineMetrics:
         self.eps_max = np.zeros(n)
         self.tau2 = np.zeros((n, 2))
         self.tv = np.zeros((n, 2))
+        self.sat = np.zeros(n)
+        self.sat_known = False
         self._last_tau: np.ndarray | None = None
 
-    def update(self, e: np.ndarray, eps: np.ndarray, tau: np.ndarray) -> None:
-        """Add one tick: e (n, 2), eps (n,), tau (n, 2)."""
+    def update(
+        self,
+        e: np.ndarray,
+        eps: np.ndarray,
+        tau: np.ndarray,
+        saturated: np.ndarray | None = None,
+    ) -> None:
+        """Add one tick: e (n, 2), eps (n,), tau (n, 2); ``saturated`` (n,) or (n, 2) bools:
+        the command was at the torque limit (on either joint)."""
         self.count += 1
+        if saturated is not None:
+            s = np.asarray(saturated, dtype=bool)
+            self.sat += np.any(s, axis=1) if s.ndim == 2 else s
+            self.sat_known = True
         self.e2 += e * e
         self.eps2 += eps * eps
         np.maximum(self.eps_max, np.abs(eps), out=self.eps_max)
@@ -137,4 +179,4 @@ class OnlineMetrics:
             "contour_max": self.eps_max.copy(),
             "torque_rms": np.sqrt(np.mean(tr * tr, axis=-1)),
             "chattering": np.sum(self.tv / (c * self.dt), axis=-1),
-        }
+        } | ({"saturation_share": self.sat / c} if self.sat_known else {})
