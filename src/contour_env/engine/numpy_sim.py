@@ -89,7 +89,7 @@ def sample_episodes(scenario: Scenario, seeds: Sequence[int]) -> EpisodeDraws:
         spread = sc.q0_spread_rad
         q0 = q0 + np.stack([g["initial_state"].uniform(-spread, spread, 2) for g in gens], axis=0)
     dq0 = np.tile(np.asarray(sc.dq0, dtype=float), (n, 1))
-    sensor.reset(q0, dq0)
+    sensor.reset(q0, dq0, dt=sc.dt)
     return EpisodeDraws(seeds, plant, world, sensor, actuator, q0, dq0)
 
 
@@ -174,6 +174,10 @@ class BatchSim(TickClock):
         self.last: dict[str, np.ndarray] = {}
 
     # ---------------------------------------------------------------- one tick
+    def measured(self) -> tuple[np.ndarray, np.ndarray]:
+        """The measured ``(q, dq)`` the base controller gets at the next tick (the sensor's
+        ``peek``: nothing is advanced)."""
+        return self.sensor.peek(self.q, self.dq)
 
     def tick(
         self,

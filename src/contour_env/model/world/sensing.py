@@ -28,17 +28,39 @@ __all__ = ["SensorSpec", "Sensor", "ActuatorSpec", "Actuator"]
 # ===================================================================== sensors
 
 
+#: Encoder resolutions a scenario may name (``SensorSpec.encoder_bits``): 8 to 32 bits per turn.
+ENCODER_BITS_RANGE = (8, 32)
+
+
 @dataclass(frozen=True, kw_only=True)
 class SensorSpec(_Spec):
     """Joint sensors; ideal by default.
 
     The measurement at a tick is the true state ``delay_ticks`` ticks ago, plus Gaussian noise
-    (std per joint), with q then rounded to the encoder grid ``q_quantum_rad`` (0: off).
-    ``delay_ticks`` is an int or an int (lo, hi) range (inclusive).
+    (std per joint), with q then rounded to the encoder grid: ``q_quantum_rad`` (0: off), or
+    ``encoder_bits`` b (an int or an int (lo, hi) range in [8, 32]; one draw per episode, the
+    same encoder on both joints), which gives the grid 2 pi / 2**b rad. ``delay_ticks`` is an
+    int or an int (lo, hi) range (inclusive).
 
-    Draws per episode: q std (j1, j2), dq std (j1, j2), quantum (j1, j2), delay; then, only if
-    some std can be > 0, the noise itself, in chunks of ``noise_chunk`` ticks of 4 standard
-    normals (q1, q2, dq1, dq2) from the episode's own generator.
+    ``velocity_cutoff_hz`` (None: off) replaces the measured velocity by the one a drive
+    computes from its encoder: the backward finite difference of the measured (delayed, noisy,
+    quantised) angle, low-pass filtered at the cutoff f_c (a first-order filter with time
+    constant T = 1 / (2 pi f_c), discretised exactly for an input held over the tick)::
+
+        raw_k = (qm_k - qm_{k-1}) / dt
+        v_k   = v_{k-1} + alpha (raw_k - v_{k-1}),   alpha = 1 - exp(-2 pi f_c dt)
+
+    The estimator starts at rest on the initial state: ``v_{-1} = dq0`` and
+    ``qm_{-1} = Q(q0) - dq0 dt`` (Q the encoder grid), so an arm at rest reads 0 until it moves.
+    It excludes ``dq_noise_std_rad_s`` > 0 (the velocity no longer comes from a sensor of its
+    own). ``encoder_bits`` excludes ``q_quantum_rad`` > 0.
+
+    Draws per episode: q std (j1, j2), dq std (j1, j2), quantum (j1, j2), delay; then
+    ``encoder_bits`` only if it is not None, then the cutoff (j1, j2) only if it is not None;
+    then, only if some std can be > 0, the noise itself, in chunks of ``noise_chunk`` ticks of
+    4 standard normals (q1, q2, dq1, dq2) from the episode's own generator. ``to_dict`` leaves
+    out ``encoder_bits`` and ``velocity_cutoff_hz`` while they are None, so the hash of a
+    scenario written before they existed is unchanged.
     """
 
     q_noise_std_rad: JointRange = 0.0
@@ -46,6 +68,8 @@ class SensorSpec(_Spec):
     q_quantum_rad: JointRange = 0.0
     delay_ticks: int | tuple[int, int] = 0
     noise_chunk: int = 256
+    encoder_bits: int | tuple[int, int] | None = None
+    velocity_cutoff_hz: JointRange | None = None
 
     def __post_init__(self) -> None:
         o = type(self).__name__
@@ -55,6 +79,38 @@ class SensorSpec(_Spec):
         _set(self, "noise_chunk", _norm_int_range(o, "noise_chunk", self.noise_chunk, 1))
         if not isinstance(self.noise_chunk, int):
             raise ValueError(f"{o}.noise_chunk: expected an integer >= 1, got {self.noise_chunk!r}")
+        if self.encoder_bits is not None:
+            lo_b, hi_b = ENCODER_BITS_RANGE
+            bits = _norm_int_range(o, "encoder_bits", self.encoder_bits, lo_b)
+            if max(_int_lohi(bits)) > hi_b:
+                raise ValueError(
+                    f"{o}.encoder_bits: expected an integer in [{lo_b}, {hi_b}] or such an "
+                    f"integer (lo, hi) range, got {self.encoder_bits!r}"
+                )
+            if max(hi for _, hi in _joint_lohi(self.q_quantum_rad)) > 0:
+                raise ValueError(
+                    f"{o}.encoder_bits: give either encoder_bits or q_quantum_rad, got both "
+                    f"(encoder_bits={self.encoder_bits!r}, q_quantum_rad={self.q_quantum_rad!r})"
+                )
+            _set(self, "encoder_bits", bits)
+        if self.velocity_cutoff_hz is not None:
+            _set(
+                self,
+                "velocity_cutoff_hz",
+                _norm_joint(o, "velocity_cutoff_hz", self.velocity_cutoff_hz, _POS),
+            )
+            if max(hi for _, hi in _joint_lohi(self.dq_noise_std_rad_s)) > 0:
+                raise ValueError(
+                    f"{o}.dq_noise_std_rad_s: must be 0 when velocity_cutoff_hz is set (the "
+                    f"velocity is estimated from the angle), got {self.dq_noise_std_rad_s!r}"
+                )
+
+    def to_dict(self) -> dict[str, Any]:
+        out = super().to_dict()
+        for name in ("encoder_bits", "velocity_cutoff_hz"):
+            if out[name] is None:
+                del out[name]
+        return out
 
     @property
     def noisy(self) -> bool:
@@ -62,10 +118,19 @@ class SensorSpec(_Spec):
         fields = (self.q_noise_std_rad, self.dq_noise_std_rad_s)
         return max(hi for f in fields for _, hi in _joint_lohi(f)) > 0
 
+    @property
+    def estimates_velocity(self) -> bool:
+        """Whether the measured velocity is the filtered finite difference of the angle."""
+        return self.velocity_cutoff_hz is not None
+
     def sample(self, gens: Sequence[np.random.Generator]) -> Sensor:
         d = _Draws(gens, type(self).__name__)
         q_std, dq_std = d.joint(self.q_noise_std_rad), d.joint(self.dq_noise_std_rad_s)
         quantum, delay = d.joint(self.q_quantum_rad), d.integer(self.delay_ticks)
+        if self.encoder_bits is not None:
+            bits = d.integer(self.encoder_bits)
+            quantum = np.repeat((2.0 * math.pi / np.exp2(bits))[:, None], 2, axis=1)
+        cutoff = None if self.velocity_cutoff_hz is None else d.joint(self.velocity_cutoff_hz)
         return Sensor(
             q_std,
             dq_std,
@@ -73,16 +138,27 @@ class SensorSpec(_Spec):
             delay,
             generators=d.gens if self.noisy else None,
             noise_chunk=self.noise_chunk,
+            velocity_cutoff_hz=cutoff,
         )
 
 
+def _int_lohi(r: int | tuple[int, int]) -> tuple[int, int]:
+    return (r, r) if isinstance(r, int) else (int(r[0]), int(r[1]))
+
+
 class Sensor:
-    """Batched sensor: ``reset(q0, dq0)`` then ``measure(q, dq)`` once per control tick.
+    """Batched sensor: ``reset(q0, dq0, dt)`` then ``measure(q, dq)`` once per control tick.
+
+    ``peek(q, dq)`` returns what ``measure(q, dq)`` would return now without advancing the
+    sensor (no delay-line write, no noise consumed, no filter update), so that an observer sees
+    exactly the measurement the controller gets at this tick.
 
     Args:
         q_noise_std_rad, dq_noise_std_rad_s, q_quantum_rad: (N, 2).
         delay_ticks: (N,) integers >= 0.
         generators: one Generator per episode, required if any std > 0.
+        velocity_cutoff_hz: (N, 2) cutoffs > 0 of the velocity estimate (see
+            :class:`SensorSpec`), or None: the measured velocity is the delayed, noisy true one.
     """
 
     def __init__(
@@ -94,6 +170,7 @@ class Sensor:
         generators: Sequence[np.random.Generator] | None = None,
         noise_chunk: int = 256,
         n: int | None = None,
+        velocity_cutoff_hz: Any = None,
     ) -> None:
         if n is None:
             shapes = [np.shape(a) for a in (q_noise_std_rad, dq_noise_std_rad_s, q_quantum_rad)]
@@ -103,6 +180,8 @@ class Sensor:
                 n = next(s[0] for s in shapes if len(s) == 2)
             elif np.ndim(delay_ticks) == 1:
                 n = len(delay_ticks)
+            elif velocity_cutoff_hz is not None and np.ndim(velocity_cutoff_hz) == 2:
+                n = len(velocity_cutoff_hz)
             else:
                 raise ValueError(
                     "Sensor.n: cannot tell the batch size from scalar arguments; pass n="
@@ -146,6 +225,17 @@ class Sensor:
             self._std = np.concatenate([self.q_noise_std_rad, self.dq_noise_std_rad_s], axis=1)
             self._noise = np.empty((self.noise_chunk, self.n, 4))
             self._pos = self.noise_chunk  # refill at the first measurement
+        if velocity_cutoff_hz is None:
+            self.velocity_cutoff_hz = None
+        else:
+            self.velocity_cutoff_hz = _batch_array(
+                "Sensor.velocity_cutoff_hz", velocity_cutoff_hz, self.n, (2,), _POS
+            )
+            if np.any(self.dq_noise_std_rad_s > 0):
+                raise ValueError(
+                    "Sensor.dq_noise_std_rad_s: must be 0 when velocity_cutoff_hz is given, got "
+                    f"{self.dq_noise_std_rad_s.tolist()!r}"
+                )
         self._quant = bool(np.any(self.q_quantum_rad > 0))
         self._qmask = self.q_quantum_rad > 0
         self._qstep = np.where(self._qmask, self.q_quantum_rad, 1.0)
@@ -154,43 +244,94 @@ class Sensor:
         self._ring: np.ndarray | None = None
         self._w = 0
         self._rows = np.arange(self.n)
+        # Velocity estimate: previous measured angle, filter output, gain, period.
+        self._qprev = np.zeros((self.n, 2))
+        self._v = np.zeros((self.n, 2))
+        self._valpha: np.ndarray | None = None
+        self._dt: float | None = None
 
-    def reset(self, q0: Any, dq0: Any) -> None:
+    @property
+    def estimates_velocity(self) -> bool:
+        return self.velocity_cutoff_hz is not None
+
+    @property
+    def velocity_alpha(self) -> np.ndarray | None:
+        """(N, 2) gain ``1 - exp(-2 pi f_c dt)`` of the velocity filter (after ``reset``)."""
+        return self._valpha
+
+    def _quantise(self, q: np.ndarray) -> np.ndarray:
+        if self._quant:
+            return np.where(self._qmask, self._qstep * np.rint(q / self._qstep), q)
+        return q
+
+    def reset(self, q0: Any, dq0: Any, dt: float | None = None) -> None:
         """Start an episode at the true state ``q0, dq0``: the first ``delay`` measurements
-        repeat it."""
+        repeat it. ``dt`` [s], the control period, is required with a velocity estimate."""
         q0 = np.broadcast_to(np.asarray(q0, dtype=float), (self.n, 2))
         dq0 = np.broadcast_to(np.asarray(dq0, dtype=float), (self.n, 2))
         self._ring = np.empty((self._kmax + 1, self.n, 4))
         self._ring[:, :, :2] = q0
         self._ring[:, :, 2:] = dq0
         self._w = 0
+        if self.velocity_cutoff_hz is not None:
+            if not (
+                isinstance(dt, (int, float, np.floating)) and math.isfinite(dt) and dt > 0
+            ) or isinstance(dt, bool):
+                raise ValueError(
+                    f"Sensor.reset: dt must be a finite number > 0 with a velocity estimate, "
+                    f"got {dt!r}"
+                )
+            self._dt = float(dt)
+            self._valpha = -np.expm1(-2.0 * math.pi * self.velocity_cutoff_hz * self._dt)
+            self._qprev = self._quantise(q0) - dq0 * self._dt
+            self._v = dq0.copy()
 
     def _refill(self) -> None:
         for i, g in enumerate(self._gens):
             self._noise[:, i, :] = g.standard_normal((self.noise_chunk, 4))
         self._pos = 0
 
-    def measure(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Measured ``(q, dq)``, each (N, 2) and a fresh array, for the true state now."""
+    def _measure(self, q: np.ndarray, dq: np.ndarray, commit: bool):
         if self._ring is None:
             raise RuntimeError("Sensor.measure called before Sensor.reset(q0, dq0)")
         ring, w, k = self._ring, self._w, self._kmax + 1
+        saved = None if commit else ring[w].copy()
         ring[w, :, :2] = q
         ring[w, :, 2:] = dq
         if self._uniform_delay:
             x = ring[(w - self._kmax) % k].copy()
         else:
             x = ring[(w - self.delay_ticks) % k, self._rows]
-        self._w = (w + 1) % k
+        if commit:
+            self._w = (w + 1) % k
+        else:
+            ring[w] = saved
         if self._noisy:
             if self._pos >= self.noise_chunk:
-                self._refill()
+                self._refill()  # the draws the next measure would make, in the same order
             x += self._std * self._noise[self._pos]
-            self._pos += 1
-        qm, dqm = x[:, :2], x[:, 2:]
-        if self._quant:
-            qm = np.where(self._qmask, self._qstep * np.rint(qm / self._qstep), qm)
+            if commit:
+                self._pos += 1
+        qm = self._quantise(x[:, :2])
+        if self.velocity_cutoff_hz is None:
+            dqm = x[:, 2:]
+        else:
+            raw = (qm - self._qprev) / self._dt
+            v = self._v + self._valpha * (raw - self._v)
+            if commit:
+                self._qprev = np.array(qm)
+                self._v = v
+            dqm = v.copy()
         return np.ascontiguousarray(qm), np.ascontiguousarray(dqm)
+
+    def measure(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Measured ``(q, dq)``, each (N, 2) and a fresh array, for the true state now."""
+        return self._measure(q, dq, commit=True)
+
+    def peek(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What :meth:`measure` would return for the true state ``q, dq`` now, leaving the
+        sensor as it is."""
+        return self._measure(q, dq, commit=False)
 
 
 # ===================================================================== actuators
