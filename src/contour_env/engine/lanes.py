@@ -160,8 +160,9 @@ def controller_constants(cin, cfl):
     )  # fmt: skip
 
 
+# noqa: C901 below: one function, so that numba sees every stage's loop and vectorises it whole.
 @njit(cache=True, fastmath=_FM, error_model="numpy")
-def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off, W, S,
+def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off, W, S,  # noqa: C901
            lim, alpha, has_lag, REF, LN, JN, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2,
            TV, DIV, LAST, rec, RQ, RE, RT, RP, RF):  # fmt: skip
     nl = hi - lo
