@@ -10,6 +10,8 @@ Prints three tables (contour RMS [m] per controller):
 
 from __future__ import annotations
 
+import argparse
+
 import numpy as np
 from rich.console import Console
 from rich.markup import escape
@@ -30,7 +32,11 @@ def _table(title, header, rows):
     Console(width=120).print(t)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    argparse.ArgumentParser(
+        prog="python eval/paper_sensitivity.py",
+        description=__doc__.split("\n\n")[0] + " Takes no options.",
+    ).parse_args(argv)
     base = get_scenario("paper")
     names = tuple(CONTROLLERS)
 
