@@ -322,6 +322,18 @@ class BatchCore:
     # ------------------------------------------------------------------ observation
     def _observe(self, c: _Cohort, rows: np.ndarray, tau_base: np.ndarray):
         """Observation of the current state of ``rows`` and the raw signals behind it."""
+        sig, task = self._signals(c, rows)
+        obs = np.concatenate(self._feature_columns(c, rows, sig, task, tau_base), axis=1)
+        finite = np.isfinite(obs)
+        sig["finite"] = np.all(finite, axis=1)
+        if not np.all(sig["finite"]):
+            obs = np.nan_to_num(obs, nan=0.0, posinf=OBS_CLIP, neginf=-OBS_CLIP)
+        np.clip(obs, -OBS_CLIP, OBS_CLIP, out=obs)
+        return obs.astype(np.float32), sig
+
+    def _signals(self, c: _Cohort, rows: np.ndarray) -> tuple[dict, dict]:
+        """The raw signals of ``rows`` now (``sig``: state, joint error, tip, exact contour
+        error, time, fault) and the task-space errors against the reference (``task``)."""
         sim, ref, k = c.sim, self.ref, c.sim.k
         kk = min(k, self.n_ticks)
         q, dq = sim.q[rows], sim.dq[rows]
@@ -337,9 +349,7 @@ class BatchCore:
             ],
             axis=1,
         )
-        dp = p - ref.pd[kk]
-        dv = v - ref.vd[kk]
-        nrm = ref.normal[kk]
+        task = {"kk": kk, "dp": p - ref.pd[kk], "dv": v - ref.vd[kk], "nrm": ref.normal[kk]}
         finite_p = np.all(np.isfinite(p), axis=1)
         if np.all(finite_p):
             eps_exact = self.scenario.contour.exact_error(p)[0]
@@ -351,54 +361,48 @@ class BatchCore:
         fault = np.asarray(sim.world.fault_active(t))[rows]
         sig = {"q": q, "dq": dq, "e": e, "de": de, "p": p, "eps_exact": eps_exact, "t": t}
         sig["fault"] = fault
+        return sig, task
+
+    def _feature_columns(
+        self, c: _Cohort, rows: np.ndarray, sig: dict, task: dict, tau_base: np.ndarray
+    ) -> list[np.ndarray]:
+        """The scaled columns of every observed feature group, in the config's order."""
         sc = OBS_SCALES
+        m, kk, n_ticks = len(rows), task["kk"], self.n_ticks
+        dp, dv, nrm = task["dp"], task["dv"], task["nrm"]
+
+        def contour_error() -> list[np.ndarray]:
+            est = (dp[:, 0] * nrm[0] + dp[:, 1] * nrm[1]) / sc["eps"]
+            rate = (dv[:, 0] * nrm[0] + dv[:, 1] * nrm[1]) / sc["deps"]
+            return [np.stack([est, rate, sig["eps_exact"] / sc["eps"]], axis=1)]
+
+        def preview() -> list[np.ndarray]:
+            idx = np.minimum(kk + self._preview_ticks, n_ticks)
+            ahead = self.ref.pd[idx][None, :, :] - sig["p"][:, None, :]
+            return [ahead.reshape(m, -1) / sc["preview"]]
+
+        def internal(key: str) -> list[np.ndarray]:
+            return [np.asarray(c.sim.controller.internals()[key])[rows] / sc[key]]
+
+        groups = {
+            "joint_error": lambda: [sig["e"] / sc["e"], sig["de"] / sc["de"]],
+            "task_error": lambda: [dp / sc["dp"], dv / sc["dv"]],
+            "contour_error": contour_error,
+            "direction": lambda: [np.broadcast_to(self._direction[kk], (m, 2))],
+            "preview": preview,
+            "corner": lambda: [np.full((m, 1), self._corner[kk])],
+            "joint_state": lambda: [sig["q"] / sc["q"], sig["dq"] / sc["dq"]],
+            "base_torque": lambda: [tau_base / c.scale[rows]],
+            "sliding": lambda: internal("s"),
+            "k_hat": lambda: internal("k_hat"),
+            "prev_action": lambda: [self.prev_action[c.slots[rows]]],
+            "time": lambda: [np.full((m, 1), sig["t"] / (n_ticks * self.dt))],
+            "fault": lambda: [sig["fault"].astype(float)[:, None]],
+        }
         cols: list[np.ndarray] = []
-        m = len(rows)
         for f in self.cfg.obs_features:
-            if f == "joint_error":
-                cols += [e / sc["e"], de / sc["de"]]
-            elif f == "task_error":
-                cols += [dp / sc["dp"], dv / sc["dv"]]
-            elif f == "contour_error":
-                cols.append(
-                    np.stack(
-                        [
-                            (dp[:, 0] * nrm[0] + dp[:, 1] * nrm[1]) / sc["eps"],
-                            (dv[:, 0] * nrm[0] + dv[:, 1] * nrm[1]) / sc["deps"],
-                            eps_exact / sc["eps"],
-                        ],
-                        axis=1,
-                    )
-                )
-            elif f == "direction":
-                cols.append(np.broadcast_to(self._direction[kk], (m, 2)))
-            elif f == "preview":
-                idx = np.minimum(kk + self._preview_ticks, self.n_ticks)
-                ahead = ref.pd[idx][None, :, :] - p[:, None, :]
-                cols.append(ahead.reshape(m, -1) / sc["preview"])
-            elif f == "corner":
-                cols.append(np.full((m, 1), self._corner[kk]))
-            elif f == "joint_state":
-                cols += [q / sc["q"], dq / sc["dq"]]
-            elif f == "base_torque":
-                cols.append(tau_base / c.scale[rows])
-            elif f == "sliding":
-                cols.append(np.asarray(sim.controller.internals()["s"])[rows] / sc["s"])
-            elif f == "k_hat":
-                cols.append(np.asarray(sim.controller.internals()["k_hat"])[rows] / sc["k_hat"])
-            elif f == "prev_action":
-                cols.append(self.prev_action[c.slots[rows]])
-            elif f == "time":
-                cols.append(np.full((m, 1), t / (self.n_ticks * self.dt)))
-            elif f == "fault":
-                cols.append(fault.astype(float)[:, None])
-        obs = np.concatenate(cols, axis=1)
-        finite = np.isfinite(obs)
-        sig["finite"] = np.all(finite, axis=1)
-        if not np.all(sig["finite"]):
-            obs = np.nan_to_num(obs, nan=0.0, posinf=OBS_CLIP, neginf=-OBS_CLIP)
-        np.clip(obs, -OBS_CLIP, OBS_CLIP, out=obs)
-        return obs.astype(np.float32), sig
+            cols += groups[f]()
+        return cols
 
     def _failure(self, c: _Cohort, rows: np.ndarray, sig: dict) -> np.ndarray:
         cfg = self.cfg

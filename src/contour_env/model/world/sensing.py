@@ -173,19 +173,12 @@ class Sensor:
         velocity_cutoff_hz: Any = None,
     ) -> None:
         if n is None:
-            shapes = [np.shape(a) for a in (q_noise_std_rad, dq_noise_std_rad_s, q_quantum_rad)]
-            if generators is not None:
-                n = len(generators)
-            elif any(len(s) == 2 for s in shapes):
-                n = next(s[0] for s in shapes if len(s) == 2)
-            elif np.ndim(delay_ticks) == 1:
-                n = len(delay_ticks)
-            elif velocity_cutoff_hz is not None and np.ndim(velocity_cutoff_hz) == 2:
-                n = len(velocity_cutoff_hz)
-            else:
-                raise ValueError(
-                    "Sensor.n: cannot tell the batch size from scalar arguments; pass n="
-                )
+            n = self._batch_size(
+                (q_noise_std_rad, dq_noise_std_rad_s, q_quantum_rad),
+                delay_ticks,
+                generators,
+                velocity_cutoff_hz,
+            )
         self.n = int(n)
         self.q_noise_std_rad = _batch_array(
             "Sensor.q_noise_std_rad", q_noise_std_rad, self.n, (2,), _NONNEG
@@ -207,6 +200,43 @@ class Sensor:
         ):
             raise ValueError(f"Sensor.noise_chunk: expected an integer >= 1, got {noise_chunk!r}")
         self.noise_chunk = int(noise_chunk)
+        self._init_noise(generators)
+        self._init_velocity(velocity_cutoff_hz)
+        self._quant = bool(np.any(self.q_quantum_rad > 0))
+        self._qmask = self.q_quantum_rad > 0
+        self._qstep = np.where(self._qmask, self.q_quantum_rad, 1.0)
+        self._kmax = int(self.delay_ticks.max())
+        self._uniform_delay = bool(np.all(self.delay_ticks == self.delay_ticks[0]))
+        self._ring: np.ndarray | None = None
+        self._w = 0
+        self._rows = np.arange(self.n)
+        # Velocity estimate: previous measured angle, filter output, gain, period.
+        self._qprev = np.zeros((self.n, 2))
+        self._v = np.zeros((self.n, 2))
+        self._valpha: np.ndarray | None = None
+        self._dt: float | None = None
+
+    @staticmethod
+    def _batch_size(
+        per_joint: tuple[Any, ...],
+        delay_ticks: Any,
+        generators: Sequence[np.random.Generator] | None,
+        velocity_cutoff_hz: Any,
+    ) -> int:
+        """N from the first argument that has a batch axis, for ``n=None``."""
+        shapes = [np.shape(a) for a in per_joint]
+        if generators is not None:
+            return len(generators)
+        if any(len(s) == 2 for s in shapes):
+            return next(s[0] for s in shapes if len(s) == 2)
+        if np.ndim(delay_ticks) == 1:
+            return len(delay_ticks)
+        if velocity_cutoff_hz is not None and np.ndim(velocity_cutoff_hz) == 2:
+            return len(velocity_cutoff_hz)
+        raise ValueError("Sensor.n: cannot tell the batch size from scalar arguments; pass n=")
+
+    def _init_noise(self, generators: Sequence[np.random.Generator] | None) -> None:
+        """The per-episode generators and noise buffer (a noise std > 0 needs generators)."""
         self._noisy = generators is not None
         if not self._noisy and (
             np.any(self.q_noise_std_rad > 0) or np.any(self.dq_noise_std_rad_s > 0)
@@ -225,30 +255,20 @@ class Sensor:
             self._std = np.concatenate([self.q_noise_std_rad, self.dq_noise_std_rad_s], axis=1)
             self._noise = np.empty((self.noise_chunk, self.n, 4))
             self._pos = self.noise_chunk  # refill at the first measurement
+
+    def _init_velocity(self, velocity_cutoff_hz: Any) -> None:
+        """The velocity estimate's cutoffs, or None (then dq is measured directly)."""
         if velocity_cutoff_hz is None:
             self.velocity_cutoff_hz = None
-        else:
-            self.velocity_cutoff_hz = _batch_array(
-                "Sensor.velocity_cutoff_hz", velocity_cutoff_hz, self.n, (2,), _POS
+            return
+        self.velocity_cutoff_hz = _batch_array(
+            "Sensor.velocity_cutoff_hz", velocity_cutoff_hz, self.n, (2,), _POS
+        )
+        if np.any(self.dq_noise_std_rad_s > 0):
+            raise ValueError(
+                "Sensor.dq_noise_std_rad_s: must be 0 when velocity_cutoff_hz is given, got "
+                f"{self.dq_noise_std_rad_s.tolist()!r}"
             )
-            if np.any(self.dq_noise_std_rad_s > 0):
-                raise ValueError(
-                    "Sensor.dq_noise_std_rad_s: must be 0 when velocity_cutoff_hz is given, got "
-                    f"{self.dq_noise_std_rad_s.tolist()!r}"
-                )
-        self._quant = bool(np.any(self.q_quantum_rad > 0))
-        self._qmask = self.q_quantum_rad > 0
-        self._qstep = np.where(self._qmask, self.q_quantum_rad, 1.0)
-        self._kmax = int(self.delay_ticks.max())
-        self._uniform_delay = bool(np.all(self.delay_ticks == self.delay_ticks[0]))
-        self._ring: np.ndarray | None = None
-        self._w = 0
-        self._rows = np.arange(self.n)
-        # Velocity estimate: previous measured angle, filter output, gain, period.
-        self._qprev = np.zeros((self.n, 2))
-        self._v = np.zeros((self.n, 2))
-        self._valpha: np.ndarray | None = None
-        self._dt: float | None = None
 
     @property
     def estimates_velocity(self) -> bool:
