@@ -79,29 +79,7 @@ class Polyline(Contour):
             raise ValueError(
                 f"vertices {i} and {i + 1} are equal ({v[i].tolist()}): zero-length edge"
             )
-        n_edges = edges.shape[0]
-
-        if (durations is None) == (speed is None):
-            raise ValueError(
-                f"give exactly one of durations and speed, got durations={durations!r}, "
-                f"speed={speed!r}"
-            )
-        if speed is not None:
-            spd = _positive(speed, "speed")
-            dur = lengths / spd
-        else:
-            try:
-                dur = np.array(durations, dtype=float)
-            except (TypeError, ValueError):
-                raise ValueError(f"durations must be numbers, got {durations!r}") from None
-            if dur.ndim == 0:
-                dur = np.full(n_edges, float(dur))
-            if dur.shape != (n_edges,):
-                raise ValueError(
-                    f"durations must have one entry per edge ({n_edges} edges), got {durations!r}"
-                )
-            if not np.all(np.isfinite(dur)) or np.any(dur <= 0):
-                raise ValueError(f"durations must be finite numbers > 0, got {dur.tolist()}")
+        dur = _edge_durations(lengths, durations, speed)
         radius = _positive(corner_radius, "corner_radius", allow_zero=True)
 
         self.vertices = v
@@ -345,6 +323,32 @@ class Polyline(Contour):
             if n > 2:
                 s[idx] = knots
         return self._points_at_length(s)
+
+
+def _edge_durations(
+    lengths: np.ndarray, durations: ArrayLike | float | None, speed: float | None
+) -> np.ndarray:
+    """Time [s] of each edge, from ``durations`` (one per edge or one for all) or ``speed``."""
+    n_edges = lengths.shape[0]
+    if (durations is None) == (speed is None):
+        raise ValueError(
+            f"give exactly one of durations and speed, got durations={durations!r}, speed={speed!r}"
+        )
+    if speed is not None:
+        return lengths / _positive(speed, "speed")
+    try:
+        dur = np.array(durations, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"durations must be numbers, got {durations!r}") from None
+    if dur.ndim == 0:
+        dur = np.full(n_edges, float(dur))
+    if dur.shape != (n_edges,):
+        raise ValueError(
+            f"durations must have one entry per edge ({n_edges} edges), got {durations!r}"
+        )
+    if not np.all(np.isfinite(dur)) or np.any(dur <= 0):
+        raise ValueError(f"durations must be finite numbers > 0, got {dur.tolist()}")
+    return dur
 
 
 def paper_triangle(corner_radius: float = 0.0) -> Polyline:
