@@ -32,6 +32,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import time
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -39,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from contour_env.bench.plots import plot_all
+from contour_env.bench.runtime import Progress, acrobot_steps_per_s, user_mode
 from contour_env.bench.stats import (
     HARM_THRESHOLD,
     N_BOOT,
@@ -170,8 +172,29 @@ def _resolve(ref) -> Scenario:
     return get_scenario(name) if file is None else load_suite(file).scenarios[name]
 
 
-def _job(args) -> tuple[str, str, dict, dict | None]:
+def _engine_used(method: Method, scenario: Scenario, engine: str) -> str:
+    """Which simulator ``engine`` runs ``method`` on: "fast", or "numpy" with the reason."""
+    if engine != "auto":
+        return engine
+    from contour_env.engine import compiled as fast
+    from contour_env.learn.agents import named_controllers
+
+    name, params = method.controller, method.params
+    if method.kind == "agent":
+        name, params = named_controllers().get(name, (name, {}))
+    try:
+        ctrl = make_controller(name, TwoLinkArm(scenario.params), scenario.dt, **params)
+    except (ValueError, TypeError) as exc:
+        return f"unknown ({exc})"
+    why = fast.unsupported_reason(scenario, ctrl)
+    return "fast" if why is None else f"numpy ({why})"
+
+
+def _job(args) -> tuple[str, str, dict, dict | None, dict]:
+    """One (method, scenario) cell: its scores per seed, the first seed's trajectory if
+    recorded, and where the time went (``info``: start time, seconds, worker pid, engine)."""
     method, ref, seeds, record, engine = args
+    t_start, t0 = time.time(), time.perf_counter()
     scenario = _resolve(ref)
     if method.kind == "classical":
         res = _run_classical(method, scenario, seeds, record, engine)
@@ -183,50 +206,103 @@ def _job(args) -> tuple[str, str, dict, dict | None]:
         res, share = run_agent(method.path, scenario, seeds, record=record, engine=engine)
         m = {k: np.asarray(v, dtype=float) for k, v in res.metrics.items()}
         m["residual_share"] = np.asarray(share, dtype=float)
+    for k in SCORES:  # a score the engine does not accumulate (saturation share) is NaN
+        m.setdefault(k, np.full(len(seeds), np.nan))
     traj = None
     if record and res.trajectories is not None:
         traj = {k: v[:1] for k, v in res.trajectories.items() if k != "t"}
         traj["t"] = res.trajectories["t"]
-    return method.name, scenario.name, m, traj
+    info = {
+        "method": method.name,
+        "scenario": scenario.name,
+        "kind": method.kind,
+        "n_seeds": len(seeds),
+        "start": t_start,
+        "seconds": time.perf_counter() - t0,
+        "pid": os.getpid(),
+        "engine": _engine_used(method, scenario, engine),
+    }
+    return method.name, scenario.name, m, traj, info
+
+
+def seeds_per_scenario(
+    scenarios: Sequence[Scenario], n_seeds: int | None, first_seed: int = 0
+) -> dict[str, list[int]]:
+    """The seeds each scenario is scored on: one (``first_seed``) for a deterministic scenario,
+    else ``n_seeds`` of them, or, with ``n_seeds=None``, the count the suite writes for the
+    scenario (``Scenario.n_seeds`` where the suite gives one; 10 otherwise)."""
+    out = {}
+    for sc in scenarios:
+        if is_deterministic(sc):
+            n = 1
+        elif n_seeds is not None:
+            n = n_seeds
+        else:
+            n = int(getattr(sc, "n_seeds", None) or DEFAULT_SEEDS)
+        out[sc.name] = list(range(first_seed, first_seed + n))
+    return out
+
+
+DEFAULT_SEEDS = 10
+_DETERMINISTIC: dict[str, bool] = {}
+
+
+def is_deterministic(scenario: Scenario) -> bool:
+    """Whether the scenario's episodes do not depend on the seed.
+
+    The suite's own flag (``Scenario.deterministic``) where it has one; otherwise found by
+    running CCCANTSMC on seeds 0 and 1 and comparing every score exactly (cached by hash).
+    """
+    flag = getattr(scenario, "deterministic", None)
+    if flag is not None:
+        return bool(flag)
+    key = scenario.hash
+    if key not in _DETERMINISTIC:
+        ctrl = make_controller(REFERENCE, TwoLinkArm(scenario.params), scenario.dt)
+        res = simulate(scenario, ctrl, [0, 1], engine="auto")
+        _DETERMINISTIC[key] = all(
+            np.array_equal(v[0], v[1], equal_nan=True) for v in res.metrics.values()
+        )
+    return _DETERMINISTIC[key]
 
 
 def evaluate(
     methods: Sequence[Method],
     scenarios: Sequence[Scenario],
-    seeds: Sequence[int],
+    seeds: Sequence[int] | dict[str, Sequence[int]],
     workers: int = 1,
     record_scenarios: Sequence[str] = (),
     progress: bool = True,
     engine: str = "auto",
+    timings: list | None = None,
 ) -> tuple[dict, dict]:
-    """Run every method on every scenario with the given seeds.
+    """Run every method on every scenario with the given seeds (one list for all, or a
+    mapping scenario name -> seeds, as :func:`seeds_per_scenario` gives).
 
     Returns ``(scores, trajectories)``: ``scores[method][scenario][metric]`` is an array over
     seeds; ``trajectories[method][scenario]`` holds the first seed's recorded run for the
-    scenarios in ``record_scenarios``.
+    scenarios in ``record_scenarios``. ``timings``, if given, gets one dict per job (method,
+    scenario, start time, seconds, worker pid, engine used). ``progress`` shows a bar on a
+    terminal and a plain line on stderr every 10 s otherwise.
     """
     refs = [getattr(sc, "_ref", (sc.name, None)) for sc in scenarios]
+    per = seeds if isinstance(seeds, dict) else {sc.name: seeds for sc in scenarios}
     jobs = [
-        (m, ref, list(seeds), sc.name in record_scenarios, engine)
+        (m, ref, list(per[sc.name]), sc.name in record_scenarios, engine)
         for sc, ref in zip(scenarios, refs, strict=True)
         for m in methods
     ]
     scores: dict = {m.name: {} for m in methods}
     trajs: dict = {m.name: {} for m in methods}
+    label = f"leaderboard: {len(methods)} methods x {len(scenarios)} scenarios, jobs"
 
     def consume(it):
-        if progress:
-            from rich.progress import Progress
-
-            with Progress(transient=False) as bar:
-                task = bar.add_task(
-                    f"{len(methods)} methods x {len(scenarios)} scenarios", total=len(jobs)
-                )
-                for r in it:
-                    bar.advance(task)
-                    yield r
-        else:
-            yield from it
+        with Progress(len(jobs), label, enabled=progress) as bar:
+            for r in it:
+                bar.advance()
+                if timings is not None:
+                    timings.append(r[4])
+                yield r[:4]
 
     if workers > 1 and len(jobs) > 1:
         with ProcessPoolExecutor(max_workers=workers) as pool:
@@ -289,7 +365,10 @@ def _fmt(x, nd=3, scale=1.0):
 
 
 def _ci(r: dict, key: str, nd: int = 3, scale: float = 1.0) -> str:
-    """``r[key]`` with its interval ``r[key_lo]``, ``r[key_hi]``: ``value [lo, hi]``."""
+    """``r[key]`` with its interval ``r[key_lo]``, ``r[key_hi]``: ``value [lo, hi]``; a
+    deterministic scenario's value (no interval) as ``value (det.)``."""
+    if r.get("deterministic") and r.get(f"{key}_lo") is None and r.get(key) is not None:
+        return f"{_fmt(r[key], nd, scale)} (det.)"
     return (
         f"{_fmt(r[key], nd, scale)} [{_fmt(r[f'{key}_lo'], nd, scale)}, "
         f"{_fmt(r[f'{key}_hi'], nd, scale)}]"
@@ -301,23 +380,71 @@ def _scenario_table(w, scen, methods, row_of, cell, with_split: bool) -> None:
     for s in scen:
         cells = [cell(row_of[s, m]) + (" ⚠" if row_of[s, m].get("harm") else "") for m in methods]
         split = f"{row_of[s, methods[0]]['split']} | " if with_split else ""
-        w(f"| {s} | {split}" + " | ".join(cells) + " |\n")
+        det = " (deterministic, 1 seed)" if row_of[s, methods[0]].get("deterministic") else ""
+        w(f"| {s}{det} | {split}" + " | ".join(cells) + " |\n")
 
 
-def render_markdown(summary: dict, paper_rows: list[dict] | None, prov: dict) -> str:
+def _dominates(r: dict) -> str:
+    """The dominance cell: "yes (CI)" when both paired intervals lie below 1."""
+    if r.get("dominates_ref") is None:
+        return "reference" if r["method"] == r["reference"] else "-"
+    if not r["dominates_ref"]:
+        return "no"
+    if r.get("deterministic"):
+        return "yes (det.)"
+    return "yes (CI)" if r.get("dominates_ref_ci") else "yes"
+
+
+def _seeds_line(prov: dict) -> str:
+    per = prov.get("seeds_per_scenario") or {}
+    det = prov.get("deterministic_scenarios") or []
+    counts = sorted({len(v) for k, v in per.items() if k not in det}) or [len(prov["seeds"])]
+    n = str(counts[0]) if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
+    out = f"{n} seeds per scenario"
+    if det:
+        out += f" (deterministic, scored once: {', '.join(det)})"
+    return out
+
+
+def _timing_line(timing: dict | None) -> str:
+    if not timing or not timing.get("acrobot_steps_per_s"):
+        return ""
+    return (
+        f"Wall time {timing['wall_s']:.0f} s x Acrobot-v1 "
+        f"{timing['acrobot_steps_per_s']:.0f} steps/s (measured in the same run) = "
+        f"{timing['acrobot_step_equivalents'] / 1e6:.2f} M Acrobot-step equivalents "
+        f"(goal: at most {timing['goal_acrobot_step_equivalents'] / 1e6:.1f} M).\n\n"
+    )
+
+
+def render_markdown(
+    summary: dict,
+    paper_rows: list[dict] | None,
+    prov: dict,
+    plots: Sequence[tuple[str, str]] = (),
+    timing: dict | None = None,
+) -> str:
+    """leaderboard.md: aggregates per split, per-scenario table, do-no-harm table, the paper's
+    Table 2, the plots written (``(file name, caption)``) and the run's Acrobot-step cost."""
     out = io.StringIO()
     w = out.write
     w("# contour-env leaderboard\n\n")
     w(
-        f"Suite version {prov['suite_version']}, {len(prov['seeds'])} seeds per scenario, "
+        f"Suite version {prov['suite_version']}, {_seeds_line(prov)}, "
         f"commit `{prov['git_commit']}`{' (dirty)' if prov['git_dirty'] else ''}, "
         f"{prov['date']}.\n\n"
     )
+    w(_timing_line(timing))
     w(
         "Means over seeds (aggregates: mean over scenarios) with 95 % bootstrap intervals. "
         "Methods are sorted by their contour RMS relative to the reference, scenario by "
         "scenario, as a geometric mean over scenarios (robust to one scenario with errors of "
-        "another order of magnitude; < 1 is better than the reference). "
+        "another order of magnitude; < 1 is better than the reference). Chattering / reference "
+        "is the same paired geometric mean of the chattering. *Dominates* says whether the "
+        "method is no worse than the reference on both ratios and better on one ('yes (CI)': "
+        "both 95 % intervals lie below 1). Saturation share: the fraction of ticks with the "
+        "drive's command at its torque limit (mean over scenarios; '-' where the engine does "
+        "not report it). "
         "Contour in mm, joints in mrad, torque RMS in N m, chattering in kN m/s. Rank by contour "
         "RMS (1 = best), averaged over scenarios.\n\n"
     )
@@ -327,16 +454,19 @@ def render_markdown(summary: dict, paper_rows: list[dict] | None, prov: dict) ->
         w(f"## {group} ({rows[0]['n_scenarios']} scenarios)\n\n")
         w(
             f"| method | contour RMS / {rows[0]['reference']} (geo. mean) "
+            f"| chattering / {rows[0]['reference']} (geo. mean) | dominates | saturation share "
             "| contour RMS [mm] | contour max [mm] | joint 1 [mrad] | joint 2 [mrad] | "
             "torque RMS | chattering | residual share | mean rank | do-no-harm |\n"
         )
-        w("|---|---|---|---|---|---|---|---|---|---|---|\n")
+        w("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n")
         for r in rows:
             harm = (
                 "-" if r["harm_scenarios"] is None else (", ".join(r["harm_scenarios"]) or "none")
             )
             w(
-                f"| {r['method']} | {_ci(r, 'rel_contour')} | {_ci(r, 'contour_rms', 3, 1e3)} | "
+                f"| {r['method']} | {_ci(r, 'rel_contour')} | {_ci(r, 'rel_chattering')} | "
+                f"{_dominates(r)} | {_fmt(r.get('saturation_share'), 3)} | "
+                f"{_ci(r, 'contour_rms', 3, 1e3)} | "
                 f"{_fmt(r['contour_max'], 2, 1e3)} | {_fmt(r['joint1_rms'], 2, 1e3)} | "
                 f"{_fmt(r['joint2_rms'], 2, 1e3)} | {_fmt(r['torque_rms'], 1)} | "
                 f"{_fmt(r['chattering'], 1, 1e-3)} | {_fmt(r['residual_share'], 3)} | "
@@ -378,12 +508,17 @@ def render_markdown(summary: dict, paper_rows: list[dict] | None, prov: dict) ->
                 f"{_fmt(r['improvement_pct'], 1)} | {_fmt(r['paper_improvement_pct'], 1)} |\n"
             )
         w("\n")
+    if plots:
+        w("## Plots written\n\n")
+        for name, caption in plots:
+            w(f"- [`{name}`]({name}): {caption}\n")
+        w("\n")
     return out.getvalue()
 
 
 def render_csv(summary: dict) -> str:
     out = io.StringIO()
-    cols = ["method", "scenario", "split", "rank", "n_seeds"]
+    cols = ["method", "scenario", "split", "rank", "n_seeds", "deterministic"]
     for k in SCORES:
         cols += [k, f"{k}_lo", f"{k}_hi"]
     cols += ["harm", "vs_base", "vs_base_lo", "vs_base_hi"]
@@ -399,7 +534,7 @@ def print_summary(summary: dict) -> None:
     from rich.markup import escape
     from rich.table import Table
 
-    console = Console(width=max(Console().width, 150))
+    console = Console(width=max(Console().width, 200))
     for group in dict.fromkeys(r["group"] for r in summary["aggregate"]):
         rows = sorted(
             (r for r in summary["aggregate"] if r["group"] == group), key=lambda r: r["rel_contour"]
@@ -408,6 +543,9 @@ def print_summary(summary: dict) -> None:
         for col in (
             "method",
             "contour / ref. (95% CI)",
+            "chattering / ref. (95% CI)",
+            "dominates",
+            "saturation share",
             "contour RMS [mm] (95% CI)",
             "joint 1 [mrad]",
             "joint 2 [mrad]",
@@ -422,10 +560,11 @@ def print_summary(summary: dict) -> None:
             )
             t.add_row(
                 r["method"],
-                f"{_fmt(r['rel_contour'], 3)} [{_fmt(r['rel_contour_lo'], 3)}, "
-                f"{_fmt(r['rel_contour_hi'], 3)}]",
-                f"{_fmt(r['contour_rms'], 3, 1e3)} [{_fmt(r['contour_rms_lo'], 3, 1e3)}, "
-                f"{_fmt(r['contour_rms_hi'], 3, 1e3)}]",
+                _ci(r, "rel_contour"),
+                _ci(r, "rel_chattering"),
+                _dominates(r),
+                _fmt(r.get("saturation_share"), 3),
+                _ci(r, "contour_rms", 3, 1e3),
                 _fmt(r["joint1_rms"], 2, 1e3),
                 _fmt(r["joint2_rms"], 2, 1e3),
                 _fmt(r["chattering"], 1, 1e-3),
@@ -473,7 +612,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=[],
         help="a YAML file of your own scenario(s) to score (repeatable)",
     )
-    ap.add_argument("--seeds", type=int, default=10, help="seeds per scenario (default 10)")
+    ap.add_argument(
+        "--seeds",
+        type=int,
+        default=None,
+        help="seeds per scenario (default: the count the suite gives each scenario, "
+        f"{DEFAULT_SEEDS} where it gives none); a deterministic scenario is scored once",
+    )
     ap.add_argument("--first-seed", type=int, default=0, help="first seed (default 0)")
     ap.add_argument(
         "--agent",
@@ -499,7 +644,19 @@ def build_parser() -> argparse.ArgumentParser:
         help="simulator: the compiled one where it supports the scenario (auto, "
         "default), numpy only, or compiled only",
     )
-    ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    ap.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress (default: a bar on a terminal, else a plain line every 10 s)",
+    )
+    ap.add_argument(
+        "--acrobot",
+        type=int,
+        default=10_000,
+        metavar="STEPS",
+        help="Acrobot-v1 steps timed at the end, to report the run's wall time in Acrobot-step "
+        "equivalents (default 10000; 0: skip)",
+    )
     return ap
 
 
@@ -513,7 +670,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(args) -> int:
-    if args.seeds < 1:
+    t_start = time.perf_counter()
+    if args.seeds is not None and args.seeds < 1:
         raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
@@ -539,19 +697,27 @@ def _main(args) -> int:
             object.__setattr__(sc, "_ref", (n, str(Path(f).resolve())))
             scenarios.append(sc)
             splits[n] = "custom"
-    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    per_seeds = seeds_per_scenario(scenarios, args.seeds, args.first_seed)
+    deterministic = [s.name for s in scenarios if is_deterministic(s)]
+    seeds = max(per_seeds.values(), key=len)
     record = ["paper"] if any(s.name == "paper" for s in scenarios) else [scenarios[0].name]
 
+    t_setup = time.perf_counter()
+    t_eval_wall, job_times = time.time(), []
     scores, trajs = evaluate(
         methods,
         scenarios,
-        seeds,
+        per_seeds,
         workers=args.workers,
         record_scenarios=() if args.no_plots else record,
         progress=not args.quiet,
         engine=args.engine,
+        timings=job_times,
     )
-    summary = summarize_results(scores, methods, [s.name for s in scenarios], splits)
+    t_eval = time.perf_counter()
+    summary = summarize_results(
+        scores, methods, [s.name for s in scenarios], splits, deterministic=deterministic
+    )
 
     paper_rows, paper_results = None, None
     if any(s.name == "paper" for s in scenarios) and get_scenario("paper").hash == next(
@@ -561,25 +727,45 @@ def _main(args) -> int:
 
         paper_results = run_paper_table("paper", record=not args.no_plots)
         paper_rows = table_rows(paper_results)
+    t_paper = time.perf_counter()
 
     prov = provenance(methods, scenarios, seeds, str(load_suite().path))
+    prov["seeds_per_scenario"] = per_seeds
+    prov["deterministic_scenarios"] = deterministic
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
     try:
+        # mkdtemp makes the folder 0700; the leaderboard is the user's, with their umask.
+        os.chmod(tmp, user_mode())
+        plots = (
+            []
+            if args.no_plots
+            else plot_all(summary, scores, trajs, tmp, paper_results, seed=args.first_seed)
+        )
+        t_plots = time.perf_counter()
+        phases = {
+            "setup_s": t_setup - t_start,
+            "evaluate_s": t_eval - t_setup,
+            "paper_table_s": t_paper - t_eval,
+            "plots_s": t_plots - t_paper,
+        }
+        timing = run_timing(t_plots - t_start, phases, job_times, t_eval_wall, args.acrobot)
         doc = {
             "provenance": prov,
+            "timing": timing,
             "summary": summary,
             "paper_table2": paper_rows,
+            "plots": [{"file": f, "caption": c} for f, c in plots],
             "raw": {
                 m: {s: {k: v.tolist() for k, v in d.items()} for s, d in per.items()}
                 for m, per in scores.items()
             },
         }
         _write_atomic(tmp / "leaderboard.json", json.dumps(doc, indent=1, allow_nan=True))
-        _write_atomic(tmp / "leaderboard.md", render_markdown(summary, paper_rows, prov))
+        _write_atomic(
+            tmp / "leaderboard.md", render_markdown(summary, paper_rows, prov, plots, timing)
+        )
         _write_atomic(tmp / "leaderboard.csv", render_csv(summary))
-        if not args.no_plots:
-            plot_all(summary, scores, trajs, tmp, paper_results)
         if out.exists():
             shutil.rmtree(out)
         os.replace(tmp, out)
@@ -587,11 +773,57 @@ def _main(args) -> int:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
     print_summary(summary)
+    line = _timing_line(timing).strip()
+    if line:
+        print(line)
     print(
         f"wrote {out}/leaderboard.md, leaderboard.csv, leaderboard.json"
-        + ("" if args.no_plots else " and PNG plots")
+        + ("" if args.no_plots else f" and {len(plots)} PNG plots")
     )
     return 0
+
+
+#: Issue 15's goal for the default leaderboard: wall time x Acrobot-v1 steps/s.
+GOAL_ACROBOT_STEPS = 1.3e6
+
+
+def run_timing(
+    wall_s: float, phases: dict, jobs: list[dict], t_eval_wall: float, acrobot_steps: int
+) -> dict:
+    """Where the run's time went, and its cost in Acrobot-step equivalents.
+
+    ``jobs`` are :func:`evaluate`'s per-job timings; per worker process, the time from the
+    start of the evaluation to its first job is its start-up. Acrobot-v1 is measured here, in
+    the same run, over ``acrobot_steps`` steps (0: not measured)."""
+    by_kind: dict[str, float] = {}
+    by_engine: dict[str, float] = {}
+    first: dict[int, float] = {}
+    for j in jobs:
+        by_kind[j["kind"]] = by_kind.get(j["kind"], 0.0) + j["seconds"]
+        eng = j["engine"].split(" ")[0]
+        by_engine[eng] = by_engine.get(eng, 0.0) + j["seconds"]
+        first[j["pid"]] = min(first.get(j["pid"], np.inf), j["start"] - t_eval_wall)
+    rate = acrobot_steps_per_s(acrobot_steps) if acrobot_steps > 0 else None
+    slowest = sorted(jobs, key=lambda j: -j["seconds"])[:10]
+    return {
+        "wall_s": wall_s,
+        "phases": phases,
+        "job_seconds_by_kind": by_kind,
+        "job_seconds_by_engine": by_engine,
+        "worker_first_job_after_s": sorted(first.values()),
+        "numpy_fallbacks": sorted(
+            f"{j['method']} on {j['scenario']}: {j['engine']}"
+            for j in jobs
+            if j["engine"] != "fast"
+        ),
+        "slowest_jobs": [
+            {k: j[k] for k in ("method", "scenario", "seconds", "engine")} for j in slowest
+        ],
+        "acrobot_steps_per_s": rate,
+        "acrobot_step_equivalents": None if rate is None else wall_s * rate,
+        "goal_acrobot_step_equivalents": GOAL_ACROBOT_STEPS,
+        "jobs": jobs,
+    }
 
 
 if __name__ == "__main__":

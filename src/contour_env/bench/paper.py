@@ -40,14 +40,19 @@ def run_paper_table(
     controllers: tuple[str, ...] = tuple(CONTROLLERS),
     record: bool = True,
     controller_params: dict[str, dict] | None = None,
+    engine: str = "auto",
 ) -> dict[str, SimResult]:
-    """Run each controller (Table 1 gains unless overridden) on the scenario, one episode."""
+    """Run each controller (Table 1 gains unless overridden) on the scenario, one episode.
+
+    ``engine`` as in :func:`contour_env.engine.make_sim`: "auto" (the compiled simulator where
+    it supports the scenario, the same episode as numpy's to ~1e-15) or "numpy".
+    """
     sc = get_scenario(scenario)
     model = TwoLinkArm(sc.params)
     out = {}
     for name in controllers:
         ctrl = make_controller(name, model, sc.dt, **(controller_params or {}).get(name, {}))
-        out[name] = simulate(sc, ctrl, seeds=[0], record=record)
+        out[name] = simulate(sc, ctrl, seeds=[0], record=record, engine=engine)
     return out
 
 

@@ -1,4 +1,12 @@
-"""The leaderboard's PNG plots (matplotlib, Agg backend, each file written atomically)."""
+"""The leaderboard's PNG plots (matplotlib, Agg backend, each file written atomically).
+
+The bar chart and the Pareto view use the headline's scale: a method's score divided by the
+reference's (CCCANTSMC), scenario by scenario, seeds paired, as a geometric mean over the
+scenarios of a split, with its paired 95 % bootstrap interval. Plain means over scenarios
+would be decided by the one scenario with errors of another order of magnitude. The traces
+show one episode in raw units, with a zoomed panel after the start-up transient and the joint
+error on a log axis.
+"""
 
 from __future__ import annotations
 
@@ -8,13 +16,203 @@ import numpy as np
 
 from contour_env.model.scenarios import SPLITS, get_scenario
 
-__all__ = ["plot_all"]
+__all__ = ["plot_all", "zoom_start"]
 
-#: The seed whose run the trace plots show (the first of the leaderboard's seeds).
-trajs_seed = 0
+#: The order of the split panels.
+_GROUPS = ("all", "train", "validation", "test", "custom")
 
 
-def plot_all(summary: dict, scores: dict, trajs: dict, out: Path, paper_results) -> list[Path]:
+def zoom_start(t: np.ndarray, horizon_s: float | None = None) -> float:
+    """Where the traces' zoomed panel starts: 0.5 s (the start-up transient from q(0) of the
+    paper's scenario is over by then), or a quarter of a shorter episode."""
+    horizon = float(t[-1]) if horizon_s is None else horizon_s
+    return min(0.5, horizon / 4.0)
+
+
+def _plain_log_labels(ax, axes: str = "xy") -> None:
+    """Label log axes 0.5, 1, 2 rather than 5x10^-1, 10^0, 2x10^0 (minor ticks at 2 and 5)."""
+    from matplotlib.ticker import FuncFormatter
+
+    def major(v, _):
+        return f"{v:g}"
+
+    def minor(v, _):
+        if not v > 0:
+            return ""
+        lead = round(v / 10 ** np.floor(np.log10(v)))
+        return f"{v:g}" if lead in (2, 5) else ""
+
+    for name in axes:
+        axis = ax.xaxis if name == "x" else ax.yaxis
+        axis.set_major_formatter(FuncFormatter(major))
+        axis.set_minor_formatter(FuncFormatter(minor))
+
+
+def _groups(summary: dict) -> list[str]:
+    present = list(dict.fromkeys(r["group"] for r in summary["aggregate"]))
+    return [g for g in _GROUPS if g in present] + [g for g in present if g not in _GROUPS]
+
+
+def _rows(summary: dict, group: str) -> dict[str, dict]:
+    return {r["method"]: r for r in summary["aggregate"] if r["group"] == group}
+
+
+def _err(r: dict, key: str) -> tuple[float, float]:
+    """Error-bar lengths below and above ``r[key]`` (0 where there is no interval: a split of
+    deterministic scenarios only)."""
+    lo, hi = r.get(f"{key}_lo"), r.get(f"{key}_hi")
+    return (0.0 if lo is None else r[key] - lo), (0.0 if hi is None else hi - r[key])
+
+
+def _bar(plt, summary: dict, out: Path, save) -> tuple[str, str]:
+    groups = _groups(summary)
+    allrows = _rows(summary, "all")
+    names = sorted(allrows, key=lambda m: allrows[m]["rel_contour"])
+    ref = allrows[names[0]]["reference"]
+    width = 0.8 / len(groups)
+    fig, ax = plt.subplots(figsize=(max(8, 1.1 * len(names) + 2), 4.5))
+    x = np.arange(len(names))
+    for i, g in enumerate(groups):
+        rows = _rows(summary, g)
+        y = np.array([rows[m]["rel_contour"] for m in names])
+        e = np.array([_err(rows[m], "rel_contour") for m in names]).T
+        n = rows[names[0]]["n_scenarios"]
+        # Bars grow from 1 (the reference) up or down, so a log axis shows the ratio honestly.
+        ax.bar(x + (i - (len(groups) - 1) / 2) * width, y - 1.0, width, bottom=1.0, yerr=e,
+               capsize=3, label=f"{g} ({n} scenarios)")  # fmt: skip
+    ax.axhline(1.0, color="k", lw=1, ls="--")
+    ax.set_yscale("log")
+    _plain_log_labels(ax, "y")
+    ax.set_xticks(x, names, rotation=20, ha="right")
+    ax.set_ylabel(f"contour RMS / {ref} (geometric mean)")
+    ax.set_title(
+        f"contour RMS relative to {ref} (< 1: better), paired seeds,\n"
+        "geometric mean over each split's scenarios, 95 % CI",
+        fontsize=10,
+    )
+    ax.grid(axis="y", alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    name = "bar_contour_rms.png"
+    save(fig, out / name)
+    plt.close(fig)
+    return name, (
+        f"contour RMS / {ref} per method, geometric mean over scenarios with paired 95 % "
+        "intervals, one bar per split (the headline's scale, log axis)"
+    )
+
+
+def _pareto(plt, summary: dict, out: Path, save) -> tuple[str, str]:
+    groups = _groups(summary)
+    fig, axes = plt.subplots(1, len(groups), figsize=(5.5 * len(groups), 5), squeeze=False)
+    ref = None
+    for ax, g in zip(axes[0], groups, strict=True):
+        rows = _rows(summary, g)
+        for m, r in rows.items():
+            ref = r["reference"]
+            xe, ye = _err(r, "rel_chattering"), _err(r, "rel_contour")
+            ax.errorbar(r["rel_chattering"], r["rel_contour"], xerr=[[xe[0]], [xe[1]]],
+                        yerr=[[ye[0]], [ye[1]]], fmt="o", capsize=3, label=m)  # fmt: skip
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        _plain_log_labels(ax)
+        ax.axhline(1.0, color="k", lw=0.8, ls="--")
+        ax.axvline(1.0, color="k", lw=0.8, ls="--")
+        x0, x1 = ax.get_xlim()
+        y0, y1 = ax.get_ylim()
+        ax.fill_between([min(x0, 0.99), 1.0], min(y0, 0.99), 1.0, color="tab:green", alpha=0.08)
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y0, y1)
+        ax.set_xlabel(f"chattering / {ref} (geometric mean; lower is smoother)")
+        ax.set_ylabel(f"contour RMS / {ref} (geometric mean)")
+        ax.set_title(f"{g}: {next(iter(rows.values()))['n_scenarios']} scenarios", fontsize=10)
+        ax.grid(alpha=0.3, which="both")
+    axes[0][0].legend(fontsize=7)
+    fig.suptitle(
+        f"accuracy against smoothness relative to {ref} (paired 95 % CI; shaded: dominates {ref})",
+        fontsize=11,
+    )
+    fig.tight_layout()
+    name = "pareto_contour_vs_chattering.png"
+    save(fig, out / name)
+    plt.close(fig)
+    return name, (
+        f"contour RMS / {ref} against chattering / {ref}, one panel per split, paired 95 % "
+        f"intervals; the shaded quadrant dominates {ref}"
+    )
+
+
+def _traces(plt, sname: str, trajs: dict, out: Path, save, seed: int) -> tuple[str, str]:
+    fig, axes = plt.subplots(2, 2, figsize=(14, 9))
+    (a_path, a_eps), (a_zoom, a_joint) = axes
+    sc = get_scenario(sname) if sname in SPLITS else None
+    if sc is not None:
+        c = sc.contour.sample(1500)
+        a_path.plot(c[:, 0], c[:, 1], "k--", lw=1.5, label="contour")
+    t_zoom, zoom_vals = None, []
+    for mname, per in trajs.items():
+        if sname not in per:
+            continue
+        tr = per[sname]
+        t = np.asarray(tr["t"])
+        if t_zoom is None:
+            t_zoom = zoom_start(t, None if sc is None else sc.horizon_s)
+        eps = 1e3 * tr["eps"][0]
+        late = t >= t_zoom
+        a_path.plot(tr["p"][0, :, 0], tr["p"][0, :, 1], lw=1, label=mname)
+        a_eps.plot(t, eps, lw=1, label=mname)
+        a_zoom.plot(t[late], eps[late], lw=1, label=mname)
+        zoom_vals.append(eps[late])
+        e = np.linalg.norm(tr["q"][0] - tr["qd"][0], axis=1)
+        a_joint.plot(t, 1e3 * np.maximum(e, 1e-12), lw=1, label=mname)
+    if zoom_vals:
+        v = np.concatenate(zoom_vals)
+        v = v[np.isfinite(v)]
+        if v.size:
+            lim = 1.1 * float(np.max(np.abs(v))) or 1.0
+            a_zoom.set_ylim(-lim, lim)
+    a_path.set_aspect("equal")
+    a_path.set_title("tip path")
+    a_eps.set_title("exact contour error [mm], whole episode")
+    a_zoom.set_title(f"exact contour error [mm] from t = {t_zoom or 0:g} s (after the transient)")
+    a_joint.set_yscale("log")
+    a_joint.set_title("joint error norm [mrad], log axis")
+    for ax in axes.flat:
+        ax.grid(alpha=0.3, which="both")
+    for ax in (a_eps, a_zoom, a_joint):
+        ax.set_xlabel("t [s]")
+    a_path.legend(fontsize=7)
+    split = SPLITS.get(sname, "custom")
+    fig.suptitle(
+        f"{sname} ({split} split): one episode, seed {seed}, raw units (not relative)",
+        fontsize=11,
+    )
+    fig.tight_layout()
+    name = f"traces_{sname}.png"
+    save(fig, out / name)
+    plt.close(fig)
+    return name, (
+        f"one episode of {sname} (seed {seed}) per method: tip path, contour error (whole "
+        f"episode and zoomed from t = {t_zoom or 0:g} s), joint error norm on a log axis"
+    )
+
+
+_PAPER_CAPTIONS = {
+    "fig6_joint_tracking.png": "the paper's Fig. 6 (joint tracking) on `paper`, the four "
+    "controllers with Table 1 gains, one episode",
+    "fig7_joint_error.png": "the paper's Fig. 7 (joint tracking error) on `paper`",
+    "fig8_contour.png": "the paper's Fig. 8 (tip path and contour error) on `paper`",
+}
+
+
+def plot_all(
+    summary: dict, scores: dict, trajs: dict, out: Path, paper_results, seed: int = 0
+) -> list[tuple[str, str]]:
+    """Write every plot into ``out``; returns ``(file name, caption)`` per plot written.
+
+    ``scores`` is accepted for callers that pass it (the plots read the summary); ``seed`` is
+    the seed of the recorded episodes in ``trajs``.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -22,85 +220,13 @@ def plot_all(summary: dict, scores: dict, trajs: dict, out: Path, paper_results)
 
     from contour_env.bench.paper import _save_atomic, plot_figures
 
-    paths = []
+    out = Path(out)
+    written = []
     if paper_results:
-        paths += plot_figures(paper_results, get_scenario("paper"), out)
-    agg = [r for r in summary["aggregate"] if r["group"] == "all"]
-    agg.sort(key=lambda r: r["contour_rms"])
-    names = [r["method"] for r in agg]
-    mean = np.array([r["contour_rms"] for r in agg]) * 1e3
-    err = (
-        np.array(
-            [
-                [r["contour_rms"] - r["contour_rms_lo"], r["contour_rms_hi"] - r["contour_rms"]]
-                for r in agg
-            ]
-        ).T
-        * 1e3
-    )
-    fig, ax = plt.subplots(figsize=(8, 4))
-    ax.bar(names, mean, yerr=err, capsize=4, color="tab:blue")
-    ax.set_ylabel("contour RMS [mm], mean over scenarios")
-    ax.set_title("contour RMS with 95 % bootstrap intervals")
-    ax.grid(axis="y", alpha=0.3)
-    fig.autofmt_xdate(rotation=20)
-    fig.tight_layout()
-    p = out / "bar_contour_rms.png"
-    _save_atomic(fig, p)
-    plt.close(fig)
-    paths.append(p)
-
-    fig, ax = plt.subplots(figsize=(7, 5))
-    for r in agg:
-        ax.errorbar(
-            r["chattering"] * 1e-3,
-            r["contour_rms"] * 1e3,
-            yerr=[
-                [1e3 * (r["contour_rms"] - r["contour_rms_lo"])],
-                [1e3 * (r["contour_rms_hi"] - r["contour_rms"])],
-            ],
-            fmt="o",
-            capsize=3,
-            label=r["method"],
-        )
-    ax.set_xlabel("chattering [kN m / s] (lower is smoother)")
-    ax.set_ylabel("contour RMS [mm]")
-    ax.set_title("accuracy against smoothness (Pareto view)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    p = out / "pareto_contour_vs_chattering.png"
-    _save_atomic(fig, p)
-    plt.close(fig)
-    paths.append(p)
-
-    # Per-method paths and errors over time on every recorded scenario.
+        for p in plot_figures(paper_results, get_scenario("paper"), out):
+            written.append((p.name, _PAPER_CAPTIONS.get(p.name, "the paper scenario")))
+    written.append(_bar(plt, summary, out, _save_atomic))
+    written.append(_pareto(plt, summary, out, _save_atomic))
     for sname in sorted({s for m in trajs.values() for s in m}):
-        fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
-        sc = get_scenario(sname) if sname in SPLITS else None
-        if sc is not None:
-            c = sc.contour.sample(1500)
-            axes[0].plot(c[:, 0], c[:, 1], "k--", lw=1.5, label="contour")
-        for mname, per in trajs.items():
-            if sname not in per:
-                continue
-            tr = per[sname]
-            axes[0].plot(tr["p"][0, :, 0], tr["p"][0, :, 1], lw=1, label=mname)
-            axes[1].plot(tr["t"], 1e3 * tr["eps"][0], lw=1, label=mname)
-            e = tr["q"][0] - tr["qd"][0]
-            axes[2].plot(tr["t"], 1e3 * np.linalg.norm(e, axis=1), lw=1, label=mname)
-        axes[0].set_aspect("equal")
-        axes[0].set_title(f"{sname}: tip path (seed {trajs_seed})")
-        axes[1].set_title("exact contour error [mm]")
-        axes[2].set_title("joint error norm [mrad]")
-        for ax in axes:
-            ax.grid(alpha=0.3)
-        axes[1].set_xlabel("t [s]")
-        axes[2].set_xlabel("t [s]")
-        axes[0].legend(fontsize=7)
-        fig.tight_layout()
-        p = out / f"traces_{sname}.png"
-        _save_atomic(fig, p)
-        plt.close(fig)
-        paths.append(p)
-    return paths
+        written.append(_traces(plt, sname, trajs, out, _save_atomic, seed))
+    return written

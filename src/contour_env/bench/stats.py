@@ -6,7 +6,12 @@ interval (resampling seeds, 2000 resamples, fixed generator). Aggregates (per sp
 whole selection) are the mean over scenarios of the per-scenario means; their interval resamples
 the seeds of every scenario jointly. The headline is relative: the geometric mean over scenarios
 of a method's contour RMS divided by the reference's (CCCANTSMC with the paper's gains), seeds
-paired.
+paired. Beside it, on the same scale: chattering relative to the reference, the saturation
+share (the fraction of ticks at the torque limit, where the engine reports it), and whether the
+method dominates the reference on (contour RMS, chattering).
+
+A deterministic scenario (its episodes do not depend on the seed) is scored on one seed: its
+rows carry ``deterministic: True`` and no interval (None), rather than a zero-width one.
 """
 
 from __future__ import annotations
@@ -25,6 +30,8 @@ __all__ = [
     "bootstrap_ci",
     "aggregate_ci",
     "relative_ci",
+    "dominance",
+    "interval_within",
     "summarize_results",
 ]
 
@@ -33,8 +40,12 @@ HARM_THRESHOLD = 0.05
 #: Relative scores are ratios to this method's contour RMS, scenario by scenario.
 REFERENCE = "CCCANTSMC"
 
-#: Scores reported per method and scenario (``residual_share`` only for residual agents).
-SCORES = (*METRIC_NAMES, "residual_share")
+#: Scores reported per method and scenario (``residual_share`` only for residual agents,
+#: ``saturation_share`` where the engine accumulates it; NaN otherwise).
+SCORES = (*METRIC_NAMES, "saturation_share", "residual_share")
+#: The paired interval of a ratio must lie within this relative distance of the ratio
+#: (issue 14 item 5: CCCANTSMC-tuned over CCCANTSMC at the suite's seed count).
+RESOLUTION_TOL = 0.05
 
 
 def bootstrap_ci(x: np.ndarray, n_boot: int = N_BOOT, seed: int = 0) -> tuple[float, float]:
@@ -68,22 +79,49 @@ def relative_ci(xs: list[np.ndarray], refs: list[np.ndarray], n_boot: int = N_BO
     rng = np.random.default_rng(seed)
     logs = np.zeros(n_boot)
     point = 0.0
-    for x, r in zip(xs, refs, strict=True):
-        idx = rng.integers(0, x.size, size=(n_boot, x.size))
-        logs += np.log(np.mean(x[idx], axis=1) / np.mean(r[idx], axis=1))
-        point += np.log(np.mean(x) / np.mean(r))
-    n = len(xs)
-    lo, hi = np.exp(np.percentile(logs / n, [2.5, 97.5]))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for x, r in zip(xs, refs, strict=True):
+            x, r = np.asarray(x, dtype=float), np.asarray(r, dtype=float)
+            if x.shape != r.shape:
+                raise ValueError(
+                    f"relative_ci pairs seeds: got {x.size} scores against {r.size} reference ones"
+                )
+            idx = rng.integers(0, x.size, size=(n_boot, x.size))
+            logs += np.log(np.mean(x[idx], axis=1) / np.mean(r[idx], axis=1))
+            point += np.log(np.mean(x) / np.mean(r))
+        n = len(xs)
+        lo, hi = np.exp(np.percentile(logs / n, [2.5, 97.5]))
     return float(np.exp(point / n)), float(lo), float(hi)
 
 
+def dominance(rel_contour: float, rel_chattering: float) -> bool:
+    """Pareto dominance over the reference on (contour RMS, chattering), from the ratios to it:
+    no worse on both (ratio <= 1) and better on one (< 1)."""
+    return bool(
+        rel_contour <= 1.0 and rel_chattering <= 1.0 and (rel_contour < 1.0 or rel_chattering < 1.0)
+    )
+
+
+def interval_within(ratio: float, lo: float, hi: float, tol: float = RESOLUTION_TOL) -> bool:
+    """True when the interval [lo, hi] lies within ``ratio * (1 -+ tol)``: the seeds resolve
+    the ratio to +-tol (the rule of issue 14 item 5, with tol = 5 %)."""
+    return bool(ratio * (1.0 - tol) <= lo and hi <= ratio * (1.0 + tol))
+
+
 def summarize_results(
-    scores: dict, methods: Sequence, scenario_names: Sequence[str], splits: dict[str, str]
+    scores: dict,
+    methods: Sequence,
+    scenario_names: Sequence[str],
+    splits: dict[str, str],
+    deterministic: Sequence[str] = (),
 ) -> dict:
-    """Per-scenario and aggregate statistics, ranks and the do-no-harm check.
+    """Per-scenario and aggregate statistics, ranks, effort and the do-no-harm check.
 
     ``methods`` are the leaderboard's ``Method`` entries (their ``name`` and ``base`` are read).
+    ``deterministic`` names the scenarios scored on one seed because their episodes do not
+    depend on it: their per-scenario rows get no interval (None).
     """
+    deterministic = set(deterministic)
     per_scenario = []
     for sname in scenario_names:
         means = {m.name: float(np.mean(scores[m.name][sname]["contour_rms"])) for m in methods}
@@ -97,13 +135,14 @@ def summarize_results(
                 "split": splits.get(sname, "custom"),
                 "rank": ranks[m.name],
                 "n_seeds": int(len(s["contour_rms"])),
+                "deterministic": sname in deterministic,
             }
             for k in SCORES:
-                x = s[k]
-                if np.all(np.isnan(x)):
+                x = s.get(k)
+                if x is None or np.all(np.isnan(x)):
                     row[k] = row[f"{k}_lo"] = row[f"{k}_hi"] = None
                     continue
-                lo, hi = bootstrap_ci(x)
+                lo, hi = (None, None) if sname in deterministic else bootstrap_ci(x)
                 row[k], row[f"{k}_lo"], row[f"{k}_hi"] = float(np.mean(x)), lo, hi
             if m.base is not None and m.base in means:
                 worse = means[m.name] > (1 + HARM_THRESHOLD) * means[m.base]
@@ -113,6 +152,8 @@ def summarize_results(
                 row["vs_base"], row["vs_base_lo"], row["vs_base_hi"] = relative_ci(
                     [s["contour_rms"]], [scores[m.base][sname]["contour_rms"]]
                 )
+                if sname in deterministic:
+                    row["vs_base_lo"] = row["vs_base_hi"] = None
             per_scenario.append(row)
 
     groups = {"all": list(scenario_names)}
@@ -129,8 +170,21 @@ def summarize_results(
                 [scores[m.name][n]["contour_rms"] for n in names],
                 [scores[ref][n]["contour_rms"] for n in names],
             )
+            # Effort on the headline's scale: the same paired geometric mean, of chattering.
+            row["rel_chattering"], row["rel_chattering_lo"], row["rel_chattering_hi"] = relative_ci(
+                [scores[m.name][n]["chattering"] for n in names],
+                [scores[ref][n]["chattering"] for n in names],
+            )
+            if m.name == ref:
+                row["dominates_ref"] = row["dominates_ref_ci"] = None
+            else:
+                row["dominates_ref"] = dominance(row["rel_contour"], row["rel_chattering"])
+                # ... and the seeds resolve it: both intervals below 1.
+                row["dominates_ref_ci"] = bool(
+                    row["rel_contour_hi"] < 1.0 and row["rel_chattering_hi"] < 1.0
+                )
             for k in SCORES:
-                xs = [scores[m.name][n][k] for n in names]
+                xs = [scores[m.name][n].get(k, np.full(1, np.nan)) for n in names]
                 if all(np.all(np.isnan(x)) for x in xs):
                     row[k] = row[f"{k}_lo"] = row[f"{k}_hi"] = None
                     continue
@@ -145,5 +199,10 @@ def summarize_results(
                 if r["method"] == m.name and r["scenario"] in names and r.get("harm")
             ]
             row["harm_scenarios"] = harms if m.base is not None else None
+            row["deterministic"] = all(n in deterministic for n in names)
+            if row["deterministic"]:  # one episode per scenario: no interval to give
+                for key in [k for k in row if k.endswith(("_lo", "_hi"))]:
+                    row[key] = None
+                row["dominates_ref_ci"] = None
             aggregate.append(row)
     return {"per_scenario": per_scenario, "aggregate": aggregate}

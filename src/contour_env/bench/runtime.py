@@ -1,0 +1,130 @@
+"""What a long command shows while it runs, and the yardstick its wall time is read against.
+
+* :class:`Progress`: rich's bar when stderr is a terminal; otherwise (a log file, a pipe, CI) a
+  plain line on stderr at least every ``every_s`` seconds (10 by default) and at the end, since
+  rich draws a bar that is not a terminal only once, at 100 %.
+* :func:`acrobot_steps_per_s`: Gymnasium's Acrobot-v1 ``env.step`` calls per second with random
+  actions, the anchor of the project's speed figures: a wall time times this rate is the run's
+  cost in "Acrobot-step equivalents", comparable across machines when both are measured in the
+  same run.
+* :func:`user_mode`: the permission bits a new folder gets under the user's umask
+  (``tempfile.mkdtemp`` makes 0700 ones).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import threading
+import time
+
+__all__ = ["Progress", "acrobot_steps_per_s", "user_mode"]
+
+
+class Progress:
+    """Count done items of ``total``; use as a context manager and call :meth:`advance`.
+
+    ``enabled=False`` shows nothing. ``plain`` forces the plain lines (None: plain unless
+    ``stream`` is a terminal).
+    """
+
+    def __init__(
+        self,
+        total: int,
+        label: str,
+        every_s: float = 10.0,
+        enabled: bool = True,
+        stream=None,
+        plain: bool | None = None,
+    ) -> None:
+        if not every_s > 0:
+            raise ValueError(f"Progress.every_s must be > 0, got {every_s!r}")
+        self.total, self.label, self.every_s, self.enabled = int(total), label, every_s, enabled
+        self.stream = sys.stderr if stream is None else stream
+        isatty = getattr(self.stream, "isatty", lambda: False)
+        self.plain = (not isatty()) if plain is None else plain
+        self.done = 0
+        self._t0 = 0.0
+        self._stop = threading.Event()
+        self._lock = threading.Lock()
+        self._thread: threading.Thread | None = None
+        self._bar = None
+
+    # ------------------------------------------------------------------ plain lines
+    def line(self) -> str:
+        """The plain progress line: ``label: done/total (pct), elapsed, time left``."""
+        el = time.perf_counter() - self._t0
+        with self._lock:
+            done = self.done
+        pct = 100.0 * done / self.total if self.total else 100.0
+        left = f", ~{el / done * (self.total - done):.0f} s left" if 0 < done < self.total else ""
+        return f"{self.label}: {done}/{self.total} ({pct:.0f} %), {el:.0f} s{left}"
+
+    def _emit(self) -> None:
+        print(self.line(), file=self.stream, flush=True)
+
+    def _tick(self) -> None:
+        while not self._stop.wait(self.every_s):
+            self._emit()
+
+    # ------------------------------------------------------------------ protocol
+    def __enter__(self) -> Progress:
+        self._t0 = time.perf_counter()
+        if not self.enabled:
+            return self
+        if self.plain:
+            self._emit()
+            self._thread = threading.Thread(target=self._tick, daemon=True)
+            self._thread.start()
+        else:
+            from rich.console import Console
+            from rich.progress import Progress as RichProgress
+
+            self._bar = RichProgress(transient=False, console=Console(file=self.stream))
+            self._bar.__enter__()
+            self._task = self._bar.add_task(self.label, total=self.total)
+        return self
+
+    def advance(self, n: int = 1) -> None:
+        with self._lock:
+            self.done += n
+        if self._bar is not None:
+            self._bar.advance(self._task, n)
+
+    def __exit__(self, *exc) -> None:
+        if self._thread is not None:
+            self._stop.set()
+            self._thread.join()
+            self._emit()
+        if self._bar is not None:
+            self._bar.__exit__(*exc)
+
+
+def acrobot_steps_per_s(steps: int = 10_000, seed: int = 0) -> float:
+    """Acrobot-v1 ``env.step`` calls per second (random actions, reset on done), timed after
+    a warm-up of 500 steps."""
+    import gymnasium as gym
+
+    env = gym.make("Acrobot-v1")
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+
+    def go(k: int) -> None:
+        for _ in range(k):
+            _, _, term, trunc, _ = env.step(env.action_space.sample())
+            if term or trunc:
+                env.reset()
+
+    go(500)
+    t0 = time.perf_counter()
+    go(steps)
+    rate = steps / (time.perf_counter() - t0)
+    env.close()
+    return rate
+
+
+def user_mode(folder: bool = True) -> int:
+    """The mode a new folder (or file) gets from ``mkdir`` (``open``) under the current umask."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return (0o777 if folder else 0o666) & ~mask
