@@ -1,0 +1,858 @@
+"""Training sweeps on Ray Tune (``python train/sweep.py SWEEP.yaml``; needs ``[distributed]``).
+
+A sweep file names algorithms, action modes, train.py options, env kwargs, hyperparameters
+(grids, or Optuna search spaces), seeds and a time budget per trial. Every trial is one
+:func:`contour_env.learn.training.train_one` (one train.py run, one seed) as a Ray Tune trial,
+writing its run folder exactly as ``train/train.py`` does, under
+``OUT/<sweep name>/runs/<name>_<config hash>_seed<k>/`` (``config.yaml`` there records the
+equivalent ``train/train.py`` command line), plus ``trial.json`` (the trial's id, searched
+values and status: done, pruned or error). Each validation is reported to Tune
+(``val_score``, ``best_val_score``: the leaderboard's relative contour RMS, lower is better;
+``timesteps``); with ``pruning`` set, Tune's ASHA scheduler stops trials whose best validation
+score lags at its rungs. A stopped trial ends as train.py ends on its ``--max-minutes``
+limit: final model, final validation, ``config.yaml`` status done, so every trial leaves a
+folder the leaderboard can score.
+
+Ray: ``ray.init()`` (a local instance; ``--num-cpus`` for its size) unless ``--address``
+names a running cluster. On a cluster, OUT must be a folder every node sees at the same path
+(a shared file system): trials write their run folders there. ``--resume`` continues a
+stopped sweep with Tune's experiment restore: finished trials are kept, unfinished ones
+start again (their folders replaced). At the end the command prints the trials by best
+validation score (also written to ``OUT/<name>/sweep_results.csv`` and ``.json``), and
+``--export-best AGENT_DIR`` copies the best trial's best model as an agent folder.
+
+Sweep file schema (YAML; see ``train/sweep_example.yaml``)::
+
+    name: residual_lr           # letters, digits, _ . + - ; the experiment's folder name
+    algo: ppo                   # or a list: a grid dimension
+    mode: residual              # or a list
+    seeds: [0, 1]               # every configuration runs once per seed
+    budget: {minutes: 2, timesteps: 1000000}   # --max-minutes and --timesteps per trial
+    options:                    # train.py options for every trial, names without the dashes
+      scenarios: [tri_nominal_v2]
+      eval_freq: 4096
+    env_kwargs: {residual_fraction: 0.2}       # --env-kwargs for every trial
+    hyperparams: {n_steps: 256}                # --hyperparams for every trial
+    space:                      # searched: an option, hyperparams.KEY or env_kwargs.KEY
+      hyperparams.learning_rate: [1.0e-4, 3.0e-4]          # a list: grid values
+      # env_kwargs.residual_fraction: {uniform: [0.05, 0.3]}  # a distribution: Optuna
+    search: {samples: 8, seed: 0}              # Optuna only: configurations to sample
+    pruning: {grace_period: 8192, reduction_factor: 2}     # ASHA over env steps; omit: none
+    resources: {cpus_per_trial: 1, max_concurrent: null}
+
+With lists only, the trials are the grid's configurations times the seeds. With a
+distribution (``uniform``, ``loguniform``, ``randint``, ``choice``), Tune's OptunaSearch
+(TPE, ``search.seed``) samples ``search.samples`` configurations, each run once per seed
+(Tune's Repeater; Optuna sees the mean over the seeds); lists are then categorical choices.
+Bad input ends the command with one line on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import itertools
+import json
+import math
+import os
+import queue
+import re
+import sys
+import threading
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from contour_env.learn.training import UsageError, build_parser, export_run, prepare, train_one
+
+__all__ = [
+    "Sweep",
+    "TrialRun",
+    "load_sweep",
+    "main",
+    "run_sweep",
+    "trial_argv",
+    "trial_configs",
+]
+
+#: What a trial reports to Tune and what ASHA and the final table rank by (lower is better).
+METRIC = "best_val_score"
+DISTRIBUTIONS = ("uniform", "loguniform", "randint", "choice")
+_TOP_KEYS = {
+    "name",
+    "algo",
+    "mode",
+    "seeds",
+    "budget",
+    "options",
+    "env_kwargs",
+    "hyperparams",
+    "space",
+    "search",
+    "pruning",
+    "resources",
+}
+#: train.py options a sweep sets itself.
+_OWN_OPTIONS = {"algo", "mode", "seed", "seeds", "out", "name", "force", "export", "resume"}
+
+
+def _is_distribution(v: Any) -> bool:
+    return isinstance(v, Mapping) and len(v) == 1 and next(iter(v)) in DISTRIBUTIONS
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A parsed sweep file (see the module docstring for the schema)."""
+
+    name: str
+    seeds: list[int]
+    minutes: float | None
+    timesteps: int | None
+    options: dict[str, Any]
+    env_kwargs: dict[str, Any]
+    hyperparams: dict[str, Any]
+    space: dict[str, Any]  # algo and mode included
+    samples: int = 1
+    search_seed: int = 0
+    pruning: dict[str, Any] | None = None
+    cpus_per_trial: float = 1.0
+    max_concurrent: int | None = None
+    source: str = ""
+    raw: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def optuna(self) -> bool:
+        """Whether the space has a distribution (then Optuna samples it)."""
+        return any(_is_distribution(v) for v in self.space.values())
+
+
+def _mapping(doc: Mapping, key: str, where: str) -> dict:
+    v = doc.get(key) or {}
+    if not isinstance(v, Mapping):
+        raise UsageError(f"{where}: {key} must be a mapping, got {v!r}")
+    return dict(v)
+
+
+def _check_space(space: Mapping[str, Any], where: str) -> None:
+    for key, v in space.items():
+        head, _, tail = str(key).partition(".")
+        if head in ("hyperparams", "env_kwargs"):
+            if not tail:
+                raise UsageError(f"{where}: space key {key!r} names no {head} entry")
+        elif head.replace("-", "_") in _OWN_OPTIONS - {"algo", "mode"}:
+            raise UsageError(f"{where}: space key {key!r} is set by the sweep itself")
+        if _is_distribution(v):
+            kind, args = next(iter(v.items()))
+            ok = isinstance(args, list) and (
+                (kind == "choice" and len(args) >= 1) or (kind != "choice" and len(args) == 2)
+            )
+            if not ok:
+                raise UsageError(
+                    f"{where}: space {key}: {kind} expects "
+                    + ("a list of values" if kind == "choice" else "[low, high]")
+                    + f", got {args!r}"
+                )
+            if kind == "loguniform" and not (0 < args[0] < args[1]):
+                raise UsageError(f"{where}: space {key}: loguniform needs 0 < low < high")
+        elif not isinstance(v, list) or not v:
+            raise UsageError(
+                f"{where}: space {key} must be a non-empty list (grid) or one of "
+                f"{{{', '.join(DISTRIBUTIONS)}: ...}} (Optuna), got {v!r}"
+            )
+
+
+def _read_doc(path: Path) -> dict:
+    where = str(path)
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise UsageError(f"sweep file {where!r}: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise UsageError(f"sweep file {where!r} is not YAML: {str(exc).splitlines()[0]}") from None
+    if not isinstance(doc, Mapping):
+        raise UsageError(f"{where}: a sweep file is a mapping, got {type(doc).__name__}")
+    unknown = sorted(set(doc) - _TOP_KEYS)
+    if unknown:
+        raise UsageError(
+            f"{where}: unknown key {unknown[0]!r}; valid: {', '.join(sorted(_TOP_KEYS))}"
+        )
+    if "algo" not in doc:
+        raise UsageError(f"{where}: algo is required (ppo, sac, td3, or a list of them)")
+    return dict(doc)
+
+
+def _seeds(doc: Mapping, where: str) -> list[int]:
+    seeds = doc.get("seeds", [0])
+    seeds = [seeds] if isinstance(seeds, int) else seeds
+    if (
+        not isinstance(seeds, list)
+        or not seeds
+        or not all(isinstance(s, int) and not isinstance(s, bool) for s in seeds)
+        or len(set(seeds)) != len(seeds)
+    ):
+        raise UsageError(f"{where}: seeds must be a list of distinct integers, got {seeds!r}")
+    return list(seeds)
+
+
+def _budget(doc: Mapping, where: str) -> tuple[float | None, int | None]:
+    budget = _mapping(doc, "budget", where)
+    bad = sorted(set(budget) - {"minutes", "timesteps"})
+    if bad:
+        raise UsageError(f"{where}: budget: unknown key {bad[0]!r}; valid: minutes, timesteps")
+    minutes, timesteps = budget.get("minutes"), budget.get("timesteps")
+    if minutes is not None and not (isinstance(minutes, (int, float)) and minutes > 0):
+        raise UsageError(f"{where}: budget minutes must be > 0, got {minutes!r}")
+    if timesteps is not None and not (isinstance(timesteps, int) and timesteps > 0):
+        raise UsageError(f"{where}: budget timesteps must be an integer > 0, got {timesteps!r}")
+    return (float(minutes) if minutes is not None else None), timesteps
+
+
+def _options(doc: Mapping, path: Path) -> dict[str, Any]:
+    where = str(path)
+    options = {str(k).replace("-", "_"): v for k, v in _mapping(doc, "options", where).items()}
+    own = sorted(set(options) & (_OWN_OPTIONS | {"max_minutes", "timesteps"}))
+    if own:
+        raise UsageError(
+            f"{where}: options: {own[0]!r} is set by the sweep (algo, mode, seeds, budget, "
+            "its own folders)"
+        )
+    # Paths are read by trial processes, whose working folder differs.
+    if options.get("conf_file"):
+        options["conf_file"] = str((path.parent / options["conf_file"]).resolve())
+    return options
+
+
+def _space(doc: Mapping, where: str) -> dict[str, Any]:
+    space = _mapping(doc, "space", where)
+    for key in ("algo", "mode"):
+        if key in space:
+            raise UsageError(f"{where}: give {key} at the top level (a list is a grid)")
+    top = {}
+    for key in ("algo", "mode"):
+        v = doc.get(key, "residual" if key == "mode" else None)
+        top[key] = v if isinstance(v, list) else [v]
+    space = {**top, **space}
+    _check_space(space, where)
+    return space
+
+
+def _pruning(doc: Mapping, where: str) -> dict[str, Any] | None:
+    pruning = doc.get("pruning")
+    if pruning is None or pruning is False:
+        return None
+    if not isinstance(pruning, Mapping):
+        raise UsageError(f"{where}: pruning must be a mapping or false, got {pruning!r}")
+    pruning = {"grace_period": 10_000, "reduction_factor": 2, **pruning}
+    bad = sorted(set(pruning) - {"grace_period", "reduction_factor"})
+    if bad:
+        raise UsageError(
+            f"{where}: pruning: unknown key {bad[0]!r}; valid: grace_period, reduction_factor"
+        )
+    if not (isinstance(pruning["grace_period"], int) and pruning["grace_period"] > 0):
+        raise UsageError(f"{where}: pruning grace_period must be an integer > 0 (env steps)")
+    rf = pruning["reduction_factor"]
+    if not (isinstance(rf, (int, float)) and rf > 1):
+        raise UsageError(f"{where}: pruning reduction_factor must be > 1, got {rf!r}")
+    return pruning
+
+
+def _resources(doc: Mapping, where: str) -> tuple[float, int | None]:
+    res = _mapping(doc, "resources", where)
+    bad = sorted(set(res) - {"cpus_per_trial", "max_concurrent"})
+    if bad:
+        raise UsageError(
+            f"{where}: resources: unknown key {bad[0]!r}; valid: cpus_per_trial, max_concurrent"
+        )
+    cpus = res.get("cpus_per_trial", 1)
+    if not isinstance(cpus, (int, float)) or cpus <= 0:
+        raise UsageError(f"{where}: resources cpus_per_trial must be > 0, got {cpus!r}")
+    conc = res.get("max_concurrent")
+    if conc is not None and not (isinstance(conc, int) and conc >= 1):
+        raise UsageError(f"{where}: resources max_concurrent must be an integer >= 1")
+    return float(cpus), conc
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read and check a sweep file; a bad entry raises UsageError naming it."""
+    path = Path(path)
+    where = str(path)
+    doc = _read_doc(path)
+    name = doc.get("name") or path.stem
+    if not re.fullmatch(r"[A-Za-z0-9_.+-]+", str(name)):
+        raise UsageError(f"{where}: name {name!r}: use letters, digits and _ . + - only")
+    minutes, timesteps = _budget(doc, where)
+    search = _mapping(doc, "search", where)
+    samples = search.get("samples", 1)
+    if not isinstance(samples, int) or samples < 1:
+        raise UsageError(f"{where}: search samples must be an integer >= 1, got {samples!r}")
+    cpus, conc = _resources(doc, where)
+    return Sweep(
+        name=str(name),
+        seeds=_seeds(doc, where),
+        minutes=minutes,
+        timesteps=timesteps,
+        options=_options(doc, path),
+        env_kwargs=_mapping(doc, "env_kwargs", where),
+        hyperparams=_mapping(doc, "hyperparams", where),
+        space=_space(doc, where),
+        samples=samples,
+        search_seed=int(search.get("seed", 0)),
+        pruning=_pruning(doc, where),
+        cpus_per_trial=cpus,
+        max_concurrent=conc,
+        source=str(path.resolve()),
+        raw=doc,
+    )
+
+
+# ---------------------------------------------------------------- trials
+def trial_configs(sweep: Sweep) -> list[dict[str, Any]]:
+    """The grid's configurations (every searched key to one value), in file order."""
+    keys = list(sweep.space)
+    return [dict(zip(keys, vals, strict=True)) for vals in itertools.product(*sweep.space.values())]
+
+
+def config_id(sweep: Sweep, config: Mapping[str, Any]) -> str:
+    """``<sweep name>_<8 hex digits>``: the run name of a configuration (all its seeds)."""
+    text = json.dumps({k: config[k] for k in sweep.space}, sort_keys=True, default=str)
+    return f"{sweep.name}_{hashlib.sha256(text.encode()).hexdigest()[:8]}"
+
+
+def _flag(key: str) -> str:
+    return "--" + key.replace("_", "-")
+
+
+def _yaml_value(v: Any) -> str:
+    return yaml.safe_dump(v, default_flow_style=True, width=10_000).strip().removesuffix("...")
+
+
+def trial_argv(sweep: Sweep, config: Mapping[str, Any], seed: int, runs_dir: Path) -> list[str]:
+    """The train.py command line of one trial (``runs_dir/<config id>_seed<seed>/``)."""
+    options = dict(sweep.options)
+    hyper, env = dict(sweep.hyperparams), dict(sweep.env_kwargs)
+    for key, v in config.items():
+        head, _, tail = key.partition(".")
+        if head == "hyperparams":
+            hyper[tail] = v
+        elif head == "env_kwargs":
+            env[tail] = v
+        elif key not in ("algo", "mode"):
+            options[key.replace("-", "_")] = v
+    argv = ["--algo", str(config["algo"]), "--mode", str(config["mode"]), "--seed", str(seed)]
+    argv += ["--out", str(runs_dir), "--name", config_id(sweep, config), "--force"]
+    if sweep.minutes is not None:
+        argv += ["--max-minutes", repr(sweep.minutes)]
+    if sweep.timesteps is not None:
+        argv += ["--timesteps", str(sweep.timesteps)]
+    for key, v in options.items():
+        if v is None or v is False:
+            continue
+        if v is True:
+            argv.append(_flag(key))
+        elif isinstance(v, list):
+            argv += [_flag(key), *(str(x) for x in v)]
+        else:
+            argv += [_flag(key), str(v)]
+    for flag, kv in (("--hyperparams", hyper), ("--env-kwargs", env)):
+        if kv:
+            argv += [flag, *(f"{k}={_yaml_value(v)}" for k, v in kv.items())]
+    return argv
+
+
+def _prepare(argv: Sequence[str]):
+    """train.py's own checks of a trial's command line: (args, settings)."""
+    try:
+        args = build_parser().parse_args(list(argv))
+    except SystemExit:  # --help and the like
+        raise UsageError(f"train.py options {' '.join(argv)!r} are not valid") from None
+    return args, prepare(args)
+
+
+def check_trials(sweep: Sweep, runs_dir: Path) -> int:
+    """Run train.py's checks on every grid configuration (with Optuna: each distribution at
+    its low end) before Ray starts; returns the number of trials."""
+    space = {k: (v if not _is_distribution(v) else [_low(v)]) for k, v in sweep.space.items()}
+    probe = Sweep(**{**sweep.__dict__, "space": space})
+    for config in trial_configs(probe):
+        try:
+            _prepare(trial_argv(probe, config, sweep.seeds[0], runs_dir))
+        except UsageError as exc:
+            raise UsageError(f"{sweep.source}: configuration {config}: {exc}") from None
+    n = sweep.samples if sweep.optuna else len(trial_configs(sweep))
+    return n * len(sweep.seeds)
+
+
+def _low(dist: Mapping[str, Any]) -> Any:
+    kind, args = next(iter(dist.items()))
+    return args[0]
+
+
+class TrialRun:
+    """One trial's train_one in a thread: its validations come out of :meth:`next_result`,
+    :meth:`stop` asks it to end early (it then ends like a ``--max-minutes`` stop) and waits.
+
+    Independent of Tune, so the pruning path is testable on its own.
+    """
+
+    def __init__(self, argv: Sequence[str], extra: Mapping[str, Any] | None = None):
+        self.argv = list(argv)
+        self.extra = dict(extra or {})
+        self.args, self.settings = _prepare(self.argv)
+        self.seed = self.settings["seeds"][0]
+        self.folder = Path(self.settings["folders"][0])
+        self.results: queue.Queue = queue.Queue()
+        self.stop_requested = threading.Event()
+        self.stopped_early = False
+        self.run = None
+        self.config: dict[str, Any] | None = None
+        self.error: BaseException | None = None
+        self._sent = 0  # validation rows put on the queue
+        self._thread = threading.Thread(target=self._train, name="train_one", daemon=True)
+
+    def start(self) -> TrialRun:
+        self._thread.start()
+        return self
+
+    def _reporter(self, run):
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        trial = self
+        trial.run = run
+
+        class Reporter(BaseCallback):
+            """Puts each new validation row on the queue; False once a stop is asked."""
+
+            def _on_step(self) -> bool:
+                trial._send_new_rows()
+                if trial.stop_requested.is_set():
+                    trial.stopped_early = True
+                    run.note("stopped by the sweep's scheduler (pruned)")
+                    return False
+                return True
+
+        return Reporter(verbose=0)
+
+    def _send_new_rows(self) -> None:
+        curve = self.run.curve if self.run is not None else []
+        while self._sent < len(curve):
+            self.results.put(("result", dict(curve[self._sent])))
+            self._sent += 1
+
+    def _train(self) -> None:
+        # config.yaml records sys.argv as the run's command line: the equivalent train.py one.
+        argv0, sys.argv = sys.argv, ["train/train.py", *self.argv]
+        try:
+            self.config = train_one(
+                self.args, self.settings, self.seed, self.folder, [self._reporter]
+            )
+            self._send_new_rows()  # the final validation
+            self.results.put(("done", self.config))
+        except BaseException as exc:  # reported to Tune as the trial's error
+            self.error = exc
+            self.results.put(("error", exc))
+        finally:
+            sys.argv = argv0
+            self._write_trial_json()
+
+    @property
+    def status(self) -> str:
+        if self.error is not None:
+            return "error"
+        if self.config is None:
+            return "running"
+        return "pruned" if self.stopped_early else "done"
+
+    def _write_trial_json(self) -> None:
+        from contour_env.learn.runs import write_text_atomic
+
+        if not self.folder.is_dir():
+            return
+        doc = {
+            **self.extra,
+            "status": self.status,
+            "error": f"{type(self.error).__name__}: {self.error}" if self.error else None,
+            "argv": ["train/train.py", *self.argv],
+            "best_val_score": self.run.best if self.run is not None else None,
+            "best_timesteps": self.run.best_step if self.run is not None else None,
+            "num_timesteps": (self.config or {}).get("num_timesteps"),
+        }
+        write_text_atomic(self.folder / "trial.json", json.dumps(doc, indent=1, allow_nan=True))
+
+    def next_result(self) -> tuple[str, Any]:
+        """("result", learning-curve row), ("done", config) or ("error", exception)."""
+        return self.results.get()
+
+    def stop(self, timeout: float | None = None) -> None:
+        self.stop_requested.set()
+        self._thread.join(timeout)
+
+
+def _metrics(row: Mapping[str, Any]) -> dict[str, Any]:
+    def num(x):
+        x = float(x)
+        return x if math.isfinite(x) else 1e9  # Tune's schedulers need finite numbers
+
+    return {
+        "val_score": num(row["val_score"]),
+        METRIC: num(row["best_val_score"]),
+        "timesteps": int(row["timesteps"]),
+        "train_wall_s": float(row["wall_s"]),
+    }
+
+
+def _trainable_class():
+    from ray import tune
+
+    class SweepTrial(tune.Trainable):
+        """A Tune trial: one train_one in a TrialRun; each step returns its next validation."""
+
+        def setup(self, config, sweep: Sweep, runs_dir: str):
+            self.sweep = sweep
+            cfg = {k: config[k] for k in sweep.space}
+            seed = config["seed"]
+            if "__trial_index__" in config:  # Repeater (Optuna): the repeat picks the seed
+                seed = sweep.seeds[config["__trial_index__"]]
+            extra = {"trial_id": self.trial_id, "config": cfg, "seed": seed}
+            self.trial = TrialRun(trial_argv(sweep, cfg, seed, Path(runs_dir)), extra).start()
+            self.last: dict[str, Any] = {}
+
+        def step(self):
+            kind, item = self.trial.next_result()
+            if kind == "error":
+                raise item
+            if kind == "done":
+                return {**self.last, "done": True, "run_folder": str(self.trial.folder)}
+            self.last = _metrics(item)
+            return {**self.last, "run_folder": str(self.trial.folder)}
+
+        def save_checkpoint(self, checkpoint_dir):
+            # Not a resumable state: a restored unfinished trial trains again from the start.
+            return {"run_folder": str(self.trial.folder), "status": self.trial.status}
+
+        def load_checkpoint(self, checkpoint):
+            pass
+
+        def cleanup(self):
+            self.trial.stop()
+
+    return SweepTrial
+
+
+# ---------------------------------------------------------------- running the sweep
+def _param_space(sweep: Sweep) -> dict[str, Any]:
+    from ray import tune
+
+    if not sweep.optuna:
+        return {
+            "cfg": tune.grid_search(trial_configs(sweep)),
+            "seed": tune.grid_search(list(sweep.seeds)),
+        }
+    out = {}
+    for k, v in sweep.space.items():
+        if _is_distribution(v):
+            kind, args = next(iter(v.items()))
+            out[k] = tune.choice(args) if kind == "choice" else getattr(tune, kind)(*args)
+        else:
+            out[k] = tune.choice(v)
+    return out
+
+
+def _tuner_objects(sweep: Sweep, runs_dir: Path):
+    from ray import tune
+    from ray.tune.schedulers import ASHAScheduler, FIFOScheduler
+
+    cls = _trainable_class()
+
+    if not sweep.optuna:
+
+        class GridTrial(cls):
+            def setup(self, config, **kw):
+                super().setup({**config["cfg"], "seed": config["seed"]}, **kw)
+
+        base = GridTrial
+    else:
+        base = cls
+    trainable = tune.with_resources(
+        tune.with_parameters(base, sweep=sweep, runs_dir=str(runs_dir)),
+        {"cpu": sweep.cpus_per_trial},
+    )
+    if sweep.pruning:
+        scheduler = ASHAScheduler(
+            time_attr="timesteps",
+            max_t=max(sweep.timesteps or 10**12, sweep.pruning["grace_period"]),
+            grace_period=sweep.pruning["grace_period"],
+            reduction_factor=sweep.pruning["reduction_factor"],
+        )
+    else:
+        scheduler = FIFOScheduler()
+    search_alg, num_samples = None, 1
+    if sweep.optuna:
+        from ray.tune.search import Repeater
+        from ray.tune.search.optuna import OptunaSearch
+
+        search_alg = Repeater(
+            OptunaSearch(seed=sweep.search_seed), repeat=len(sweep.seeds), set_index=True
+        )
+        num_samples = sweep.samples * len(sweep.seeds)
+    tune_config = tune.TuneConfig(
+        metric=METRIC,
+        mode="min",
+        scheduler=scheduler,
+        search_alg=search_alg,
+        num_samples=num_samples,
+        max_concurrent_trials=sweep.max_concurrent,
+        reuse_actors=False,
+    )
+    return trainable, tune_config
+
+
+def _init_ray(address: str | None, num_cpus: int | None) -> bool:
+    """Start or join Ray; returns whether this call started it (then the caller shuts it)."""
+    import ray
+
+    if ray.is_initialized():
+        return False
+    t0 = time.perf_counter()
+    if address:
+        ray.init(address=address, log_to_driver=True)
+    else:
+        ray.init(num_cpus=num_cpus, include_dashboard=False)
+    print(
+        f"ray: {'joined ' + address if address else 'started a local instance'} in "
+        f"{time.perf_counter() - t0:.1f} s; {ray.cluster_resources().get('CPU', 0):g} CPUs"
+    )
+    return True
+
+
+def run_sweep(
+    sweep: Sweep,
+    out: str | Path = "runs/sweeps",
+    address: str | None = None,
+    num_cpus: int | None = None,
+    resume: bool = False,
+    force: bool = False,
+    verbose: int = 1,
+) -> list[dict[str, Any]]:
+    """Run (or, with ``resume``, continue) the sweep on Ray; returns the table of trials by
+    best validation score (see :func:`results_table`), also written beside the experiment."""
+    import shutil
+
+    from ray import tune
+
+    exp_dir = Path(out).resolve() / sweep.name
+    runs_dir = exp_dir / "runs"
+    n = check_trials(sweep, runs_dir)
+    if resume:
+        if not tune.Tuner.can_restore(str(exp_dir)):
+            raise UsageError(f"--resume: no sweep to continue in {str(exp_dir)!r}")
+    elif exp_dir.exists():
+        if not force:
+            raise UsageError(
+                f"sweep folder {str(exp_dir)!r} exists; pass --resume to continue it or "
+                "--force to replace it"
+            )
+        shutil.rmtree(exp_dir)
+    started = _init_ray(address, num_cpus)
+    try:
+        trainable, tune_config = _tuner_objects(sweep, runs_dir)
+        if resume:
+            tuner = tune.Tuner.restore(
+                str(exp_dir), trainable=trainable, resume_unfinished=True, restart_errored=True
+            )
+        else:
+            exp_dir.mkdir(parents=True)
+            (exp_dir / "sweep.yaml").write_text(yaml.safe_dump(sweep.raw, sort_keys=False))
+            tuner = tune.Tuner(
+                trainable,
+                param_space=_param_space(sweep),
+                tune_config=tune_config,
+                run_config=tune.RunConfig(
+                    name=sweep.name,
+                    storage_path=str(exp_dir.parent),
+                    verbose=verbose,
+                    checkpoint_config=tune.CheckpointConfig(checkpoint_at_end=False),
+                ),
+            )
+        print(f"sweep {sweep.name}: {n} trials -> {exp_dir}", flush=True)
+        grid = tuner.fit()
+    finally:
+        if started:
+            import ray
+
+            ray.shutdown()
+    rows = results_table(grid, sweep)
+    _write_results(exp_dir, rows)
+    return rows
+
+
+def results_table(grid, sweep: Sweep) -> list[dict[str, Any]]:
+    """One row per trial, from its run folder (trial.json, config.yaml), best first."""
+    rows = []
+    for r in grid:
+        cfg = dict(r.config.get("cfg", r.config))
+        seed = r.config.get("seed")
+        if "__trial_index__" in r.config:
+            seed = sweep.seeds[r.config["__trial_index__"]]
+        cfg = {k: cfg[k] for k in sweep.space if k in cfg}
+        folder = Path((r.metrics or {}).get("run_folder") or "")
+        info = _read_json(folder / "trial.json") if folder.name else {}
+        conf = _read_yaml(folder / "config.yaml") if folder.name else {}
+        best = (conf.get("best") or {}).get("val_score", info.get("best_val_score"))
+        rows.append(
+            {
+                "run": folder.name or None,
+                "config_id": config_id(sweep, cfg),
+                "seed": seed,
+                **{k: cfg.get(k) for k in sweep.space},
+                "status": "error" if r.error else info.get("status", "unknown"),
+                "best_val_score": float(best) if best is not None else math.nan,
+                "best_timesteps": (conf.get("best") or {}).get("timesteps"),
+                "final_val_score": conf.get("final_val_score"),
+                "num_timesteps": conf.get("num_timesteps"),
+                "wall_time_s": conf.get("wall_time_s"),
+                "tune_best_val_score": (r.metrics or {}).get(METRIC),
+                "folder": str(folder) if folder.name else None,
+                "error": _last_line(r.error) if r.error else None,
+            }
+        )
+    rows.sort(key=lambda x: (math.isnan(x["best_val_score"]), x["best_val_score"]))
+    return rows
+
+
+def _last_line(exc: BaseException) -> str:
+    """The innermost exception's line of a (Ray-wrapped) trial error."""
+    lines = [s.strip() for s in str(exc).strip().splitlines() if s.strip()]
+    return lines[-1] if lines else type(exc).__name__
+
+
+def _read_json(p: Path) -> dict:
+    try:
+        return json.loads(p.read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def _read_yaml(p: Path) -> dict:
+    try:
+        return yaml.safe_load(p.read_text()) or {}
+    except (OSError, yaml.YAMLError):
+        return {}
+
+
+def _write_results(exp_dir: Path, rows: list[dict[str, Any]]) -> None:
+    import csv
+    import io
+
+    from contour_env.learn.runs import write_text_atomic
+
+    write_text_atomic(exp_dir / "sweep_results.json", json.dumps(rows, indent=1, allow_nan=True))
+    buf = io.StringIO()
+    if rows:
+        w = csv.DictWriter(buf, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    write_text_atomic(exp_dir / "sweep_results.csv", buf.getvalue())
+
+
+def print_table(rows: list[dict[str, Any]], sweep: Sweep) -> None:
+    """The trials by best validation score (rich)."""
+    from rich.console import Console
+    from rich.table import Table
+
+    searched = [
+        k for k in sweep.space if len(sweep.space[k]) > 1 or _is_distribution(sweep.space[k])
+    ]
+    t = Table(title=f"sweep {sweep.name}: trials by best validation score (lower is better)")
+    heads = [k.rpartition(".")[2] for k in searched]
+    for col in ["#", "run", "seed", *heads, "status", "best val", "at step", "steps", "min"]:
+        left = col in ("run", "status")
+        t.add_column(col, justify="left" if left else "right", no_wrap=col == "run")
+    for i, r in enumerate(rows, 1):
+        wall = r.get("wall_time_s")
+        t.add_row(
+            str(i),
+            str(r["run"]),
+            str(r["seed"]),
+            *(_short(r.get(k)) for k in searched),
+            r["status"] + (f" ({r['error']})" if r.get("error") else ""),
+            f"{r['best_val_score']:.4f}",
+            str(r.get("best_timesteps")),
+            str(r.get("num_timesteps")),
+            f"{wall / 60:.1f}" if isinstance(wall, (int, float)) else "-",
+        )
+    Console(width=None if sys.stdout.isatty() else 160).print(t)
+
+
+def _short(v: Any) -> str:
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+
+def build_cli() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python train/sweep.py",
+        description="Run a training sweep (a YAML sweep file) as Ray Tune trials.",
+    )
+    p.add_argument("sweep_file", help="the sweep file (YAML; schema in contour_env.learn.sweep)")
+    p.add_argument(
+        "--out", default="runs/sweeps", help="folder of the sweeps (default runs/sweeps)"
+    )
+    p.add_argument("--address", help="a running Ray cluster (default: start a local instance)")
+    p.add_argument("--num-cpus", type=int, help="CPUs of the local instance (default: all)")
+    p.add_argument("--resume", action="store_true", help="continue a stopped sweep")
+    p.add_argument("--force", action="store_true", help="replace an existing sweep folder")
+    p.add_argument("--export-best", metavar="AGENT_DIR", help="copy the best trial as an agent")
+    p.add_argument("--verbose", type=int, default=1, help="Tune's verbosity (0-3, default 1)")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The command line; returns the exit status."""
+    args = build_cli().parse_args(argv)
+    try:
+        if args.num_cpus is not None and args.num_cpus < 1:
+            raise UsageError(f"--num-cpus must be >= 1, got {args.num_cpus}")
+        if args.address and args.num_cpus:
+            raise UsageError("--num-cpus sizes a local instance; a cluster (--address) has its own")
+        try:
+            import ray  # noqa: F401
+            from ray import tune  # noqa: F401
+        except ImportError:
+            raise UsageError("Ray Tune is not installed: pip install -e '.[distributed]'") from None
+        if args.export_best and Path(args.export_best).exists():
+            raise UsageError(f"--export-best {args.export_best!r} exists; remove it first")
+        sweep = load_sweep(args.sweep_file)
+        os.environ.setdefault("PYTHONHASHSEED", "0")
+        rows = run_sweep(
+            sweep,
+            args.out,
+            address=args.address,
+            num_cpus=args.num_cpus,
+            resume=args.resume,
+            force=args.force,
+            verbose=args.verbose,
+        )
+        print_table(rows, sweep)
+        if args.export_best:
+            ok = [r for r in rows if r["status"] in ("done", "pruned") and r["folder"]]
+            if not ok:
+                raise UsageError("--export-best: no trial finished")
+            dest = export_run(ok[0]["folder"], args.export_best, which="best")
+            print(
+                f"exported {ok[0]['run']} (best model, validation {ok[0]['best_val_score']:.4f})"
+                f" -> {dest}"
+            )
+    except UsageError as exc:
+        print(f"sweep.py: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("sweep.py: interrupted; continue with --resume", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

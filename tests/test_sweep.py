@@ -1,0 +1,179 @@
+"""Training sweeps (contour_env.learn.sweep): the sweep file, the trials' train.py command
+lines, early stopping of one trial, and a 2-trial sweep on a local Ray instance (with resume).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+
+pytest.importorskip("stable_baselines3")
+from contour_env.learn import sweep as sw  # noqa: E402
+from contour_env.learn.training import UsageError, build_parser, prepare  # noqa: E402
+
+TINY = {
+    "name": "tiny",
+    "algo": "ppo",
+    "mode": "residual",
+    "seeds": [0],
+    "budget": {"timesteps": 512, "minutes": 5},
+    "options": {
+        "scenarios": ["tri_nominal_v2"],
+        "val_scenarios": ["tri_slow_drive_v2"],
+        "n_envs": 1,
+        "eval_freq": 256,
+        "eval_seeds": 1,
+        "checkpoint_freq": 0,
+    },
+    "hyperparams": {"n_steps": 128, "batch_size": 64, "n_epochs": 1},
+    "space": {"hyperparams.learning_rate": [1.0e-4, 3.0e-4]},
+}
+
+
+def _write(tmp: Path, doc: dict, name: str = "s.yaml") -> Path:
+    p = tmp / name
+    p.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return p
+
+
+def test_grid_trials_are_train_py_command_lines(tmp_path):
+    doc = {**TINY, "mode": ["residual", "gains"], "seeds": [3, 4]}
+    s = sw.load_sweep(_write(tmp_path, doc))
+    configs = sw.trial_configs(s)
+    assert len(configs) == 2 * 2  # modes x learning rates
+    assert sw.check_trials(s, tmp_path / "runs") == 4 * 2  # x seeds
+    ids = {sw.config_id(s, c) for c in configs}
+    assert len(ids) == 4 and all(i.startswith("tiny_") for i in ids)
+    c = configs[-1]
+    argv = sw.trial_argv(s, c, 4, tmp_path / "runs")
+    args = build_parser().parse_args(argv)
+    st = prepare(args)
+    assert st["mode"] == "gains" and st["seeds"] == [4]
+    assert st["folders"] == [tmp_path / "runs" / f"{sw.config_id(s, c)}_seed4"]
+    assert st["hp"]["algo_kwargs"]["learning_rate"] == 3.0e-4
+    assert st["hp"]["algo_kwargs"]["n_steps"] == 128
+    assert st["timesteps"] == 512 and args.max_minutes == 5.0
+    assert st["train"] == ["tri_nominal_v2"] and st["val"] == ["tri_slow_drive_v2"]
+    # the same configuration, another sweep name: another run name
+    other = sw.load_sweep(_write(tmp_path, {**doc, "name": "other"}))
+    assert sw.config_id(other, c) != sw.config_id(s, c)
+
+
+@pytest.mark.parametrize(
+    ("patch", "message"),
+    [
+        ({"colour": 1}, "unknown key 'colour'"),
+        ({"seeds": [0, 0]}, "seeds must be a list of distinct integers"),
+        ({"budget": {"hours": 1}}, "budget: unknown key 'hours'"),
+        ({"budget": {"minutes": -1}}, "budget minutes must be > 0, got -1"),
+        ({"options": {"seed": 3}}, "options: 'seed' is set by the sweep"),
+        ({"space": {"lr": {"uniform": [1]}}}, "space lr: uniform expects [low, high]"),
+        ({"space": {"lr": {"loguniform": [0, 1]}}}, "loguniform needs 0 < low < high"),
+        ({"space": {"lr": 3}}, "space lr must be a non-empty list (grid)"),
+        ({"space": {"algo": ["sac"]}}, "give algo at the top level"),
+        ({"space": {"hyperparams.": [1]}}, "names no hyperparams entry"),
+        ({"pruning": {"grace_period": 0}}, "pruning grace_period must be an integer > 0"),
+        ({"pruning": {"reduction_factor": 1}}, "pruning reduction_factor must be > 1"),
+        ({"name": "a b"}, "name 'a b': use letters"),
+    ],
+)
+def test_bad_sweep_file_is_one_line(tmp_path, patch, message):
+    with pytest.raises(UsageError) as err:
+        sw.load_sweep(_write(tmp_path, {**TINY, **patch}))
+    assert message in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_bad_train_option_is_caught_before_ray_starts(tmp_path):
+    doc = {**TINY, "options": {**TINY["options"], "eval_freq": -1}}
+    s = sw.load_sweep(_write(tmp_path, doc))
+    with pytest.raises(UsageError, match="--eval-freq must be >= 0, got -1"):
+        sw.check_trials(s, tmp_path / "runs")
+    rc = sw.main([str(_write(tmp_path, {**TINY, "seeds": "x"})), "--out", str(tmp_path)])
+    assert rc == 2
+
+
+@pytest.mark.slow
+def test_a_stopped_trial_ends_like_a_time_limit(tmp_path):
+    """The scheduler's stop: training ends at the next step; the run folder is complete."""
+    s = sw.load_sweep(_write(tmp_path, {**TINY, "budget": {"timesteps": 100_000}}))
+    c = sw.trial_configs(s)[0]
+    trial = sw.TrialRun(sw.trial_argv(s, c, 0, tmp_path / "runs"), {"seed": 0}).start()
+    kind, row = trial.next_result()
+    assert kind == "result" and row["timesteps"] == 0  # the untrained policy's validation
+    trial.stop(timeout=600)
+    assert trial.status == "pruned"
+    folder = trial.folder
+    cfg = yaml.safe_load((folder / "config.yaml").read_text())
+    assert cfg["status"] == "done"
+    assert 0 < cfg["num_timesteps"] < 100_000
+    assert cfg["cli"]["argv"][:2] == ["--algo", "ppo"]  # the equivalent train.py command
+    assert any("pruned" in n for n in cfg["notes"])
+    assert (folder / "model.zip").is_file() and (folder / "best_model.zip").is_file()
+    info = json.loads((folder / "trial.json").read_text())
+    assert info["status"] == "pruned" and info["num_timesteps"] == cfg["num_timesteps"]
+    # every validation came out of the queue, the final one included
+    rows = [row]
+    while not trial.results.empty():
+        kind, item = trial.next_result()
+        if kind == "result":
+            rows.append(item)
+    assert kind == "done"
+    assert rows[-1]["timesteps"] == cfg["num_timesteps"]
+    assert min(r["val_score"] for r in rows) == cfg["best"]["val_score"]
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    ray = pytest.importorskip("ray")
+    pytest.importorskip("ray.tune")
+    ray.init(num_cpus=2, include_dashboard=False)
+    yield ray
+    ray.shutdown()
+
+
+@pytest.mark.slow
+def test_two_trial_sweep_on_local_ray_and_resume(local_ray, tmp_path):
+    doc = {**TINY, "pruning": {"grace_period": 256, "reduction_factor": 2}}
+    s = sw.load_sweep(_write(tmp_path, doc))
+    rows = sw.run_sweep(s, tmp_path / "out", verbose=0)
+    exp = tmp_path / "out" / "tiny"
+    assert len(rows) == 2
+    assert {r["status"] for r in rows} <= {"done", "pruned"}
+    for r in rows:
+        folder = Path(r["folder"])
+        assert folder.parent == exp / "runs"
+        cfg = yaml.safe_load((folder / "config.yaml").read_text())
+        assert cfg["status"] == "done"
+        assert (folder / "model.zip").is_file()
+        assert r["best_val_score"] == cfg["best"]["val_score"]
+        assert r["num_timesteps"] == cfg["num_timesteps"]
+        lr = cfg["hyperparameters"]["learning_rate"]
+        assert r["hyperparams.learning_rate"] == lr
+        # Tune got every validation: the last best_val_score it saw is the run's (a pruned
+        # trial's final validation comes after Tune stopped listening)
+        if r["status"] == "done":
+            assert r["tune_best_val_score"] == cfg["best"]["val_score"]
+        else:
+            assert r["tune_best_val_score"] >= cfg["best"]["val_score"]
+        info = json.loads((folder / "trial.json").read_text())
+        assert info["best_val_score"] == cfg["best"]["val_score"]
+    scores = [r["best_val_score"] for r in rows]
+    assert scores == sorted(scores) and all(math.isfinite(x) for x in scores)
+    saved = json.loads((exp / "sweep_results.json").read_text())
+    assert [r["run"] for r in saved] == [r["run"] for r in rows]
+
+    # A finished sweep resumed: the same trials, none trained again.
+    def started(r):
+        return yaml.safe_load((Path(r["folder"]) / "config.yaml").read_text())["started"]
+
+    before = {r["run"]: started(r) for r in rows}
+    again = sw.run_sweep(s, tmp_path / "out", resume=True, verbose=0)
+    assert [r["run"] for r in again] == [r["run"] for r in rows]
+    assert {r["run"]: started(r) for r in again} == before
+    with pytest.raises(UsageError, match="exists; pass --resume to continue it or --force"):
+        sw.run_sweep(s, tmp_path / "out")
