@@ -6,6 +6,8 @@ Prints three tables (contour RMS [m] per controller):
 3. the RMS over t >= 0.5 s only, i.e. without the initial transient from q(0) = [0.3, 0.3].
 
     python eval/paper_sensitivity.py
+
+Progress goes to stderr (a plain line every 10 s when stderr is not a terminal).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from contour_env.bench.paper import run_paper_table
+from contour_env.bench.runtime import Progress
 from contour_env.control.laws import CONTROLLERS
 from contour_env.model.scenarios import get_scenario
 from contour_env.model.world import ActuatorSpec
@@ -39,11 +42,13 @@ def main(argv: list[str] | None = None) -> None:
     ).parse_args(argv)
     base = get_scenario("paper")
     names = tuple(CONTROLLERS)
+    bar = Progress(11, "paper_sensitivity: runs").start()
 
     rows = []
     for limit in (100.0, 300.0, 1000.0, 5000.0):
         sc = base.replace(actuator=ActuatorSpec(torque_limit_nm=limit))
         res = run_paper_table(sc, record=False)
+        bar.advance()
         c = {k: float(v.metrics["contour_rms"][0]) for k, v in res.items()}
         best = min(c, key=c.get)
         rows.append([f"{limit:g}", *[f"{c[k]:.5f}" for k in names], best])
@@ -55,6 +60,7 @@ def main(argv: list[str] | None = None) -> None:
         res = run_paper_table(
             base, controllers=("ANTSMC", "CCCANTSMC"), record=False, controller_params=params
         )
+        bar.advance()
         a = float(res["ANTSMC"].metrics["contour_rms"][0])
         c = float(res["CCCANTSMC"].metrics["contour_rms"][0])
         rows.append(
@@ -69,6 +75,8 @@ def main(argv: list[str] | None = None) -> None:
     _table("cross-coupling gains of CCCANTSMC", ["Kp", "Kd", "ANTSMC", "CCCANTSMC", "gain %"], rows)
 
     res = run_paper_table(base, record=True)
+    bar.advance()
+    bar.stop()
     rows = []
     for k, r in res.items():
         tr = r.trajectories

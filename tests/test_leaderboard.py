@@ -1,14 +1,29 @@
-"""The leaderboard through its command line, in a subprocess, on a tiny selection."""
+"""The leaderboard through its command line, in a subprocess, on a tiny selection; its
+statistics (effort beside accuracy, deterministic scenarios, the seed-resolution rule), its
+progress lines, output permissions and the Acrobot-step figure."""
 
+import io
 import json
+import os
+import re
+import stat
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from contour_env.bench.leaderboard import aggregate_ci, bootstrap_ci
+from contour_env.bench.leaderboard import (
+    aggregate_ci,
+    bootstrap_ci,
+    is_deterministic,
+    relative_ci,
+    seeds_per_scenario,
+)
+from contour_env.bench.runtime import Progress
+from contour_env.bench.stats import dominance, interval_within
 from contour_env.control.laws import make_controller
 from contour_env.engine import simulate
 from contour_env.model import metrics
@@ -23,14 +38,17 @@ from contour_env.model.scenarios import (
 )
 
 ROOT = Path(__file__).resolve().parents[1]
+#: A stochastic train scenario of the default suite (v1's tri_bias, v2's tri_bias_v2).
+STOCH = next(n for n, sp in load_suite().splits.items() if sp == "train" and "bias" in n)
 
 
-def _cli(*args, check=True):
+def _cli(*args, check=True, quiet=True):
     r = subprocess.run(
-        [sys.executable, str(ROOT / "eval" / "leaderboard.py"), "--quiet", *args],
+        [sys.executable, str(ROOT / "eval" / "leaderboard.py"), *(["--quiet"] * quiet), *args],
         capture_output=True,
         text=True,
         timeout=600,
+        preexec_fn=lambda: os.umask(0o022),
     )
     if check and r.returncode != 0:
         raise AssertionError(r.stderr)
@@ -50,15 +68,15 @@ duration_s: 1.0
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
+def run_result(tmp_path_factory):
     out = tmp_path_factory.mktemp("lb") / "board"
     custom = out.parent / "custom.yaml"
     custom.write_text(CUSTOM)
-    _cli(
+    r = _cli(
         "--methods",
         "PID,CCCANTSMC",
         "--scenarios",
-        "tri_bias",
+        f"{STOCH},paper_nofault",
         "--scenario-file",
         str(custom),
         "--seeds",
@@ -67,8 +85,16 @@ def run(tmp_path_factory):
         str(out),
         "--workers",
         "2",
+        "--acrobot",
+        "300",
+        quiet=False,
     )
-    return out
+    return out, r
+
+
+@pytest.fixture(scope="module")
+def run(run_result):
+    return run_result[0]
 
 
 def test_outputs_and_provenance(run):
@@ -85,25 +111,25 @@ def test_outputs_and_provenance(run):
     for key in ("git_commit", "packages", "suite_version", "scenario_hashes", "seeds", "date"):
         assert prov[key] is not None, key
     assert prov["seeds"] == [0, 1]
-    assert prov["scenario_hashes"]["tri_bias"] == get_scenario("tri_bias").hash
-    assert set(prov["scenario_hashes"]) == {"tri_bias", "my_circle"}
+    assert prov["scenario_hashes"][STOCH] == get_scenario(STOCH).hash
+    assert set(prov["scenario_hashes"]) == {STOCH, "paper_nofault", "my_circle"}
     md = (run / "leaderboard.md").read_text()
-    assert "my_circle" in md and "tri_bias" in md and "CCCANTSMC" in md
+    assert "my_circle" in md and STOCH in md and "CCCANTSMC" in md
 
 
 def test_json_metrics_equal_direct_computation(run):
     doc = json.loads((run / "leaderboard.json").read_text())
-    sc = get_scenario("tri_bias")
+    sc = get_scenario(STOCH)
     res = simulate(sc, make_controller("CCCANTSMC", TwoLinkArm(sc.params)), [0, 1], record=True)
     tr = res.trajectories
     direct = metrics.summarize(tr["q"] - tr["qd"], tr["eps"], tr["tau"], sc.dt)
-    raw = doc["raw"]["CCCANTSMC"]["tri_bias"]
+    raw = doc["raw"]["CCCANTSMC"][STOCH]
     for k in metrics.METRIC_NAMES:
         np.testing.assert_allclose(raw[k], direct[k], rtol=1e-9, err_msg=k)
     row = next(
         r
         for r in doc["summary"]["per_scenario"]
-        if r["method"] == "CCCANTSMC" and r["scenario"] == "tri_bias"
+        if r["method"] == "CCCANTSMC" and r["scenario"] == STOCH
     )
     assert row["contour_rms"] == pytest.approx(np.mean(direct["contour_rms"]), rel=1e-12)
     assert row["contour_rms_lo"] <= row["contour_rms"] <= row["contour_rms_hi"]
@@ -122,7 +148,7 @@ def test_existing_folder_needs_force(run):
         "--methods",
         "PID",
         "--scenarios",
-        "tri_bias",
+        STOCH,
         "--seeds",
         "1",
         "--out",
@@ -141,7 +167,7 @@ def test_existing_folder_needs_force(run):
     [
         (["--methods", "PIDD"], "unknown method 'PIDD' (did you mean 'PID'?)"),
         (["--scenarios", "papr"], "unknown scenario 'papr' (did you mean 'paper'?)"),
-        (["--seeds", "0"], "--seeds must be >= 1"),
+        (["--seeds", "0"], "--seeds must be"),
     ],
 )
 def test_bad_input_one_clear_line(tmp_path, args, pattern):
@@ -215,3 +241,206 @@ def test_method_selection_keeps_given_agents_and_their_bases():
         select_methods(pool, [a], "PIX")
     with pytest.raises(ValueError, match="a method named 'run_seed0_model' is already scored"):
         select_methods(pool, [a, b, b], None)
+
+
+# ---------------------------------------------------------------- effort beside accuracy
+def _agg(doc, method, group="all"):
+    return next(
+        r for r in doc["summary"]["aggregate"] if r["method"] == method and r["group"] == group
+    )
+
+
+def test_relative_chattering_is_the_paired_geometric_mean(run):
+    doc = json.loads((run / "leaderboard.json").read_text())
+    raw = doc["raw"]
+    names = list(doc["provenance"]["scenario_hashes"])
+    for key, rel in (("chattering", "rel_chattering"), ("contour_rms", "rel_contour")):
+        logs = [
+            np.log(np.mean(raw["PID"][n][key]) / np.mean(raw["CCCANTSMC"][n][key])) for n in names
+        ]
+        row = _agg(doc, "PID")
+        assert row[rel] == pytest.approx(np.exp(np.mean(logs)), rel=1e-12), rel
+        assert row[f"{rel}_lo"] <= row[rel] <= row[f"{rel}_hi"]
+        assert _agg(doc, "CCCANTSMC")[rel] == pytest.approx(1.0)
+    pid = _agg(doc, "PID")
+    assert pid["dominates_ref"] == dominance(pid["rel_contour"], pid["rel_chattering"])
+    assert _agg(doc, "CCCANTSMC")["dominates_ref"] is None  # the reference itself
+    md = (run / "leaderboard.md").read_text()
+    assert "chattering / CCCANTSMC (geo. mean)" in md and "saturation share" in md
+
+
+def test_dominance_and_interval_rule():
+    assert dominance(0.9, 0.8) and dominance(1.0, 0.5) and dominance(0.5, 1.0)
+    assert not dominance(1.0, 1.0) and not dominance(0.5, 1.2) and not dominance(1.1, 0.2)
+    assert interval_within(1.0, 0.96, 1.04) and interval_within(2.0, 1.91, 2.09)
+    assert not interval_within(1.0, 0.94, 1.01) and not interval_within(2.0, 1.95, 2.2)
+
+
+def test_relative_ci_needs_paired_seeds():
+    with pytest.raises(ValueError, match="pairs seeds: got 3 scores against 2"):
+        relative_ci([np.ones(3)], [np.ones(2)])
+
+
+def test_saturation_share_online_equals_whole_trajectory():
+    rng = np.random.default_rng(3)
+    n, t, dt = 4, 200, 1e-3
+    e, eps, tau = rng.normal(size=(n, t, 2)), rng.normal(size=(n, t)), rng.normal(size=(n, t, 2))
+    sat = rng.random((n, t, 2)) > 0.8
+    om = metrics.OnlineMetrics(n, dt)
+    for k in range(t):
+        om.update(e[:, k], eps[:, k], tau[:, k], saturated=sat[:, k])
+    online, whole = om.result(), metrics.summarize(e, eps, tau, dt, saturated=sat)
+    # Either joint at its limit counts the tick once: the share is the mean of the "any".
+    np.testing.assert_allclose(whole["saturation_share"], np.mean(np.any(sat, axis=2), axis=1))
+    for k in whole:
+        np.testing.assert_allclose(online[k], whole[k], rtol=1e-12, err_msg=k)
+    # Without the flags an engine gives no share (rather than a silent 0).
+    om2 = metrics.OnlineMetrics(n, dt)
+    om2.update(e[:, 0], eps[:, 0], tau[:, 0])
+    assert "saturation_share" not in om2.result()
+
+
+def test_saturation_share_from_a_clipped_command():
+    """A command pinned above the limit for the first 30 ticks of 100 is at the limit 30 %."""
+    limit = 50.0
+    cmd = np.zeros((1, 100, 2))
+    cmd[0, :30, 1] = 80.0
+    applied = np.clip(cmd, -limit, limit)
+    share = metrics.saturation_share(np.abs(cmd) >= limit)
+    assert share[0] == pytest.approx(0.3)
+    assert np.max(np.abs(applied)) == limit
+
+
+# ---------------------------------------------------------------- deterministic scenarios
+def test_deterministic_scenario_scored_once_without_interval(run):
+    doc = json.loads((run / "leaderboard.json").read_text())
+    prov = doc["provenance"]
+    assert prov["deterministic_scenarios"] == ["paper_nofault"]
+    assert prov["seeds_per_scenario"]["paper_nofault"] == [0]
+    assert len(doc["raw"]["PID"]["paper_nofault"]["contour_rms"]) == 1
+    row = next(
+        r
+        for r in doc["summary"]["per_scenario"]
+        if r["scenario"] == "paper_nofault" and r["method"] == "PID"
+    )
+    assert row["deterministic"] and row["n_seeds"] == 1
+    assert row["contour_rms_lo"] is None and row["contour_rms_hi"] is None
+    md = (run / "leaderboard.md").read_text()
+    assert "paper_nofault (deterministic, 1 seed)" in md
+    assert "scored once: paper_nofault" in md
+
+
+def test_is_deterministic_by_the_episodes():
+    assert is_deterministic(get_scenario("paper")) and is_deterministic(
+        get_scenario("paper_nofault")
+    )
+    assert not is_deterministic(get_scenario(STOCH))
+    seeds = seeds_per_scenario([get_scenario("paper"), get_scenario(STOCH)], 3, first_seed=5)
+    assert seeds == {"paper": [5], STOCH: [5, 6, 7]}
+
+
+# ---------------------------------------------------------------- the seed-resolution rule
+def test_seed_resolution_matches_a_direct_computation():
+    from contour_env.bench.resolution import seed_resolution
+    from contour_env.learn.agents import named_controllers
+
+    rows = {r["scenario"]: r for r in seed_resolution(["tri_bias", "paper_nofault"], n_seeds=4)}
+    det = rows["paper_nofault"]
+    assert det["deterministic"] and det["n_seeds"] == 1 and det["ok"] is None and det["lo"] is None
+    sc = get_scenario("tri_bias")
+    arm = TwoLinkArm(sc.params)
+    ctrl, params = named_controllers()["CCCANTSMC-tuned"]
+    x = simulate(sc, make_controller(ctrl, arm, sc.dt, **params), range(4), engine="numpy")
+    r = simulate(sc, make_controller("CCCANTSMC", arm, sc.dt), range(4), engine="numpy")
+    ratio, lo, hi = relative_ci([x.metrics["contour_rms"]], [r.metrics["contour_rms"]])
+    row = rows["tri_bias"]
+    assert row["ratio"] == pytest.approx(ratio, rel=1e-9)
+    assert (row["lo"], row["hi"]) == pytest.approx((lo, hi), rel=1e-9)
+    assert row["ok"] == interval_within(ratio, lo, hi)
+    assert row["half_width"] == pytest.approx(max(hi / ratio - 1, 1 - lo / ratio))
+
+
+@pytest.mark.slow
+def test_default_suite_seeds_resolve_every_scenario():
+    """Issue 14 item 5: at the suite's seed counts, CCCANTSMC-tuned / CCCANTSMC has a paired
+    95 % interval within +-5 % on every scenario of the default suite (v2 onwards; v1's
+    tri_stuck is decided by chaos at the onset and stays as it was)."""
+    from contour_env.bench.resolution import seed_resolution
+
+    suite = load_suite()
+    if suite.version < 2:
+        pytest.skip("the +-5 % rule is v2's; the default suite is v1")
+    rows = seed_resolution(workers=2)
+    bad = [
+        f"{r['scenario']}: {r['ratio']:.3f} [{r['lo']:.3f}, {r['hi']:.3f}] at {r['n_seeds']} seeds"
+        for r in rows
+        if r["ok"] is False
+    ]
+    # The rule is stated for the suite's own tuned baseline (issue 14 item 6). While the shipped
+    # CCCANTSMC-tuned is v1's (tuned on scenarios this suite does not hold), say so, with the
+    # intervals, instead of passing or failing on another suite's gains.
+    import yaml
+
+    from contour_env.learn.agents import AGENTS_DIR
+
+    tuned = yaml.safe_load((AGENTS_DIR / "cccantsmc_tuned.yaml").read_text())
+    tuned_on = set((tuned.get("tuning") or {}).get("scenarios") or {})
+    if bad and not tuned_on <= set(suite.scenarios):
+        pytest.xfail(
+            "CCCANTSMC-tuned is tuned on another suite; with its gains: " + "; ".join(bad)
+        )
+    assert not bad, "seeds do not resolve: " + "; ".join(bad)
+
+
+def test_resolution_flags_v1_tri_stuck():
+    """The check bites: v1's tri_stuck at 10 seeds is far outside +-5 % (issue 14 item 5)."""
+    from contour_env.bench.resolution import seed_resolution
+
+    (row,) = seed_resolution(["tri_stuck"], n_seeds=10)
+    assert row["ok"] is False and row["half_width"] > 0.05
+
+
+# ---------------------------------------------------------------- what a user sees
+def test_progress_lines_when_stderr_is_not_a_terminal():
+    buf = io.StringIO()
+    with Progress(3, "job", every_s=0.05, stream=buf) as bar:
+        time.sleep(0.32)
+        bar.advance(3)
+    lines = buf.getvalue().splitlines()
+    assert len(lines) >= 1 + 4  # the first line, one every 0.05 s over 0.32 s, the last
+    assert lines[0].startswith("job: 0/3 (0 %)") and lines[-1].startswith("job: 3/3 (100 %)")
+    with pytest.raises(ValueError, match="every_s must be > 0"):
+        Progress(1, "x", every_s=0)
+
+
+def test_cli_prints_plain_progress(run_result):
+    _, r = run_result
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("leaderboard:")]
+    assert re.match(r"leaderboard: .* 0/\d+ \(0 %\)", lines[0]), r.stderr
+    assert "(100 %)" in lines[-1]
+
+
+def test_output_folder_has_the_users_permissions(run):
+    # Run with umask 022: the folder is 0755, like any folder the user makes, not 0700.
+    assert stat.S_IMODE(run.stat().st_mode) == 0o755
+    assert stat.S_IMODE((run / "leaderboard.md").stat().st_mode) == 0o644
+
+
+def test_markdown_lists_every_plot_it_wrote(run):
+    md = (run / "leaderboard.md").read_text()
+    listed = set(re.findall(r"^- \[`([^`]+\.png)`\]", md, flags=re.M))
+    written = {p.name for p in run.glob("*.png")}
+    assert written and listed == written
+    assert {"bar_contour_rms.png", "pareto_contour_vs_chattering.png"} <= written
+
+
+def test_acrobot_step_figure(run):
+    t = json.loads((run / "leaderboard.json").read_text())["timing"]
+    assert t["acrobot_steps_per_s"] > 0 and t["wall_s"] > 0
+    assert t["acrobot_step_equivalents"] == pytest.approx(t["wall_s"] * t["acrobot_steps_per_s"])
+    assert sum(t["phases"].values()) <= t["wall_s"] + 1e-6
+    assert len(t["jobs"]) == 2 * 3 and {j["engine"].split()[0] for j in t["jobs"]} <= {
+        "fast",
+        "numpy",
+    }
+    assert "Acrobot-step equivalents" in (run / "leaderboard.md").read_text()

@@ -69,6 +69,13 @@ class Progress:
 
     # ------------------------------------------------------------------ protocol
     def __enter__(self) -> Progress:
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop(*exc)
+
+    def start(self) -> Progress:
+        """Begin showing progress (what ``with`` does); returns self."""
         self._t0 = time.perf_counter()
         if not self.enabled:
             return self
@@ -91,13 +98,16 @@ class Progress:
         if self._bar is not None:
             self._bar.advance(self._task, n)
 
-    def __exit__(self, *exc) -> None:
+    def stop(self, *exc) -> None:
+        """End it: the last plain line, or the bar closed."""
         if self._thread is not None:
             self._stop.set()
             self._thread.join()
+            self._thread = None
             self._emit()
         if self._bar is not None:
-            self._bar.__exit__(*exc)
+            self._bar.__exit__(*(exc or (None, None, None)))
+            self._bar = None
 
 
 def acrobot_steps_per_s(steps: int = 10_000, seed: int = 0) -> float:
