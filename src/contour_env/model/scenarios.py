@@ -63,9 +63,21 @@ __all__ = [
     "contour_to_dict",
     "SPLITS",
     "SUITE_VERSION",
+    "DEFAULT_SUITE_VERSION",
+    "SUITES",
+    "Suite",
+    "get_suite",
     "load_suite",
     "scenarios_in_split",
 ]
+
+#: Bounds on what a scenario file may ask for, checked before anything is allocated: ticks of
+#: one episode (1e6: 1000 s at 1 kHz; the suite's episodes are seconds), RK4 substeps per
+#: tick, seeds per scenario, and the file's size.
+MAX_EPISODE_TICKS = 1_000_000
+MAX_SUBSTEPS = 1000
+MAX_SEEDS = 100_000
+MAX_SUITE_BYTES = 5_000_000
 
 _CONTOUR_KINDS = ("paper_triangle", "polyline", "circle", "lissajous")
 
@@ -188,6 +200,16 @@ class Scenario:
             raise ValueError(f"Scenario.substeps must be an integer >= 1, got {self.substeps!r}")
         if self.duration_s is not None and not self.duration_s > 0:
             raise ValueError(f"Scenario.duration_s must be > 0, got {self.duration_s!r}")
+        # Before anything is sized by it: an absurd horizon is refused, not allocated.
+        if not self.horizon_s / self.dt <= MAX_EPISODE_TICKS:
+            raise ValueError(
+                f"scenario {self.name!r}: an episode of {self.horizon_s!r} s at dt {self.dt!r} s "
+                f"is more than {MAX_EPISODE_TICKS} ticks"
+            )
+        if self.substeps > MAX_SUBSTEPS:
+            raise ValueError(
+                f"Scenario.substeps must be at most {MAX_SUBSTEPS}, got {self.substeps!r}"
+            )
         if not self.q0_spread_rad >= 0:
             raise ValueError(f"Scenario.q0_spread_rad must be >= 0, got {self.q0_spread_rad!r}")
         if self.elbow not in (1, -1):
@@ -305,10 +327,17 @@ def paper_scenario(faults: bool = True) -> Scenario:
 
 
 SCENARIOS: dict[str, Scenario] = {}
-#: The split of each registered suite scenario: "train", "validation" or "test".
+#: The split of each scenario of the default suite: "train", "validation" or "test".
 SPLITS: dict[str, str] = {}
 SPLIT_NAMES = ("train", "validation", "test")
-SUITE_PATH = Path(__file__).resolve().parents[1] / "data" / "suite.yaml"
+_DATA = Path(__file__).resolve().parents[1] / "data"
+#: The suite files by version. v1 (``suite.yaml``) is kept byte for byte; v2 is the default.
+SUITE_FILES: dict[int, Path] = {1: _DATA / "suite.yaml", 2: _DATA / "suite_v2.yaml"}
+#: The version of the default suite (the leaderboard's, the env's and training's).
+DEFAULT_SUITE_VERSION = 2
+SUITE_PATH = SUITE_FILES[DEFAULT_SUITE_VERSION]
+#: Seeds per scenario where a suite file names none (v1's leaderboard default).
+DEFAULT_SEEDS = 10
 
 
 def register_scenario(
@@ -323,26 +352,35 @@ def register_scenario(
         SPLITS[scenario.name] = split
 
 
-def get_scenario(name: str | Scenario) -> Scenario:
-    """A registered scenario by name; an unknown name lists the valid names and the nearest."""
+def get_scenario(name: str | Scenario, suite: int | str | None = None) -> Scenario:
+    """A registered scenario by name; an unknown name lists the valid names and the nearest.
+
+    Names are unique across the suite versions (v2's end in ``_v2``; ``paper`` and
+    ``paper_nofault`` are the same scenario in both), so a name alone finds its scenario;
+    ``suite`` (a version, see :func:`get_suite`) restricts the lookup to that suite.
+    """
     if isinstance(name, Scenario):
         return name
-    if name not in SCENARIOS:
-        near = difflib.get_close_matches(str(name), list(SCENARIOS), n=1)
+    pool = SCENARIOS if suite is None else get_suite(suite).scenarios
+    if name not in pool:
+        near = difflib.get_close_matches(str(name), list(pool), n=1)
         hint = f" (did you mean {near[0]!r}?)" if near else ""
+        where = "" if suite is None else f" in suite v{get_suite(suite).version}"
         raise ValueError(
-            f"unknown scenario {name!r}{hint}; valid names: {', '.join(sorted(SCENARIOS))}"
+            f"unknown scenario {name!r}{where}{hint}; valid names: {', '.join(sorted(pool))}"
         )
-    return SCENARIOS[name]
+    return pool[name]
 
 
-def scenarios_in_split(split: str) -> list[str]:
-    """Names of the suite's scenarios in ``split`` ("train", "validation", "test" or "all")."""
+def scenarios_in_split(split: str, suite: int | str | None = None) -> list[str]:
+    """Names of the scenarios in ``split`` ("train", "validation", "test" or "all") of the
+    suite of version ``suite`` (None: the default suite, v2)."""
+    splits = get_suite(suite).splits
     if split == "all":
-        return [n for n in SCENARIOS if n in SPLITS]
+        return list(splits)
     if split not in SPLIT_NAMES:
         raise ValueError(f"split must be one of {(*SPLIT_NAMES, 'all')}, got {split!r}")
-    return [n for n, s in SPLITS.items() if s == split]
+    return [n for n, s in splits.items() if s == split]
 
 
 def _merge(base: Any, over: Any) -> Any:
@@ -354,57 +392,188 @@ def _merge(base: Any, over: Any) -> Any:
     return copy.deepcopy(over)
 
 
+def _hash_blob(d: Any) -> str:
+    blob = json.dumps(d, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
 @dataclass(frozen=True)
 class Suite:
-    """A versioned set of scenarios with their splits, as read from a YAML file."""
+    """A versioned set of scenarios with their splits, as read from a YAML file.
+
+    ``seeds[name]`` is the number of seeds the scenario is scored with and
+    ``deterministic[name]`` whether it has nothing random (scored once); ``frozen_hash`` is the
+    hash the file declares (None if it declares none), :attr:`hash` the one its content gives.
+    Where the file writes a seed protocol (a top-level ``seeds``, as v2 does), each of its
+    scenarios also carries it as the attributes ``n_seeds`` and ``deterministic`` (read by the
+    leaderboard; not part of :attr:`Scenario.hash`, and not kept by ``Scenario.replace``).
+    """
 
     version: int
     scenarios: dict
     splits: dict
     path: str
+    seeds: dict = field(default_factory=dict)
+    deterministic: dict = field(default_factory=dict)
+    frozen_hash: str | None = None
+
+    @property
+    def hash(self) -> str:
+        """A stable hash of the suite: its version and, per scenario, the scenario's
+        :attr:`Scenario.hash`, split, seed count and deterministic flag (the same sha256 of
+        sorted JSON as ``Scenario.hash``). Descriptions and comments do not count."""
+        return _hash_blob(
+            {
+                "version": self.version,
+                "scenarios": {
+                    n: {
+                        "hash": sc.hash,
+                        "split": self.splits[n],
+                        "seeds": self.seed_count(n),
+                        "deterministic": self.is_deterministic(n),
+                    }
+                    for n, sc in self.scenarios.items()
+                },
+            }
+        )
+
+    def seed_count(self, name: str) -> int:
+        """Seeds the scenario is scored with (1 if it is deterministic)."""
+        if self.is_deterministic(name):
+            return 1
+        return int(self.seeds.get(name, DEFAULT_SEEDS))
+
+    def is_deterministic(self, name: str) -> bool:
+        return bool(self.deterministic.get(name, False))
+
+    def seeds_for(self, name: str, first_seed: int = 0, n: int | None = None) -> list[int]:
+        """The seeds to score ``name`` with: ``n`` (default: the suite's count) from
+        ``first_seed``, or only ``first_seed`` for a deterministic scenario."""
+        if name not in self.scenarios:
+            raise ValueError(f"suite v{self.version} has no scenario {name!r}")
+        k = 1 if self.is_deterministic(name) else (self.seed_count(name) if n is None else n)
+        return list(range(int(first_seed), int(first_seed) + int(k)))
+
+
+def _seed_count(where: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= MAX_SEEDS:
+        raise ValueError(f"{where}: seeds must be an integer in 1..{MAX_SEEDS}, got {value!r}")
+    return int(value)
 
 
 def load_suite(path: str | Path | None = None) -> Suite:
-    """Read a suite file (the format of ``data/suite.yaml``) or a single-scenario file.
+    """Read a suite file (the format of ``data/suite_v2.yaml``) or a single-scenario file.
 
     A single-scenario file is one ``Scenario.from_dict`` mapping with a ``name`` (and an
-    optional ``split``, default "test"). Errors name the file and the scenario.
+    optional ``split``, default "test"). A suite may give ``seeds`` (top level: the default
+    count; per scenario: its own) and, per scenario, ``deterministic: true``. Errors name the
+    file and the scenario. ``path`` None reads the default suite's file.
     """
     import yaml
 
     path = Path(SUITE_PATH if path is None else path)
     try:
+        size = path.stat().st_size
+        if size > MAX_SUITE_BYTES:
+            raise ValueError(
+                f"scenario file {str(path)!r}: {size} bytes, at most {MAX_SUITE_BYTES}"
+            )
         doc = yaml.safe_load(path.read_text())
     except FileNotFoundError:
         raise ValueError(f"scenario file {str(path)!r} does not exist") from None
     except yaml.YAMLError as exc:
-        raise ValueError(f"scenario file {str(path)!r} is not valid YAML: {exc}") from None
+        # PyYAML's message spans lines; one line names the problem and where it is. A tag
+        # that would construct an object (!!python/object) is refused by safe_load here.
+        mark = getattr(exc, "problem_mark", None)
+        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+        problem = " ".join(str(getattr(exc, "problem", None) or exc).split())
+        raise ValueError(
+            f"scenario file {str(path)!r} is not valid YAML: {problem}{where}"
+        ) from None
     if not isinstance(doc, Mapping):
         raise ValueError(f"scenario file {str(path)!r}: expected a mapping at the top level")
     if "scenarios" not in doc:
         doc = {"version": doc.get("version", 0), "scenarios": {doc.get("name", path.stem): doc}}
+    where_file = f"scenario file {str(path)!r}"
     defaults = doc.get("defaults", {}) or {}
-    scenarios, splits = {}, {}
+    default_seeds = _seed_count(where_file, doc.get("seeds", DEFAULT_SEEDS))
+    scenarios, splits, seeds, deterministic = {}, {}, {}, {}
     for name, entry in doc["scenarios"].items():
+        where = f"{where_file}, scenario {name!r}"
+        if not isinstance(entry, Mapping):
+            raise ValueError(f"{where}: expected a mapping, got {entry!r}")
         entry = dict(entry)
         split = entry.pop("split", "test")
         if split not in SPLIT_NAMES:
-            raise ValueError(
-                f"scenario file {str(path)!r}, scenario {name!r}: split must be one of "
-                f"{SPLIT_NAMES}, got {split!r}"
-            )
+            raise ValueError(f"{where}: split must be one of {SPLIT_NAMES}, got {split!r}")
+        det = entry.pop("deterministic", False)
+        if not isinstance(det, bool):
+            raise ValueError(f"{where}: deterministic must be true or false, got {det!r}")
+        if "seeds" in entry:
+            n_seeds = _seed_count(where, entry.pop("seeds"))
+            if det:
+                raise ValueError(
+                    f"{where}: a deterministic scenario is scored once; give no seeds, got "
+                    f"{n_seeds!r}"
+                )
+        else:
+            n_seeds = default_seeds
         if entry.pop("inherit_defaults", True):
             entry = _merge(defaults, entry)
         entry.pop("name", None)
         try:
             scenarios[name] = Scenario.from_dict(entry, name=name)
         except ValueError as exc:
-            raise ValueError(f"scenario file {str(path)!r}: {exc}") from None
+            raise ValueError(f"{where_file}: {exc}") from None
         splits[name] = split
-    return Suite(int(doc.get("version", 0)), scenarios, splits, str(path))
+        seeds[name] = 1 if det else n_seeds
+        deterministic[name] = det
+    if "seeds" in doc:
+        for name, sc in scenarios.items():
+            object.__setattr__(sc, "n_seeds", seeds[name])
+            object.__setattr__(sc, "deterministic", deterministic[name])
+    frozen = doc.get("frozen_hash")
+    return Suite(
+        int(doc.get("version", 0)),
+        scenarios,
+        splits,
+        str(path),
+        seeds,
+        deterministic,
+        None if frozen is None else str(frozen),
+    )
 
 
-SUITE = load_suite()
+#: The loaded suites by version.
+SUITES: dict[int, Suite] = {v: load_suite(p) for v, p in SUITE_FILES.items()}
+
+
+def get_suite(version: int | str | None = None) -> Suite:
+    """The suite of ``version``: 1, 2, "1", "2", "v1", "v2" (None: the default, v2)."""
+    if version is None:
+        return SUITES[DEFAULT_SUITE_VERSION]
+    key = version
+    if isinstance(key, str):
+        key = key.strip().lower().removeprefix("v")
+        key = int(key) if key.isdigit() else key
+    if isinstance(key, bool) or key not in SUITES:
+        valid = ", ".join(f"v{v}" for v in sorted(SUITES))
+        raise ValueError(f"unknown suite version {version!r}; valid: {valid}")
+    return SUITES[key]
+
+
+SUITE = get_suite()
 SUITE_VERSION = SUITE.version
-for _name, _sc in SUITE.scenarios.items():
-    register_scenario(_sc, split=SUITE.splits[_name])
+# The default suite first, so a name shared by two versions (one scenario, same hash) finds the
+# default suite's object, with its seed protocol.
+for _suite in sorted(SUITES.values(), key=lambda s: s.version != DEFAULT_SUITE_VERSION):
+    for _name, _sc in _suite.scenarios.items():
+        if _name in SCENARIOS:
+            if SCENARIOS[_name].hash != _sc.hash:
+                raise ValueError(
+                    f"scenario {_name!r} differs between suite files; a name must mean one "
+                    "scenario in every version"
+                )
+            continue
+        register_scenario(_sc)
+SPLITS.update(SUITE.splits)
