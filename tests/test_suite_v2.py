@@ -325,3 +325,72 @@ def test_scenario_file_seed_errors(tmp_path):
         with pytest.raises(ValueError, match=pattern) as info:
             load_suite(f)
         assert "\n" not in str(info.value)
+
+
+# ---------------------------------------------------------------- the fair observation
+def _env_and_sim(observe, name="tri_slow_drive_v2", steps=7, seed=3):
+    from contour_env.envs.env import ContourTrackingEnv
+
+    sc = V2.scenarios[name]
+    env = ContourTrackingEnv(sc, observe=observe, obs_features=("joint_error", "joint_state"))
+    obs, _ = env.reset(options={"episode_seed": seed})
+    for _ in range(steps):
+        obs, *_ = env.step(np.zeros(2, dtype=np.float32))
+    # The same episode outside the env: a zero residual is exactly the base controller.
+    sim = BatchSim(sc, make_controller("CCCANTSMC", TwoLinkArm(sc.params), sc.dt))
+    sim.reset([seed])
+    for _ in range(steps * env.config.agent_period):
+        sim.tick()
+    return env, obs, sim
+
+
+def test_observation_is_the_measured_state_by_default():
+    """With delay, quantisation and the velocity estimate, the agent observes the state the
+    base controller measures at this tick (computed here by a separate simulator), not the
+    true state."""
+    from contour_env.envs.config import OBS_SCALES
+
+    env, obs, sim = _env_and_sim("measured")
+    assert env.config.observe == "measured"
+    k = sim.k
+    qm, dqm = sim.measured()
+    ref = sim.ref
+    want = np.concatenate(
+        [
+            (qm[0] - ref.qd[k]) / OBS_SCALES["e"],
+            (dqm[0] - ref.dqd[k]) / OBS_SCALES["de"],
+            qm[0] / OBS_SCALES["q"],
+            dqm[0] / OBS_SCALES["dq"],
+        ]
+    )
+    np.testing.assert_array_equal(obs, want.astype(np.float32))
+    true = np.concatenate([sim.q[0] / OBS_SCALES["q"], sim.dq[0] / OBS_SCALES["dq"]])
+    assert np.max(np.abs(obs[4:] - true)) > 1e-4
+    # The controller's next tick uses exactly that measurement.
+    nq, ndq = sim.sensor.measure(sim.q, sim.dq)
+    assert np.array_equal(nq, qm) and np.array_equal(ndq, dqm)
+
+
+def test_observe_true_is_the_privileged_true_state():
+    from contour_env.envs.config import OBS_SCALES
+
+    env, obs, sim = _env_and_sim("true")
+    true = np.concatenate([sim.q[0] / OBS_SCALES["q"], sim.dq[0] / OBS_SCALES["dq"]])
+    np.testing.assert_array_equal(obs[4:], true.astype(np.float32))
+    # The dynamics do not depend on what the agent observes.
+    env_m, obs_m, _ = _env_and_sim("measured")
+    assert not np.array_equal(obs, obs_m)
+    np.testing.assert_array_equal(env._core._cohort[0].sim.q, env_m._core._cohort[0].sim.q)
+
+
+def test_ideal_sensor_observes_the_same_either_way():
+    _, obs_m, _ = _env_and_sim("measured", name="paper")
+    _, obs_t, _ = _env_and_sim("true", name="paper")
+    np.testing.assert_array_equal(obs_m, obs_t)
+
+
+def test_bad_observe_value_is_one_line():
+    from contour_env.envs.env import ContourTrackingEnv
+
+    with pytest.raises(ValueError, match=r"^observe must be one of 'measured', 'true', got 'x'$"):
+        ContourTrackingEnv("paper", observe="x")

@@ -131,6 +131,7 @@ class EnvConfig:
     max_joint_speed_rad_s: float = 50.0
     render_size: int = 400
     engine: str = "numpy"
+    observe: str = "measured"
 
     def make_controller(self) -> Controller:
         """A fresh base controller (one per simulated batch)."""
@@ -162,8 +163,17 @@ _KWARGS = (
     "max_joint_speed_rad_s",
     "render_size",
     "engine",
+    "observe",
 )
 ENGINES = ("numpy", "fast")
+#: What the agent's state features are computed from: ``"measured"`` (default), the state
+#: the base controller measures at the same tick (the sensor's delay, noise, encoder grid and
+#: velocity estimate); ``"true"``, the plant's true state (privileged: no real controller has
+#: it; the leaderboard marks agents that use it).
+OBSERVE_MODES = ("measured", "true")
+#: What an agent file whose env_kwargs name no ``observe`` observed: it was trained before the
+#: option existed, when the observation was always the true state.
+LEGACY_AGENT_OBSERVE = "true"
 
 
 def _did_you_mean(name: str, valid: Sequence[str]) -> str:
@@ -438,6 +448,11 @@ def make_config(**kwargs: Any) -> EnvConfig:
     bounds = _failure_bounds(kw)
     size = _integer("render_size", kw.get("render_size", 400), 32, 4096, "in [32, 4096] px")
     engine = _engine(kw.get("engine", "numpy"), scenario, probe)
+    observe = kw.get("observe", "measured")
+    if observe not in OBSERVE_MODES:
+        raise ValueError(
+            f"observe must be one of {', '.join(map(repr, OBSERVE_MODES))}, got {observe!r}"
+        )
     return EnvConfig(
         scenario=scenario,
         action_mode=mode,
@@ -452,6 +467,7 @@ def make_config(**kwargs: Any) -> EnvConfig:
         torque_limit_nm=limit,
         render_size=size,
         engine=engine,
+        observe=observe,
         **residual,
         **bounds,
     )

@@ -323,7 +323,12 @@ class BatchCore:
     def _observe(self, c: _Cohort, rows: np.ndarray, tau_base: np.ndarray):
         """Observation of the current state of ``rows`` and the raw signals behind it."""
         sig, task = self._signals(c, rows)
-        obs = np.concatenate(self._feature_columns(c, rows, sig, task, tau_base), axis=1)
+        if self.cfg.observe == "measured":
+            qm, dqm = c.sim.measured()
+            seen, seen_task = self._signals(c, rows, qm[rows], dqm[rows])
+        else:
+            seen, seen_task = sig, task
+        obs = np.concatenate(self._feature_columns(c, rows, seen, seen_task, tau_base), axis=1)
         finite = np.isfinite(obs)
         sig["finite"] = np.all(finite, axis=1)
         if not np.all(sig["finite"]):
@@ -331,12 +336,16 @@ class BatchCore:
         np.clip(obs, -OBS_CLIP, OBS_CLIP, out=obs)
         return obs.astype(np.float32), sig
 
-    def _signals(self, c: _Cohort, rows: np.ndarray) -> tuple[dict, dict]:
+    def _signals(
+        self, c: _Cohort, rows: np.ndarray, q: np.ndarray | None = None, dq=None
+    ) -> tuple[dict, dict]:
         """The raw signals of ``rows`` now (``sig``: state, joint error, tip, exact contour
-        error, time, fault) and the task-space errors against the reference (``task``)."""
+        error, time, fault) and the task-space errors against the reference (``task``), of the
+        true state, or of the state ``q, dq`` (rows of the measured one) if given."""
         sim, ref, k = c.sim, self.ref, c.sim.k
         kk = min(k, self.n_ticks)
-        q, dq = sim.q[rows], sim.dq[rows]
+        if q is None:
+            q, dq = sim.q[rows], sim.dq[rows]
         e = q - ref.qd[kk]
         de = dq - ref.dqd[kk]
         arm = self.nominal

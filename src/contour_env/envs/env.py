@@ -94,6 +94,11 @@ class ContourTrackingEnv(gym.Env):
       compiled :class:`contour_env.engine.compiled.FastBatchSim` (numba; same episodes to ~1e-13,
       several
       times faster; raises ValueError for a scenario it does not support).
+    * ``observe="measured"``: the state the observation is computed from. ``"measured"``: what
+      the base controller measures at the same tick (the scenario's sensor: its delay, noise,
+      encoder grid and velocity estimate), so the agent knows no more than its base controller;
+      ``"true"``: the plant's true state, a privileged option (the leaderboard marks agents
+      that use it; agents whose config.yaml predates this option observed the true state).
 
     A bad value raises ValueError naming the keyword (an unknown keyword too).
 
@@ -120,8 +125,9 @@ class ContourTrackingEnv(gym.Env):
     ## Observation space: ``Box(-10, 10, (D,), float32)``
 
     The groups of ``obs_features`` in this fixed order; each value is divided by its scale and
-    the vector clipped to [-10, 10]. ``q``, ``dq``: true joint state at the current time ``t``
-    (the sensor model acts on the base controller only); ``qd, dqd, pd, vd``: reference at ``t``;
+    the vector clipped to [-10, 10]. ``q``, ``dq``: the measured joint state the base controller
+    gets at the current tick ``t`` (``observe="measured"``, :meth:`BatchSim.measured`), or the
+    true one (``observe="true"``); ``qd, dqd, pd, vd``: reference at ``t``;
     ``p = FK(q)``, ``v = J(q) dq``; ``n``: the reference's left normal (eq. 40). Default
     indices (D = 24 with three preview points):
 
@@ -224,6 +230,7 @@ class ContourTrackingEnv(gym.Env):
         render_mode: str | None = None,
         render_size: int = 400,
         engine: str = "numpy",
+        observe: str = "measured",
         **unknown: Any,
     ) -> None:
         _unknown_kwargs(unknown, [*_KWARGS, "render_mode"])
