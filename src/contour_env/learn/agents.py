@@ -258,6 +258,10 @@ def run_agent(
         cfg = {"env_kwargs": dict(path_or_policy.env_kwargs)}
         name = getattr(policy, "name", type(policy).__name__)
     kwargs = dict(cfg["env_kwargs"])
+    if isinstance(path_or_policy, (str, Path)):
+        from contour_env.envs.config import LEGACY_AGENT_OBSERVE
+
+        kwargs.setdefault("observe", LEGACY_AGENT_OBSERVE)  # files from before the option
     kwargs.pop("scenario", None)
     kwargs.pop("render_mode", None)
     # Evaluation runs every episode to its end, like the classical controllers' runs.
