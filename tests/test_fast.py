@@ -68,7 +68,8 @@ def _assert_same_run(ref, fast):
     np.testing.assert_array_equal(ref.trajectories["fault"], fast.trajectories["fault"])
     np.testing.assert_array_equal(ref.trajectories["t"], fast.trajectories["t"])
     np.testing.assert_array_equal(ref.diverged, fast.diverged)
-    assert set(ref.metrics) == set(fast.metrics) == set(METRIC_NAMES)
+    assert set(ref.metrics) == set(fast.metrics) == set(METRIC_NAMES) | {"saturation_share"}
+    np.testing.assert_array_equal(fast.metrics["saturation_share"], ref.metrics["saturation_share"])
     for k in METRIC_NAMES:
         # Torque RMS and chattering are sums over the torque: its tolerance.
         tol = TAU_TOL if k in ("torque_rms", "chattering") else TOL
@@ -175,6 +176,56 @@ def _other_components_scenario():
         substeps=2,
         duration_s=0.5,
     )
+
+
+def sensor_cases() -> dict[str, Scenario]:
+    """The random scenario with each part of the sensor chain on (and all of them together):
+    delay, quantisation, noise (in chunks shorter than the episode, so that refills happen
+    between ticks), the encoder with its filtered finite-difference velocity, and the encoder
+    with noise on the angle."""
+    sc = _random_scenario(duration_s=0.3)
+    sensors = {
+        "delay": SensorSpec(delay_ticks=(0, 3)),
+        "quantum": SensorSpec(q_quantum_rad=((1e-5, 4e-5), 2e-5)),
+        "noise": SensorSpec(q_noise_std_rad=2e-5, dq_noise_std_rad_s=(1e-3, 3e-3), noise_chunk=37),
+        "encoder": SensorSpec(
+            delay_ticks=(1, 2), encoder_bits=(17, 19), velocity_cutoff_hz=(150.0, 400.0)
+        ),
+        "encoder_noise": SensorSpec(
+            q_noise_std_rad=(1e-5, 3e-5),
+            encoder_bits=17,
+            velocity_cutoff_hz=((100.0, 300.0), 250.0),
+            delay_ticks=1,
+            noise_chunk=64,
+        ),
+    }
+    return {k: sc.replace(name=f"sensor_{k}", sensor=v) for k, v in sensors.items()}
+
+
+@pytest.mark.parametrize("case", sorted(sensor_cases()))
+@pytest.mark.parametrize("name", ["PID", "CCCANTSMC"])
+def test_sensor_chain_matches_batchsim(case, name):
+    ref, fast = _pair(sensor_cases()[case], name)
+    seeds = [7, 8, 9]
+    _assert_same_run(ref.run(seeds), fast.run(seeds))
+
+
+@pytest.mark.parametrize("lanes", [False, True])
+def test_measured_state_follows_batchsim(lanes):
+    """``measured()`` (the sensor's peek, what the controller gets next) agrees with numpy's
+    tick by tick, and it is not the true state."""
+    sc = sensor_cases()["encoder_noise"]
+    ref, fast = _pair(sc, "CCCANTSMC", record=False, lanes=lanes)
+    seeds = [3, 4]
+    for sim in (ref, fast):
+        sim.reset(seeds)
+    for _ in range(150):  # through two noise refills (chunk 64)
+        (qr, dqr), (qf, dqf) = ref.measured(), fast.measured()
+        _assert_close(qf, qr, "q measured")
+        _assert_close(dqf, dqr, "dq measured")
+        ref.tick()
+        fast.tick()
+    assert np.max(np.abs(qf - fast.q)) > 0 and np.max(np.abs(dqf - fast.dq)) > 0
 
 
 def test_other_components_match_batchsim():
@@ -344,9 +395,6 @@ def test_unsupported_components_raise_a_clear_error():
     noise = base.replace(world=WorldSpec(disturbances=(NoiseDisturbanceSpec(std_nm=1.0),)))
     with pytest.raises(NotImplementedError, match="NoiseDisturbanceSpec.*BatchSim"):
         FastBatchSim(noise, make_controller("PID", model))
-    noisy = base.replace(sensor=SensorSpec(q_noise_std_rad=1e-4))
-    with pytest.raises(NotImplementedError, match="noisy SensorSpec"):
-        FastBatchSim(noisy, make_controller("PID", model))
     curve = Scenario(
         name="liss", contour=Lissajous((0.2, 0.1), (0.03, 0.03)), q0=(0.0, 1.5), duration_s=0.1
     )
@@ -361,6 +409,7 @@ def test_unsupported_components_raise_a_clear_error():
     assert not supports(noise, make_controller("PID", model))
     assert supports(base, make_controller("PID", model))
     assert supports(_random_scenario(), make_controller("CCCANTSMC", model))
+    assert all(supports(sc, make_controller("PID", model)) for sc in sensor_cases().values())
 
 
 @pytest.mark.parametrize("duration_s", [1.0, pytest.param(3.0, marks=pytest.mark.slow)])

@@ -10,21 +10,31 @@ itself, and the sliding-mode laws amplify a last-bit difference near s = 0 by ~1
 tests/test_fast.py; measured worst case 1.2e-10 of the scale, CCCANTSMC with delta = 1e-2).
 Within the lane kernel (batch vs single episode, serial vs parallel, block boundaries) results
 are bit-identical.
+
+Every component of the v2 suite runs on the lane kernel (sensor delay, noise, quantisation, the
+encoder's finite-difference velocity, rounded corners and circles): each is checked here on its
+own, and every scenario of the v2 suite as a whole.
 """
 
 import numpy as np
 import pytest
 import test_fast
-from test_fast import CONTROLLER_CONFIGS, TOL, _other_components_scenario, _random_scenario
+from test_fast import (
+    CONTROLLER_CONFIGS,
+    TOL,
+    _other_components_scenario,
+    _random_scenario,
+    sensor_cases,
+)
 
 from contour_env.control.laws import make_controller
 from contour_env.engine import lanes
-from contour_env.engine.compiled import FastBatchSim
+from contour_env.engine.compiled import FastBatchSim, unsupported_reason
 from contour_env.engine.numpy_sim import BatchSim
-from contour_env.model.contours import paper_triangle
+from contour_env.model.contours import Circle, paper_triangle
 from contour_env.model.metrics import METRIC_NAMES
 from contour_env.model.plant import TwoLinkArm
-from contour_env.model.scenarios import get_scenario
+from contour_env.model.scenarios import Scenario, get_scenario, get_suite
 from contour_env.model.world import (
     SensorSpec,
 )
@@ -61,6 +71,7 @@ def _run_tick_by_tick(ref, sim, seeds, residual=None, override=None, every=1):
         _assert_close(sim.q, ref.q, "q")
     rf, rr = sim.result(), ref.result()
     np.testing.assert_array_equal(rf.diverged, rr.diverged)
+    np.testing.assert_array_equal(rf.metrics["saturation_share"], rr.metrics["saturation_share"])
     for k in METRIC_NAMES:
         tol = TAU_TOL if k in ("torque_rms", "chattering") else TOL
         np.testing.assert_allclose(rf.metrics[k], rr.metrics[k], rtol=tol, atol=0, err_msg=k)
@@ -81,13 +92,95 @@ def test_random_scenario_matches_numpy(name, params):
 
 
 def test_other_components_match_numpy():
-    """Stuck joint, torque-limit drop, dropout, bias, actuator lag and substeps (the scalar
-    kernel's scenario of them, without what the lane kernel leaves to it: sensor delay and
-    quantisation, rounded corners)."""
-    sc = _other_components_scenario().replace(contour=paper_triangle(), sensor=SensorSpec())
+    """Stuck joint, torque-limit drop, dropout, bias, sensor delay and quantisation, actuator
+    lag, rounded corners and substeps (test_fast's scenario of them)."""
+    sc = _other_components_scenario()
     for name in ("PID", "CCCANTSMC"):
         ref, sim = _sims(sc, name)
         _run_tick_by_tick(ref, sim, SEEDS, every=3)
+
+
+@pytest.mark.parametrize("case", sorted(sensor_cases()))
+@pytest.mark.parametrize("name", ["PID", "CCCANTSMC"])
+def test_sensor_chain_matches_numpy(case, name):
+    """Delay, quantisation, noise (refilled between and within advance calls), the encoder's
+    filtered finite-difference velocity (test_fast.sensor_cases)."""
+    ref, sim = _sims(sensor_cases()[case], name)
+    _run_tick_by_tick(ref, sim, SEEDS, every=23)
+
+
+def _circle(**kw):
+    c = Circle((0.2, 0.1), 0.05, period_s=1.0, **kw)
+    sc = Scenario(name="circle", contour=c, duration_s=0.6)
+    q0 = TwoLinkArm(sc.params).inverse_kinematics(c.reference(0.0)[0])
+    return sc.replace(q0=tuple(q0 + 0.01), actuator=_random_scenario().actuator)
+
+
+@pytest.mark.parametrize(
+    "sc",
+    [
+        _circle(),  # a full turn
+        _circle(duration_s=0.7, direction=-1, phase=2.5),  # an arc (|sweep| > pi), clockwise
+        _circle(duration_s=0.2, phase=-7.0),  # an arc (|sweep| < pi), its start past -2 pi
+        _random_scenario(duration_s=0.4, contour=paper_triangle(corner_radius=0.03)),
+    ],
+    ids=["circle", "arc_big", "arc_small", "rounded_triangle"],
+)
+def test_arcs_match_numpy(sc):
+    """Circles, arcs of a circle and rounded corners: the lane kernel's span test (cross
+    products) against contours' angle test, and the distance and sign to the arcs."""
+    for name in ("ANTSMC", "CCCANTSMC"):
+        ref, sim = _sims(sc, name)
+        _run_tick_by_tick(ref, sim, SEEDS, every=13)
+
+
+def _v2_names():
+    try:
+        return sorted(get_suite(2).scenarios)
+    except ValueError:  # no v2 suite in this checkout
+        return []
+
+
+@pytest.mark.parametrize("scenario", _v2_names())
+def test_v2_scenarios_match_numpy(scenario):
+    """Every scenario of the v2 suite (the whole drive chain: torque limit, lag, delay, encoder
+    and its velocity estimate, with the scenario's contour, faults and noise), whole episodes.
+
+    The lanes are held to test_fast's tolerances, or where the scenario itself amplifies the
+    last bit beyond them, to 10 x the scalar kernel's own distance from numpy (which has the
+    same operations as numpy, only the C library's last bits). That happens on
+    ``tri_paperfault_v2`` under CCCANTSMC: saturated on > 90 % of the ticks after the paper's
+    fault, a 1-ulp difference grows ~e-fold every 200 ticks, and the scalar kernel ends 2.5e-11
+    rad from numpy, the lanes 7.9e-11.
+    """
+    sc = get_suite(2).scenarios[scenario]
+    reason = unsupported_reason(sc, make_controller("PID", TwoLinkArm(sc.params)))
+    if reason is not None:  # the parametric curves' exact distance is numpy's alone
+        assert reason.startswith("the contour Lissajous"), reason
+        pytest.skip(f"FastBatchSim does not support {reason} (numpy engine)")
+    seeds = [0, 1, 2]
+    for name in ("PID", "CCCANTSMC"):
+        model = TwoLinkArm(sc.params)
+        runs = {
+            key: sim(sc, make_controller(name, model, sc.dt), record=True).run(seeds)
+            for key, sim in (
+                ("numpy", BatchSim),
+                ("scalar", lambda *a, **k: FastBatchSim(*a, lanes=False, **k)),
+                ("lanes", lambda *a, **k: FastBatchSim(*a, lanes=True, **k)),
+            )
+        }
+        ref, sca, lan = runs["numpy"], runs["scalar"], runs["lanes"]
+        for k in ("q", "eps", "p", "tau"):
+            a, b, c = (np.asarray(r.trajectories[k]) for r in (lan, ref, sca))
+            tol = (TAU_TOL if k == "tau" else TOL) * max(1.0, float(np.max(np.abs(b))))
+            err, floor = np.max(np.abs(a - b)), np.max(np.abs(c - b))
+            assert err <= max(tol, 10 * floor), f"{name} {k}: {err:.2e} (scalar {floor:.2e})"
+        np.testing.assert_array_equal(lan.diverged, ref.diverged)
+        for k in (*METRIC_NAMES, "saturation_share"):
+            tol = TAU_TOL if k in ("torque_rms", "chattering") else TOL
+            a, b, c = lan.metrics[k], ref.metrics[k], sca.metrics[k]
+            err, floor = np.max(np.abs(a - b) / np.abs(b)), np.max(np.abs(c - b) / np.abs(b))
+            assert err <= max(tol, 10 * floor), f"{name} {k}: {err:.2e} (scalar {floor:.2e})"
 
 
 @pytest.mark.parametrize("name", ["PID", "CCCANTSMC"])
@@ -168,6 +261,9 @@ def test_which_batches_run_on_the_lane_kernel():
     assert uses(paper, n=1)
     assert not uses(paper, lanes=False)
     assert uses(paper, record=True)
-    assert not uses(paper.replace(sensor=SensorSpec(delay_ticks=2)))
-    assert not uses(paper.replace(sensor=SensorSpec(q_quantum_rad=1e-5)))
-    assert not uses(paper.replace(contour=paper_triangle(corner_radius=0.02)))  # arcs
+    assert uses(paper.replace(sensor=SensorSpec(delay_ticks=2)))
+    assert uses(paper.replace(sensor=SensorSpec(q_quantum_rad=1e-5)))
+    assert uses(paper.replace(sensor=SensorSpec(q_noise_std_rad=1e-5)))
+    assert uses(paper.replace(sensor=SensorSpec(encoder_bits=18, velocity_cutoff_hz=200.0)))
+    assert uses(paper.replace(contour=paper_triangle(corner_radius=0.02)))  # arcs
+    assert uses(_circle())

@@ -3,8 +3,11 @@
 * :mod:`~contour_env.engine.numpy_sim`: ``BatchSim``, the reference simulator in numpy, and the
   pieces every engine shares (``RefGrid``, ``TickClock``, ``sample_episodes``, ``SimResult``);
 * :mod:`~contour_env.engine.compiled`: ``FastBatchSim``, the same episodes compiled with numba;
-* :mod:`~contour_env.engine.lanes`: the compiled per-lane kernels (scalar and batched);
-* :mod:`~contour_env.engine.fastmath`: exactly rounded ``fma``, ``sincos``, ... for the kernels.
+* :mod:`~contour_env.engine.lanes`: its SIMD lane kernel (episodes side by side, the default);
+* :mod:`~contour_env.engine.kernel`: its scalar kernel (one episode at a time);
+* :mod:`~contour_env.engine.tables`: the contour and world tables both kernels read;
+* :mod:`~contour_env.engine.fastmath`: ``fma``, ``sincos``, ``tanh``, ... the lane kernel
+  inlines (branch-free, within a few ulp of the C library).
 
 :func:`make_sim` is the one front door; it imports the compiled engine only when asked for, so
 ``numpy_sim`` never imports ``compiled`` (the dependency runs one way).

@@ -20,19 +20,21 @@ compiled call with the residual held. It reproduces ``BatchSim`` tick for tick:
   Within the fast path, batch vs single episode and serial vs parallel are bit-identical.
 
 Engine layout: two kernels do the work. The SIMD lane kernel of :mod:`contour_env.engine.lanes`
-(episodes side by side, blocks of up to 256 across the cores) runs every batch it applies to
-(straight-piece contours, no sensor delay or quantisation); the scalar kernel of
-:mod:`contour_env.engine.kernel` (one episode at a time, its state in registers; a batch is a
+(episodes side by side, blocks of up to 256 across the cores) runs every batch; the scalar kernel
+of :mod:`contour_env.engine.kernel` (one episode at a time, its state in registers; a batch is a
 loop over episodes, serial or ``numba.prange`` across the cores, ``parallel=None``: prange from
-N = 2 on) runs the rest, and everything with ``lanes=False``. :mod:`contour_env.engine.tables`
-builds the contour and world tables both read. Memory is O(N) unless ``record=True``.
+N = 2 on) runs with ``lanes=False``. :mod:`contour_env.engine.tables` builds the contour and
+world tables both read. The sensor's state (delay ring, noise chunk, velocity estimate) is the
+numpy Sensor's own arrays, advanced in place, so :meth:`FastBatchSim.measured` is the Sensor's
+``peek`` as in ``BatchSim``. Memory is O(N) unless ``record=True``.
 
 Supported (anything else raises ``NotImplementedError`` naming the component; see
 :func:`supports`): contours ``Polyline`` (sharp or rounded corners) and ``Circle``; friction;
 sinusoid and step disturbances; the paper fault, loss of effectiveness, bias torque, stuck
-joint, torque-limit drop, dropout and no-fault; sensors without noise (delay and
-quantisation are supported); actuators with limit and lag; the controllers PID, NTSMC, ANTSMC
-and CCCANTSMC with every ``SMCParams`` option and ``Controller.gain_scale``.
+joint, torque-limit drop, dropout and no-fault; every sensor (delay, noise, quantisation or
+encoder bits, the filtered finite-difference velocity); actuators with limit and lag; the
+controllers PID, NTSMC, ANTSMC and CCCANTSMC with every ``SMCParams`` option and
+``Controller.gain_scale``. The metrics include ``saturation_share``.
 """
 
 from __future__ import annotations
@@ -113,10 +115,6 @@ def unsupported_reason(scenario: Scenario, controller: Controller) -> str | None
     for spec in world.faults:
         if type(spec) not in _FAULT_SPECS:
             return f"the fault {type(spec).__name__}"
-    if scenario.sensor.noisy:
-        return "a noisy SensorSpec (q_noise_std_rad or dq_noise_std_rad_s > 0)"
-    if getattr(scenario.sensor, "velocity_cutoff_hz", None) is not None:
-        return "a SensorSpec velocity estimate (velocity_cutoff_hz; not in the kernel yet)"
     return None
 
 
@@ -136,9 +134,8 @@ class FastBatchSim(TickClock):
         record: keep full trajectories (as ``BatchSim``).
         parallel: run episodes across cores with ``numba.prange``; None picks it for batches
             of ``PARALLEL_MIN_BATCH`` or more when numba has more than one thread.
-        lanes: run on the SIMD lane kernel of :mod:`contour_env.engine.lanes` where it applies
-            (straight-piece contours, no sensor delay or quantisation):
-            None or True (default None); False: always the scalar kernel.
+        lanes: run on the SIMD lane kernel of :mod:`contour_env.engine.lanes`: None or True
+            (default None); False: the scalar kernel of :mod:`contour_env.engine.kernel`.
 
     Raises:
         NotImplementedError: naming the first component the fast path does not support.
@@ -179,7 +176,7 @@ class FastBatchSim(TickClock):
     def _setup_controller(self) -> None:
         c = self.controller
         cfl = np.zeros(14)
-        cin = np.zeros(11, dtype=np.int64)
+        cin = np.zeros(13, dtype=np.int64)  # 9..12: the sensor's (set on reset)
         cfl[11] = c.dt
         m = c.model
         cfl[12], cfl[13] = float(m.params.L1), float(m.params.L2)
@@ -252,24 +249,7 @@ class FastBatchSim(TickClock):
         self._PP = pp
         self._kind, self._off, self._W = _world_table(self.world, n)
         self._S = np.zeros_like(self._W)
-        sen = self.sensor
-        kmax = int(sen.delay_ticks.max())
-        self._delay = np.array(sen.delay_ticks, dtype=np.int64)
-        if kmax > 0:
-            ring = np.empty((n, kmax + 1, 4))
-            ring[:, :, 0:2] = q0[:, None, :]
-            ring[:, :, 2:4] = dq0[:, None, :]
-        else:
-            ring = np.zeros((1, 1, 4))
-        self._ring = ring
-        self._w = 0
-        quant = np.zeros((n, 4))
-        quant[:, 0:2] = sen._qstep
-        quant[:, 2:4] = sen._qmask
-        self._quant = quant
-        self._cin = self._cin.copy()
-        self._cin[9] = kmax
-        self._cin[10] = int(sen._quant)
+        self._setup_sensor()
         act = self.actuator
         # Fresh writable arrays throughout: a read-only view would be another numba signature
         # (another compilation).
@@ -281,6 +261,7 @@ class FastBatchSim(TickClock):
             self._alpha = -np.expm1(-self.dt / act.time_constant_s)
             self._has_lag = True
         self._R0 = np.zeros((n, 2))
+        self.metrics.sat_known = True  # the kernels count the saturated ticks
         self.diverged = np.zeros(n, dtype=bool)
         self._LAST = np.zeros((n, LAST_COLS))
         self._G_base = None
@@ -293,7 +274,36 @@ class FastBatchSim(TickClock):
         self._RF = np.zeros((m, t), dtype=bool)
         self.last: dict[str, np.ndarray] = {}
 
+    def _setup_sensor(self) -> None:
+        """The sensor's arrays for the kernels. The delay ring, the velocity estimate's state
+        and the noise are the Sensor's own arrays, advanced in place by the kernels (its write
+        index and noise position by :meth:`advance`), so ``sensor.peek`` stays exact."""
+        sen, n = self.sensor, self.n
+        kmax = int(sen.delay_ticks.max())
+        self._delay = np.array(sen.delay_ticks, dtype=np.int64)
+        quant = np.zeros((n, 4))
+        quant[:, 0:2] = sen._qstep
+        quant[:, 2:4] = sen._qmask
+        self._quant = quant
+        self._noisy = bool(sen._noisy)
+        self._noise = sen._noise if self._noisy else np.zeros((1, 1, 4))
+        self._std = np.ascontiguousarray(sen._std) if self._noisy else np.zeros((1, 4))
+        fd = sen.estimates_velocity
+        if fd:  # contiguous float64 arrays: one numba signature
+            sen._qprev = np.ascontiguousarray(sen._qprev, dtype=float)
+            sen._v = np.ascontiguousarray(sen._v, dtype=float)
+            self._valpha = np.ascontiguousarray(sen.velocity_alpha, dtype=float)
+        else:
+            self._valpha = np.zeros((n, 2))
+        self._cin = self._cin.copy()
+        self._cin[9:13] = kmax, int(sen._quant), int(self._noisy), int(fd)
+
     # ---------------------------------------------------------------- state
+    def measured(self) -> tuple[np.ndarray, np.ndarray]:
+        """The measured ``(q, dq)`` the base controller gets at the next tick (as
+        ``BatchSim.measured``: the sensor's ``peek``, nothing is advanced)."""
+        return self.sensor.peek(self.q, self.dq)
+
     @property
     def q(self) -> np.ndarray:
         """True joint angles (N, 2) (a copy)."""
@@ -314,12 +324,9 @@ class FastBatchSim(TickClock):
 
     # ---------------------------------------------------------------- ticks
     def _use_lanes(self) -> bool:
-        """Whether this batch runs on the lane kernel (see contour_env.engine.lanes)."""
-        if self.lanes is False or self._cin[9] > 0 or self._cin[10] != 0:
-            return False
-        if self._AR.shape[0] > 0 or self._n_lines == 0:
-            return False
-        return True
+        """Whether this batch runs on the lane kernel (see contour_env.engine.lanes): every
+        supported scenario does, unless ``lanes=False``."""
+        return self.lanes is not False
 
     def tick(
         self,
@@ -352,12 +359,21 @@ class FastBatchSim(TickClock):
         mode, r = self._command(residual, torque_override, limit_base)
         ctrl = self.controller
         self._X[:, 4:6] = ctrl.integral if isinstance(ctrl, PID) else ctrl.k_hat
-        self._run_kernel(m, mode, r)
-        self.k += m
-        self.metrics.count += m
+        sen, done = self.sensor, 0
+        while done < m:  # one kernel call per chunk of the sensor's noise
+            steps = m - done
+            if self._noisy:
+                if sen._pos >= sen.noise_chunk:
+                    sen._refill()  # the draws Sensor.measure makes, in its order
+                steps = min(steps, sen.noise_chunk - sen._pos)
+            self._run_kernel(steps, mode, r)
+            self.k += steps
+            self.metrics.count += steps
+            sen._w = (sen._w + steps) % sen._ring.shape[0]
+            if self._noisy:
+                sen._pos += steps
+            done += steps
         self.metrics._last_tau = self._LT
-        if self._cin[9] > 0:
-            self._w = (self._w + m) % self._ring.shape[1]
         self._sync_controller(mode)
         L = self._LAST
         cols = {"e": (0, 2), "eps": (2, None), "tau": (3, 5), "tau_base": (5, 7), "p": (7, 9)}
@@ -396,28 +412,21 @@ class FastBatchSim(TickClock):
         parallel = self.parallel
         if parallel is None:
             parallel = self.n >= PARALLEL_MIN_BATCH and get_num_threads() > 1
-        met = self.metrics
+        met, sen = self.metrics, self.sensor
+        args = (
+            m, self.k, met.count, sen._w, sen._pos if self._noisy else 0, float(self.dt),
+            int(self.scenario.substeps), self._X, self._LT, self._PP, self._cfl, self._cin,
+            self._gains(), self._kind, self._off, self._W, self._S, self._delay, sen._ring,
+            self._noise, self._std, self._quant, sen._qprev, sen._v, self._valpha, self._lim,
+            self._alpha, self._has_lag, self._REF, self._LN, self._JN, self._AR, self._n_lines,
+            float(self.nominal.params.L1), float(self.nominal.params.L2), mode, r, met.e2,
+            met.eps2, met.eps_max, met.tau2, met.tv, met.sat, self.diverged, self._LAST,
+            self.record, self._RQ, self._RE, self._RT, self._RP, self._RF,
+        )  # fmt: skip
         if self._use_lanes():
-            run_lanes(
-                m, self.k, met.count, float(self.dt), int(self.scenario.substeps), self._X,
-                self._LT, self._PP, self._cfl, self._cin, self._gains(), self._kind, self._off,
-                self._W, self._S, self._lim, self._alpha, self._has_lag, self._REF, self._LN,
-                self._JN, self._n_lines, float(self.nominal.params.L1),
-                float(self.nominal.params.L2), mode, r, met.e2, met.eps2, met.eps_max,
-                met.tau2, met.tv, self.diverged, self._LAST, self.record, self._RQ, self._RE,
-                self._RT, self._RP, self._RF, parallel=bool(parallel),
-            )  # fmt: skip
+            run_lanes(*args, parallel=bool(parallel))
         else:
-            kernel = _run_parallel if parallel else _run_serial
-            kernel(
-                m, self.k, met.count, self._w, float(self.dt), int(self.scenario.substeps),
-                self._X, self._LT, self._PP, self._cfl, self._cin, self._gains(), self._kind,
-                self._off, self._W, self._S, self._delay, self._ring, self._quant, self._lim,
-                self._alpha, self._has_lag, self._REF, self._LN, self._JN, self._AR,
-                self._n_lines, float(self.nominal.params.L1), float(self.nominal.params.L2),
-                mode, r, met.e2, met.eps2, met.eps_max, met.tau2, met.tv, self.diverged,
-                self._LAST, self.record, self._RQ, self._RE, self._RT, self._RP, self._RF,
-            )  # fmt: skip
+            (_run_parallel if parallel else _run_serial)(*args)
 
     # ---------------------------------------------------------------- whole episodes
     def run(

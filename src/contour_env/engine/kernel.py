@@ -264,6 +264,7 @@ def _episode(  # noqa: C901 (one function so that numba keeps the episode's stat
     k0,
     count0,
     w0,
+    pos0,
     dt,
     substeps,
     X,
@@ -278,7 +279,12 @@ def _episode(  # noqa: C901 (one function so that numba keeps the episode's stat
     S,
     delay,
     ring,
+    noise,
+    std,
     quant,
+    qprev,
+    vest,
+    valpha,
     lim,
     alpha,
     has_lag,
@@ -296,6 +302,7 @@ def _episode(  # noqa: C901 (one function so that numba keeps the episode's stat
     EMAX,
     TAU2,
     TV,
+    SAT,
     DIV,
     LAST,
     rec,
@@ -323,6 +330,14 @@ def _episode(  # noqa: C901 (one function so that numba keeps the episode's stat
      ) = controller_constants(cin, cfl)  # fmt: skip
     n_delay = cin[9]
     has_quant = cin[10] != 0
+    noisy = cin[11] != 0
+    fd = cin[12] != 0
+    ideal = n_delay == 0 and not has_quant and not noisy  # the measured q is the true q
+    qp0 = qp1 = ve0 = ve1 = va0 = va1 = 0.0  # velocity estimate: last angle, output, gain
+    if fd:
+        qp0, qp1, ve0, ve1 = qprev[i, 0], qprev[i, 1], vest[i, 0], vest[i, 1]
+        va0, va1 = valpha[i, 0], valpha[i, 1]
+    sat = SAT[i]
     g_0, g_1, g_2, g_3, g_4, g_5, kpc, kdc = (
         G[i, 0],
         G[i, 1],
@@ -346,7 +361,7 @@ def _episode(  # noqa: C901 (one function so that numba keeps the episode's stat
     ta2_0, ta2_1, tv0, tv1 = TAU2[i, 0], TAU2[i, 1], TV[i, 0], TV[i, 1]
     diverged = DIV[i] != 0
     w = w0
-    nring = ring.shape[1]
+    nring = ring.shape[0]
     r0 = R[i, 0]
     r1 = R[i, 1]
     e0 = e1 = eps = ub0 = ub1 = p0 = p1 = sl0 = sl1 = ceps = 0.0
@@ -358,25 +373,40 @@ def _episode(  # noqa: C901 (one function so that numba keeps the episode's stat
         qd0, qd1 = REF[k, 0], REF[k, 1]
         dqd0, dqd1 = REF[k, 2], REF[k, 3]
         # -------------------------------------------------------------- sensor
+        # Sensor.measure: the ring of the last kmax + 1 states is the Sensor's own array.
         if n_delay > 0:
-            ring[i, w, 0] = q0
-            ring[i, w, 1] = q1
-            ring[i, w, 2] = v0
-            ring[i, w, 3] = v1
+            ring[w, i, 0] = q0
+            ring[w, i, 1] = q1
+            ring[w, i, 2] = v0
+            ring[w, i, 3] = v1
             slot = (w - delay[i]) % nring
-            qm0 = ring[i, slot, 0]
-            qm1 = ring[i, slot, 1]
-            dm0 = ring[i, slot, 2]
-            dm1 = ring[i, slot, 3]
+            qm0 = ring[slot, i, 0]
+            qm1 = ring[slot, i, 1]
+            dm0 = ring[slot, i, 2]
+            dm1 = ring[slot, i, 3]
             w = (w + 1) % nring
         else:
             qm0, qm1, dm0, dm1 = q0, q1, v0, v1
+        if noisy:
+            pk = pos0 + kk
+            qm0 = qm0 + std[i, 0] * noise[pk, i, 0]
+            qm1 = qm1 + std[i, 1] * noise[pk, i, 1]
+            dm0 = dm0 + std[i, 2] * noise[pk, i, 2]
+            dm1 = dm1 + std[i, 3] * noise[pk, i, 3]
         if has_quant:
             if quant[i, 2] != 0.0:
                 qm0 = quant[i, 0] * np.rint(qm0 / quant[i, 0])
             if quant[i, 3] != 0.0:
                 qm1 = quant[i, 1] * np.rint(qm1 / quant[i, 1])
-        ideal = n_delay == 0 and not has_quant
+        if fd:  # the drive's velocity: filtered backward difference of the measured angle
+            raw0 = (qm0 - qp0) / dt
+            raw1 = (qm1 - qp1) / dt
+            ve0 = ve0 + va0 * (raw0 - ve0)
+            ve1 = ve1 + va1 * (raw1 - ve1)
+            qp0 = qm0
+            qp1 = qm1
+            dm0 = ve0
+            dm1 = ve1
         s1 = math.sin(qm0)
         c1 = math.cos(qm0)
         qm01 = qm0 + qm1
@@ -533,6 +563,8 @@ def _episode(  # noqa: C901 (one function so that numba keeps the episode's stat
                 tc0 = ub0
                 tc1 = ub1
         # -------------------------------------------------------------- actuator
+        if abs(tc0) >= lim0 or abs(tc1) >= lim1:
+            sat += 1.0
         tc0 = _clip(tc0, -lim0, lim0)
         tc1 = _clip(tc1, -lim1, lim1)
         if has_lag:
@@ -636,26 +668,33 @@ def _episode(  # noqa: C901 (one function so that numba keeps the episode's stat
     E2[i, 0], E2[i, 1], EPS2[i], EMAX[i] = e2_0, e2_1, eps2, emax
     TAU2[i, 0], TAU2[i, 1], TV[i, 0], TV[i, 1] = ta2_0, ta2_1, tv0, tv1
     DIV[i] = diverged
+    SAT[i] = sat
+    if fd:
+        qprev[i, 0], qprev[i, 1], vest[i, 0], vest[i, 1] = qp0, qp1, ve0, ve1
     LAST[i, 0], LAST[i, 1], LAST[i, 2] = e0, e1, eps
     LAST[i, 3], LAST[i, 4], LAST[i, 5], LAST[i, 6] = tau0, tau1, ub0, ub1
     LAST[i, 7], LAST[i, 8], LAST[i, 9], LAST[i, 10], LAST[i, 11] = p0, p1, sl0, sl1, ceps
 
 
 @njit(cache=True)
-def _run_serial(n_steps, k0, count0, w0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off, W, S,
-                delay, ring, quant, lim, alpha, has_lag, REF, LN, JN, AR, n_lines, L1, L2, mode,
-                R, E2, EPS2, EMAX, TAU2, TV, DIV, LAST, rec, RQ, RE, RT, RP, RF):  # fmt: skip
+def _run_serial(n_steps, k0, count0, w0, pos0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off, W,
+                S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha, has_lag, REF,
+                LN, JN, AR, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV, SAT, DIV, LAST,
+                rec, RQ, RE, RT, RP, RF):  # fmt: skip
     for i in range(X.shape[0]):
-        _episode(i, n_steps, k0, count0, w0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off, W,
-                 S, delay, ring, quant, lim, alpha, has_lag, REF, LN, JN, AR, n_lines, L1, L2,
-                 mode, R, E2, EPS2, EMAX, TAU2, TV, DIV, LAST, rec, RQ, RE, RT, RP, RF)  # fmt: skip
+        _episode(i, n_steps, k0, count0, w0, pos0, dt, substeps, X, LT, PP, cfl, cin, G, kind,
+                 off, W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha,
+                 has_lag, REF, LN, JN, AR, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV,
+                 SAT, DIV, LAST, rec, RQ, RE, RT, RP, RF)  # fmt: skip
 
 
 @njit(cache=True, parallel=True)
-def _run_parallel(n_steps, k0, count0, w0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off, W, S,
-                  delay, ring, quant, lim, alpha, has_lag, REF, LN, JN, AR, n_lines, L1, L2, mode,
-                  R, E2, EPS2, EMAX, TAU2, TV, DIV, LAST, rec, RQ, RE, RT, RP, RF):  # fmt: skip
+def _run_parallel(n_steps, k0, count0, w0, pos0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off,
+                  W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha, has_lag,
+                  REF, LN, JN, AR, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV, SAT, DIV,
+                  LAST, rec, RQ, RE, RT, RP, RF):  # fmt: skip
     for i in prange(X.shape[0]):
-        _episode(i, n_steps, k0, count0, w0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off, W,
-                 S, delay, ring, quant, lim, alpha, has_lag, REF, LN, JN, AR, n_lines, L1, L2,
-                 mode, R, E2, EPS2, EMAX, TAU2, TV, DIV, LAST, rec, RQ, RE, RT, RP, RF)  # fmt: skip
+        _episode(i, n_steps, k0, count0, w0, pos0, dt, substeps, X, LT, PP, cfl, cin, G, kind,
+                 off, W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha,
+                 has_lag, REF, LN, JN, AR, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV,
+                 SAT, DIV, LAST, rec, RQ, RE, RT, RP, RF)  # fmt: skip

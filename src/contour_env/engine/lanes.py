@@ -1,26 +1,33 @@
 """The lane kernel of :class:`contour_env.engine.compiled.FastBatchSim`: episodes side by side in
 SIMD.
 
-The scalar kernel (:func:`contour_env.engine.compiled._episode`) runs one episode at a time with its
-state in registers; two thirds of its time went to C-library calls (sin/cos, tanh, pow), which
-also keep the compiler from vectorising anything. Here a block of episodes advances tick by
-tick: the state lives in one array per variable (structure of arrays), and every stage of a
-tick (sensor-free control law, actuator, forward kinematics, distance to each straight piece,
-metrics, the four RK4 stages with every world component) is a loop over the episodes of the
-block with no calls and no branches on the episode (selects only), the elementary functions
+The scalar kernel (:func:`contour_env.engine.kernel._episode`) runs one episode at a time with
+its state in registers; two thirds of its time went to C-library calls (sin/cos, tanh, pow),
+which also keep the compiler from vectorising anything. Here a block of episodes advances tick
+by tick: the state lives in one array per variable (structure of arrays), and every stage of a
+tick (sensor, control law, actuator, forward kinematics, distance to each straight piece and
+arc, metrics, the four RK4 stages with every world component) is a loop over the episodes of
+the block with no calls and no branches on the episode (selects only), the elementary functions
 coming from :mod:`contour_env.engine.fastmath`. LLVM turns these loops into AVX2/AVX-512 code.
-Branches on the scenario's structure (component kinds, controller options) sit outside the
-loops: they are the same for every episode.
+Branches on the scenario's structure (component kinds, controller options, which parts of the
+sensor chain are on) sit outside the loops: they are the same for every episode.
 
 Same operations in the same order as the scalar kernel; the results differ only where
-:mod:`contour_env.engine.fastmath` rounds differently from the C library (<= 3 ulp) and where
-``sqrt(x*x + y*y)`` stands for ``hypot``. ``tests/test_fast.py`` checks lanes against the
-numpy engine and the scalar kernel to the same tolerances as the scalar kernel against numpy.
+:mod:`contour_env.engine.fastmath` rounds differently from the C library (<= 3 ulp), where
+``sqrt(x*x + y*y)`` stands for ``hypot``, and in whether a point within an ulp of an arc's end
+counts as on the arc (a sign test of two cross products instead of ``atan2`` and ``mod 2 pi``;
+both distances agree there). ``tests/test_lanes.py`` checks lanes against the numpy engine and
+the scalar kernel to the tolerances of the scalar kernel against numpy (tests/test_fast.py).
 
-Used by ``FastBatchSim`` for every batch size (one episode runs as fast as on the scalar
-kernel, and a batch then equals its episodes run one by one, bit for bit) where it applies:
-polylines without rounded corners, every world component, no sensor delay or quantisation
-(the scalar kernel does the rest), with or without recorded trajectories.
+The sensor (Sensor.measure): the state ``delay`` ticks ago from the Sensor's own ring array,
+plus ``std * noise`` from the Sensor's own chunk of normals (the caller refills it between
+calls, as Sensor.measure does), q rounded to the encoder grid, and the drive's velocity
+estimate (the filtered backward difference of the measured angle) when it is on; the metrics
+take the true angles.
+
+Used by ``FastBatchSim`` for every supported scenario and batch size (one episode runs as fast
+as on the scalar kernel, and a batch then equals its episodes run one by one, bit for bit),
+with or without recorded trajectories.
 """
 
 from __future__ import annotations
@@ -47,86 +54,24 @@ B_SGN, B_SAT, B_TANH = 0, 1, 2
 # No nnan/ninf: divergence is detected with isfinite. No reassoc: same rounding order.
 _FM = False
 
-# Rows of the block array V (see _block).
-_Q0 = 0
-_Q1 = 1
-_V0 = 2
-_V1 = 3
-_Z0 = 4
-_Z1 = 5
-_Y0 = 6
-_Y1 = 7
-_LT0 = 8
-_LT1 = 9
-_PA = 10
-_PB = 11
-_PD = 12
-_PG1 = 13
-_PG2 = 14
-_CA = 15
-_CB = 16
-_CD = 17
-_CG1 = 18
-_CG2 = 19
-_G_0 = 20
-_G_1 = 21
-_G_2 = 22
-_G_3 = 23
-_G_4 = 24
-_G_5 = 25
-_KPC = 26
-_KDC = 27
-_LIM0 = 28
-_LIM1 = 29
-_AL0 = 30
-_AL1 = 31
-_R0 = 32
-_R1 = 33
-_E2_0 = 34
-_E2_1 = 35
-_EPS2 = 36
-_EMAX = 37
-_TA2_0 = 38
-_TA2_1 = 39
-_TV0 = 40
-_TV1 = 41
-_DIV = 42
-_E0 = 43
-_E1 = 44
-_EPS = 45
-_UB0 = 46
-_UB1 = 47
-_TC0 = 48
-_TC1 = 49
-_TAU0 = 50
-_TAU1 = 51
-_P0 = 52
-_P1 = 53
-_SL0 = 54
-_SL1 = 55
-_CEP = 56
-_SN1 = 57
-_CS1 = 58
-_SN12 = 59
-_CS12 = 60
-_BEST = 61
-_BCOL = 62
-_BFEAT = 63
-_BEX = 64
-_BEY = 65
-_NQ0 = 66
-_NQ1 = 67
-_NV0 = 68
-_NV1 = 69
-_SX0 = 70
-_SX1 = 71
-_SW0 = 72
-_SW1 = 73
-_F0 = 74
-_F1 = 75
+# Rows of the block array V (see _block): one per per-episode variable.
+(_Q0, _Q1, _V0, _V1, _Z0, _Z1, _Y0, _Y1, _LT0, _LT1,
+ _PA, _PB, _PD, _PG1, _PG2, _CA, _CB, _CD, _CG1, _CG2,
+ _G_0, _G_1, _G_2, _G_3, _G_4, _G_5, _KPC, _KDC, _LIM0, _LIM1, _AL0, _AL1, _R0, _R1,
+ _E2_0, _E2_1, _EPS2, _EMAX, _TA2_0, _TA2_1, _TV0, _TV1, _DIV,
+ _E0, _E1, _EPS, _UB0, _UB1, _TC0, _TC1, _TAU0, _TAU1, _P0, _P1, _SL0, _SL1, _CEP,
+ _SN1, _CS1, _SN12, _CS12, _BEST, _BCOL, _BFEAT, _BEX, _BEY,
+ _NQ0, _NQ1, _NV0, _NV1, _SX0, _SX1, _SW0, _SW1, _F0, _F1,
+ ) = range(76)  # fmt: skip
 _ACC = 76  # acc[stage, joint]: 8 rows
 _WST = 84  # w2, w3, w4 per joint: 6 rows
-_NV = 90
+# The sensor: measured q0 q1 dq0 dq1 (4 rows), noise std (4), quantum (2) and its mask (2),
+# delay, velocity estimate: previous measured angle (2), filter output (2) and gain (2).
+_QM0, _STD, _QS, _QK, _DLY, _QP, _VE, _VA = 90, 94, 98, 100, 102, 103, 105, 107
+# The true forward kinematics for the metrics (sin q1, cos q1, sin q12, cos q12), the distance
+# so far, the radius to the best arc, the saturated-tick count.
+_FS1, _FC1, _FS12, _FC12, _DIST, _BRHO, _SAT = 109, 110, 111, 112, 113, 114, 115
+_NV = 116
 
 
 @njit(cache=True, inline="always")
@@ -162,9 +107,10 @@ def controller_constants(cin, cfl):
 
 # noqa: C901 below: one function, so that numba sees every stage's loop and vectorises it whole.
 @njit(cache=True, fastmath=_FM, error_model="numpy")
-def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off, W, S,  # noqa: C901
-           lim, alpha, has_lag, REF, LN, JN, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2,
-           TV, DIV, LAST, rec, RQ, RE, RT, RP, RF):  # fmt: skip
+def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl, cin, G, kind,  # noqa: C901
+           off, W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha, has_lag,
+           REF, LN, JN, AR, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV, SAT, DIV, LAST,
+           rec, RQ, RE, RT, RP, RF):  # fmt: skip
     nl = hi - lo
     # One array for every per-episode variable of the block: a compile-time row stride, so
     # the vectoriser needs no run-time alias checks between them.
@@ -197,6 +143,25 @@ def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, ki
         V[_TV0, j] = TV[i, 0]
         V[_TV1, j] = TV[i, 1]
         V[_DIV, j] = 1.0 if DIV[i] else 0.0
+        V[_SAT, j] = SAT[i]
+    n_delay = cin[9]
+    has_quant = cin[10] != 0
+    noisy = cin[11] != 0
+    fd = cin[12] != 0
+    ideal = n_delay == 0 and not has_quant and not noisy  # the measured q is the true q
+    nring = ring.shape[0]
+    for j in range(nl):
+        i = lo + j
+        V[_DLY, j] = delay[i] if n_delay > 0 else 0
+        for c in range(4):
+            V[_STD + c, j] = std[i, c] if noisy else 0.0
+        for c in range(2):
+            V[_QS + c, j] = quant[i, c]
+            V[_QK + c, j] = quant[i, 2 + c]
+            V[_QP + c, j] = qprev[i, c] if fd else 0.0
+            V[_VE + c, j] = vest[i, c] if fd else 0.0
+            V[_VA + c, j] = valpha[i, c] if fd else 0.0
+    n_arcs = AR.shape[0]
     width = W.shape[1]
     WT = np.empty((width, nl))
     ST = np.empty((width, nl))
@@ -229,14 +194,62 @@ def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, ki
         dqd0, dqd1 = REF[k, 2], REF[k, 3]
         dd0, dd1 = REF[k, 4], REF[k, 5]
         rn0, rn1 = REF[k, 8], REF[k, 9]
+        # -------------------------------------------------------------- sensor
+        # Sensor.measure: the state delay ticks ago (a ring of the last kmax + 1 states in
+        # the Sensor's own array), + std * noise, q to the encoder grid, the velocity estimate.
+        if n_delay > 0:
+            ws = (wr0 + kk) % nring
+            for j in range(nl):
+                for c in range(4):
+                    ring[ws, lo + j, c] = V[_Q0 + c, j]
+            for j in range(nl):
+                slot = (ws - int(V[_DLY, j])) % nring
+                for c in range(4):
+                    V[_QM0 + c, j] = ring[slot, lo + j, c]
+        else:
+            for j in range(nl):
+                for c in range(4):
+                    V[_QM0 + c, j] = V[_Q0 + c, j]
+        if noisy:
+            pk = pos0 + kk
+            for j in range(nl):
+                for c in range(4):
+                    V[_QM0 + c, j] = V[_QM0 + c, j] + V[_STD + c, j] * noise[pk, lo + j, c]
+        if has_quant:
+            for j in range(nl):
+                for c in range(2):
+                    qq = V[_QS + c, j] * np.rint(V[_QM0 + c, j] / V[_QS + c, j])
+                    V[_QM0 + c, j] = qq if V[_QK + c, j] != 0.0 else V[_QM0 + c, j]
+        if fd:
+            for j in range(nl):
+                for c in range(2):
+                    raw = (V[_QM0 + c, j] - V[_QP + c, j]) / dt
+                    ve = V[_VE + c, j] + V[_VA + c, j] * (raw - V[_VE + c, j])
+                    V[_QP + c, j] = V[_QM0 + c, j]
+                    V[_VE + c, j] = ve
+                    V[_QM0 + 2 + c, j] = ve
         # -------------------------------------------------------------- kinematics
         for j in range(nl):
-            s_, c_ = sincos(V[_Q0, j])
+            s_, c_ = sincos(V[_QM0, j])
             V[_SN1, j] = s_
             V[_CS1, j] = c_
-            s_, c_ = sincos(V[_Q0, j] + V[_Q1, j])
+            s_, c_ = sincos(V[_QM0, j] + V[_QM0 + 1, j])
             V[_SN12, j] = s_
             V[_CS12, j] = c_
+        if ideal:
+            for j in range(nl):
+                V[_FS1, j] = V[_SN1, j]
+                V[_FC1, j] = V[_CS1, j]
+                V[_FS12, j] = V[_SN12, j]
+                V[_FC12, j] = V[_CS12, j]
+        else:  # the metrics take the true angles
+            for j in range(nl):
+                s_, c_ = sincos(V[_Q0, j])
+                V[_FS1, j] = s_
+                V[_FC1, j] = c_
+                s_, c_ = sincos(V[_Q0, j] + V[_Q1, j])
+                V[_FS12, j] = s_
+                V[_FC12, j] = c_
         # -------------------------------------------------------------- base controller
         if mode == 2:
             for j in range(nl):
@@ -246,10 +259,10 @@ def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, ki
                 V[_TC1, j] = V[_R1, j]
         elif ckind == C_PID:
             for j in range(nl):
-                ce0 = V[_Q0, j] - qd0
-                ce1 = V[_Q1, j] - qd1
-                cde0 = V[_V0, j] - dqd0
-                cde1 = V[_V1, j] - dqd1
+                ce0 = V[_QM0, j] - qd0
+                ce1 = V[_QM0 + 1, j] - qd1
+                cde0 = V[_QM0 + 2, j] - dqd0
+                cde1 = V[_QM0 + 3, j] - dqd1
                 u0 = -(V[_G_0, j] * ce0 + V[_G_2, j] * V[_Z0, j] + V[_G_4, j] * cde0)
                 u1 = -(V[_G_1, j] * ce1 + V[_G_3, j] * V[_Z1, j] + V[_G_5, j] * cde1)
                 V[_Z0, j] = V[_Z0, j] + cdt * ce0
@@ -260,10 +273,10 @@ def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, ki
                 V[_UB1, j] = u1
         else:
             for j in range(nl):
-                qm0 = V[_Q0, j]
-                qm1 = V[_Q1, j]
-                dm0 = V[_V0, j]
-                dm1 = V[_V1, j]
+                qm0 = V[_QM0, j]
+                qm1 = V[_QM0 + 1, j]
+                dm0 = V[_QM0 + 2, j]
+                dm1 = V[_QM0 + 3, j]
                 ce0 = qm0 - qd0
                 ce1 = qm1 - qd1
                 cde0 = dm0 - dqd0
@@ -394,6 +407,8 @@ def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, ki
         # -------------------------------------------------------------- actuator, metrics
         tv_on = count0 + kk > 0
         for j in range(nl):
+            sat = abs(V[_TC0, j]) >= V[_LIM0, j] or abs(V[_TC1, j]) >= V[_LIM1, j]
+            V[_SAT, j] = V[_SAT, j] + 1.0 if sat else V[_SAT, j]
             u0 = _clip(V[_TC0, j], -V[_LIM0, j], V[_LIM0, j])
             u1 = _clip(V[_TC1, j], -V[_LIM1, j], V[_LIM1, j])
             ly0 = V[_Y0, j] + V[_AL0, j] * (u0 - V[_Y0, j])
@@ -408,8 +423,8 @@ def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, ki
             a1 = V[_Q1, j] - qd1
             V[_E0, j] = a0
             V[_E1, j] = a1
-            V[_P0, j] = L1 * V[_CS1, j] + L2 * V[_CS12, j]
-            V[_P1, j] = L1 * V[_SN1, j] + L2 * V[_SN12, j]
+            V[_P0, j] = L1 * V[_FC1, j] + L2 * V[_FC12, j]
+            V[_P1, j] = L1 * V[_FS1, j] + L2 * V[_FS12, j]
             V[_E2_0, j] = V[_E2_0, j] + a0 * a0
             V[_E2_1, j] = V[_E2_1, j] + a1 * a1
             V[_TA2_0, j] = V[_TA2_0, j] + u0 * u0
@@ -446,12 +461,62 @@ def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, ki
                 V[_BEX, j] = ex if better else V[_BEX, j]
                 V[_BEY, j] = ey if better else V[_BEY, j]
         for j in range(nl):
+            d_ = math.sqrt(V[_BEX, j] * V[_BEX, j] + V[_BEY, j] * V[_BEY, j])
+            V[_DIST, j] = d_ if V[_BCOL, j] >= 0 else np.inf
+            V[_BRHO, j] = 0.0
+        # Circular arcs (rounded corners, circles). Whether the tip's direction from the centre
+        # lies within the arc is decided by the signs of two cross products in the frame of the
+        # arc's start (no atan2 and mod 2 pi): the same answer as contours._in_span except
+        # within an ulp of the arc's ends, where both candidate distances agree.
+        for m in range(n_arcs):
+            cx = AR[m, 0]
+            cy = AR[m, 1]
+            r = AR[m, 2]
+            sgn = -1.0 if AR[m, 4] < 0 else 1.0
+            c0, s0, ce, se = AR[m, 11], AR[m, 12], AR[m, 13], AR[m, 14]
+            full = AR[m, 15] != 0.0
+            big = AR[m, 16] != 0.0  # |sweep| > pi
+            for j in range(nl):
+                px = V[_P0, j]
+                py = V[_P1, j]
+                rx = px - cx
+                ry = py - cy
+                rho = math.sqrt(rx * rx + ry * ry)
+                xa = rx * c0 + ry * s0
+                ya = sgn * (ry * c0 - rx * s0)
+                cr = ce * ya - se * xa
+                inside = full or ((ya >= 0.0 or cr <= 0.0) if big else (ya >= 0.0 and cr <= 0.0))
+                e0x = px - AR[m, 6]
+                e0y = py - AR[m, 7]
+                e1x = px - AR[m, 8]
+                e1y = py - AR[m, 9]
+                d0 = math.sqrt(e0x * e0x + e0y * e0y)
+                d1 = math.sqrt(e1x * e1x + e1y * e1y)
+                dm = abs(rho - r) if inside else (d0 if d0 <= d1 else d1)
+                fm = 0 if inside else (1 if d0 <= d1 else 2)
+                better = dm < V[_DIST, j]
+                V[_DIST, j] = dm if better else V[_DIST, j]
+                V[_BCOL, j] = n_lines + m if better else V[_BCOL, j]
+                V[_BFEAT, j] = fm if better else V[_BFEAT, j]
+                V[_BRHO, j] = rho if better else V[_BRHO, j]
+        for j in range(nl):
             px = V[_P0, j]
             py = V[_P1, j]
-            dist = math.sqrt(V[_BEX, j] * V[_BEX, j] + V[_BEY, j] * V[_BEY, j])
+            dist = V[_DIST, j]
             bc = int(V[_BCOL, j]) if V[_BCOL, j] >= 0 else 0
-            signed = -LN[bc, 5] * (px - LN[bc, 0]) + LN[bc, 4] * (py - LN[bc, 1])
-            jj = int(LN[bc, 6]) + (1 if V[_BFEAT, j] == 2 else 0)
+            on_arc = bc >= n_lines
+            bl = 0 if on_arc else bc
+            ba = bc - n_lines if on_arc else 0
+            signed = 0.0
+            piece = 0.0
+            if n_lines > 0:
+                signed = -LN[bl, 5] * (px - LN[bl, 0]) + LN[bl, 4] * (py - LN[bl, 1])
+                piece = LN[bl, 6]
+            if n_arcs > 0:
+                sa = AR[ba, 5] * (AR[ba, 2] - V[_BRHO, j])
+                signed = sa if on_arc else signed
+                piece = AR[ba, 10] if on_arc else piece
+            jj = int(piece) + (1 if V[_BFEAT, j] == 2 else 0)
             side = JN[jj, 0] * (px - JN[jj, 2]) + JN[jj, 1] * (py - JN[jj, 3])
             alt = -dist if side < 0 else dist
             signed = alt if V[_BFEAT, j] != 0 else signed
@@ -692,6 +757,11 @@ def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, ki
         TAU2[i, 0], TAU2[i, 1] = V[_TA2_0, j], V[_TA2_1, j]
         TV[i, 0], TV[i, 1] = V[_TV0, j], V[_TV1, j]
         DIV[i] = V[_DIV, j] != 0.0
+        SAT[i] = V[_SAT, j]
+        if fd:
+            for c in range(2):
+                qprev[i, c] = V[_QP + c, j]
+                vest[i, c] = V[_VE + c, j]
         LAST[i, 0], LAST[i, 1], LAST[i, 2] = V[_E0, j], V[_E1, j], V[_EPS, j]
         LAST[i, 3], LAST[i, 4] = V[_TAU0, j], V[_TAU1, j]
         LAST[i, 5], LAST[i, 6] = V[_UB0, j], V[_UB1, j]
@@ -702,29 +772,33 @@ def _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, ki
 
 
 @njit(cache=True, parallel=True)
-def _run_blocks(n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off, W, S,
-                lim, alpha, has_lag, REF, LN, JN, n_lines, L1, L2, mode, R, E2, EPS2, EMAX,
-                TAU2, TV, DIV, LAST, rec, RQ, RE, RT, RP, RF, block):  # fmt: skip
+def _run_blocks(n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off,
+                W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha, has_lag,
+                REF, LN, JN, AR, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV, SAT, DIV,
+                LAST, rec, RQ, RE, RT, RP, RF, block):  # fmt: skip
     n = X.shape[0]
     nb = (n + block - 1) // block
     for ib in prange(nb):
         lo = ib * block
         hi = min(n, lo + block)
-        _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off,
-               W, S, lim, alpha, has_lag, REF, LN, JN, n_lines, L1, L2, mode, R, E2, EPS2,
-               EMAX, TAU2, TV, DIV, LAST, rec, RQ, RE, RT, RP, RF)  # fmt: skip
+        _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl, cin, G,
+               kind, off, W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha,
+               has_lag, REF, LN, JN, AR, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV, SAT,
+               DIV, LAST, rec, RQ, RE, RT, RP, RF)  # fmt: skip
 
 
 @njit(cache=True)
-def _run_blocks_serial(n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off, W,
-                       S, lim, alpha, has_lag, REF, LN, JN, n_lines, L1, L2, mode, R, E2, EPS2,
-                       EMAX, TAU2, TV, DIV, LAST, rec, RQ, RE, RT, RP, RF, block):  # fmt: skip
+def _run_blocks_serial(n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl, cin, G, kind,
+                       off, W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha,
+                       has_lag, REF, LN, JN, AR, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2,
+                       TV, SAT, DIV, LAST, rec, RQ, RE, RT, RP, RF, block):  # fmt: skip
     n = X.shape[0]
     for lo in range(0, n, block):
         hi = min(n, lo + block)
-        _block(lo, hi, n_steps, k0, count0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off,
-               W, S, lim, alpha, has_lag, REF, LN, JN, n_lines, L1, L2, mode, R, E2, EPS2,
-               EMAX, TAU2, TV, DIV, LAST, rec, RQ, RE, RT, RP, RF)  # fmt: skip
+        _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl, cin, G,
+               kind, off, W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha,
+               has_lag, REF, LN, JN, AR, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV, SAT,
+               DIV, LAST, rec, RQ, RE, RT, RP, RF)  # fmt: skip
 
 
 def run_lanes(*args, parallel: bool = True, block: int | None = None) -> None:
@@ -734,7 +808,7 @@ def run_lanes(*args, parallel: bool = True, block: int | None = None) -> None:
     batch still gives every thread a block.
     """
     if block is None:
-        n = args[5].shape[0]  # X
+        n = args[7].shape[0]  # X
         threads = get_num_threads() if parallel else 1
         per_thread = -(-n // threads)  # ceil(n / threads)
         block = min(BLOCK, max(8, 8 * -(-per_thread // 8)))  # a multiple of 8

@@ -209,13 +209,14 @@ class BatchSim(TickClock):
                 tau_cmd = np.clip(tau_base, -self.limit, self.limit) + residual
             else:
                 tau_cmd = tau_base + residual
+        saturated = np.abs(tau_cmd) >= self.limit  # the command at the limit (per joint)
         tau_cmd = np.clip(tau_cmd, -self.limit, self.limit)
         tau = self.actuator.apply(tau_cmd, self.dt)
 
         e = self.q - ref.qd
         p = self.nominal.forward_kinematics(self.q)
         eps, _ = self.scenario.contour.exact_error(p)
-        self.metrics.update(e, eps, tau)
+        self.metrics.update(e, eps, tau, saturated=saturated)
         if self._traj is not None:
             tr = self._traj
             tr["q"].append(self.q.copy())

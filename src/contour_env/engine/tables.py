@@ -61,7 +61,7 @@ def contour_tables(contour) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
         pts = c + r[:, None] * _unit(ends)
         jn = np.concatenate([normals, pts], axis=1)
         pieces = np.array([0])
-    ar = np.empty((c.shape[0], 11))
+    ar = np.empty((c.shape[0], 17))
     ar[:, 0:2] = c
     ar[:, 2] = r
     ar[:, 3] = psi0
@@ -70,6 +70,13 @@ def contour_tables(contour) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     ar[:, 6:8] = c + r[:, None] * _unit(psi0)
     ar[:, 8:10] = c + r[:, None] * _unit(psi0 + sweep)
     ar[:, 10] = pieces
+    # For the lane kernel's test of an arc's span: cos, sin of its start angle and of |sweep|,
+    # whether it is a full turn (as contours._in_span), whether |sweep| > pi.
+    span = np.abs(sweep)
+    ar[:, 11], ar[:, 12] = np.cos(psi0), np.sin(psi0)
+    ar[:, 13], ar[:, 14] = np.cos(span), np.sin(span)
+    ar[:, 15] = span >= 2.0 * np.pi * (1.0 - 1e-12)
+    ar[:, 16] = span > np.pi
     return (
         np.ascontiguousarray(ln),
         np.ascontiguousarray(jn),
