@@ -56,10 +56,12 @@ from contour_env.engine import simulate
 from contour_env.learn.agents import AGENTS_DIR, REPO_ROOT
 from contour_env.model.plant import TwoLinkArm
 from contour_env.model.scenarios import (
-    SPLITS,
+    DEFAULT_SUITE_VERSION,
     SUITE_VERSION,
+    SUITES,
     Scenario,
     get_scenario,
+    get_suite,
     load_suite,
     scenarios_in_split,
 )
@@ -130,6 +132,10 @@ def agent_method(path: str) -> Method:
     if not isinstance(base, str):
         base = getattr(base, "name", "CCCANTSMC")
     name = cfg.get("name") or Path(path).parent.name or path
+    from contour_env.envs.config import LEGACY_AGENT_OBSERVE
+
+    if cfg.get("env_kwargs", {}).get("observe", LEGACY_AGENT_OBSERVE) == "true":
+        name = f"{name} (true state)"  # privileged: it observes the plant's true state
     return Method(str(name), "agent", base, {}, path, base)
 
 
@@ -607,6 +613,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="suite split to score (default: all)",
     )
     ap.add_argument(
+        "--suite",
+        default=f"v{DEFAULT_SUITE_VERSION}",
+        choices=[f"v{v}" for v in sorted(SUITES)],
+        help=f"suite version (default: v{DEFAULT_SUITE_VERSION}; v1 is the suite of the v1 "
+        "leaderboard and its agents)",
+    )
+    ap.add_argument(
         "--scenario-file",
         action="append",
         default=[],
@@ -686,11 +699,13 @@ def _main(args) -> int:
         methods += shipped_agents()
     methods = select_methods(methods, [agent_method(p) for p in args.agent], args.methods)
 
-    splits = dict(SPLITS)
+    chosen = get_suite(args.suite)
+    splits = dict(chosen.splits)
     scenarios: list[Scenario] = []
     if args.scenarios is not None or not args.scenario_file:
-        pool = scenarios_in_split(args.split)
-        scenarios = [get_scenario(n) for n in _pick(args.scenarios, pool, "scenario")]
+        pool = scenarios_in_split(args.split, suite=chosen.version)
+        picked = _pick(args.scenarios, pool, "scenario")
+        scenarios = [get_scenario(n, suite=chosen.version) for n in picked]
     for f in args.scenario_file:
         suite = load_suite(f)
         for n, sc in suite.scenarios.items():
@@ -732,6 +747,8 @@ def _main(args) -> int:
     prov = provenance(methods, scenarios, seeds, str(load_suite().path))
     prov["seeds_per_scenario"] = per_seeds
     prov["deterministic_scenarios"] = deterministic
+    prov["suite_version"], prov["suite_file"] = chosen.version, chosen.path
+    prov["suite_hash"] = chosen.hash
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
     try:
