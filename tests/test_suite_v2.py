@@ -394,3 +394,34 @@ def test_bad_observe_value_is_one_line():
 
     with pytest.raises(ValueError, match=r"^observe must be one of 'measured', 'true', got 'x'$"):
         ContourTrackingEnv("paper", observe="x")
+
+
+def test_shipped_v1_agents_still_observe_the_true_state(tmp_path):
+    """A config.yaml from before ``observe`` existed runs as ``observe="true"`` (what the env
+    did then), so the v1 agents keep their numbers; written as "measured" it differs."""
+    import inspect
+    import shutil
+
+    from contour_env.learn.agents import run_agent
+
+    src = REPO / "agents" / "ppo_gains"
+    cfg = yaml.safe_load((src / "config.yaml").read_text())
+    assert "observe" not in cfg["env_kwargs"]
+    trust = "trust_agent_code" in inspect.signature(run_agent).parameters
+    kw = {"trust_agent_code": True} if trust else {}
+    sc = get_scenario("tri_delay", suite=1).replace(duration_s=0.2)
+
+    def run(folder):
+        result, _ = run_agent(str(folder / "model.zip"), sc, [0, 1], engine="numpy", **kw)
+        return result.metrics["contour_rms"]
+
+    runs = {}
+    for observe in ("true", "measured"):
+        dst = tmp_path / observe
+        shutil.copytree(src, dst)
+        cfg_o = {**cfg, "env_kwargs": {**cfg["env_kwargs"], "observe": observe}}
+        (dst / "config.yaml").write_text(yaml.safe_dump(cfg_o))
+        runs[observe] = run(dst)
+    legacy = run(src)
+    np.testing.assert_array_equal(legacy, runs["true"])
+    assert not np.array_equal(legacy, runs["measured"])
