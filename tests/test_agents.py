@@ -212,7 +212,7 @@ def test_shipped_agent_was_trained_within_the_rules_and_runs(model):
     from contour_env.model.scenarios import scenarios_in_split
 
     cfg = yaml.safe_load((model.parent / "config.yaml").read_text())
-    train = set(scenarios_in_split("train"))
+    train = set(scenarios_in_split("train", suite=cfg.get("suite_version", 1)))
     assert cfg["train_scenarios"] and {s["name"] for s in cfg["train_scenarios"]} <= train
     assert 0 < cfg["wall_time_s"] <= 30 * 60  # the training budget, recorded by train.py
     assert model.stat().st_size < 1_000_000  # small enough to commit
