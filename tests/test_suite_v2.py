@@ -88,8 +88,9 @@ def test_v1_scenarios_keep_the_hashes_their_agents_recorded():
 
 
 def test_v2_is_frozen():
-    """Any edit of suite_v2.yaml that changes a scenario, a split or a seed count changes the
-    suite's hash: it must come with a new ``version`` and ``frozen_hash``."""
+    """Any edit of suite_v2.yaml that changes a scenario, a split or a deterministic flag
+    changes the suite's hash: it must come with a new ``version`` and ``frozen_hash``. The
+    seed counts (the scoring protocol) are outside it."""
     assert V2.frozen_hash is not None
     assert V2.hash == V2.frozen_hash, (
         f"suite_v2.yaml changed (hash {V2.hash}, frozen at {V2.frozen_hash}): bump its version "
@@ -100,8 +101,12 @@ def test_v2_is_frozen():
     changed = dict(V2.scenarios)
     changed[name] = changed[name].replace(q0_spread_rad=0.021)
     assert type(V2)(2, changed, V2.splits, V2.path, V2.seeds, V2.deterministic).hash != V2.hash
+    moved = {**V2.splits, name: "validation"}
+    assert type(V2)(2, V2.scenarios, moved, V2.path, V2.seeds, V2.deterministic).hash != V2.hash
+    flags = {**V2.deterministic, name: True}
+    assert type(V2)(2, V2.scenarios, V2.splits, V2.path, V2.seeds, flags).hash != V2.hash
     more = {**V2.seeds, name: V2.seeds[name] + 1}
-    assert type(V2)(2, V2.scenarios, V2.splits, V2.path, more, V2.deterministic).hash != V2.hash
+    assert type(V2)(2, V2.scenarios, V2.splits, V2.path, more, V2.deterministic).hash == V2.hash
 
 
 # ---------------------------------------------------------------- the drive chain

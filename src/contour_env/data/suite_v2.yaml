@@ -1,8 +1,10 @@
 # The contour-env scenario suite, version 2: every scenario (but the paper's exact experiment)
 # runs on a realistic drive chain. Frozen before any agent was trained or tuned on it: a change
-# to any scenario below, to the defaults, to a split or to a seed count must bump `version`
-# and `frozen_hash` (tests/test_suite_v2.py recomputes the hash; the leaderboard records it and
-# the hash of every resolved scenario). Version 1 (suite.yaml) stays as it was and loadable
+# to any scenario below, to the defaults, to a split or to a deterministic flag must bump
+# `version` and `frozen_hash` (tests/test_suite_v2.py recomputes the hash; the leaderboard
+# records it and the hash of every resolved scenario). The seed counts are the scoring
+# protocol, outside the frozen hash: they are set by the interval rule below, which needs the
+# v2 tuned baselines, which need the frozen scenarios. Version 1 (suite.yaml) stays as it was and loadable
 # (`--suite v1`); v2's names end in `_v2`, so a name means one scenario in either version.
 #
 # Why a v2. In v1 most scenarios give the drives 1000 N m, ideal sensing and no drive dynamics;
@@ -46,8 +48,12 @@
 # single faults only).
 #
 # Seeds. `seeds` (top level: the default; per scenario: its own) is the number of seeds a
-# scenario is scored with (seeds first_seed .. first_seed + seeds - 1), set so that the paired
-# 95 % interval of CCCANTSMC-tuned over CCCANTSMC is within +-5 % (issue 14, item 5).
+# scenario is scored with (seeds first_seed .. first_seed + seeds - 1), to be set so that the
+# paired 95 % interval of CCCANTSMC-tuned over CCCANTSMC is within +-5 % (issue 14, item 5).
+# At freezing time it is 10 everywhere (the leaderboard's floor): the v1-tuned gains are
+# unstable on this drive chain (paired intervals of +-25 to +-75 % at 10 seeds), and even
+# NTSMC over CCCANTSMC spreads by +-4 to +-26 % on the sharp-cornered contours (20 seeds each,
+# numpy engine), so the counts wait for the v2 tuned baseline.
 # `deterministic: true` marks a scenario with nothing random (`paper`, `paper_nofault`): it is
 # scored once; ten identical seeds with a zero-width interval would say nothing.
 #
@@ -56,7 +62,7 @@
 # World specs name their class in `type` (see contour_env.model.world).
 
 version: 2
-frozen_hash: 3f2a10f25e183cb3
+frozen_hash: 1534b14ec2b76fb4
 seeds: 10
 
 defaults:

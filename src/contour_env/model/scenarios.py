@@ -419,9 +419,11 @@ class Suite:
 
     @property
     def hash(self) -> str:
-        """A stable hash of the suite: its version and, per scenario, the scenario's
-        :attr:`Scenario.hash`, split, seed count and deterministic flag (the same sha256 of
-        sorted JSON as ``Scenario.hash``). Descriptions and comments do not count."""
+        """A stable hash of what an agent may be trained and tuned on: the version and, per
+        scenario, its :attr:`Scenario.hash`, split and deterministic flag (the same sha256 of
+        sorted JSON as ``Scenario.hash``). Descriptions, comments and the seed counts (the
+        scoring protocol, set by the interval rule once the suite's tuned baselines exist;
+        the leaderboard records the seeds it used) do not count."""
         return _hash_blob(
             {
                 "version": self.version,
@@ -429,7 +431,6 @@ class Suite:
                     n: {
                         "hash": sc.hash,
                         "split": self.splits[n],
-                        "seeds": self.seed_count(n),
                         "deterministic": self.is_deterministic(n),
                     }
                     for n, sc in self.scenarios.items()
