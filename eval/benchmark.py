@@ -12,8 +12,12 @@ Figures (each also as a ratio to Acrobot-v1's steps per second measured first, i
   ``contour_env.envs.env`` imports (skipped with a note otherwise);
 * batches of N = 64, 1024, 4096 episodes: episode-ticks per second summed over the batch, numpy
   path and fast path: the scalar kernel (one episode at a time) and the SIMD lane kernel
-  (``contour_env.engine.lanes``, the default for batches of 8 or more), each serial and across the
-  cores (``numba.prange``).
+  (``contour_env.engine.lanes``, the default), each serial and across the cores
+  (``numba.prange``);
+* the same batches on a v2 scenario (``--v2-scenario``, default ``tri_loe_v2``: the whole drive
+  chain, i.e. torque limit, drive lag, 1-2 ticks of delay, a 17-19 bit encoder and its filtered
+  finite-difference velocity, with a loss-of-effectiveness fault), numpy path and the two
+  kernels across the cores, beside ``paper``.
 
 Rates are the best of ``--repeat`` timed runs (the first, compiling, call is timed apart and
 reported). The numpy path runs at most ``--numpy-ticks`` ticks per batch (its cost per tick is
@@ -70,13 +74,75 @@ def bench_acrobot(steps: int, repeat: int) -> float:
     return steps / _best(go, repeat)
 
 
-def _sim_parts(controller: str = "CCCANTSMC"):
+def _sim_parts(scenario: str = "paper", controller: str = "CCCANTSMC"):
     from contour_env.control.laws import make_controller
     from contour_env.model.plant import TwoLinkArm
     from contour_env.model.scenarios import get_scenario
 
-    sc = get_scenario("paper")
+    sc = get_scenario(scenario)
     return sc, (lambda: make_controller(controller, TwoLinkArm(sc.params), sc.dt))
+
+
+def bench_batches(sc, make, batches, paths, args, first_batch) -> list[dict]:
+    """Episode-ticks per second of ``sc`` for each batch size: numpy (its first
+    ``--numpy-ticks`` ticks) and each fast path (lanes, parallel) in ``paths`` (whole episodes).
+    ``first_batch`` collects the first (compiling or cache-loading) call of each path."""
+    from contour_env.engine import compiled as fast
+    from contour_env.engine.numpy_sim import BatchSim
+
+    k = sc.n_ticks
+    rows: list[dict] = []
+    for n in batches:
+        seeds = list(range(n))
+        kn = min(k, args.numpy_ticks)
+        sim_np = BatchSim(sc, make())
+
+        def numpy_run(sim=sim_np, seeds=seeds, kn=kn):
+            sim.reset(seeds)
+            for _ in range(kn):
+                sim.tick()
+
+        rate = n * kn / _best(numpy_run, max(1, args.repeat - 1))
+        rows.append(
+            dict(
+                figure="batch",
+                scenario=sc.name,
+                path="numpy",
+                n=n,
+                rate=rate,
+                unit="episode-ticks/s",
+                ticks=kn,
+            )
+        )
+        for lanes, parallel in paths:
+            sim = fast.FastBatchSim(sc, make(), parallel=parallel, lanes=lanes)
+            if (sc.name, lanes, parallel) not in first_batch:
+                t0 = time.perf_counter()
+                sim.run(seeds[:8])
+                first_batch[sc.name, lanes, parallel] = time.perf_counter() - t0
+
+            def fast_run(sim=sim, seeds=seeds):
+                sim.reset(seeds)
+                sim.advance(k)
+
+            rate = n * k / _best(fast_run, args.repeat)
+            rows.append(
+                dict(
+                    figure="batch",
+                    scenario=sc.name,
+                    path=_path_name(lanes, parallel),
+                    n=n,
+                    rate=rate,
+                    unit="episode-ticks/s",
+                    ticks=k,
+                )
+            )
+            # The kernel alone (reset, i.e. the specs' sampling, excluded).
+            sim.reset(seeds)
+            t0 = time.perf_counter()
+            sim.advance(k)
+            rows[-1]["kernel_rate"] = n * k / (time.perf_counter() - t0)
+    return rows
 
 
 def bench_env(steps: int, repeat: int) -> tuple[float | None, str]:
@@ -112,6 +178,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--env-steps", type=int, default=1000)
     ap.add_argument("--numpy-ticks", type=int, default=300, help="ticks per numpy batch run")
     ap.add_argument("--batch", type=int, nargs="+", help="batch sizes (default 64 1024 4096)")
+    ap.add_argument(
+        "--v2-scenario",
+        default="tri_loe_v2",
+        help="the v2 scenario whose batches are timed beside paper's ('none': skip)",
+    )
     ap.add_argument("--quick", action="store_true", help="fewer repeats and steps (smoke test)")
     args = ap.parse_args(argv)
     if args.quick:
@@ -134,6 +205,15 @@ def main(argv: list[str] | None = None) -> int:
     t_import = time.perf_counter() - t_import
 
     sc, make = _sim_parts()
+    v2 = None
+    if args.v2_scenario.lower() != "none":
+        try:
+            v2 = _sim_parts(args.v2_scenario)
+        except ValueError as exc:
+            ap.error(f"--v2-scenario: {exc}")
+        reason = fast.unsupported_reason(v2[0], v2[1]())
+        if reason is not None:
+            ap.error(f"--v2-scenario {args.v2_scenario}: the fast path does not support {reason}")
     rows: list[dict] = []
     notes: list[str] = []
 
@@ -181,55 +261,25 @@ def main(argv: list[str] | None = None) -> int:
         )
 
     # ------------------------------------------------------------ batches
-    first_batch: dict[tuple[bool, bool], float] = {}
-    for n in args.batch:
-        seeds = list(range(n))
-        kn = min(k, args.numpy_ticks)
-        sim_np = BatchSim(sc, make())
-
-        def numpy_run(sim=sim_np, seeds=seeds, kn=kn):
-            sim.reset(seeds)
-            for _ in range(kn):
-                sim.tick()
-
-        rate = n * kn / _best(numpy_run, max(1, args.repeat - 1))
-        rows.append(
-            dict(figure="batch", path="numpy", n=n, rate=rate, unit="episode-ticks/s", ticks=kn)
-        )
-        for lanes, parallel in ((False, False), (False, True), (True, False), (True, True)):
-            sim = fast.FastBatchSim(sc, make(), parallel=parallel, lanes=lanes)
-            if (lanes, parallel) not in first_batch:
-                t0 = time.perf_counter()
-                sim.run(seeds[:8])
-                first_batch[lanes, parallel] = time.perf_counter() - t0
-
-            def fast_run(sim=sim, seeds=seeds):
-                sim.reset(seeds)
-                sim.advance(k)
-
-            rate = n * k / _best(fast_run, args.repeat)
-            rows.append(
-                dict(
-                    figure="batch",
-                    path=_path_name(lanes, parallel),
-                    n=n,
-                    rate=rate,
-                    unit="episode-ticks/s",
-                    ticks=k,
-                )
-            )
-            # The kernel alone (reset, i.e. the specs' sampling, excluded).
-            sim.reset(seeds)
-            t0 = time.perf_counter()
-            sim.advance(k)
-            rows[-1]["kernel_rate"] = n * k / (time.perf_counter() - t0)
+    first_batch: dict[tuple[str, bool, bool], float] = {}
+    all_paths = ((False, False), (False, True), (True, False), (True, True))
+    rows += bench_batches(sc, make, args.batch, all_paths, args, first_batch)
+    if v2 is not None:
+        rows += bench_batches(*v2, args.batch, ((False, True), (True, True)), args, first_batch)
 
     for r in rows:
         r["x_acrobot"] = r["rate"] / acro
 
     # ------------------------------------------------------------ targets
     single = next(r for r in rows if r["figure"] == "one episode" and r["path"] == "fast")
-    b1024 = [r for r in rows if r["figure"] == "batch" and r["n"] == 1024 and "fast" in r["path"]]
+    b1024 = [
+        r
+        for r in rows
+        if r["figure"] == "batch"
+        and r["n"] == 1024
+        and "fast" in r["path"]
+        and r.get("scenario") == sc.name
+    ]
     targets = {
         "single_episode_x_acrobot": {
             "target": TARGET_SINGLE,
@@ -245,12 +295,14 @@ def main(argv: list[str] | None = None) -> int:
             "met": best >= TARGET_BATCH_1024,
         }
 
-    table = Table(title="simulation speed (paper scenario, CCCANTSMC), ratio to Acrobot-v1")
-    for col in ("figure", "path", "N", "rate", "unit", "x Acrobot"):
-        table.add_column(col, justify="left" if col in ("figure", "path", "unit") else "right")
+    table = Table(title="simulation speed (CCCANTSMC), ratio to Acrobot-v1")
+    for col in ("figure", "scenario", "path", "N", "rate", "unit", "x Acrobot"):
+        left = col in ("figure", "scenario", "path", "unit")
+        table.add_column(col, justify="left" if left else "right")
     for r in rows:
         table.add_row(
             r["figure"],
+            r.get("scenario", sc.name if r["path"] != "gymnasium" else ""),
             r["path"],
             str(r["n"]),
             f"{r['rate']:,.0f}",
@@ -268,8 +320,8 @@ def main(argv: list[str] | None = None) -> int:
         f"contour_env.engine.compiled {t_import:.2f} s; first compiled call (compile on a cold "
         f"cache, a cache load otherwise): one episode {first_serial:.2f} s; batches "
         + ", ".join(
-            f"{'lanes' if la else 'scalar'} {'prange' if pa else 'serial'} {t:.2f} s"
-            for (la, pa), t in first_batch.items()
+            f"{name} {'lanes' if la else 'scalar'} {'prange' if pa else 'serial'} {t:.2f} s"
+            for (name, la, pa), t in first_batch.items()
         )
     )
     for note in notes:
@@ -283,8 +335,8 @@ def main(argv: list[str] | None = None) -> int:
         "first_call_s": {
             "one_episode": first_serial,
             **{
-                f"{'lanes' if la else 'scalar'}_{'prange' if pa else 'serial'}": t
-                for (la, pa), t in first_batch.items()
+                f"{name}_{'lanes' if la else 'scalar'}_{'prange' if pa else 'serial'}": t
+                for (name, la, pa), t in first_batch.items()
             },
         },
         "import_fast_s": t_import,

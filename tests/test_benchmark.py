@@ -33,6 +33,9 @@ def test_quick_benchmark_writes_every_figure_as_a_ratio(tmp_path):
     paths = {row["path"] for row in data["rows"] if row["figure"] == "batch"}
     assert paths == {"numpy", "fast scalar serial", "fast scalar prange", "fast lanes serial",
                      "fast lanes prange (default)"}  # fmt: skip
+    # The batches of a v2 scenario (the whole drive chain) beside paper's, on both kernels.
+    v2 = {row["path"] for row in data["rows"] if row.get("scenario") == "tri_loe_v2"}
+    assert v2 == {"numpy", "fast scalar prange", "fast lanes prange (default)"}
     for row in data["rows"]:
         assert row["rate"] > 0
         assert abs(row["x_acrobot"] - row["rate"] / acro) <= 1e-9 * row["x_acrobot"]
