@@ -116,7 +116,7 @@ def test_smoke_run_writes_a_complete_run_folder(runs, key):
     assert cfg["hyperparameters"]["policy_kwargs"]["net_arch"] == [16]
     assert set(cfg["versions"]) >= {"python", "numpy", "torch", "stable_baselines3", "gymnasium"}
     assert "commit" in cfg["git"] and cfg["wall_time_s"] > 0 and cfg["cli"]["algo"] == algo
-    loaded = load_agent_config(str(folder / "model.zip"))
+    loaded = load_agent_config(str(folder / "model.zip"), trust_agent_code=True)  # our own
     assert loaded["algo"] == algo and loaded["name"] == f"{algo}_{mode}_seed0"
     model = _algo(algo).load(folder / "model.zip", device="cpu")
     assert model.num_timesteps == 200 == cfg["num_timesteps"]
@@ -155,8 +155,8 @@ def test_saved_model_reproduces_its_evaluation_exactly(runs):
     assert evals[-1]["timesteps"] == 200
     recorded = evals[-1]["scenarios"]["circle_nominal"]["contour_rms"]
     sc = get_scenario("circle_nominal")
-    a, _ = run_agent(str(folder / "model.zip"), sc, [10_000])
-    b, _ = run_agent(str(folder / "model.zip"), sc, [10_000])
+    a, _ = run_agent(str(folder / "model.zip"), sc, [10_000], trust_agent_code=True)
+    b, _ = run_agent(str(folder / "model.zip"), sc, [10_000], trust_agent_code=True)
     for k in a.metrics:
         np.testing.assert_array_equal(a.metrics[k], b.metrics[k], err_msg=k)
     assert a.metrics["contour_rms"].tolist() == recorded
@@ -205,7 +205,7 @@ def test_untrained_saved_model_scores_exactly_like_the_base_controller(tmp_path,
         assert cfg["seed"] == seed and cfg["status"] == "done"
     model = tmp_path / "untrained_seed1" / "model.zip"
     sc = get_scenario("tri_bias").replace(duration_s=0.5)
-    res, share = run_agent(str(model), sc, [3, 4])
+    res, share = run_agent(str(model), sc, [3, 4], trust_agent_code=True)  # trained here
     ctrl = make_controller("CCCANTSMC", TwoLinkArm(sc.params))
     direct = simulate(sc, ctrl, [3, 4], engine="auto")  # as the leaderboard runs CCCANTSMC
     for k, v in direct.metrics.items():
@@ -301,6 +301,82 @@ def test_shipped_hyperparameter_files_resolve(path):
     assert res["n_timesteps"] > 0 and res["n_envs"] >= 1
 
 
+def _zoo_resolution(path, algo, act_dim, log_folder):
+    """What rl-baselines3-zoo itself hands the algorithm for a hyperparameter file: its
+    ExperimentManager's reading and preprocessing (with its eval() of policy_kwargs, fine for
+    the project's own files in a test), as ``python -m rl_zoo3.train --conf-file`` runs it."""
+    import argparse
+    import types
+
+    from gymnasium import spaces
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    em = ExperimentManager(
+        argparse.Namespace(), algo, "ContourTracking-v0", str(log_folder), config=str(path)
+    )
+    hp, _ = em.read_hyperparameters()
+    hp, env_wrapper, callbacks, vec_wrapper = em._preprocess_hyperparams(hp)
+    assert env_wrapper is None and callbacks == [] and vec_wrapper is None
+    env = types.SimpleNamespace(action_space=spaces.Box(-1.0, 1.0, (act_dim,)))
+    hp = em._preprocess_action_noise(hp, {}, env)
+    return em, hp
+
+
+def _same_value(ours, zoo):
+    if hasattr(zoo, "_sigma"):  # action noise
+        assert type(ours) is type(zoo)
+        np.testing.assert_array_equal(ours._mu, zoo._mu)
+        np.testing.assert_array_equal(ours._sigma, zoo._sigma)
+    elif callable(ours) or callable(zoo):  # schedules: the zoo makes constants ConstantSchedule
+        for progress in (1.0, 0.5, 0.0):
+            got = ours(progress) if callable(ours) else ours
+            assert got == zoo(progress), progress
+    else:
+        assert ours == zoo and type(ours) is type(zoo)
+
+
+@pytest.mark.parametrize(
+    "path", sorted((ROOT / "agents" / "hyperparams").glob("*.yml")), ids=lambda p: p.stem
+)
+def test_shipped_hyperparameter_files_resolve_as_rl_zoo_resolves_them(path, tmp_path):
+    from contour_env.envs.env import make_config
+
+    algo, mode = path.stem.split("_")
+    act_dim = (
+        len(make_config(scenario="tri_nominal", action_mode=mode).gains) if mode == "gains" else 2
+    )
+    em, zoo = _zoo_resolution(path, algo, act_dim, tmp_path)
+    ours = training.resolve_hyperparams(algo, _algo(algo), training.load_hyperparams(path), act_dim)
+    assert ours["policy"] == zoo.pop("policy")
+    assert set(ours["algo_kwargs"]) == set(zoo)
+    for key, value in zoo.items():
+        _same_value(ours["algo_kwargs"][key], value)
+    assert (ours["n_timesteps"], ours["n_envs"]) == (em.n_timesteps, em.n_envs)
+    assert ours["normalize"] == em.normalize is False
+    assert not list(tmp_path.iterdir())  # the zoo's manager wrote nothing
+
+
+def test_lin_schedules_are_rl_zoos_and_reach_the_model(tmp_path):
+    conf = tmp_path / "lin.yml"
+    conf.write_text(
+        "ContourTracking-v0:\n  learning_rate: lin_7.5e-4\n  clip_range: lin_0.2\n"
+        "  n_steps: 16\n  batch_size: 16\n  policy_kwargs: dict(net_arch=[4])\n"
+    )
+    hp = training.resolve_hyperparams("ppo", _algo("ppo"), training.load_hyperparams(conf), 2)
+    lr = hp["algo_kwargs"]["learning_rate"]
+    assert type(lr).__module__ == "rl_zoo3.utils"
+    assert lr(0.5) == 0.5 * 7.5e-4 and lr(1.0) == 7.5e-4 and lr(0.0) == 0.0
+    venv = training.make_train_env(["tri_nominal"], 1, {}, {"tri_nominal": "numpy"}, seed=0)
+    model = training.build_model("ppo", venv, hp, seed=0)
+    assert model.lr_schedule(0.25) == pytest.approx(0.25 * 7.5e-4, rel=1e-12)
+    assert model.clip_range(0.5) == pytest.approx(0.1, rel=1e-12)
+    config = training._resolved_algo_kwargs(_algo("ppo"), model, hp)
+    assert config["learning_rate"] == "lin_0.00075" and config["clip_range"] == "lin_0.2"
+    for bad in ("lin_fast", "lin_1_2"):
+        with pytest.raises(training.UsageError, match=f"'learning_rate': bad schedule '{bad}'"):
+            training.resolve_hyperparams("ppo", _algo("ppo"), {"learning_rate": bad}, 2)
+
+
 def test_scenarios_are_spread_round_robin_and_seeded():
     engines = {"tri_nominal": "numpy", "tri_loe": "numpy"}
     make = lambda: training.make_train_env(["tri_nominal", "tri_loe"], 3, {}, engines, seed=5)  # noqa: E731
@@ -347,7 +423,7 @@ def test_named_base_controller_is_expanded_into_the_env_kwargs(tmp_path):
     (folder / "model.zip").write_bytes(b"")
     cfg = {"name": "x", "algo": "ppo", "base": "CCCANTSMC-tuned", "env_kwargs": s["env_kwargs"]}
     (folder / "config.yaml").write_text(yaml.safe_dump(cfg))
-    assert agent_method(str(folder / "model.zip")).base == "CCCANTSMC-tuned"
+    assert agent_method(str(folder / "model.zip"), trusted=True).base == "CCCANTSMC-tuned"
 
 
 def test_reward_scale_base_divides_each_scenarios_reward_by_the_base_rms():

@@ -1,2 +1,4 @@
 """Learning on top of the classical laws: agent loading and policies (:mod:`.agents`),
-SB3 training (:mod:`.training`) and the Optuna tuning of the classical gains (:mod:`.tuning`)."""
+SB3 training (:mod:`.training`, built from :mod:`.hyperparams`, :mod:`.algos`, :mod:`.vec`,
+:mod:`.validation`, :mod:`.runs` and :mod:`.settings`) and the Optuna tuning of the classical
+gains (:mod:`.tuning`)."""

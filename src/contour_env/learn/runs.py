@@ -1,0 +1,302 @@
+"""Run folders: the learning curve, checkpoints, provenance, config.yaml, and exporting an agent.
+
+One run (one seed) writes ``DIR/<name>_seed<k>/`` (see :mod:`contour_env.learn.training`). The
+layout is this project's, not rl-baselines3-zoo's ``logs/<algo>/<env>_<id>/`` with
+``<env>/config.yml`` and ``args.yml`` (``ExperimentManager.create_log_folder`` /
+``_save_config``, ``rl_zoo3.utils.get_latest_run_id``): the leaderboard and
+:func:`contour_env.learn.agents.load_agent_config` read ``config.yaml`` beside ``model.zip``,
+and a run folder is named by the seed, not by a counter. Text files are written atomically.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib
+import io
+import json
+import math
+import os
+import platform
+import re
+import shutil
+import subprocess
+import tempfile
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
+
+from contour_env.learn.errors import UsageError
+from contour_env.learn.hyperparams import REPO_ROOT
+
+__all__ = [
+    "PruningCheckpoint",
+    "Run",
+    "TrainingMonitor",
+    "checkpoint_companions",
+    "export_run",
+    "git_state",
+    "prune_buffers",
+    "versions",
+    "write_text_atomic",
+]
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", newline="") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _schedule_text(x: Any) -> str | None:
+    """rl-zoo's linear schedule as the ``lin_<value>`` it was read from (else None)."""
+    try:
+        from rl_zoo3.utils import SimpleLinearSchedule
+    except ImportError:
+        return None
+    return f"lin_{x.initial_value:g}" if isinstance(x, SimpleLinearSchedule) else None
+
+
+def _plain(x: Any) -> Any:
+    """YAML-safe form of a configuration value (classes by name, arrays as lists)."""
+    if isinstance(x, Mapping):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return str(x)
+    if x is None or isinstance(x, bool):
+        return x
+    for t in (str, int, float):  # plain types, not subclasses (torch's version string)
+        if isinstance(x, t):
+            return t(x)
+    if isinstance(x, type):
+        return f"{x.__module__}.{x.__qualname__}"
+    if hasattr(x, "_sigma") and hasattr(x, "_mu"):  # SB3 action noise
+        return {"type": type(x).__name__, "mean": _plain(x._mu), "sigma": _plain(x._sigma)}
+    return _schedule_text(x) or repr(x)
+
+
+# ====================================================================== provenance
+def versions() -> dict[str, str | None]:
+    out: dict[str, str | None] = {"python": platform.python_version()}
+    mods = ("numpy", "torch", "stable_baselines3", "gymnasium", "sb3_contrib", "rl_zoo3", "numba")
+    for mod in mods:
+        try:
+            out[mod] = str(importlib.import_module(mod).__version__)
+        except Exception:  # noqa: BLE001 (optional packages)
+            out[mod] = None
+    import contour_env
+
+    out["contour_env"] = contour_env.__version__
+    return out
+
+
+def git_state() -> dict[str, Any]:
+    def git(*a):
+        try:
+            r = subprocess.run(
+                ["git", *a], cwd=REPO_ROOT, capture_output=True, text=True, timeout=10
+            )
+            return r.stdout.strip() if r.returncode == 0 else None
+        except (OSError, subprocess.SubprocessError):
+            return None
+
+    commit = git("rev-parse", "HEAD")
+    status = git("status", "--porcelain") if commit else None
+    return {"commit": commit, "dirty": bool(status) if status is not None else None}
+
+
+# ====================================================================== checkpoints
+def prune_buffers(folder: Path, prefix: str = "model", keep: int = 1) -> None:
+    """Delete all but the newest ``keep`` replay-buffer checkpoints in ``folder``."""
+    pat = re.compile(rf"^{re.escape(prefix)}_replay_buffer_(\d+)_steps\.pkl$")
+    found = sorted((int(m.group(1)), f) for f in folder.glob("*.pkl") if (m := pat.match(f.name)))
+    for _, f in found[:-keep] if keep > 0 else found:
+        f.unlink(missing_ok=True)
+
+
+def checkpoint_companions(path: Path) -> tuple[Path | None, Path | None]:
+    """The replay buffer and VecNormalize files saved with a model file, if they exist."""
+    m = re.match(r"^(?P<prefix>.*)_(?P<n>\d+)_steps\.zip$", path.name)
+    if m:
+        pre, n = m.group("prefix"), m.group("n")
+        buf = path.parent / f"{pre}_replay_buffer_{n}_steps.pkl"
+        norm = path.parent / f"{pre}_vecnormalize_{n}_steps.pkl"
+    else:
+        buf = path.parent / "replay_buffer.pkl"
+        norm = path.parent / "vecnormalize.pkl"
+    return (buf if buf.exists() else None), (norm if norm.exists() else None)
+
+
+class PruningCheckpoint(CheckpointCallback):
+    """SB3's CheckpointCallback keeping only the newest replay buffer (they are large)."""
+
+    def _on_step(self) -> bool:
+        out = super()._on_step()
+        if self.n_calls % self.save_freq == 0:
+            prune_buffers(Path(self.save_path), self.name_prefix)
+        return out
+
+
+class TrainingMonitor(BaseCallback):
+    """Periodic validation (best model, learning curve) and the wall-clock limit."""
+
+    def __init__(self, run, eval_freq: int, deadline: float | None):
+        super().__init__(verbose=0)
+        self.run = run
+        self.eval_freq = eval_freq
+        self.deadline = deadline
+        self.last_eval = None
+
+    def _on_training_start(self) -> None:
+        self.last_eval = self.num_timesteps
+
+    def _on_step(self) -> bool:
+        if self.eval_freq > 0 and self.num_timesteps - self.last_eval >= self.eval_freq:
+            self.last_eval = self.num_timesteps
+            self.run.evaluate(self.model, logger=self.logger)
+        if self.deadline is not None and time.time() > self.deadline:
+            self.run.note("stopped at the --max-minutes limit")
+            return False
+        return True
+
+
+# ====================================================================== the run
+class Run:
+    """One training run (one seed): the folder, the validation and the learning curve.
+
+    ``validator``: a :class:`contour_env.learn.validation.Validator` or None (this module does
+    not import it, so that exporting a run needs no agent-loading code).
+    """
+
+    def __init__(self, folder: Path, validator: Any, t0: float):
+        self.folder = folder
+        self.validator = validator
+        self.t0 = t0
+        self.best = math.inf
+        self.best_step: int | None = None
+        self.curve: list[dict[str, Any]] = []
+        self.evals: list[dict[str, Any]] = []
+        self.notes: list[str] = []
+        self.vecnorm = None
+
+    def note(self, msg: str) -> None:
+        self.notes.append(msg)
+        print(f"[{self.folder.name}] {msg}", flush=True)
+
+    def evaluate(self, model, logger=None) -> dict[str, Any] | None:
+        buf = getattr(model, "ep_info_buffer", None) or []
+        rew = float(np.mean([e["r"] for e in buf])) if buf else float("nan")
+        length = float(np.mean([e["l"] for e in buf])) if buf else float("nan")
+        row: dict[str, Any] = {
+            "timesteps": int(model.num_timesteps),
+            "wall_s": round(time.time() - self.t0, 2),
+            "ep_rew_mean": rew,
+            "ep_len_mean": length,
+            "val_score": float("nan"),
+            "val_contour_rms_mm": float("nan"),
+            "best_val_score": self.best,
+        }
+        ev = None
+        if self.validator is not None:
+            ev = self._validate(model, row, logger)
+        self.curve.append(row)
+        self._write_curve()
+        return ev
+
+    def _validate(self, model, row: dict[str, Any], logger) -> dict[str, Any]:
+        """Validate ``model`` into ``row``; save it as the best model if it is."""
+        ev = self.validator.evaluate(model, self.vecnorm)
+        ev["timesteps"] = int(model.num_timesteps)
+        self.evals.append(ev)
+        row["val_score"] = ev["score"]
+        row["val_contour_rms_mm"] = ev["contour_rms_mean"] * 1e3
+        if ev["score"] < self.best:
+            self.best, self.best_step = ev["score"], int(model.num_timesteps)
+            model.save(self.folder / "best_model.zip")
+            if self.vecnorm is not None:
+                self.vecnorm.save(str(self.folder / "best_vecnormalize.pkl"))
+        row["best_val_score"] = self.best
+        if logger is not None:
+            logger.record("eval/val_score", ev["score"])
+            logger.record("eval/contour_rms_mm", row["val_contour_rms_mm"])
+        print(
+            f"[{self.folder.name}] {row['timesteps']} steps: validation score "
+            f"{ev['score']:.4f} (contour RMS / CCCANTSMC, geometric mean over "
+            f"{len(ev['scenarios'])} scenarios; best {self.best:.4f}), mean contour RMS "
+            f"{row['val_contour_rms_mm']:.4f} mm, training episode reward {row['ep_rew_mean']:.1f} "
+            f"[{ev['eval_s']:.1f} s]",
+            flush=True,
+        )
+        return ev
+
+    def _write_curve(self) -> None:
+        text = io.StringIO(newline="")
+        w = csv.DictWriter(text, fieldnames=list(self.curve[0]))
+        w.writeheader()
+        w.writerows(self.curve)
+        write_text_atomic(self.folder / "learning_curve.csv", text.getvalue())
+        write_text_atomic(self.folder / "evaluations.json", json.dumps(self.evals, indent=1))
+
+
+def write_config(folder: Path, config: Mapping[str, Any]) -> None:
+    """``folder/config.yaml`` from ``config`` (values made YAML-safe), atomically."""
+    text = yaml.safe_dump(_plain(config), sort_keys=False, width=100)
+    write_text_atomic(folder / "config.yaml", text)
+
+
+# ====================================================================== export
+def export_run(run_dir: str | Path, dest: str | Path, which: str = "best", force: bool = False):
+    """Copy a run's best (or final) model as an agent folder the leaderboard ships.
+
+    ``dest/model.zip``, ``dest/config.yaml`` (the run's, ``name`` set to ``dest``'s folder
+    name, ``exported`` recording the source) and ``dest/vecnormalize.pkl`` if the run has one.
+    """
+    run, out = Path(run_dir), Path(dest)
+    if which not in ("best", "final"):
+        raise UsageError(f"--export-model {which!r} is unknown; valid: best, final")
+    src = run / ("best_model.zip" if which == "best" else "model.zip")
+    cfg_file = run / "config.yaml"
+    if not src.is_file() or not cfg_file.is_file():
+        raise UsageError(f"--export: {str(run)!r} has no {src.name} and config.yaml")
+    cfg = yaml.safe_load(cfg_file.read_text()) or {}
+    if cfg.get("status") != "done":
+        raise UsageError(
+            f"--export: run {str(run)!r} did not finish (status {cfg.get('status')!r})"
+        )
+    if out.exists():
+        if not force:
+            raise UsageError(f"agent folder {str(out)!r} exists; pass --force to replace it")
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+    shutil.copyfile(src, out / "model.zip")
+    norm = run / ("best_vecnormalize.pkl" if which == "best" else "vecnormalize.pkl")
+    if norm.is_file():
+        shutil.copyfile(norm, out / "vecnormalize.pkl")
+    best = cfg.get("best") or {}
+    cfg["exported"] = {
+        "from": str(run),
+        "model": src.name,
+        "timesteps": best.get("timesteps") if which == "best" else cfg.get("num_timesteps"),
+        "val_score": best.get("val_score") if which == "best" else cfg.get("final_val_score"),
+        "run_name": cfg.get("name"),
+    }
+    cfg["name"] = out.name
+    write_text_atomic(out / "config.yaml", yaml.safe_dump(cfg, sort_keys=False, width=100))
+    return out

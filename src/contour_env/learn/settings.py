@@ -1,0 +1,362 @@
+"""The training command's options, checked and resolved into one run's settings.
+
+:func:`build_parser` is the command line of ``python train/train.py``; :func:`prepare` checks
+every argument and resolves the settings (algorithm, scenarios, hyperparameters, env kwargs,
+run folders) without building or writing anything, so a bad argument costs nothing.
+(rl-zoo's ``rl_zoo3.train`` parser reads ``--hyperparams`` and ``--env-kwargs`` with
+``eval()``; here they are YAML.)
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import re
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from contour_env.learn.algos import OFF_POLICY, algo_class
+from contour_env.learn.errors import UsageError
+from contour_env.learn.hyperparams import (
+    _as_mapping,
+    apply_overrides,
+    hyperparams_file,
+    load_hyperparams,
+    resolve_hyperparams,
+)
+from contour_env.learn.runs import _plain
+
+__all__ = ["build_parser", "prepare"]
+
+#: env kwargs that do not define the agent's env (training machinery only).
+_NOT_AGENT_KWARGS = ("scenario", "render_size", "engine")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with errors as one line (and exit status 2)."""
+
+    def error(self, message: str):
+        raise UsageError(message)
+
+
+def _training_options(a) -> None:
+    a("--algo", help="sac, td3, ppo (tqc, recurrentppo with sb3-contrib); required")
+    a("--mode", default="residual", help="action mode: residual, gains or torque")
+    a("--split", default="train", help="scenarios to train on: train or validation")
+    a("--scenarios", nargs="+", help="train on these scenarios instead of the whole split")
+    a("--val-scenarios", nargs="+", help="validation scenarios (default: the validation split)")
+    a("--timesteps", type=int, help="env steps (default: n_timesteps of the hyperparameters)")
+    a("--seed", type=int, default=0)
+    a("--seeds", type=int, nargs="+", help="several seeds, one run folder each")
+    a("--n-envs", type=int, help="parallel envs (default: n_envs of the file, else 1 per scenario)")
+    a("--out", default="runs", help="folder of the run folders (default runs/)")
+    a("--name", help="run name (default <algo>_<mode>); folders are <name>_seed<k>")
+    a("--conf-file", help="hyperparameter file (default agents/hyperparams/<algo>_<mode>.yml)")
+    a("--hyperparams", nargs="+", default=[], metavar="KEY=VALUE", help="overrides (YAML values)")
+    a("--env-kwargs", nargs="+", default=[], metavar="KEY=VALUE", help="env keyword arguments")
+    a("--controller", help="base controller: a name or CCCANTSMC-tuned (default CCCANTSMC)")
+    a(
+        "--reward-scale",
+        default="none",
+        help="none, or base: divide each training scenario's reward by the base controller's "
+        "contour RMS there in mm (every scenario counts alike, as in the relative score)",
+    )
+    a("--residual-fraction", type=float, help="residual bound, fraction of the torque limit")
+    a(
+        "--q0-spread",
+        type=float,
+        metavar="RAD",
+        help="train from initial joint angles drawn uniformly within +-RAD of each training "
+        "scenario's start (default: the scenario's own spread, 0.02 rad in the suite)",
+    )
+    a("--agent-period", type=int, help="control ticks per agent step (default 5)")
+    a("--resume", metavar="CHECKPOINT.zip", help="continue training a saved model")
+
+
+def _machinery_options(a) -> None:
+    a("--eval-freq", type=int, default=25_000, help="env steps between validations (0: off)")
+    a("--eval-seeds", type=int, default=3, help="episode seeds per validation scenario")
+    a("--eval-first-seed", type=int, default=10_000, help="first validation episode seed")
+    a("--eval-engine", default="fast", help="validation engine: fast (where supported) or numpy")
+    a("--checkpoint-freq", type=int, default=50_000, help="env steps between checkpoints")
+    a(
+        "--engine",
+        default="fast",
+        help="fast (where contour_env.engine.compiled supports it) or numpy",
+    )
+    a("--warmup-steps", type=int, default=0, help="base-controller steps first (SAC/TD3/TQC)")
+    a("--warmup-noise", type=float, default=0.1, help="action noise std of the warm-up steps")
+    a("--zero-init", default="auto", help="auto (residual, gains), on or off")
+    a("--init-log-std", type=float, default=-1.0, help="SAC/TQC initial log-std")
+    a("--torch-threads", type=int, default=1, help="torch CPU threads (default 1)")
+    a("--device", default="cpu")
+    a("--max-minutes", type=float, help="stop training after this wall time (then save)")
+    a("--verbose", type=int, default=0, help="SB3 verbosity (1 prints its tables)")
+    a("--progress-bar", action=argparse.BooleanOptionalAction, default=None)
+    a("--force", action="store_true", help="replace existing run folders")
+    a(
+        "--export",
+        nargs=2,
+        metavar=("RUN_DIR", "AGENT_DIR"),
+        help="instead of training: copy a run's model as a shippable agent (agents/<name>/)",
+    )
+    a("--export-model", default="best", help="best (best_model.zip, default) or final")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog="train.py",
+        description="Train one SB3 agent on the contour-tracking scenarios (see README, 'Train').",
+    )
+    _training_options(p.add_argument)
+    _machinery_options(p.add_argument)
+    return p
+
+
+def _parse_kv(items: Sequence[str], what: str) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for item in items or ():
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise UsageError(f"{what} expects key=value, got {item!r}")
+        try:
+            out[key.strip()] = yaml.safe_load(text) if text.strip() else None
+        except yaml.YAMLError:
+            out[key.strip()] = text
+    return out
+
+
+def _agent_env_kwargs(cfg) -> dict[str, Any]:
+    """The env kwargs that define the agent's env (for config.yaml and run_agent)."""
+    from contour_env.envs.env import _KWARGS
+
+    out = {}
+    for k in _KWARGS:
+        if k in _NOT_AGENT_KWARGS:
+            continue
+        if k == "gains" and cfg.action_mode != "gains":
+            continue
+        v = getattr(cfg, k)
+        if k == "controller" and not isinstance(v, str):
+            raise UsageError("the base controller must be given by name")
+        out[k] = _plain(v)
+    for k in ("max_contour_error_m", "max_joint_error_rad", "max_joint_speed_rad_s"):
+        if isinstance(out[k], str):  # inf
+            out[k] = float(out[k])
+    return out
+
+
+# ====================================================================== checks
+def _check_options(args: argparse.Namespace) -> tuple[str, type, str]:
+    """The enumerated and bounded options; returns (algo, class, mode)."""
+    from contour_env.envs.env import ACTION_MODES
+
+    if args.algo is None:
+        raise UsageError("--algo is required: sac, td3, ppo (tqc, recurrentppo with sb3-contrib)")
+    algo = args.algo.lower()
+    cls = algo_class(algo)
+    if args.mode not in ACTION_MODES:
+        raise UsageError(f"unknown mode {args.mode!r}; valid: {', '.join(ACTION_MODES)}")
+    for opt, value, valid in (
+        ("--engine", args.engine, ("fast", "auto", "numpy")),
+        ("--eval-engine", args.eval_engine, ("fast", "auto", "numpy")),
+        ("--zero-init", args.zero_init, ("auto", "on", "off")),
+    ):
+        if value not in valid:
+            raise UsageError(f"{opt} {value!r} is unknown; valid: {', '.join(valid)}")
+    for opt, value, lo in (
+        ("--eval-freq", args.eval_freq, 0),
+        ("--eval-seeds", args.eval_seeds, 0),
+        ("--checkpoint-freq", args.checkpoint_freq, 0),
+        ("--warmup-steps", args.warmup_steps, 0),
+        ("--torch-threads", args.torch_threads, 1),
+    ):
+        if value < lo:
+            raise UsageError(f"{opt} must be >= {lo}, got {value}")
+    if args.timesteps is not None and args.timesteps < 0:
+        raise UsageError(f"--timesteps must be >= 0, got {args.timesteps}")
+    if args.warmup_steps and algo not in OFF_POLICY:
+        raise UsageError(f"--warmup-steps needs an off-policy algorithm ({', '.join(OFF_POLICY)})")
+    return algo, cls, args.mode
+
+
+def _scenarios(args: argparse.Namespace, notes: list[str]) -> tuple[list[str], list[str]]:
+    """The training and validation scenarios (never a test-split one)."""
+    from contour_env.model.scenarios import SCENARIOS, SUITES, scenarios_in_split
+
+    if args.split not in ("train", "validation"):
+        raise UsageError(f"--split must be train or validation (never test), got {args.split!r}")
+    # A test scenario of any suite version (names are unique across versions).
+    test = {n for v in SUITES for n in scenarios_in_split("test", suite=v)}
+    train = list(args.scenarios) if args.scenarios else scenarios_in_split(args.split)
+    val = list(args.val_scenarios) if args.val_scenarios else scenarios_in_split("validation")
+    for opt, names in (("--scenarios", train), ("--val-scenarios", val)):
+        for n in names:
+            if n not in SCENARIOS:
+                near = difflib.get_close_matches(n, list(SCENARIOS), n=1)
+                hint = f" (did you mean {near[0]!r}?)" if near else ""
+                raise UsageError(f"{opt}: unknown scenario {n!r}{hint}")
+            if n in test:
+                raise UsageError(f"{opt}: {n!r} is a test-split scenario; never train on it")
+        if len(set(names)) != len(names):
+            raise UsageError(f"{opt} lists a scenario twice")
+    both = [n for n in val if n in train]
+    if both:
+        notes.append(f"validating on training scenarios: {', '.join(both)}")
+    return train, val
+
+
+def _hyperparams(args, algo: str, mode: str, notes: list[str]) -> tuple[Path, dict, bool]:
+    """(the file, its entry with the overrides applied, whether the file was read)."""
+    conf = Path(args.conf_file) if args.conf_file else hyperparams_file(algo, mode)
+    read = bool(args.conf_file) or conf.is_file()
+    if read:
+        hp_raw = load_hyperparams(conf)
+    else:
+        hp_raw = {}
+        notes.append(f"no hyperparameter file {str(conf)!r}: SB3's defaults")
+    return conf, apply_overrides(hp_raw, args.hyperparams), read
+
+
+def _named_base(env_kwargs: dict[str, Any]) -> str | None:
+    """Expand a shipped named configuration (CCCANTSMC-tuned) into ``env_kwargs``.
+
+    Its controller and gains go into env_kwargs explicitly, so the run does not depend on the
+    file changing later; an explicit ``controller_kwargs`` entry wins. Returns the name.
+    """
+    from contour_env.learn.agents import named_controllers
+
+    base_name = env_kwargs.get("controller", "CCCANTSMC")
+    named = named_controllers()
+    if not (isinstance(base_name, str) and base_name in named):
+        return None
+    controller, params = named[base_name]
+    given = env_kwargs.get("controller_kwargs") or {}
+    if not isinstance(given, Mapping):
+        raise UsageError(f"--env-kwargs controller_kwargs must be a mapping, got {given!r}")
+    env_kwargs["controller"] = controller
+    env_kwargs["controller_kwargs"] = {**params, **dict(given)}
+    return base_name
+
+
+def _env_kwargs(args, hp_raw: Mapping[str, Any], conf: Path, mode: str) -> dict[str, Any]:
+    """Env kwargs: file < options < --env-kwargs (before the named base is expanded)."""
+    env_kwargs = _as_mapping("env_kwargs", hp_raw.get("env_kwargs"))
+    env_kwargs.pop("scenario", None)  # rl-zoo's single scenario; train.py trains on the split
+    if env_kwargs.get("action_mode", mode) != mode:
+        raise UsageError(
+            f"{str(conf)!r}: env_kwargs action_mode {env_kwargs['action_mode']!r} != --mode {mode}"
+        )
+    for key, value in (
+        ("controller", args.controller),
+        ("residual_fraction", args.residual_fraction),
+        ("agent_period", args.agent_period),
+    ):
+        if value is not None:
+            env_kwargs[key] = value
+    env_kwargs.update(_parse_kv(args.env_kwargs, "--env-kwargs"))
+    env_kwargs["action_mode"] = mode
+    return env_kwargs
+
+
+def _env_config(env_kwargs: Mapping[str, Any], train: list[str], val: list[str]):
+    """The env configuration of the first training scenario (every scenario checked)."""
+    from contour_env.envs.env import make_config
+
+    for bad in ("scenario", "engine", "render_mode"):
+        if bad in env_kwargs:
+            raise UsageError(f"--env-kwargs: {bad!r} is set by train.py's own options")
+    try:
+        cfg = make_config(scenario=train[0], **env_kwargs)
+        for n in train[1:] + val:
+            make_config(scenario=n, **env_kwargs)
+    except ValueError as exc:
+        raise UsageError(f"env kwargs: {exc}") from None
+    return cfg
+
+
+def _sizes(args, hp: Mapping[str, Any], train: list[str]) -> tuple[int, int]:
+    """(timesteps, n_envs): the options, else the hyperparameters (one env per scenario)."""
+    timesteps = args.timesteps if args.timesteps is not None else hp["n_timesteps"]
+    if timesteps is None:
+        raise UsageError("--timesteps is required (the hyperparameters give no n_timesteps)")
+    n_envs = args.n_envs or hp["n_envs"] or len(train)
+    if n_envs < len(train):
+        raise UsageError(
+            f"--n-envs {n_envs} is fewer than the {len(train)} training scenarios "
+            "(each env runs one scenario): raise --n-envs or pass fewer --scenarios"
+        )
+    return int(timesteps), int(n_envs)
+
+
+def _run_folders(args, algo: str, mode: str) -> tuple[list[int], str, list[Path], Path | None]:
+    """(seeds, run name, one folder per seed, the checkpoint to resume or None)."""
+    seeds = list(args.seeds) if args.seeds else [args.seed]
+    if len(set(seeds)) != len(seeds):
+        raise UsageError("--seeds lists a seed twice")
+    name = args.name or f"{algo}_{mode}"
+    if not re.fullmatch(r"[A-Za-z0-9_.+-]+", name):
+        raise UsageError(f"--name {name!r}: use letters, digits and _ . + - only")
+    folders = [Path(args.out) / f"{name}_seed{s}" for s in seeds]
+    resume = Path(args.resume) if args.resume else None
+    if resume is not None:
+        if not resume.is_file() or resume.suffix != ".zip":
+            raise UsageError(f"--resume {str(resume)!r}: no such model .zip")
+        if len(seeds) > 1:
+            raise UsageError("--resume continues one run: give one --seed")
+    for f in folders:
+        if f.exists() and not args.force:
+            raise UsageError(f"run folder {str(f)!r} exists; pass --force to replace it")
+        if f.exists() and resume is not None and resume.resolve().is_relative_to(f.resolve()):
+            raise UsageError(
+                f"--resume {str(resume)!r} lies in {str(f)!r}, which --force would delete: "
+                "give the resumed run another --name"
+            )
+    return seeds, name, folders, resume
+
+
+# ====================================================================== prepare
+def prepare(args: argparse.Namespace) -> dict[str, Any]:
+    """Validate every argument and resolve the settings (nothing is built or written)."""
+    algo, cls, mode = _check_options(args)
+    notes: list[str] = []
+    train, val = _scenarios(args, notes)
+    conf, hp_raw, conf_read = _hyperparams(args, algo, mode, notes)
+    env_kwargs = _env_kwargs(args, hp_raw, conf, mode)
+    base = _named_base(env_kwargs)
+    if args.reward_scale not in ("none", "base"):
+        raise UsageError(f"--reward-scale {args.reward_scale!r} is unknown; valid: none, base")
+    cfg = _env_config(env_kwargs, train, val)
+    agent_kwargs = _agent_env_kwargs(cfg)
+    act_dim = 2 if mode != "gains" else len(cfg.gains)
+    hp = resolve_hyperparams(algo, cls, hp_raw, act_dim)
+    timesteps, n_envs = _sizes(args, hp, train)
+    seeds, name, folders, resume = _run_folders(args, algo, mode)
+    q0_spread = args.q0_spread
+    if q0_spread is not None and not (0 <= q0_spread <= 1.0):
+        raise UsageError(f"--q0-spread must lie in [0, 1] rad, got {q0_spread}")
+    zero = args.zero_init == "on" or (args.zero_init == "auto" and mode in ("residual", "gains"))
+    return {
+        "algo": algo,
+        "cls": cls,
+        "mode": mode,
+        "train": train,
+        "val": val,
+        "hp_raw": hp_raw,
+        "hp": hp,
+        "conf_file": str(conf) if conf_read else None,
+        "env_kwargs": agent_kwargs,
+        "timesteps": timesteps,
+        "n_envs": n_envs,
+        "seeds": seeds,
+        "name": name,
+        "folders": folders,
+        "resume": resume,
+        "zero_init": zero,
+        "notes": notes,
+        "base": base,
+        "q0_spread": q0_spread,
+    }

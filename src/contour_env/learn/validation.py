@@ -1,0 +1,112 @@
+"""The validation score during training: the leaderboard's relative contour RMS.
+
+:class:`Validator` runs a model on the validation scenarios through
+:func:`contour_env.learn.agents.run_agent` (as the leaderboard does, row by row) and scores it
+against CCCANTSMC with the paper's gains on the same seeds and engine. (rl-zoo validates with
+SB3's ``EvalCallback`` on copies of the training env, which scores episode reward, not the
+leaderboard's score.)
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+import time
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = ["Validator"]
+
+
+class _EvalPolicy:
+    """A model as a run_agent policy: env kwargs of the agent, observations normalised."""
+
+    def __init__(self, model, env_kwargs: Mapping[str, Any], vecnorm=None):
+        from contour_env.learn.agents import rowwise
+
+        self.model = model
+        self.predictor = rowwise(model)  # as the leaderboard runs it
+        self.env_kwargs = dict(env_kwargs)
+        self.vecnorm = vecnorm
+        self.observation_space = model.observation_space
+        self.action_space = model.action_space
+        self.name = "training"
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        obs = observation
+        if self.vecnorm is not None:
+            obs = self.vecnorm.normalize_obs(observation)
+        return self.predictor.predict(
+            obs, state=state, episode_start=episode_start, deterministic=deterministic
+        )
+
+
+def _run_agent(policy, scenario, seeds, engine: str):
+    """run_agent on ``engine`` (its ``engine`` argument where it has one, else env_kwargs)."""
+    from contour_env.learn.agents import run_agent
+
+    if "engine" in inspect.signature(run_agent).parameters:
+        return run_agent(policy, scenario, seeds, engine=engine)
+    policy.env_kwargs = {**policy.env_kwargs, "engine": engine}
+    return run_agent(policy, scenario, seeds)
+
+
+class Validator:
+    """The validation score of a model: the leaderboard's relative contour RMS.
+
+    ``score = exp(mean_s log(mean(agent_s) / mean(ref_s)))`` over the scenarios s, with the
+    contour RMS of each episode seed, the reference CCCANTSMC (paper gains) run through
+    :func:`contour_env.learn.agents.run_agent` with the same seeds and engine.
+    """
+
+    def __init__(
+        self,
+        scenarios: Sequence[str],
+        seeds: Sequence[int],
+        env_kwargs: Mapping[str, Any],
+        engines: Mapping[str, str],
+        reference: str = "CCCANTSMC",
+    ):
+        from contour_env.learn.agents import ControllerPolicy
+        from contour_env.model.scenarios import get_scenario
+
+        self.scenarios = {n: get_scenario(n) for n in scenarios}
+        self.seeds = [int(s) for s in seeds]
+        self.env_kwargs = dict(env_kwargs)
+        self.engines = dict(engines)
+        self.seconds = 0.0
+        t0 = time.perf_counter()
+        self.reference = {}
+        for name, sc in self.scenarios.items():
+            res, _ = _run_agent(ControllerPolicy(reference), sc, self.seeds, self.engines[name])
+            self.reference[name] = np.asarray(res.metrics["contour_rms"], dtype=float)
+        self.seconds += time.perf_counter() - t0
+
+    def evaluate(self, model, vecnorm=None) -> dict[str, Any]:
+        t0 = time.perf_counter()
+        per: dict[str, dict[str, list[float]]] = {}
+        logs = []
+        for name, sc in self.scenarios.items():
+            pol = _EvalPolicy(model, self.env_kwargs, vecnorm)
+            res, share = _run_agent(pol, sc, self.seeds, self.engines[name])
+            rms = np.asarray(res.metrics["contour_rms"], dtype=float)
+            per[name] = {
+                "contour_rms": rms.tolist(),
+                "contour_max": np.asarray(res.metrics["contour_max"], float).tolist(),
+                "reference_contour_rms": self.reference[name].tolist(),
+            }
+            with np.errstate(divide="ignore", invalid="ignore"):
+                logs.append(math.log(float(np.mean(rms)) / float(np.mean(self.reference[name]))))
+        score = float(math.exp(np.mean(logs))) if logs else float("nan")
+        if not math.isfinite(score):
+            score = float("inf")
+        dt = time.perf_counter() - t0
+        self.seconds += dt
+        return {
+            "score": score,
+            "contour_rms_mean": float(np.mean([np.mean(v["contour_rms"]) for v in per.values()])),
+            "scenarios": per,
+            "eval_s": dt,
+        }
