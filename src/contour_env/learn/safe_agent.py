@@ -1,0 +1,781 @@
+"""The safe agent format: an agent the leaderboard can score without running code from its files.
+
+An SB3 ``model.zip`` unpickles (cloudpickle) some of the fields of its ``data`` member, and a
+``vecnormalize.pkl`` is a pickle: reading either can run any code its author put there. A safe
+agent folder holds data only:
+
+* ``agent.yaml``: ``format`` (:data:`FORMAT`), ``name``, ``algo``, ``base`` (optional: the
+  method its do-no-harm check compares against), ``env_kwargs`` (the env it acts in), ``policy``
+  (``class``: one of :data:`POLICY_CLASSES`; ``kwargs``: the policy's constructor arguments as
+  plain data: ``net_arch``, ``activation_fn`` named from :data:`ACTIVATIONS`,
+  ``features_extractor_class`` from :data:`FEATURES_EXTRACTORS`, flags and numbers),
+  ``observation_space`` and ``action_space`` (``Box``: ``shape``, ``dtype``, ``low``, ``high``),
+  ``weights`` (file name and sha256) and ``normalize`` (``null``, or the VecNormalize
+  observation statistics' file and sha256, with ``clip_obs``, ``epsilon`` and ``count``);
+* ``policy.safetensors``: the policy's ``state_dict`` (safetensors holds raw tensors and a JSON
+  header, nothing executable);
+* ``obs_norm.safetensors`` (when observations were normalised): ``mean`` and ``var``.
+
+:func:`load_safe_agent` reads ``agent.yaml`` with ``yaml.safe_load``, checks every field
+against the allowlists and bounds (so a hostile file cannot name a class to construct or ask
+for a huge network), checks the files' hashes, builds the SB3 policy class with the spaces and
+keyword arguments, loads the weights (names, shapes and dtypes checked first) and acts through
+:class:`RowwisePredictor`, exactly as the leaderboard runs an SB3 model: the actions are
+bitwise those of the ``model.zip`` it was converted from (a test checks it).
+
+:func:`convert` reads a trusted SB3 model file once (it unpickles: run it on files you trust)
+and writes the safe files beside it, then checks the rebuilt policy's actions and normalised
+observations against the original's, bitwise. ``python train/train.py --convert PATH`` and
+``python train/train.py --export RUN_DIR AGENT_DIR`` (a run folder exported as an agent, safe
+files included) call :func:`main`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import inspect
+import math
+import os
+import sys
+import tempfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+__all__ = [
+    "ACTIVATIONS",
+    "AGENT_FILE",
+    "FORMAT",
+    "POLICY_CLASSES",
+    "ObsNormalizer",
+    "RowwisePredictor",
+    "SafeAgent",
+    "convert",
+    "export_policy",
+    "check_safe_agent",
+    "load_safe_agent",
+    "main",
+    "rowwise",
+    "sha256_file",
+]
+
+FORMAT = "contour-env-agent/1"
+AGENT_FILE = "agent.yaml"
+WEIGHTS_FILE = "policy.safetensors"
+NORM_FILE = "obs_norm.safetensors"
+
+#: Policy classes the loader builds: name -> (module, the algorithms that use it).
+POLICY_CLASSES = {
+    "ActorCriticPolicy": ("stable_baselines3.common.policies", ("ppo", "a2c")),
+    "SACPolicy": ("stable_baselines3.sac.policies", ("sac",)),
+    "TD3Policy": ("stable_baselines3.td3.policies", ("td3", "ddpg")),
+}
+#: ``torch.nn`` activation classes a policy may name.
+ACTIVATIONS = ("Tanh", "ReLU", "ELU", "LeakyReLU", "GELU", "SiLU", "Sigmoid", "Softplus")
+#: SB3 feature extractors a policy may name (``stable_baselines3.common.torch_layers``).
+FEATURES_EXTRACTORS = ("FlattenExtractor",)
+#: Bounds that keep a hostile description from allocating much before it is checked.
+MAX_LAYERS, MAX_WIDTH, MAX_SPACE_SIZE = 16, 4096, 100_000
+MAX_YAML_BYTES, MAX_WEIGHTS_BYTES = 1_000_000, 256_000_000
+SPACE_DTYPES = ("float32", "float64")
+
+#: Constructor keywords written as plain data, with their checks (``_check_kwargs``).
+_BOOL_KEYS = (
+    "ortho_init",
+    "use_sde",
+    "full_std",
+    "use_expln",
+    "squash_output",
+    "share_features_extractor",
+    "normalize_images",
+)
+_FLOAT_KEYS = ("log_std_init", "clip_mean")
+_INT_KEYS = ("n_critics",)
+#: Constructor arguments not written: rebuilt (spaces, a constant learning-rate schedule) or
+#: irrelevant to acting (the optimizer, trained or not, does not change an action).
+_NOT_WRITTEN = (
+    "observation_space",
+    "action_space",
+    "lr_schedule",
+    "optimizer_class",
+    "optimizer_kwargs",
+    "features_extractor",
+    "features_dim",
+)
+
+
+def sha256_file(path: str | Path) -> str:
+    """The file's sha256 as hex (what ``sha256sum`` prints)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+# ---------------------------------------------------------------- acting row by row
+class RowwisePredictor:
+    """An SB3 model's (or policy's) ``predict``, evaluated one observation at a time.
+
+    A batched float32 matrix product rounds a row differently with the size of the batch
+    (last-bit differences, ~1e-7 in the action), and chaotic faulted episodes amplify that:
+    with the batched ``predict`` one ``tri_stuck`` episode of a residual agent scored 131.8 mm
+    in a batch of 10 seeds and 159.0 mm in a batch of 50. Row by row, an episode is the same
+    whatever episodes run beside it, as the classical controllers' episodes are. The actions
+    are post-processed as SB3's ``BasePolicy.predict`` does (unscaled when the policy squashes,
+    else clipped to the action space). Recurrent policies keep the model's own (batched)
+    ``predict``: use :func:`rowwise` to choose.
+    """
+
+    def __init__(self, model) -> None:
+        self.model = model
+        self.policy = getattr(model, "policy", model)
+        self.observation_space = self.policy.observation_space
+        self.action_space = self.policy.action_space
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        import torch as th
+        from gymnasium import spaces
+
+        pol = self.policy
+        pol.set_training_mode(False)
+        obs = np.asarray(observation)
+        single = obs.ndim == len(self.observation_space.shape)
+        obs_t, _ = pol.obs_to_tensor(obs[None] if single else obs)
+        with th.no_grad():
+            rows = [
+                pol._predict(obs_t[i : i + 1], deterministic=deterministic)
+                for i in range(len(obs_t))
+            ]
+        actions = th.cat(rows).cpu().numpy().reshape((-1, *self.action_space.shape))
+        if isinstance(self.action_space, spaces.Box):
+            if pol.squash_output:
+                actions = pol.unscale_action(actions)
+            else:
+                actions = np.clip(actions, self.action_space.low, self.action_space.high)
+        return (actions[0] if single else actions), state
+
+
+def rowwise(model):
+    """``model`` as a :class:`RowwisePredictor` where that applies (a non-recurrent SB3 model
+    with a Box observation space, as this env's), else ``model`` itself."""
+    from gymnasium import spaces
+    from stable_baselines3.common.policies import BasePolicy
+
+    pol = getattr(model, "policy", None)
+    if (
+        not isinstance(pol, BasePolicy)
+        or type(pol).__name__.startswith("Recurrent")
+        or not isinstance(getattr(model, "observation_space", None), spaces.Box)
+    ):
+        return model
+    return RowwisePredictor(model)
+
+
+class ObsNormalizer:
+    """VecNormalize's observation normalisation from plain arrays (``normalize_obs`` as SB3's:
+    ``clip((obs - mean) / sqrt(var + epsilon), -clip_obs, clip_obs)`` as float32)."""
+
+    def __init__(self, mean, var, clip_obs: float, epsilon: float, count: float = 0.0) -> None:
+        self.mean = np.asarray(mean)
+        self.var = np.asarray(var)
+        self.clip_obs = float(clip_obs)
+        self.epsilon = float(epsilon)
+        self.count = float(count)
+
+    def normalize_obs(self, obs: np.ndarray) -> np.ndarray:
+        return np.clip(
+            (obs - self.mean) / np.sqrt(self.var + self.epsilon), -self.clip_obs, self.clip_obs
+        ).astype(np.float32)
+
+
+class SafeAgent:
+    """A policy loaded from the safe format: ``predict`` (row by row), ``env_kwargs``,
+    ``normalizer`` (an :class:`ObsNormalizer` or None) and ``files`` (every file it read)."""
+
+    def __init__(self, spec: dict, policy, normalizer, files: list[Path]) -> None:
+        self.spec = spec
+        self.name = str(spec["name"])
+        self.algo = spec["algo"]
+        self.base = spec.get("base")
+        self.env_kwargs = dict(spec["env_kwargs"])
+        self.policy = policy
+        self.predictor = RowwisePredictor(policy)
+        self.observation_space = policy.observation_space
+        self.action_space = policy.action_space
+        self.normalizer = normalizer
+        self.files = files
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return self.predictor.predict(observation, state, episode_start, deterministic)
+
+
+# ---------------------------------------------------------------- plain data <-> objects
+def _space_to_dict(space) -> dict:
+    from gymnasium import spaces
+
+    if not isinstance(space, spaces.Box):
+        raise ValueError(f"cannot export a {type(space).__name__} space: only Box is supported")
+
+    def bound(a: np.ndarray):
+        flat = a.ravel()
+        return float(flat[0]) if np.all(flat == flat[0]) else a.tolist()
+
+    return {
+        "type": "Box",
+        "shape": [int(n) for n in space.shape],
+        "dtype": str(space.dtype),
+        "low": bound(space.low),
+        "high": bound(space.high),
+    }
+
+
+def _space_from_dict(d: Any, what: str):
+    from gymnasium import spaces
+
+    if not isinstance(d, Mapping) or d.get("type") != "Box":
+        raise ValueError(f"{what}: expected a mapping with type: Box, got {d!r:.80}")
+    shape = d.get("shape")
+    if (
+        not isinstance(shape, list)
+        or not shape
+        or not all(isinstance(n, int) and not isinstance(n, bool) and n > 0 for n in shape)
+        or math.prod(shape) > MAX_SPACE_SIZE
+    ):
+        raise ValueError(
+            f"{what}.shape: expected a list of positive integers of at most {MAX_SPACE_SIZE} "
+            f"elements, got {shape!r:.80}"
+        )
+    if d.get("dtype") not in SPACE_DTYPES:
+        raise ValueError(f"{what}.dtype: expected one of {SPACE_DTYPES}, got {d.get('dtype')!r}")
+    dtype = np.dtype(d["dtype"])
+    bounds = []
+    for key in ("low", "high"):
+        try:
+            b = np.asarray(d.get(key), dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"{what}.{key}: expected a number or nested list of numbers") from None
+        if b.shape not in ((), tuple(shape)):
+            raise ValueError(
+                f"{what}.{key}: shape {b.shape} does not match the space's {tuple(shape)}"
+            )
+        bounds.append(np.broadcast_to(b, shape).astype(dtype))
+    return spaces.Box(low=bounds[0], high=bounds[1], shape=tuple(shape), dtype=dtype)
+
+
+def _net_arch_ok(arch: Any) -> bool:
+    def layers(x):
+        return (
+            isinstance(x, list)
+            and len(x) <= MAX_LAYERS
+            and all(
+                isinstance(n, int) and not isinstance(n, bool) and 0 < n <= MAX_WIDTH for n in x
+            )
+        )
+
+    if isinstance(arch, Mapping):
+        return set(arch) <= {"pi", "vf", "qf"} and all(layers(v) for v in arch.values())
+    return arch is None or layers(arch)
+
+
+def _plain_kwargs(policy) -> dict:
+    """The policy's constructor arguments as plain data (for ``agent.yaml``)."""
+    import torch as th
+
+    params = dict(policy._get_constructor_parameters())
+    if hasattr(policy, "share_features_extractor"):
+        # Not among SB3's constructor parameters, though the constructor takes it.
+        params["share_features_extractor"] = bool(policy.share_features_extractor)
+    out: dict[str, Any] = {}
+    for key, value in params.items():
+        if key in _NOT_WRITTEN or value is None:
+            continue
+        if key == "activation_fn":
+            name = getattr(value, "__name__", repr(value))
+            if name not in ACTIVATIONS or getattr(th.nn, name) is not value:
+                raise ValueError(f"cannot export activation_fn {name!r}: not one of {ACTIVATIONS}")
+            out[key] = name
+        elif key == "features_extractor_class":
+            if value.__name__ not in FEATURES_EXTRACTORS:
+                raise ValueError(
+                    f"cannot export features_extractor_class {value.__name__!r}: not one of "
+                    f"{FEATURES_EXTRACTORS}"
+                )
+            out[key] = value.__name__
+        elif key == "features_extractor_kwargs":
+            if value:
+                raise ValueError(f"cannot export features_extractor_kwargs {value!r}")
+        elif key == "net_arch":
+            out[key] = yaml.safe_load(yaml.safe_dump(value))  # lists/dicts of ints
+        elif key in _BOOL_KEYS:
+            out[key] = bool(value)
+        elif key in _FLOAT_KEYS:
+            out[key] = float(value)
+        elif key in _INT_KEYS:
+            out[key] = int(value)
+        else:
+            raise ValueError(f"cannot export policy argument {key}={value!r}: not known here")
+    return out
+
+
+def _check_kwargs(cls, kwargs: Any, what: str) -> dict:
+    """``agent.yaml``'s policy kwargs, checked, with classes named from the allowlists."""
+    import torch as th
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+
+    if not isinstance(kwargs, Mapping):
+        raise ValueError(f"{what}: expected a mapping, got {kwargs!r:.80}")
+    accepted = set(inspect.signature(cls.__init__).parameters) - set(_NOT_WRITTEN) - {"self"}
+    out: dict[str, Any] = {}
+    for key, value in kwargs.items():
+        if key not in accepted:
+            raise ValueError(
+                f"{what}: {key!r} is not an argument of {cls.__name__}; expected one of "
+                f"{sorted(accepted)}"
+            )
+        if key == "activation_fn":
+            if value not in ACTIVATIONS:
+                raise ValueError(f"{what}.activation_fn: {value!r} is not one of {ACTIVATIONS}")
+            out[key] = getattr(th.nn, value)
+        elif key == "features_extractor_class":
+            if value not in FEATURES_EXTRACTORS:
+                raise ValueError(
+                    f"{what}.features_extractor_class: {value!r} is not one of "
+                    f"{FEATURES_EXTRACTORS}"
+                )
+            out[key] = FlattenExtractor
+        elif key == "net_arch":
+            if not _net_arch_ok(value):
+                raise ValueError(
+                    f"{what}.net_arch: expected a list of at most {MAX_LAYERS} layer widths "
+                    f"in 1..{MAX_WIDTH} (or a mapping of pi/vf/qf to such lists), got {value!r:.80}"
+                )
+            out[key] = value
+        elif key in _BOOL_KEYS:
+            if not isinstance(value, bool):
+                raise ValueError(f"{what}.{key}: expected true or false, got {value!r:.40}")
+            out[key] = value
+        elif key in _FLOAT_KEYS:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"{what}.{key}: expected a number, got {value!r:.40}")
+            out[key] = float(value)
+        elif key in _INT_KEYS:
+            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 10:
+                raise ValueError(f"{what}.{key}: expected an integer in 1..10, got {value!r:.40}")
+            out[key] = value
+        else:
+            raise ValueError(f"{what}: {key!r} cannot be read from a safe agent file")
+    return out
+
+
+def _policy_class(name: Any, algo: str, what: str):
+    import importlib
+
+    if name not in POLICY_CLASSES:
+        raise ValueError(f"{what}: policy class {name!r} is not one of {sorted(POLICY_CLASSES)}")
+    module, algos = POLICY_CLASSES[name]
+    if algo not in algos:
+        raise ValueError(f"{what}: policy class {name} is not used by algo {algo!r} ({algos})")
+    return getattr(importlib.import_module(module), name)
+
+
+def _read_yaml(path: Path, what: str) -> Any:
+    """``yaml.safe_load`` of a small file; a tag that would construct an object is one line."""
+    size = path.stat().st_size
+    if size > MAX_YAML_BYTES:
+        raise ValueError(f"{what} {str(path)!r}: {size} bytes, more than {MAX_YAML_BYTES}")
+    try:
+        return yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{what} {str(path)!r} is not plain YAML: {_yaml_problem(exc)}") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{what} {str(path)!r} is not UTF-8 text") from None
+
+
+def _yaml_problem(exc: Exception) -> str:
+    """A YAML error in one line: the problem and where (PyYAML's message spans lines)."""
+    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    mark = getattr(exc, "problem_mark", None)
+    where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
+    return " ".join(str(problem).split()) + where
+
+
+# ---------------------------------------------------------------- writing
+def _write_atomic(path: Path, write) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    os.close(fd)
+    try:
+        write(tmp)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def export_policy(
+    policy,
+    dest: str | Path,
+    *,
+    name: str,
+    algo: str,
+    env_kwargs: Mapping[str, Any],
+    base: str | None = None,
+    vecnormalize=None,
+    source: Mapping[str, Any] | None = None,
+) -> Path:
+    """Write ``policy`` (an SB3 policy) and its VecNormalize statistics in the safe format.
+
+    Writes ``dest/policy.safetensors``, ``dest/obs_norm.safetensors`` (if ``vecnormalize``
+    normalises observations) and last ``dest/agent.yaml``, each atomically; returns
+    ``dest/agent.yaml``. ``source`` (e.g. the converted file and its sha256) is recorded.
+    """
+    from safetensors.numpy import save_file as save_numpy
+    from safetensors.torch import save_file
+
+    cls = type(policy).__name__
+    algo = str(algo).lower()
+    _policy_class(cls, algo, f"cannot export {name!r}")
+    spec: dict[str, Any] = {
+        "format": FORMAT,
+        "name": str(name),
+        "algo": algo,
+    }
+    if base is not None:
+        spec["base"] = str(base)
+    spec["env_kwargs"] = yaml.safe_load(yaml.safe_dump(dict(env_kwargs), sort_keys=False))
+    spec["policy"] = {"class": cls, "kwargs": _plain_kwargs(policy)}
+    spec["observation_space"] = _space_to_dict(policy.observation_space)
+    spec["action_space"] = _space_to_dict(policy.action_space)
+    out = Path(dest)
+    out.mkdir(parents=True, exist_ok=True)
+    # Cloned tensors: a state_dict may share storage between names, which safetensors refuses.
+    state = {k: v.detach().cpu().clone().contiguous() for k, v in policy.state_dict().items()}
+    _write_atomic(out / WEIGHTS_FILE, lambda p: save_file(state, p, metadata={"format": FORMAT}))
+    spec["weights"] = {"file": WEIGHTS_FILE, "sha256": sha256_file(out / WEIGHTS_FILE)}
+    spec["normalize"] = None
+    if vecnormalize is not None and getattr(vecnormalize, "norm_obs", False):
+        rms = vecnormalize.obs_rms
+        if isinstance(rms, Mapping):
+            raise ValueError(f"cannot export {name!r}: dict observations are not supported")
+        arrays = {"mean": np.ascontiguousarray(rms.mean), "var": np.ascontiguousarray(rms.var)}
+        _write_atomic(out / NORM_FILE, lambda p: save_numpy(arrays, p))
+        spec["normalize"] = {
+            "file": NORM_FILE,
+            "sha256": sha256_file(out / NORM_FILE),
+            "clip_obs": float(vecnormalize.clip_obs),
+            "epsilon": float(vecnormalize.epsilon),
+            "count": float(rms.count),
+        }
+    if source:
+        spec["converted_from"] = dict(source)
+    text = yaml.safe_dump(spec, sort_keys=False, width=100)
+    _write_atomic(out / AGENT_FILE, lambda p: Path(p).write_text(text))
+    return out / AGENT_FILE
+
+
+# ---------------------------------------------------------------- reading
+def _data_file(folder: Path, entry: Any, what: str) -> Path:
+    """The file an ``agent.yaml`` entry names (beside it), its size and sha256 checked."""
+    if not isinstance(entry, Mapping) or not isinstance(entry.get("file"), str):
+        raise ValueError(f"{what}: expected a mapping with file and sha256")
+    fname = entry["file"]
+    if Path(fname).name != fname or not fname.endswith(".safetensors"):
+        raise ValueError(f"{what}.file: expected a .safetensors file name beside agent.yaml")
+    path = folder / fname
+    if not path.is_file():
+        raise ValueError(f"{what}: {str(path)!r} does not exist")
+    size = path.stat().st_size
+    if size > MAX_WEIGHTS_BYTES:
+        raise ValueError(f"{what}: {str(path)!r} has {size} bytes, more than {MAX_WEIGHTS_BYTES}")
+    digest = sha256_file(path)
+    if entry.get("sha256") != digest:
+        raise ValueError(
+            f"{what}: {str(path)!r} has sha256 {digest}, agent.yaml says "
+            f"{entry.get('sha256')!r} (a changed or truncated file)"
+        )
+    return path
+
+
+def _read_tensors(path: Path, module: str, what: str) -> dict:
+    import importlib
+
+    from safetensors import SafetensorError
+
+    try:
+        return importlib.import_module(f"safetensors.{module}").load_file(str(path))
+    except (SafetensorError, OSError, ValueError) as exc:
+        msg = " ".join(str(exc).split())
+        raise ValueError(
+            f"{what}: {str(path)!r} is not a readable safetensors file ({msg})"
+        ) from None
+
+
+def read_spec(path: str | Path) -> dict:
+    """``agent.yaml`` read and checked (fields, allowlists, bounds), without building anything."""
+    p = Path(path)
+    what = str(p)
+    spec = _read_yaml(p, "agent file")
+    if not isinstance(spec, Mapping):
+        raise ValueError(f"agent file {what!r}: expected a mapping at the top level")
+    if spec.get("format") != FORMAT:
+        raise ValueError(f"agent file {what!r}: format {spec.get('format')!r}, expected {FORMAT!r}")
+    for key in ("name", "algo", "env_kwargs", "policy", "observation_space", "action_space"):
+        if key not in spec:
+            raise ValueError(f"agent file {what!r}: missing key {key!r}")
+    if not isinstance(spec["env_kwargs"], Mapping):
+        raise ValueError(f"agent file {what!r}: env_kwargs must be a mapping")
+    if not isinstance(spec["policy"], Mapping):
+        raise ValueError(f"agent file {what!r}: policy must be a mapping with class and kwargs")
+    return dict(spec)
+
+
+def check_safe_agent(path: str | Path) -> dict:
+    """Every check of :func:`load_safe_agent` that needs no policy built: ``agent.yaml``'s
+    fields, allowlists and bounds, the files' hashes, the safetensors headers and the
+    normalisation arrays. Returns the checked parts (``spec``, ``cls``, ``kwargs``, the
+    spaces, ``weights_file``, ``normalizer``, ``files``).
+
+    It builds no torch module and runs no torch computation, so a process that forks workers
+    afterwards (the leaderboard's pool) has started no thread pool they would inherit.
+    """
+    from safetensors import SafetensorError, safe_open
+
+    p = Path(path)
+    if p.is_dir():
+        p = p / AGENT_FILE
+    if not p.is_file():
+        raise ValueError(f"agent file {str(p)!r} does not exist")
+    spec = read_spec(p)
+    what = f"agent file {str(p)!r}"
+    algo = str(spec["algo"]).lower()
+    spec["algo"] = algo
+    cls = _policy_class(spec["policy"].get("class"), algo, what)
+    kwargs = _check_kwargs(cls, spec["policy"].get("kwargs") or {}, f"{what}: policy.kwargs")
+    obs_space = _space_from_dict(spec["observation_space"], f"{what}: observation_space")
+    act_space = _space_from_dict(spec["action_space"], f"{what}: action_space")
+    weights_file = _data_file(p.parent, spec.get("weights"), f"{what}: weights")
+    try:
+        with safe_open(str(weights_file), framework="numpy") as f:
+            list(f.keys())
+    except (SafetensorError, OSError, ValueError) as exc:
+        msg = " ".join(str(exc).split())
+        raise ValueError(
+            f"{what}: weights: {str(weights_file)!r} is not a readable safetensors file ({msg})"
+        ) from None
+    files = [p, weights_file]
+    normalizer = None
+    norm = spec.get("normalize")
+    if norm is not None:
+        norm_file = _data_file(p.parent, norm, f"{what}: normalize")
+        arrays = _read_tensors(norm_file, "numpy", f"{what}: normalize")
+        shape = obs_space.shape
+        for key in ("mean", "var"):
+            a = arrays.get(key)
+            if a is None or a.shape != shape or a.dtype.kind != "f":
+                got = None if a is None else (a.shape, str(a.dtype))
+                raise ValueError(
+                    f"{what}: normalize {key!r} must be a float array of shape {shape}, got {got}"
+                )
+        nums = {}
+        for key in ("clip_obs", "epsilon"):
+            v = norm.get(key)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
+                raise ValueError(f"{what}: normalize.{key} must be a number > 0, got {v!r:.40}")
+            nums[key] = float(v)
+        normalizer = ObsNormalizer(
+            arrays["mean"], arrays["var"], count=float(norm.get("count", 0.0)), **nums
+        )
+        files.append(norm_file)
+    return {
+        "path": p,
+        "spec": spec,
+        "cls": cls,
+        "kwargs": kwargs,
+        "observation_space": obs_space,
+        "action_space": act_space,
+        "weights_file": weights_file,
+        "normalizer": normalizer,
+        "files": files,
+    }
+
+
+def load_safe_agent(path: str | Path) -> SafeAgent:
+    """Load a safe agent (``agent.yaml`` or its folder); every bad field is one ``ValueError``
+    line naming the file and the field (:func:`check_safe_agent`, then the weights' names,
+    shapes and dtypes against the policy built). Nothing is unpickled and no named class
+    outside the allowlists is constructed."""
+    import torch as th
+
+    c = check_safe_agent(path)
+    what = f"agent file {str(c['path'])!r}"
+    tensors = _read_tensors(c["weights_file"], "torch", f"{what}: weights")
+    with th.random.fork_rng():  # the constructor's random initialisation leaves no trace
+        policy = c["cls"](c["observation_space"], c["action_space"], lambda _: 0.0, **c["kwargs"])
+    expected = policy.state_dict()
+    missing = sorted(set(expected) - set(tensors))
+    extra = sorted(set(tensors) - set(expected))
+    if missing or extra:
+        which = f"lacks {missing[0]!r}" if missing else f"has an unexpected {extra[0]!r}"
+        raise ValueError(f"{what}: the weights file {which} for the architecture it describes")
+    for k, v in expected.items():
+        t = tensors[k]
+        if tuple(t.shape) != tuple(v.shape) or t.dtype != v.dtype:
+            raise ValueError(
+                f"{what}: weight {k!r} has shape {tuple(t.shape)} ({t.dtype}), the "
+                f"architecture expects {tuple(v.shape)} ({v.dtype})"
+            )
+    policy.load_state_dict(tensors, strict=True)
+    policy.set_training_mode(False)
+    return SafeAgent(c["spec"], policy, c["normalizer"], c["files"])
+
+
+# ---------------------------------------------------------------- converting a trusted file
+def _load_trusted_sb3(path: Path, algo: str):
+    """``cls.load`` of a trusted SB3 file; unreadable files are one line."""
+    import importlib
+
+    if algo not in {a for _, algos in POLICY_CLASSES.values() for a in algos}:
+        raise ValueError(f"{str(path)!r}: algo {algo!r} has no safe format here")
+    cls = getattr(importlib.import_module("stable_baselines3"), algo.upper())
+    try:
+        return cls.load(str(path), device="cpu")
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is one line
+        msg = " ".join(str(exc).split())[:200]
+        raise ValueError(
+            f"{str(path)!r} is not a readable SB3 model file ({type(exc).__name__}: {msg})"
+        ) from None
+
+
+def _zoo_run(p: Path):
+    """The rl-baselines3-zoo run at ``p`` when it has no ``model.zip`` / ``config.yaml`` of
+    ours (:func:`contour_env.learn.zoo.find_zoo_run`), else None."""
+    from contour_env.learn.zoo import find_zoo_run
+
+    ours = p / "model.zip" if p.is_dir() else p.parent / "config.yaml"
+    return None if ours.is_file() else find_zoo_run(p)
+
+
+def convert(path: str | Path, dest: str | Path | None = None, force: bool = False) -> Path:
+    """Convert a TRUSTED SB3 agent (``model.zip`` with ``config.yaml`` and, if any,
+    ``vecnormalize.pkl`` beside it, or an rl-baselines3-zoo run folder or its ``<env>.zip``,
+    :mod:`contour_env.learn.zoo`; this unpickles them) into the safe format in ``dest``
+    (default: the model's folder). The rebuilt policy's actions on 256 observations (and the
+    normalised observations) are checked bitwise against the original's. Returns
+    ``dest/agent.yaml``."""
+    import pickle
+
+    p = Path(path)
+    zoo = _zoo_run(p)  # an rl-baselines3-zoo run: its <env>.zip, args.yml, vecnormalize.pkl
+    if zoo is not None:
+        p, cfg = zoo.model, zoo.config()
+    if p.is_dir():
+        p = p / "model.zip"
+    if not p.is_file():
+        raise ValueError(f"--convert: {str(p)!r} does not exist")
+    cfg_file = p.parent / "config.yaml"
+    if zoo is None and not cfg_file.is_file():
+        raise ValueError(f"--convert: no config.yaml beside {str(p)!r} (algo and env_kwargs)")
+    if zoo is None:
+        cfg = _read_yaml(cfg_file, "config file")
+    if not isinstance(cfg, Mapping):
+        raise ValueError(f"--convert: {str(cfg_file)!r} is not a mapping")
+    algo = str(cfg.get("algo", "")).lower()
+    out = Path(dest) if dest is not None else p.parent
+    if (out / AGENT_FILE).exists() and not force:
+        raise ValueError(f"--convert: {str(out / AGENT_FILE)!r} exists; pass --force to replace it")
+    model = _load_trusted_sb3(p, algo)
+    vecnorm = None
+    stats = p.parent / "vecnormalize.pkl" if zoo is None else zoo.params_dir / "vecnormalize.pkl"
+    if stats.is_file():
+        with open(stats, "rb") as f:
+            vecnorm = pickle.load(f)  # trusted: the caller vouches for this file
+    written = export_policy(
+        model.policy,
+        out,
+        name=str(cfg.get("name") or p.parent.name),
+        algo=algo,
+        env_kwargs=cfg.get("env_kwargs") or {},
+        base=cfg.get("base"),
+        vecnormalize=vecnorm,
+        source={"file": p.name, "sha256": sha256_file(p)},
+    )
+    _check_same_actions(model, vecnorm, load_safe_agent(written))
+    return written
+
+
+def _check_same_actions(model, vecnorm, agent: SafeAgent, n: int = 256) -> None:
+    """The safe agent acts bitwise as the SB3 model (and normalises as its VecNormalize)."""
+    shape = model.observation_space.shape
+    obs = np.random.default_rng(0).normal(scale=3.0, size=(n, *shape))
+    if vecnorm is not None:
+        a, b = vecnorm.normalize_obs(obs), agent.normalizer.normalize_obs(obs)
+        if not np.array_equal(a, b):
+            raise ValueError("conversion check failed: normalised observations differ")
+        obs = a
+    obs = obs.astype(np.float32)
+    ours = agent.predict(obs)[0]
+    theirs = RowwisePredictor(model).predict(obs)[0]
+    if ours.dtype != theirs.dtype or not np.array_equal(ours, theirs):
+        raise ValueError("conversion check failed: the rebuilt policy's actions differ")
+
+
+# ---------------------------------------------------------------- command line
+def handles(argv: Sequence[str]) -> bool:
+    """Whether ``train/train.py``'s arguments ask for --convert or --export (this module)."""
+    return any(a in ("--convert", "--export") or a.startswith("--convert=") for a in argv)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="python train/train.py",
+        description="Write an agent in the safe format the leaderboard loads by default.",
+    )
+    g = ap.add_mutually_exclusive_group(required=True)
+    g.add_argument(
+        "--convert",
+        metavar="PATH",
+        help="a TRUSTED SB3 model.zip (or its folder, with config.yaml), or an "
+        "rl-baselines3-zoo run folder (logs/ppo/ContourTracking-v0_1): read it once "
+        "(this unpickles it) and write agent.yaml and policy.safetensors",
+    )
+    g.add_argument(
+        "--export",
+        nargs=2,
+        metavar=("RUN_DIR", "AGENT_DIR"),
+        help="copy a finished run's model as an agent folder, in the safe format too",
+    )
+    ap.add_argument("--out", help="--convert: folder to write into (default: the model's)")
+    ap.add_argument("--export-model", default="best", help="best (default) or final")
+    ap.add_argument("--force", action="store_true", help="replace existing files")
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``--convert PATH [--out DIR]`` or ``--export RUN_DIR AGENT_DIR``; returns the status."""
+    import warnings
+
+    warnings.filterwarnings("ignore", category=DeprecationWarning)
+    args = build_parser().parse_args(argv)
+    try:
+        if args.convert:
+            written = convert(args.convert, args.out, force=args.force)
+        else:
+            from contour_env.learn.errors import UsageError
+            from contour_env.learn.runs import export_run  # not .training: an import cycle
+
+            try:
+                folder = export_run(*args.export, which=args.export_model, force=args.force)
+            except UsageError as exc:
+                raise ValueError(str(exc)) from None
+            written = convert(folder / "model.zip", folder, force=True)
+    except ValueError as exc:
+        print(f"train.py: error: {exc}", file=sys.stderr)
+        return 2
+    digest = sha256_file(written.parent / WEIGHTS_FILE)
+    print(f"wrote {written} and {WEIGHTS_FILE} (sha256 {digest}); actions checked bitwise")
+    return 0
