@@ -1,0 +1,252 @@
+"""The README is true to the code: its Python snippets run, the scripts and flags it names exist,
+its observation table matches the env, and the generated tables of README.md and docs/ are up to
+date with their sources (``eval/results.py --check``)."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import re
+import shutil
+import subprocess
+import sys
+from functools import cache
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text()
+SCRIPT = re.compile(r"python ((?:eval|train)/\w+\.py)")
+MENTION = re.compile(r"(?<![\w/])((?:eval|train)/\w+\.py)")
+FLAG = re.compile(r"(?<![\w-])--[a-z][a-z0-9-]*")
+
+
+def _python_blocks(text: str) -> list[str]:
+    return re.findall(r"^```python\n(.*?)^```", text, flags=re.M | re.S)
+
+
+def _load_results():
+    spec = importlib.util.spec_from_file_location("results", ROOT / "eval" / "results.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+results = _load_results()
+
+
+# ---------------------------------------------------------------- snippets
+@pytest.mark.parametrize("code", _python_blocks(README), ids=lambda c: c.split("\n")[0][:40])
+def test_python_snippet_runs(code):
+    """Each ```python block of the README runs as written, from the repository root."""
+    proc = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=600
+    )
+    assert proc.returncode == 0, f"README snippet failed:\n{code}\n--- stderr:\n{proc.stderr}"
+
+
+def test_readme_has_python_snippets():
+    assert len(_python_blocks(README)) >= 3
+
+
+# ---------------------------------------------------------------- commands
+@cache
+def _help(script: str) -> str:
+    proc = subprocess.run(
+        [sys.executable, script, "--help"], cwd=ROOT, capture_output=True, text=True, timeout=300
+    )
+    assert proc.returncode == 0, f"{script} --help failed:\n{proc.stderr}"
+    assert "usage:" in proc.stdout, f"{script} --help printed no usage:\n{proc.stdout}"
+    return proc.stdout
+
+
+def _flag_uses(text: str) -> list[tuple[str, str, str]]:
+    """(script, flag, where) for every ``--flag`` the README writes next to one of its scripts.
+
+    A flag belongs to the last script named before it in its paragraph (a code block is one
+    paragraph per command, continuation lines joined), else to the script in the heading of
+    its section; after ``python -m ...`` (another program) flags are not attributed."""
+    uses = []
+    section_script = None
+    blocks = re.split(r"\n\s*\n", re.sub(r"\\\n", " ", text))
+    for para in blocks:
+        head = re.match(r"#+ .*", para)
+        if head:
+            m = re.search(r"`((?:eval|train)/\w+\.py)`", head.group(0))
+            section_script = m.group(1) if m else None
+        if para.lstrip().startswith("```") and not para.lstrip().startswith("```bash"):
+            continue
+        lines = para.split("\n") if para.lstrip().startswith("```bash") else [para]
+        for line in lines:
+            current = section_script
+            tokens = re.finditer(rf"{MENTION.pattern}|python -m [\w.]+|{FLAG.pattern}", line)
+            for tok in tokens:
+                t = tok.group(0)
+                if t.startswith("python -m"):
+                    current = None
+                elif not t.startswith("--"):
+                    current = tok.group(1)
+                elif current is not None:
+                    uses.append((current, t, line.strip()[:80]))
+    return uses
+
+
+SCRIPTS = sorted(set(SCRIPT.findall(README)))
+
+
+def test_readme_names_scripts():
+    assert {"eval/leaderboard.py", "train/train.py", "eval/results.py"} <= set(SCRIPTS)
+
+
+@pytest.mark.parametrize("script", SCRIPTS)
+def test_named_script_exists_and_answers_help(script):
+    assert (ROOT / script).is_file(), f"the README names {script}, which does not exist"
+    _help(script)
+
+
+def test_every_flag_the_readme_gives_a_script_is_in_its_help():
+    uses = _flag_uses(README)
+    assert len(uses) > 30  # the leaderboard's and the trainer's options are listed
+    missing = [(s, f, w) for s, f, w in uses if f not in _help(s).split()]
+    missing = [(s, f, w) for s, f, w in missing if not re.search(rf"{f}[\s,\]\[=]", _help(s))]
+    assert not missing, "flags the README names that the script does not accept: " + "; ".join(
+        f"{s} {f} (in: {w})" for s, f, w in missing
+    )
+
+
+def test_flag_attribution_catches_a_wrong_flag():
+    """The check above would see a flag the script lacks (its negative case)."""
+    text = "## The leaderboard (`eval/leaderboard.py`)\n\n* `--no-such-flag` and `--seeds 10`\n"
+    uses = _flag_uses(text)
+    assert ("eval/leaderboard.py", "--no-such-flag") in [(s, f) for s, f, _ in uses]
+    assert "--no-such-flag" not in _help("eval/leaderboard.py")
+
+
+def test_pip_extras_exist():
+    """Every extra that a ``pip install -e ".[...]"`` of the README names is declared."""
+    tomllib = pytest.importorskip("tomllib")
+    extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"][
+        "optional-dependencies"
+    ]
+    named = {
+        e
+        for group in re.findall(r'pip install -e "\.\[([\w,]+)\]"', README)
+        for e in group.split(",")
+    }
+    assert named and named <= set(extras), f"extras named but not declared: {named - set(extras)}"
+
+
+def test_observation_table_matches_the_env():
+    """The README's observation table has one row per entry of the default observation."""
+    import gymnasium as gym
+
+    import contour_env  # noqa: F401
+
+    table = README.split("**Observation**", 1)[1].split("\n\n", 2)[1]
+    last = 0
+    for row in table.split("\n")[2:]:
+        idx = row.split("|")[1].strip()
+        last = max(last, *(int(x) for x in idx.split("-")))
+    env = gym.make("ContourTracking-v0")
+    assert last + 1 == env.observation_space.shape[0]
+
+
+# ---------------------------------------------------------------- generated tables
+def test_results_renders_the_same_twice():
+    first = results.render_all(ROOT)
+    second = results.render_all(ROOT)
+    assert first and {d: new for d, (_, new) in first.items()} == {
+        d: new for d, (_, new) in second.items()
+    }
+
+
+def test_committed_docs_are_up_to_date():
+    proc = subprocess.run(
+        [sys.executable, "eval/results.py", "--check"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_every_generated_table_is_used():
+    used = set()
+    for doc in results.DOCS:
+        used |= {n for n, _ in results.MARKER.findall((ROOT / doc).read_text())}
+    assert used == set(results.TABLES)
+
+
+def _copy_tree(tmp_path: Path) -> Path:
+    for doc in results.DOCS:
+        (tmp_path / doc).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(ROOT / doc, tmp_path / doc)
+    (tmp_path / results.LEADERBOARD).parent.mkdir(parents=True, exist_ok=True)
+    shutil.copy(ROOT / results.LEADERBOARD, tmp_path / results.LEADERBOARD)
+    for cfg in (ROOT / "agents").glob("*/config.yaml"):
+        (tmp_path / "agents" / cfg.parent.name).mkdir(parents=True)
+        shutil.copy(cfg, tmp_path / "agents" / cfg.parent.name / "config.yaml")
+        (tmp_path / "agents" / cfg.parent.name / "model.zip").touch()
+    shutil.copy(ROOT / "agents" / "cccantsmc_tuned.yaml", tmp_path / "agents")
+    return tmp_path
+
+
+def test_check_finds_a_stale_table_and_a_rewrite_repairs_it(tmp_path, capsys):
+    root = _copy_tree(tmp_path)
+    path = root / "docs" / "results.md"
+    text = path.read_text()
+    # Change a number inside a generated block (the shipped agents' table).
+    block = text.split("results.py: agents begin -->", 1)[1].split("<!--", 1)[0]
+    changed = re.sub(r"\d\.\d{3}", "9.999", block, count=1)
+    assert changed != block
+    path.write_text(text.replace(block, changed))
+    assert results.main(["--root", str(root), "--check"]) == 1
+    assert "stale: docs/results.md" in capsys.readouterr().err
+    assert results.main(["--root", str(root)]) == 0
+    assert path.read_text() == text
+    assert results.main(["--root", str(root), "--check"]) == 0
+
+
+def test_hand_written_text_is_kept(tmp_path):
+    root = _copy_tree(tmp_path)
+    path = root / "docs" / "benchmark.md"
+    path.write_text(path.read_text() + "\nA hand-written line.\n")
+    assert results.main(["--root", str(root), "--check"]) == 0
+
+
+def test_a_broken_marker_is_one_line(tmp_path, capsys):
+    root = _copy_tree(tmp_path)
+    path = root / "docs" / "speed.md"
+    path.write_text(path.read_text() + "\n<!-- generated by eval/results.py: suite begin -->\n")
+    assert results.main(["--root", str(root), "--check"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "docs/speed.md" in err and "'suite' begins and never ends" in err
+
+
+def test_a_new_leaderboard_is_trimmed_and_rendered(tmp_path):
+    """--leaderboard takes a leaderboard.json as eval/leaderboard.py writes it (a small run:
+    two scenarios, two seeds, two controllers; tests/data/leaderboard_small.json)."""
+    root = _copy_tree(tmp_path)
+    small = ROOT / "tests" / "data" / "leaderboard_small.json"
+    doc = json.loads(small.read_text())
+    assert "raw" in doc  # the untrimmed format
+    assert results.main(["--root", str(root), "--leaderboard", str(small)]) == 0
+    trimmed = json.loads((root / results.LEADERBOARD).read_text())
+    assert "raw" not in trimmed and trimmed == results.trim_leaderboard(trimmed)
+    readme = (root / "README.md").read_text()
+    head = readme.split("results.py: headline begin -->", 1)[1].split("<!--", 1)[0]
+    rows = [r for r in head.split("\n") if r.startswith("| `")]
+    names = {r.split("`")[1] for r in rows}
+    assert names == {m["name"] for m in doc["provenance"]["methods"]}
+    ref = next(r for r in rows if r.startswith("| `CCCANTSMC`"))
+    # The reference divided by itself, in every split.
+    assert set(ref.split("|")[2:-2]) == {" 1.000 "}
+    assert results.main(["--root", str(root), "--check"]) == 0
+
+
+def test_the_committed_leaderboard_copy_is_trimmed():
+    doc = json.loads((ROOT / results.LEADERBOARD).read_text())
+    assert doc == results.trim_leaderboard(doc)
+    assert doc["provenance"]["suite_version"] == 1
