@@ -423,15 +423,30 @@ CONTROLLERS: dict[str, type[Controller]] = {
 
 
 def make_controller(name: str, model: TwoLinkArm, dt: float = 1e-3, **params) -> Controller:
-    """Build a controller by name; an unknown name lists the valid ones and the nearest."""
+    """Build a controller by name; an unknown name lists the valid ones and the nearest.
+
+    ``name`` is one of :data:`CONTROLLERS` or a shipped named configuration
+    (:func:`contour_env.control.named.named_controllers`, e.g. ``"CCCANTSMC-tuned"``: its
+    controller with its gains, each overridden by an explicit entry of ``params``).
+    """
     if name not in CONTROLLERS:
+        from contour_env.control.named import named_controllers, resolve_named
+
+        named = named_controllers() if isinstance(name, str) else {}
+        if name in named:
+            base, params = resolve_named(name, params)
+            if base not in CONTROLLERS:
+                raise ValueError(
+                    f"named controller {name!r}: its controller {base!r} is not one of "
+                    f"{', '.join(CONTROLLERS)}"
+                )
+            return CONTROLLERS[base](model, dt, **params)
         import difflib
 
-        near = difflib.get_close_matches(name, list(CONTROLLERS), n=1)
+        valid = [*CONTROLLERS, *named]
+        near = difflib.get_close_matches(str(name), valid, n=1)
         hint = f" (did you mean {near[0]!r}?)" if near else ""
-        raise ValueError(
-            f"unknown controller {name!r}{hint}; valid names: {', '.join(CONTROLLERS)}"
-        )
+        raise ValueError(f"unknown controller {name!r}{hint}; valid names: {', '.join(valid)}")
     return CONTROLLERS[name](model, dt, **params)
 
 
