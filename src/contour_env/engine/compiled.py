@@ -46,7 +46,17 @@ from numba import get_num_threads
 
 from contour_env.control.laws import ANTSMC, CCCANTSMC, NTSMC, PID, Controller
 from contour_env.engine.kernel import LAST_COLS, _run_parallel, _run_serial, _signed_distance
-from contour_env.engine.lanes import B_SAT, B_SGN, B_TANH, C_PID, C_SMC, run_lanes
+from contour_env.engine.lanes import (
+    B_SAT,
+    B_SGN,
+    B_TANH,
+    C_PID,
+    C_SMC,
+    _run_blocks,
+    _run_blocks_serial,
+    run_lanes,
+)
+from contour_env.engine.notice import first_call_notice
 from contour_env.engine.numpy_sim import RefGrid, SimResult, TickClock, sample_episodes
 from contour_env.engine.tables import col as _col
 from contour_env.engine.tables import contour_tables as _contour_tables
@@ -424,8 +434,10 @@ class FastBatchSim(TickClock):
             self.record, self._RQ, self._RE, self._RT, self._RP, self._RF,
         )  # fmt: skip
         if self._use_lanes():
+            first_call_notice(_run_blocks if parallel else _run_blocks_serial)
             run_lanes(*args, parallel=bool(parallel))
         else:
+            first_call_notice(_run_parallel if parallel else _run_serial)
             (_run_parallel if parallel else _run_serial)(*args)
 
     # ---------------------------------------------------------------- whole episodes
