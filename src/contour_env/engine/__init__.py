@@ -17,9 +17,10 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from contour_env.control.laws import Controller
+from contour_env.control.laws import Controller, make_controller
 from contour_env.engine.numpy_sim import BatchSim, SimResult
-from contour_env.model.scenarios import Scenario
+from contour_env.model.plant import TwoLinkArm
+from contour_env.model.scenarios import Scenario, get_scenario
 
 __all__ = ["ENGINES", "BatchSim", "SimResult", "make_sim", "simulate"]
 
@@ -27,8 +28,8 @@ ENGINES = ("numpy", "fast", "auto")
 
 
 def make_sim(
-    scenario: Scenario,
-    controller: Controller,
+    scenario: str | Scenario,
+    controller: str | Controller,
     record: bool = False,
     engine: str = "numpy",
     parallel: bool | None = False,
@@ -36,11 +37,15 @@ def make_sim(
     """A simulator: ``BatchSim`` ("numpy"), the compiled ``FastBatchSim`` ("fast"), or the
     compiled one where it supports the scenario and controller and numpy otherwise ("auto").
 
-    Both give the same episodes (joint angles and contour errors to ~1e-15, torques to ~1e-10
-    of their scale; see ``contour_env.engine.compiled``).
+    ``scenario``: a registered name or a :class:`Scenario`; ``controller``: a
+    :class:`Controller` or a name :func:`~contour_env.control.laws.make_controller` knows
+    (``"CCCANTSMC-tuned"`` too), built on the scenario's nominal model and period. Both
+    engines give the same episodes (joint angles and contour errors to ~1e-15, torques to
+    ~1e-10 of their scale; see ``contour_env.engine.compiled``).
     """
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
+    scenario, controller = _named(scenario, controller)
     if engine in ("fast", "auto"):
         from contour_env.engine import compiled as fast
 
@@ -49,15 +54,24 @@ def make_sim(
     return BatchSim(scenario, controller, record=record)
 
 
+def _named(scenario: str | Scenario, controller: str | Controller) -> tuple[Scenario, Controller]:
+    """The scenario and controller objects for names (objects pass through)."""
+    scenario = get_scenario(scenario)
+    if isinstance(controller, str):
+        controller = make_controller(controller, TwoLinkArm(scenario.params), scenario.dt)
+    return scenario, controller
+
+
 def simulate(
-    scenario: Scenario,
-    controller: Controller,
+    scenario: str | Scenario,
+    controller: str | Controller,
     seeds: Sequence[int] = (0,),
     record: bool = False,
     engine: str = "numpy",
 ) -> SimResult:
     """Run ``len(seeds)`` episodes of ``scenario`` with ``controller`` as one batch.
 
-    ``engine`` as in :func:`make_sim` (the compiled engine runs serially here).
+    ``scenario``, ``controller`` and ``engine`` as in :func:`make_sim` (the compiled engine
+    runs serially here).
     """
     return make_sim(scenario, controller, record=record, engine=engine).run(seeds)
