@@ -131,6 +131,14 @@ def _f(x, nd: int = 3, scale: float = 1.0) -> str:
     return "-" if x is None else f"{x * scale:.{nd}f}"
 
 
+def _g(x, scale: float = 1.0) -> str:
+    """Three significant digits (joint errors span four orders of magnitude)."""
+    if x is None:
+        return "-"
+    v = x * scale
+    return f"{v:.0f}" if abs(v) >= 100 else f"{v:#.3g}"
+
+
 def _ci(r: dict, key: str, nd: int = 3, scale: float = 1.0) -> str:
     """``value [lo, hi]``; ``value (det.)`` for a deterministic scenario, scored on one seed."""
     if r.get("deterministic"):
@@ -146,15 +154,15 @@ def _table(header: list[str], rows: list[list[str]]) -> str:
     return "\n".join(lines)
 
 
-def _source_line(src: Sources) -> str:
+def _source_line(src: Sources, seeds: bool = True) -> str:
     p = src.leaderboard["provenance"]
     dirty = " (dirty tree)" if p.get("git_dirty") else ""
     commit = (p.get("git_commit") or "unknown")[:10]
     det = p.get("deterministic_scenarios") or []
     once = f" (deterministic, scored once: {', '.join(det)})" if det else ""
+    what = f"{len(p.get('seeds', []))} seeds per scenario{once}" if seeds else "paper_table2"
     return (
-        f"*From `{LEADERBOARD}`: suite version {p.get('suite_version')}, "
-        f"{len(p.get('seeds', []))} seeds per scenario{once}, "
+        f"*From `{LEADERBOARD}`: suite version {p.get('suite_version')}, {what}, "
         f"commit `{commit}`{dirty}, {p.get('date')}.*"
     )
 
@@ -215,7 +223,7 @@ def _table_group(group: str) -> Callable[[Sources], str]:
                     _ci(r, "rel_contour"),
                     _ci(r, "rel_chattering") if "rel_chattering" in r else "-",
                     _ci(r, "contour_rms", 3, 1e3),
-                    _f(r.get("joint1_rms"), 0, 1e3) + " / " + _f(r.get("joint2_rms"), 0, 1e3),
+                    _g(r.get("joint1_rms"), 1e3) + " / " + _g(r.get("joint2_rms"), 1e3),
                     _f(r.get("torque_rms"), 1),
                     _f(r.get("residual_share"), 3),
                     _f(r.get("mean_rank"), 2),
@@ -225,7 +233,7 @@ def _table_group(group: str) -> Callable[[Sources], str]:
         header = [
             "method",
             f"contour RMS / {_agg(src, group)[0]['reference']} [95 % CI]",
-            "chattering / reference",
+            f"chattering / {_agg(src, group)[0]['reference']}",
             "contour RMS [mm]",
             "joint 1 / 2 RMS [mrad]",
             "torque RMS [N m]",
@@ -310,7 +318,7 @@ def table_paper(src: Sources) -> str:
     ]
     header = ["controller", "joint 1 RMS [rad]", "paper", "joint 2 RMS [rad]", "paper"]
     header += ["contour RMS [m]", "paper", "CCCANTSMC gain [%]", "paper"]
-    return _table(header, body) + "\n\n" + _source_line(src)
+    return _table(header, body) + "\n\n" + _source_line(src, seeds=False)
 
 
 def table_agents(src: Sources) -> str:
