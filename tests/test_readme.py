@@ -37,6 +37,7 @@ results = _load_results()
 
 
 # ---------------------------------------------------------------- snippets
+@pytest.mark.slow
 @pytest.mark.parametrize("code", _python_blocks(README), ids=lambda c: c.split("\n")[0][:40])
 def test_python_snippet_runs(code):
     """Each ```python block of the README runs as written, from the repository root."""
@@ -44,6 +45,23 @@ def test_python_snippet_runs(code):
         [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=600
     )
     assert proc.returncode == 0, f"README snippet failed:\n{code}\n--- stderr:\n{proc.stderr}"
+
+
+def test_yaml_snippets_are_scenario_files(tmp_path):
+    """Each ```yaml block of the README is a scenario file the suite reader accepts."""
+    from contour_env.model.scenarios import load_suite
+
+    blocks = re.findall(r"^```yaml\n(.*?)^```", README, flags=re.M | re.S)
+    assert blocks
+    for i, text in enumerate(blocks):
+        path = tmp_path / f"snippet{i}.yaml"
+        path.write_text(text)
+        suite = load_suite(path)
+        name = re.search(r"^name: (\w+)", text, flags=re.M).group(1)
+        assert list(suite.scenarios) == [name]
+        assert suite.scenarios[name].duration_s == float(
+            re.search(r"^duration_s: ([\d.]+)", text, flags=re.M).group(1)
+        )
 
 
 def test_readme_has_python_snippets():
