@@ -170,6 +170,36 @@ def test_observation_table_matches_the_env():
     assert last + 1 == env.observation_space.shape[0]
 
 
+def _slug(heading: str) -> str:
+    """GitHub's anchor for a heading: lower case, punctuation dropped, spaces to hyphens."""
+    return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+
+
+@pytest.mark.parametrize("doc", results.DOCS)
+def test_local_links_resolve(doc):
+    """Every relative link of README.md and docs/ names a file that exists, and its #anchor a
+    heading of that file."""
+    text = (ROOT / doc).read_text()
+    links = re.findall(r"\]\(([^)\s]+)\)", text)
+    bad = []
+    for link in links:
+        if re.match(r"[a-z]+://", link):
+            continue
+        path, _, anchor = link.partition("#")
+        target = (ROOT / doc).parent / path if path else ROOT / doc
+        if not target.exists():
+            bad.append(link)
+        elif anchor:
+            heads = re.findall(r"^#+ (.*)$", target.read_text(), flags=re.M)
+            if anchor not in {_slug(h) for h in heads}:
+                bad.append(link)
+    assert not bad, f"{doc}: links to nothing: {bad}"
+
+
+def test_slug_matches_github():
+    assert _slug("Measured speed (`eval/benchmark.py`)") == "measured-speed-evalbenchmarkpy"
+
+
 # ---------------------------------------------------------------- generated tables
 def test_results_renders_the_same_twice():
     first = results.render_all(ROOT)
