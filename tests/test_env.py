@@ -95,7 +95,7 @@ def test_defaults_are_the_paper_scenario_in_residual_mode_on_cccantsmc():
 # ---------------------------------------------------------------------------- base equivalence
 @pytest.mark.parametrize("mode", ["residual", "gains"])
 def test_zero_action_reproduces_the_base_controller_exactly(mode, base_run):
-    env = ContourTrackingEnv(action_mode=mode)
+    env = ContourTrackingEnv(action_mode=mode, engine="numpy")  # bitwise: the same engine
     ep = run_episode(env, lambda i: np.zeros(env.action_space.shape, np.float32))
     assert len(ep["rew"]) == 600 and ep["trunc"][-1] and not any(ep["term"])
     tr = base_run.trajectories
@@ -320,7 +320,7 @@ def test_vector_env_equals_single_envs_with_the_same_seeds_through_autoresets():
 
 
 def test_vector_env_zero_residual_batch_equals_one_batchsim(base_run):
-    venv = ContourTrackingVectorEnv(num_envs=3)
+    venv = ContourTrackingVectorEnv(num_envs=3, engine="numpy")  # bitwise: the same engine
     obs, info = venv.reset(seed=0)
     q = [info["q"]]
     for _ in range(20):

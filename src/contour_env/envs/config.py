@@ -165,7 +165,10 @@ _KWARGS = (
     "engine",
     "observe",
 )
-ENGINES = ("numpy", "fast")
+#: The simulators: ``"auto"`` (the default) resolves to ``"fast"`` where the compiled engine
+#: runs the scenario and base controller (same episodes, several times faster), else
+#: ``"numpy"``; :attr:`EnvConfig.engine` holds the resolved one.
+ENGINES = ("auto", "numpy", "fast")
 #: What the agent's state features are computed from: ``"measured"`` (default), the state
 #: the base controller measures at the same tick (the sensor's delay, noise, encoder grid and
 #: velocity estimate); ``"true"``, the plant's true state (privileged: no real controller has
@@ -401,9 +404,16 @@ def _failure_bounds(kw: Mapping[str, Any]) -> dict[str, float]:
 
 
 def _engine(engine: Any, scenario: Scenario, probe: Controller) -> str:
-    """The simulator: ``"numpy"``, or ``"fast"`` where the compiled engine runs the scenario."""
+    """The simulator, resolved: ``"numpy"``, or ``"fast"`` where the compiled engine runs the
+    scenario (``"auto"``: fast where supported and numba imports, else numpy)."""
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {', '.join(map(repr, ENGINES))}, got {engine!r}")
+    if engine == "auto":
+        try:
+            from contour_env.engine.compiled import unsupported_reason
+        except ImportError:  # numba missing: the numpy engine gives the same episodes
+            return "numpy"
+        return "numpy" if unsupported_reason(scenario, probe) is not None else "fast"
     if engine == "fast":
         try:
             from contour_env.engine.compiled import unsupported_reason
@@ -447,7 +457,7 @@ def make_config(**kwargs: Any) -> EnvConfig:
     _check_controller_features(feats, probe)
     bounds = _failure_bounds(kw)
     size = _integer("render_size", kw.get("render_size", 400), 32, 4096, "in [32, 4096] px")
-    engine = _engine(kw.get("engine", "numpy"), scenario, probe)
+    engine = _engine(kw.get("engine", "auto"), scenario, probe)
     observe = kw.get("observe", "measured")
     if observe not in OBSERVE_MODES:
         raise ValueError(

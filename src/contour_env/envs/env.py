@@ -89,11 +89,17 @@ class ContourTrackingEnv(gym.Env):
     * ``max_contour_error_m=0.1``, ``max_joint_error_rad=1.0``, ``max_joint_speed_rad_s=50.0``:
       failure bounds (termination below).
     * ``render_mode=None`` or ``"rgb_array"``; ``render_size=400`` [px].
-    * ``engine="numpy"``: ``"numpy"`` steps :class:`contour_env.engine.numpy_sim.BatchSim`,
-      ``"fast"`` the
-      compiled :class:`contour_env.engine.compiled.FastBatchSim` (numba; same episodes to ~1e-13,
-      several
-      times faster; raises ValueError for a scenario it does not support).
+    * ``engine="auto"``: the simulator. ``"auto"`` (default) is the fastest one that gives the
+      same episodes: the compiled :class:`contour_env.engine.compiled.FastBatchSim` (numba)
+      where it supports the scenario and base controller
+      (:func:`contour_env.engine.compiled.supports`), else ``"numpy"``,
+      :class:`contour_env.engine.numpy_sim.BatchSim`. The two agree to the tolerance
+      :mod:`contour_env.engine.compiled` documents (joint angles and contour errors ~1e-15,
+      torques ~1e-12 of their scale), not bitwise. ``"fast"`` insists on the compiled one
+      (ValueError for a scenario it does not support). ``env.config.engine`` is the one
+      chosen. The first compiled episode on a cold numba cache compiles the kernel (about a
+      minute of CPU time, once per installation and numba version; one line logged on the
+      ``contour_env`` logger says so, :mod:`contour_env.engine.notice`).
     * ``observe="measured"``: the state the observation is computed from. ``"measured"``: what
       the base controller measures at the same tick (the scenario's sensor: its delay, noise,
       encoder grid and velocity estimate), so the agent knows no more than its base controller;
@@ -103,6 +109,11 @@ class ContourTrackingEnv(gym.Env):
     A bad value raises ValueError naming the keyword (an unknown keyword too).
 
     ## Action space: ``Box(-1, 1, (A,), float32)``; values outside are clipped, NaN raises
+
+    An action outside [-1, 1] (e.g. +-5) is clipped elementwise to [-1, 1] before it is used,
+    so +5 acts exactly as +1 (the reward's action-rate term sees the clipped action too); an
+    action containing NaN or of the wrong shape raises ValueError. The vector and SB3 envs
+    and :func:`contour_env.learn.agents.run_agent` apply the same rule.
 
     ``limit``: the episode's actuator torque limit per joint (drawn with the scenario), or
     ``torque_limit_nm`` on a joint whose actuator has none.
@@ -229,7 +240,7 @@ class ContourTrackingEnv(gym.Env):
         max_joint_speed_rad_s: float = 50.0,
         render_mode: str | None = None,
         render_size: int = 400,
-        engine: str = "numpy",
+        engine: str = "auto",
         observe: str = "measured",
         **unknown: Any,
     ) -> None:
