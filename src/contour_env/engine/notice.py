@@ -8,7 +8,7 @@ kernel that is neither compiled in the process nor in numba's cache (no fresh in
 this machine and source), it logs ONE warning on the ``contour_env`` logger, which Python
 prints on stderr when logging is not configured::
 
-    contour_env: compiling the simulator, first run only, ~60 s (numba's cache: ...)
+    contour_env: compiling the simulator, first run only, ~75 s (numba's cache: ...)
 
 Later calls cost a set lookup.
 """
@@ -22,9 +22,10 @@ __all__ = ["COMPILE_ESTIMATE_S", "cache_state", "first_call_notice"]
 
 LOGGER = logging.getLogger("contour_env")
 
-#: Rough wall time of the lane kernel's cold compile [s]: ~45-60 s measured on 2 shared cores
-#: (tests/test_compile_notice.py does not time it; the message says "~").
-COMPILE_ESTIMATE_S = 60
+#: Rough time of the serial lane kernel's cold compile [s] on one free core: 70 s of CPU time
+#: measured (numba 0.68, 2-core machine; the issue saw 79 s of wall time); longer on a loaded
+#: machine (8 min of wall time at a load of 12 on 2 cores). Not timed by a test.
+COMPILE_ESTIMATE_S = 75
 
 _seen: set[int] = set()  # id() of the kernels already checked in this process
 _said = False
