@@ -323,8 +323,10 @@ def table_paper(src: Sources) -> str:
 
 def table_agents(src: Sources) -> str:
     """The shipped agents, from their config.yaml: what they are and how they were trained."""
-    rows = []
+    test = {r["method"]: r for r in _agg(src, "test")}
+    rows, val_seeds = [], set()
     for a in src.agents:
+        val_seeds.add(tuple(a.get("validation_seeds") or ()))
         env = a.get("env_kwargs", {})
         exp = a.get("exported") or {}
         best = a.get("best") or {}
@@ -355,13 +357,23 @@ def table_agents(src: Sources) -> str:
                 f" ({a.get('env_steps_per_s', 0):.0f}/s)",
                 f"{exp.get('model', '?')} at {steps / 1e3:.0f}k",
                 _f(exp.get("val_score", best.get("val_score")), 3),
+                _ci(test[a["name"]], "rel_contour") if a["name"] in test else "-",
+                _harm(test[a["name"]]) if a["name"] in test else "-",
             ]
         )
     header = ["agent", "algorithm, action", "base", "options", "seed", "trained"]
-    header += ["shipped checkpoint", "validation score"]
+    header += ["shipped checkpoint", "validation score", "test score [95 % CI]", "harm on test"]
+    seeds = (
+        f"seeds {min(next(iter(val_seeds)))}-{max(next(iter(val_seeds)))}"
+        if len(val_seeds) == 1 and next(iter(val_seeds))
+        else "the seeds in each config"
+    )
     return _table(header, rows) + (
-        "\n\n*From `agents/*/config.yaml`. Validation score: the leaderboard's relative score on "
-        "the validation split, 3 seeds from 10000, at training time.*"
+        "\n\n*From `agents/*/config.yaml` and, for the test split, `docs/data/leaderboard.json`. "
+        "Validation score: the leaderboard's relative score (contour RMS over CCCANTSMC's, "
+        f"geometric mean) on the validation split, {seeds}, at training time; test score: the "
+        "same on the test split from the leaderboard run, which training and selection never "
+        "saw.*"
     )
 
 
