@@ -90,7 +90,13 @@ class Sources:
         if self._agents is None:
             self._agents = []
             for cfg in sorted((self.root / "agents").glob("*/config.yaml")):
-                d = yaml.safe_load(cfg.read_text())
+                try:
+                    d = yaml.safe_load(cfg.read_text())
+                except yaml.YAMLError as exc:
+                    msg = str(exc).replace("\n", " ")
+                    raise ResultsError(
+                        f"{cfg.relative_to(self.root)}: not valid YAML: {msg}"
+                    ) from None
                 if not isinstance(d, dict):
                     raise ResultsError(f"{cfg.relative_to(self.root)}: not a mapping")
                 d.setdefault("name", cfg.parent.name)
@@ -539,9 +545,12 @@ def main(argv: list[str] | None = None) -> int:
                 raise ResultsError("--check compares with the committed data; drop --leaderboard")
             try:
                 doc = json.loads(Path(args.leaderboard).read_text())
-            except (OSError, json.JSONDecodeError) as exc:
+                if not isinstance(doc, dict):
+                    raise ResultsError("expected a JSON object")
+                trimmed = trim_leaderboard(doc)
+            except (OSError, json.JSONDecodeError, ResultsError) as exc:
                 raise ResultsError(f"--leaderboard {args.leaderboard!r}: {exc}") from None
-            _write_atomic(root / LEADERBOARD, json.dumps(trim_leaderboard(doc), indent=1) + "\n")
+            _write_atomic(root / LEADERBOARD, json.dumps(trimmed, indent=1) + "\n")
         docs = render_all(root)
     except ResultsError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -273,6 +273,17 @@ def test_a_broken_marker_is_one_line(tmp_path, capsys):
     assert "\n" not in err and "docs/speed.md" in err and "'suite' begins and never ends" in err
 
 
+def test_a_file_that_is_not_a_leaderboard_is_one_line(tmp_path, capsys):
+    root = _copy_tree(tmp_path)
+    bad = tmp_path / "bench.json"
+    bad.write_text(json.dumps({"acrobot_steps_per_s": 1.0}))
+    before = (root / results.LEADERBOARD).read_text()
+    assert results.main(["--root", str(root), "--leaderboard", str(bad)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and str(bad) in err and "no 'provenance' key" in err
+    assert (root / results.LEADERBOARD).read_text() == before  # nothing written
+
+
 def test_a_new_leaderboard_is_trimmed_and_rendered(tmp_path):
     """--leaderboard takes a leaderboard.json as eval/leaderboard.py writes it (a small run:
     two scenarios, two seeds, two controllers; tests/data/leaderboard_small.json)."""
