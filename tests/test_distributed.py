@@ -113,3 +113,13 @@ def test_leaderboard_on_ray_equals_the_local_run(local_ray, tmp_path):
                 # bitwise: the same float64 values (NaN where the local run has NaN)
                 assert np.array_equal(x.view(np.int64), y.view(np.int64)), (m, s, k)
     assert a["summary"] == b["summary"]
+    assert b["provenance"]["ray"] == {"address": "local", "seed_block": 1}
+    assert "ray" not in a["provenance"]
+
+
+def test_leaderboard_seed_block_needs_ray(tmp_path, capsys):
+    from contour_env.bench.leaderboard import main
+
+    assert main(["--seed-block", "2", "--out", str(tmp_path / "x"), "--no-agents"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "error: --seed-block must be >= 1 and needs --ray, got 2"

@@ -281,6 +281,8 @@ def evaluate(
     progress: bool = True,
     engine: str = "auto",
     timings: list | None = None,
+    ray_address: str | None = None,
+    seed_block: int | None = None,
 ) -> tuple[dict, dict]:
     """Run every method on every scenario with the given seeds (one list for all, or a
     mapping scenario name -> seeds, as :func:`seeds_per_scenario` gives).
@@ -289,7 +291,8 @@ def evaluate(
     seeds; ``trajectories[method][scenario]`` holds the first seed's recorded run for the
     scenarios in ``record_scenarios``. ``timings``, if given, gets one dict per job (method,
     scenario, start time, seconds, worker pid, engine used). ``progress`` shows a bar on a
-    terminal and a plain line on stderr every 10 s otherwise.
+    terminal and a plain line on stderr every 10 s otherwise. ``ray_address`` (not None) runs
+    the jobs as Ray tasks instead of worker processes, see :func:`_ray_jobs`.
     """
     refs = [getattr(sc, "_ref", (sc.name, None)) for sc in scenarios]
     per = seeds if isinstance(seeds, dict) else {sc.name: seeds for sc in scenarios}
@@ -310,7 +313,12 @@ def evaluate(
                     timings.append(r[4])
                 yield r[:4]
 
-    if workers > 1 and len(jobs) > 1:
+    if ray_address is not None:
+        for mname, sname, m, tr in consume(_ray_jobs(jobs, ray_address, workers, seed_block)):
+            scores[mname][sname] = m
+            if tr is not None:
+                trajs[mname][sname] = tr
+    elif workers > 1 and len(jobs) > 1:
         with ProcessPoolExecutor(max_workers=workers) as pool:
             for mname, sname, m, tr in consume(pool.map(_job, jobs)):
                 scores[mname][sname] = m
@@ -322,6 +330,61 @@ def evaluate(
             if tr is not None:
                 trajs[mname][sname] = tr
     return scores, trajs
+
+
+def _ray_jobs(jobs: list, address: str, workers: int, seed_block: int | None):
+    """The results of :func:`_job` for ``jobs``, in order, computed as Ray tasks: each
+    (method, scenario) job split into blocks of ``seed_block`` seeds (None: one block), one
+    task per (method, scenario, seed block), the blocks joined in seed order. An episode
+    depends on its seed only, so the scores are bitwise those of the local run.
+
+    ``address`` "" starts a local Ray instance of ``workers`` CPUs (shut down after); else it
+    is ``ray.init``'s address of a running cluster ("auto", "HOST:PORT", "ray://HOST:PORT").
+    Suite scenarios travel by name; those of a ``--scenario-file`` as objects (a worker node
+    need not have the file).
+    """
+    try:
+        import ray
+    except ImportError:
+        raise ValueError("--ray needs Ray: pip install -e '.[distributed]'") from None
+    started = not ray.is_initialized()
+    if started and address:
+        ray.init(address=address)
+    elif started:
+        os.environ.setdefault("RAY_worker_niceness", "0")  # as the worker processes (Ray: 15)
+        ray.init(num_cpus=workers, include_dashboard=False)
+    try:
+        task = ray.remote(num_cpus=1)(_job)
+        tasks = []
+        for method, ref, seeds, record, engine in jobs:
+            sc = ref if ref[1] is None else ray.put(_resolve(ref))
+            n = seed_block or len(seeds)
+            blocks = [seeds[i : i + n] for i in range(0, len(seeds), n)]
+            # The first block records (the trajectory kept is the first seed's).
+            tasks.append(
+                [
+                    task.remote((method, sc, b, record and i == 0, engine))
+                    for i, b in enumerate(blocks)
+                ]
+            )
+        for parts in tasks:
+            yield _join_blocks(ray.get(parts))
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def _join_blocks(parts: list) -> tuple:
+    """One job's result from its seed blocks' results (in seed order)."""
+    mname, sname, _, traj, info = parts[0]
+    m = {k: np.concatenate([p[2][k] for p in parts]) for k in parts[0][2]}
+    info = {
+        **info,
+        "n_seeds": sum(p[4]["n_seeds"] for p in parts),
+        "seconds": sum(p[4]["seconds"] for p in parts),
+        "tasks": len(parts),
+    }
+    return mname, sname, m, traj, info
 
 
 # ---------------------------------------------------------------- provenance and output
@@ -649,6 +712,20 @@ def build_parser() -> argparse.ArgumentParser:
         default=min(2, os.cpu_count() or 1),
         help="worker processes (default: up to 2)",
     )
+    ap.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        metavar="ADDRESS",
+        help="run the (method, scenario, seed block) jobs as Ray tasks: alone, on a local Ray "
+        "instance of --workers CPUs; with ADDRESS (auto, HOST:PORT), on that cluster",
+    )
+    ap.add_argument(
+        "--seed-block",
+        type=int,
+        metavar="N",
+        help="with --ray: seeds per task (default: all of a scenario's seeds in one task)",
+    )
     ap.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     ap.add_argument(
         "--engine",
@@ -688,6 +765,8 @@ def _main(args) -> int:
         raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    if args.seed_block is not None and (args.ray is None or args.seed_block < 1):
+        raise ValueError(f"--seed-block must be >= 1 and needs --ray, got {args.seed_block}")
     out = Path(args.out)
     if out.exists() and any(out.iterdir()) and not args.force:
         raise ValueError(
@@ -728,6 +807,8 @@ def _main(args) -> int:
         progress=not args.quiet,
         engine=args.engine,
         timings=job_times,
+        ray_address=args.ray,
+        seed_block=args.seed_block,
     )
     t_eval = time.perf_counter()
     summary = summarize_results(
@@ -747,6 +828,8 @@ def _main(args) -> int:
     prov = provenance(methods, scenarios, seeds, str(load_suite().path))
     prov["seeds_per_scenario"] = per_seeds
     prov["deterministic_scenarios"] = deterministic
+    if args.ray is not None:
+        prov["ray"] = {"address": args.ray or "local", "seed_block": args.seed_block}
     prov["suite_version"], prov["suite_file"] = chosen.version, chosen.path
     prov["suite_hash"] = chosen.hash
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -13,8 +13,9 @@ score lags at its rungs. A stopped trial ends as train.py ends on its ``--max-mi
 limit: final model, final validation, ``config.yaml`` status done, so every trial leaves a
 folder the leaderboard can score.
 
-Ray: ``ray.init()`` (a local instance; ``--num-cpus`` for its size) unless ``--address``
-names a running cluster. On a cluster, OUT must be a folder every node sees at the same path
+Ray: ``ray.init()`` (a local instance; ``--num-cpus`` for its size; its workers at normal
+priority, ``RAY_worker_niceness=0``, not Ray's 15) unless ``--address`` names a running
+cluster. On a cluster, OUT must be a folder every node sees at the same path
 (a shared file system): trials write their run folders there. ``--resume`` continues a
 stopped sweep with Tune's experiment restore: finished trials are kept, unfinished ones
 start again (their folders replaced). At the end the command prints the trials by best
@@ -620,6 +621,9 @@ def _init_ray(address: str | None, num_cpus: int | None) -> bool:
     if address:
         ray.init(address=address, log_to_driver=True)
     else:
+        # Ray runs its workers at niceness 15: on a busy machine every other process then
+        # takes a trial's time budget from it. Trials run at normal priority, as train.py does.
+        os.environ.setdefault("RAY_worker_niceness", "0")
         ray.init(num_cpus=num_cpus, include_dashboard=False)
     print(
         f"ray: {'joined ' + address if address else 'started a local instance'} in "
@@ -693,6 +697,9 @@ def results_table(grid, sweep: Sweep) -> list[dict[str, Any]]:
     """One row per trial, from its run folder (trial.json, config.yaml), best first."""
     rows = []
     for r in grid:
+        if not r.config:  # a trial an interrupted sweep had not started
+            rows.append({"run": None, "status": "not run", "best_val_score": math.nan})
+            continue
         cfg = dict(r.config.get("cfg", r.config))
         seed = r.config.get("seed")
         if "__trial_index__" in r.config:
@@ -752,7 +759,8 @@ def _write_results(exp_dir: Path, rows: list[dict[str, Any]]) -> None:
     write_text_atomic(exp_dir / "sweep_results.json", json.dumps(rows, indent=1, allow_nan=True))
     buf = io.StringIO()
     if rows:
-        w = csv.DictWriter(buf, fieldnames=list(rows[0]))
+        keys = list(dict.fromkeys(k for r in rows for k in r))
+        w = csv.DictWriter(buf, fieldnames=keys, restval="")
         w.writeheader()
         w.writerows(rows)
     write_text_atomic(exp_dir / "sweep_results.csv", buf.getvalue())
@@ -776,7 +784,7 @@ def print_table(rows: list[dict[str, Any]], sweep: Sweep) -> None:
         t.add_row(
             str(i),
             str(r["run"]),
-            str(r["seed"]),
+            str(r.get("seed")),
             *(_short(r.get(k)) for k in searched),
             r["status"] + (f" ({r['error']})" if r.get("error") else ""),
             f"{r['best_val_score']:.4f}",
@@ -836,6 +844,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             verbose=args.verbose,
         )
         print_table(rows, sweep)
+        left = sum(r["status"] in ("not run", "running", "unknown") for r in rows)
+        if left:
+            print(f"sweep {sweep.name}: {left} trials unfinished; continue with --resume")
         if args.export_best:
             ok = [r for r in rows if r["status"] in ("done", "pruned") and r["folder"]]
             if not ok:
