@@ -337,7 +337,8 @@ def _env_and_sim(observe, name="tri_slow_drive_v2", steps=7, seed=3):
     from contour_env.envs.env import ContourTrackingEnv
 
     sc = V2.scenarios[name]
-    env = ContourTrackingEnv(sc, observe=observe, obs_features=("joint_error", "joint_state"))
+    feats = ("joint_error", "joint_state")  # numpy: the engine of the BatchSim below
+    env = ContourTrackingEnv(sc, observe=observe, obs_features=feats, engine="numpy")
     obs, _ = env.reset(options={"episode_seed": seed})
     for _ in range(steps):
         obs, *_ = env.step(np.zeros(2, dtype=np.float32))
