@@ -153,6 +153,8 @@ def test_leaderboard_scores_agents_with_do_no_harm(sb3_agent, tmp_path):
             "--no-plots",
             "--methods",
             "CCCANTSMC,tiny_ppo,CCCANTSMC-policy",
+            "--suite",
+            "v1",
             "--scenarios",
             "tri_bias",
             "--seeds",

@@ -132,11 +132,30 @@ def agent_method(path: str) -> Method:
     if not isinstance(base, str):
         base = getattr(base, "name", "CCCANTSMC")
     name = cfg.get("name") or Path(path).parent.name or path
+    observe = agent_observe(cfg)
+    return Method(str(name), "agent", base, {"observe": observe}, path, base)
+
+
+def agent_observe(cfg: dict) -> str:
+    """What an agent observes (its env_kwargs' ``observe``): "measured", or "true", the
+    privileged true state, which an agent file from before the option also observed."""
     from contour_env.envs.config import LEGACY_AGENT_OBSERVE
 
-    if cfg.get("env_kwargs", {}).get("observe", LEGACY_AGENT_OBSERVE) == "true":
-        name = f"{name} (true state)"  # privileged: it observes the plant's true state
-    return Method(str(name), "agent", base, {}, path, base)
+    legacy = "measured" if "object" in cfg else LEGACY_AGENT_OBSERVE  # module:object: the env's
+    return str((cfg.get("env_kwargs") or {}).get("observe", legacy))
+
+
+def privileged_note(prov: dict) -> str:
+    """One paragraph naming the agents that observe the true state (empty if none)."""
+    names = prov.get("privileged_agents") or []
+    if not names:
+        return ""
+    return (
+        "\nPrivileged observation: " + ", ".join(f"`{n}`" for n in names) + " observe the "
+        "plant's true state (`observe='true'`, or trained before the option existed), which "
+        "no real controller has; the other agents observe what their base controller "
+        "measures.\n"
+    )
 
 
 def select_methods(pool: list[Method], given: list[Method], picked: str | None) -> list[Method]:
@@ -783,6 +802,13 @@ def _main(args) -> int:
     scenarios: list[Scenario] = []
     if args.scenarios is not None or not args.scenario_file:
         pool = scenarios_in_split(args.split, suite=chosen.version)
+        for n in (args.scenarios or "").split(","):
+            other = [v for v in SUITES if n.strip() in SUITES[v].scenarios and v != chosen.version]
+            if n.strip() and n.strip() not in pool and other:
+                raise ValueError(
+                    f"scenario {n.strip()!r} is in suite v{other[0]}, not v{chosen.version}; "
+                    f"pass --suite v{other[0]}"
+                )
         picked = _pick(args.scenarios, pool, "scenario")
         scenarios = [get_scenario(n, suite=chosen.version) for n in picked]
     for f in args.scenario_file:
@@ -832,6 +858,9 @@ def _main(args) -> int:
         prov["ray"] = {"address": args.ray or "local", "seed_block": args.seed_block}
     prov["suite_version"], prov["suite_file"] = chosen.version, chosen.path
     prov["suite_hash"] = chosen.hash
+    prov["privileged_agents"] = [
+        m.name for m in methods if m.kind == "agent" and m.params.get("observe") == "true"
+    ]
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
     try:
@@ -863,7 +892,8 @@ def _main(args) -> int:
         }
         _write_atomic(tmp / "leaderboard.json", json.dumps(doc, indent=1, allow_nan=True))
         _write_atomic(
-            tmp / "leaderboard.md", render_markdown(summary, paper_rows, prov, plots, timing)
+            tmp / "leaderboard.md",
+            render_markdown(summary, paper_rows, prov, plots, timing) + privileged_note(prov),
         )
         _write_atomic(tmp / "leaderboard.csv", render_csv(summary))
         if out.exists():
@@ -873,6 +903,8 @@ def _main(args) -> int:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
     print_summary(summary)
+    if prov["privileged_agents"]:
+        print(privileged_note(prov).strip())
     line = _timing_line(timing).strip()
     if line:
         print(line)

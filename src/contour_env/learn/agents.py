@@ -258,7 +258,7 @@ def run_agent(
         cfg = {"env_kwargs": dict(path_or_policy.env_kwargs)}
         name = getattr(policy, "name", type(policy).__name__)
     kwargs = dict(cfg["env_kwargs"])
-    if isinstance(path_or_policy, (str, Path)):
+    if isinstance(path_or_policy, (str, Path)) and "object" not in cfg:
         from contour_env.envs.config import LEGACY_AGENT_OBSERVE
 
         kwargs.setdefault("observe", LEGACY_AGENT_OBSERVE)  # files from before the option
