@@ -19,11 +19,9 @@ RMS within each scenario (1 = best); the aggregate rank is the mean of those ran
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
 import datetime as _dt
 import importlib
-import io
 import json
 import logging
 import os
@@ -34,13 +32,14 @@ import sys
 import tempfile
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
 
 from contour_env.bench.plots import plot_all
-from contour_env.bench.runtime import Progress, acrobot_steps_per_s, user_mode
+from contour_env.bench.report import _timing_line, print_summary, render_csv, render_markdown
+from contour_env.bench.runtime import Progress, run_timing, user_mode
 from contour_env.bench.stats import (
     HARM_THRESHOLD,
     N_BOOT,
@@ -338,8 +337,11 @@ def evaluate(
             if tr is not None:
                 trajs[mname][sname] = tr
     elif workers > 1 and len(jobs) > 1:
+        _warm_parent(methods)
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            for mname, sname, m, tr in consume(pool.map(_job, jobs)):
+            # Longest jobs first (agents, then numpy fallbacks), so no worker idles at the end.
+            futures = [pool.submit(_job, j) for j in sorted(jobs, key=_job_cost, reverse=True)]
+            for mname, sname, m, tr in consume(f.result() for f in as_completed(futures)):
                 scores[mname][sname] = m
                 if tr is not None:
                     trajs[mname][sname] = tr
@@ -349,6 +351,27 @@ def evaluate(
             if tr is not None:
                 trajs[mname][sname] = tr
     return scores, trajs
+
+
+def _job_cost(job) -> float:
+    """A rough cost of a job, for ordering: episode-ticks, x20 for an agent (the policy runs
+    every agent period), x10 where the scenario falls back to the numpy engine."""
+    method, ref, seeds, _, engine = job
+    sc = _resolve(ref)
+    cost = len(seeds) * sc.n_ticks * (20.0 if method.kind == "agent" else 1.0)
+    return cost * (1.0 if _engine_used(method, sc, engine) == "fast" else 10.0)
+
+
+def _warm_parent(methods) -> None:
+    """Import what the workers need before they fork from this process, so each does not
+    import it again on its first job: torch and the agents' loaders when agents are scored
+    (the compiled kernels are loaded already by the determinism probes)."""
+    if any(m.kind == "agent" for m in methods):
+        try:
+            importlib.import_module("torch")
+            importlib.import_module("contour_env.envs.env")
+        except ImportError:  # an agent that needs neither still runs
+            pass
 
 
 def _ray_jobs(jobs: list, address: str, workers: int, seed_block: int | None):
@@ -446,220 +469,6 @@ def _write_atomic(path: Path, text: str) -> None:
         f.write(text)
     os.chmod(tmp, 0o644)
     os.replace(tmp, path)
-
-
-def _fmt(x, nd=3, scale=1.0):
-    return "-" if x is None else f"{x * scale:.{nd}f}"
-
-
-def _ci(r: dict, key: str, nd: int = 3, scale: float = 1.0) -> str:
-    """``r[key]`` with its interval ``r[key_lo]``, ``r[key_hi]``: ``value [lo, hi]``; a
-    deterministic scenario's value (no interval) as ``value (det.)``."""
-    if r.get("deterministic") and r.get(f"{key}_lo") is None and r.get(key) is not None:
-        return f"{_fmt(r[key], nd, scale)} (det.)"
-    return (
-        f"{_fmt(r[key], nd, scale)} [{_fmt(r[f'{key}_lo'], nd, scale)}, "
-        f"{_fmt(r[f'{key}_hi'], nd, scale)}]"
-    )
-
-
-def _scenario_table(w, scen, methods, row_of, cell, with_split: bool) -> None:
-    """One line per scenario, one ``cell(row)`` per method, ⚠ where the agent does harm."""
-    for s in scen:
-        cells = [cell(row_of[s, m]) + (" ⚠" if row_of[s, m].get("harm") else "") for m in methods]
-        split = f"{row_of[s, methods[0]]['split']} | " if with_split else ""
-        det = " (deterministic, 1 seed)" if row_of[s, methods[0]].get("deterministic") else ""
-        w(f"| {s}{det} | {split}" + " | ".join(cells) + " |\n")
-
-
-def _dominates(r: dict) -> str:
-    """The dominance cell: "yes (CI)" when both paired intervals lie below 1."""
-    if r.get("dominates_ref") is None:
-        return "reference" if r["method"] == r["reference"] else "-"
-    if not r["dominates_ref"]:
-        return "no"
-    if r.get("deterministic"):
-        return "yes (det.)"
-    return "yes (CI)" if r.get("dominates_ref_ci") else "yes"
-
-
-def _seeds_line(prov: dict) -> str:
-    per = prov.get("seeds_per_scenario") or {}
-    det = prov.get("deterministic_scenarios") or []
-    counts = sorted({len(v) for k, v in per.items() if k not in det}) or [len(prov["seeds"])]
-    n = str(counts[0]) if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
-    out = f"{n} seeds per scenario"
-    if det:
-        out += f" (deterministic, scored once: {', '.join(det)})"
-    return out
-
-
-def _timing_line(timing: dict | None) -> str:
-    if not timing or not timing.get("acrobot_steps_per_s"):
-        return ""
-    return (
-        f"Wall time {timing['wall_s']:.0f} s x Acrobot-v1 "
-        f"{timing['acrobot_steps_per_s']:.0f} steps/s (measured in the same run) = "
-        f"{timing['acrobot_step_equivalents'] / 1e6:.2f} M Acrobot-step equivalents "
-        f"(goal: at most {timing['goal_acrobot_step_equivalents'] / 1e6:.1f} M).\n\n"
-    )
-
-
-def render_markdown(
-    summary: dict,
-    paper_rows: list[dict] | None,
-    prov: dict,
-    plots: Sequence[tuple[str, str]] = (),
-    timing: dict | None = None,
-) -> str:
-    """leaderboard.md: aggregates per split, per-scenario table, do-no-harm table, the paper's
-    Table 2, the plots written (``(file name, caption)``) and the run's Acrobot-step cost."""
-    out = io.StringIO()
-    w = out.write
-    w("# contour-env leaderboard\n\n")
-    w(
-        f"Suite version {prov['suite_version']}, {_seeds_line(prov)}, "
-        f"commit `{prov['git_commit']}`{' (dirty)' if prov['git_dirty'] else ''}, "
-        f"{prov['date']}.\n\n"
-    )
-    w(_timing_line(timing))
-    w(
-        "Means over seeds (aggregates: mean over scenarios) with 95 % bootstrap intervals. "
-        "Methods are sorted by their contour RMS relative to the reference, scenario by "
-        "scenario, as a geometric mean over scenarios (robust to one scenario with errors of "
-        "another order of magnitude; < 1 is better than the reference). Chattering / reference "
-        "is the same paired geometric mean of the chattering. *Dominates* says whether the "
-        "method is no worse than the reference on both ratios and better on one ('yes (CI)': "
-        "both 95 % intervals lie below 1). Saturation share: the fraction of ticks with the "
-        "drive's command at its torque limit (mean over scenarios; '-' where the engine does "
-        "not report it). "
-        "Contour in mm, joints in mrad, torque RMS in N m, chattering in kN m/s. Rank by contour "
-        "RMS (1 = best), averaged over scenarios.\n\n"
-    )
-    for group in dict.fromkeys(r["group"] for r in summary["aggregate"]):
-        rows = [r for r in summary["aggregate"] if r["group"] == group]
-        rows.sort(key=lambda r: r["rel_contour"])
-        w(f"## {group} ({rows[0]['n_scenarios']} scenarios)\n\n")
-        w(
-            f"| method | contour RMS / {rows[0]['reference']} (geo. mean) "
-            f"| chattering / {rows[0]['reference']} (geo. mean) | dominates | saturation share "
-            "| contour RMS [mm] | contour max [mm] | joint 1 [mrad] | joint 2 [mrad] | "
-            "torque RMS | chattering | residual share | mean rank | do-no-harm |\n"
-        )
-        w("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n")
-        for r in rows:
-            harm = (
-                "-" if r["harm_scenarios"] is None else (", ".join(r["harm_scenarios"]) or "none")
-            )
-            w(
-                f"| {r['method']} | {_ci(r, 'rel_contour')} | {_ci(r, 'rel_chattering')} | "
-                f"{_dominates(r)} | {_fmt(r.get('saturation_share'), 3)} | "
-                f"{_ci(r, 'contour_rms', 3, 1e3)} | "
-                f"{_fmt(r['contour_max'], 2, 1e3)} | {_fmt(r['joint1_rms'], 2, 1e3)} | "
-                f"{_fmt(r['joint2_rms'], 2, 1e3)} | {_fmt(r['torque_rms'], 1)} | "
-                f"{_fmt(r['chattering'], 1, 1e-3)} | {_fmt(r['residual_share'], 3)} | "
-                f"{r['mean_rank']:.2f} | {harm} |\n"
-            )
-        w("\n")
-    w("## Per scenario (contour RMS [mm], 95 % CI; rank)\n\n")
-    methods = list(dict.fromkeys(r["method"] for r in summary["per_scenario"]))
-    w("| scenario | split | " + " | ".join(methods) + " |\n")
-    w("|---|---|" + "---|" * len(methods) + "\n")
-    scen = list(dict.fromkeys(r["scenario"] for r in summary["per_scenario"]))
-    row_of = {(r["scenario"], r["method"]): r for r in summary["per_scenario"]}
-    _scenario_table(
-        w, scen, methods, row_of, lambda r: f"{_ci(r, 'contour_rms', 3, 1e3)} ({r['rank']})", True
-    )
-    w("\n")
-    agents = [m for m in methods if "vs_base" in row_of[scen[0], m]]
-    if agents:
-        w(
-            "## Do-no-harm: contour RMS / the base controller's (paired 95 % CI; "
-            f"⚠ above {1 + HARM_THRESHOLD:g})\n\n"
-        )
-        w("| scenario | " + " | ".join(agents) + " |\n")
-        w("|---|" + "---|" * len(agents) + "\n")
-        _scenario_table(w, scen, agents, row_of, lambda r: _ci(r, "vs_base"), False)
-        w("\n")
-    if paper_rows:
-        w("## The paper scenario beside the paper's Table 2\n\n")
-        w(
-            "| controller | joint 1 [rad] | paper | joint 2 [rad] | paper | contour [m] | paper | "
-            "CCCANTSMC gain [%] | paper |\n|---|---|---|---|---|---|---|---|---|\n"
-        )
-        for r in paper_rows:
-            w(
-                f"| {r['controller']} | {_fmt(r['joint1_rms'], 4)} | "
-                f"{_fmt(r['paper_joint1'], 4)} | "
-                f"{_fmt(r['joint2_rms'], 4)} | {_fmt(r['paper_joint2'], 4)} | "
-                f"{_fmt(r['contour_rms'], 5)} | {_fmt(r['paper_contour'], 4)} | "
-                f"{_fmt(r['improvement_pct'], 1)} | {_fmt(r['paper_improvement_pct'], 1)} |\n"
-            )
-        w("\n")
-    if plots:
-        w("## Plots written\n\n")
-        for name, caption in plots:
-            w(f"- [`{name}`]({name}): {caption}\n")
-        w("\n")
-    return out.getvalue()
-
-
-def render_csv(summary: dict) -> str:
-    out = io.StringIO()
-    cols = ["method", "scenario", "split", "rank", "n_seeds", "deterministic"]
-    for k in SCORES:
-        cols += [k, f"{k}_lo", f"{k}_hi"]
-    cols += ["harm", "vs_base", "vs_base_lo", "vs_base_hi"]
-    wr = csv.DictWriter(out, fieldnames=cols, extrasaction="ignore")
-    wr.writeheader()
-    for r in summary["per_scenario"]:
-        wr.writerow(r)
-    return out.getvalue()
-
-
-def print_summary(summary: dict) -> None:
-    from rich.console import Console
-    from rich.markup import escape
-    from rich.table import Table
-
-    console = Console(width=max(Console().width, 200))
-    for group in dict.fromkeys(r["group"] for r in summary["aggregate"]):
-        rows = sorted(
-            (r for r in summary["aggregate"] if r["group"] == group), key=lambda r: r["rel_contour"]
-        )
-        t = Table(title=escape(f"{group}: {rows[0]['n_scenarios']} scenarios"))
-        for col in (
-            "method",
-            "contour / ref. (95% CI)",
-            "chattering / ref. (95% CI)",
-            "dominates",
-            "saturation share",
-            "contour RMS [mm] (95% CI)",
-            "joint 1 [mrad]",
-            "joint 2 [mrad]",
-            "chattering [kN m/s]",
-            "mean rank",
-            "do-no-harm",
-        ):
-            t.add_column(escape(col), justify="left" if col == "method" else "right")
-        for r in rows:
-            harm = (
-                "-" if r["harm_scenarios"] is None else (", ".join(r["harm_scenarios"]) or "none")
-            )
-            t.add_row(
-                r["method"],
-                _ci(r, "rel_contour"),
-                _ci(r, "rel_chattering"),
-                _dominates(r),
-                _fmt(r.get("saturation_share"), 3),
-                _ci(r, "contour_rms", 3, 1e3),
-                _fmt(r["joint1_rms"], 2, 1e3),
-                _fmt(r["joint2_rms"], 2, 1e3),
-                _fmt(r["chattering"], 1, 1e-3),
-                f"{r['mean_rank']:.2f}",
-                harm,
-            )
-        console.print(t)
 
 
 # ---------------------------------------------------------------- command line
@@ -913,49 +722,6 @@ def _main(args) -> int:
         + ("" if args.no_plots else f" and {len(plots)} PNG plots")
     )
     return 0
-
-
-#: Issue 15's goal for the default leaderboard: wall time x Acrobot-v1 steps/s.
-GOAL_ACROBOT_STEPS = 1.3e6
-
-
-def run_timing(
-    wall_s: float, phases: dict, jobs: list[dict], t_eval_wall: float, acrobot_steps: int
-) -> dict:
-    """Where the run's time went, and its cost in Acrobot-step equivalents.
-
-    ``jobs`` are :func:`evaluate`'s per-job timings; per worker process, the time from the
-    start of the evaluation to its first job is its start-up. Acrobot-v1 is measured here, in
-    the same run, over ``acrobot_steps`` steps (0: not measured)."""
-    by_kind: dict[str, float] = {}
-    by_engine: dict[str, float] = {}
-    first: dict[int, float] = {}
-    for j in jobs:
-        by_kind[j["kind"]] = by_kind.get(j["kind"], 0.0) + j["seconds"]
-        eng = j["engine"].split(" ")[0]
-        by_engine[eng] = by_engine.get(eng, 0.0) + j["seconds"]
-        first[j["pid"]] = min(first.get(j["pid"], np.inf), j["start"] - t_eval_wall)
-    rate = acrobot_steps_per_s(acrobot_steps) if acrobot_steps > 0 else None
-    slowest = sorted(jobs, key=lambda j: -j["seconds"])[:10]
-    return {
-        "wall_s": wall_s,
-        "phases": phases,
-        "job_seconds_by_kind": by_kind,
-        "job_seconds_by_engine": by_engine,
-        "worker_first_job_after_s": sorted(first.values()),
-        "numpy_fallbacks": sorted(
-            f"{j['method']} on {j['scenario']}: {j['engine']}"
-            for j in jobs
-            if j["engine"] != "fast"
-        ),
-        "slowest_jobs": [
-            {k: j[k] for k in ("method", "scenario", "seconds", "engine")} for j in slowest
-        ],
-        "acrobot_steps_per_s": rate,
-        "acrobot_step_equivalents": None if rate is None else wall_s * rate,
-        "goal_acrobot_step_equivalents": GOAL_ACROBOT_STEPS,
-        "jobs": jobs,
-    }
 
 
 if __name__ == "__main__":

@@ -8,7 +8,9 @@
   cost in "Acrobot-step equivalents", comparable across machines when both are measured in the
   same run.
 * :func:`user_mode`: the permission bits a new folder gets under the user's umask
-  (``tempfile.mkdtemp`` makes 0700 ones).
+  (``tempfile.mkdtemp`` makes 0700 ones);
+* :func:`run_timing`: where a leaderboard run's time went (per job, per engine, worker
+  start-up) and its cost in Acrobot-step equivalents.
 """
 
 from __future__ import annotations
@@ -18,7 +20,9 @@ import sys
 import threading
 import time
 
-__all__ = ["Progress", "acrobot_steps_per_s", "user_mode"]
+import numpy as np
+
+__all__ = ["Progress", "acrobot_steps_per_s", "user_mode", "run_timing", "GOAL_ACROBOT_STEPS"]
 
 
 class Progress:
@@ -138,3 +142,46 @@ def user_mode(folder: bool = True) -> int:
     mask = os.umask(0)
     os.umask(mask)
     return (0o777 if folder else 0o666) & ~mask
+
+
+#: Issue 15's goal for the default leaderboard: wall time x Acrobot-v1 steps/s.
+GOAL_ACROBOT_STEPS = 1.3e6
+
+
+def run_timing(
+    wall_s: float, phases: dict, jobs: list[dict], t_eval_wall: float, acrobot_steps: int
+) -> dict:
+    """Where the run's time went, and its cost in Acrobot-step equivalents.
+
+    ``jobs`` are :func:`evaluate`'s per-job timings; per worker process, the time from the
+    start of the evaluation to its first job is its start-up. Acrobot-v1 is measured here, in
+    the same run, over ``acrobot_steps`` steps (0: not measured)."""
+    by_kind: dict[str, float] = {}
+    by_engine: dict[str, float] = {}
+    first: dict[int, float] = {}
+    for j in jobs:
+        by_kind[j["kind"]] = by_kind.get(j["kind"], 0.0) + j["seconds"]
+        eng = j["engine"].split(" ")[0]
+        by_engine[eng] = by_engine.get(eng, 0.0) + j["seconds"]
+        first[j["pid"]] = min(first.get(j["pid"], np.inf), j["start"] - t_eval_wall)
+    rate = acrobot_steps_per_s(acrobot_steps) if acrobot_steps > 0 else None
+    slowest = sorted(jobs, key=lambda j: -j["seconds"])[:10]
+    return {
+        "wall_s": wall_s,
+        "phases": phases,
+        "job_seconds_by_kind": by_kind,
+        "job_seconds_by_engine": by_engine,
+        "worker_first_job_after_s": sorted(first.values()),
+        "numpy_fallbacks": sorted(
+            f"{j['method']} on {j['scenario']}: {j['engine']}"
+            for j in jobs
+            if j["engine"] != "fast"
+        ),
+        "slowest_jobs": [
+            {k: j[k] for k in ("method", "scenario", "seconds", "engine")} for j in slowest
+        ],
+        "acrobot_steps_per_s": rate,
+        "acrobot_step_equivalents": None if rate is None else wall_s * rate,
+        "goal_acrobot_step_equivalents": GOAL_ACROBOT_STEPS,
+        "jobs": jobs,
+    }
