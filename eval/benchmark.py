@@ -8,7 +8,8 @@ Figures (each also as a ratio to Acrobot-v1's steps per second measured first, i
 * one episode of the ``paper`` scenario with CCCANTSMC: control ticks per second (true-plant
   RK4 step + controller + metrics), numpy path (``sim.BatchSim``) and fast path
   (``fast.FastBatchSim``: one compiled call per episode, and one ``tick()`` call per tick);
-* ``ContourTracking-v0``'s ``env.step`` per second at its default agent period, if
+* ``ContourTracking-v0``'s ``env.step`` per second at its default agent period, on its
+  default engine (``"auto"``: the compiled one where supported) and on ``engine="numpy"``, if
   ``contour_env.envs.env`` imports (skipped with a note otherwise);
 * batches of N = 64, 1024, 4096 episodes: episode-ticks per second summed over the batch, numpy
   path and fast path: the scalar kernel (one episode at a time) and the SIMD lane kernel
@@ -145,13 +146,13 @@ def bench_batches(sc, make, batches, paths, args, first_batch) -> list[dict]:
     return rows
 
 
-def bench_env(steps: int, repeat: int) -> tuple[float | None, str]:
+def bench_env(steps: int, repeat: int, **env_kwargs) -> tuple[float | None, str]:
     try:
         import gymnasium as gym
 
         import contour_env.envs.env  # noqa: F401  (registers ContourTracking-v0)
 
-        env = gym.make("ContourTracking-v0")
+        env = gym.make("ContourTracking-v0", **env_kwargs)
     except Exception as exc:  # the env is optional here: report why it was skipped
         return None, f"skipped: {type(exc).__name__}: {exc}"
     env.reset(seed=0)
@@ -167,10 +168,12 @@ def bench_env(steps: int, repeat: int) -> tuple[float | None, str]:
     rate = steps / _best(go, repeat)
     period = getattr(env.unwrapped, "agent_period", None)
     note = f"agent period {period} ticks" if period is not None else "default agent period"
-    return rate, note
+    engine = getattr(getattr(env.unwrapped, "config", None), "engine", None)
+    how = "engine=" + env_kwargs["engine"] if "engine" in env_kwargs else "default engine"
+    return rate, f"{how}: {engine}, {note}"
 
 
-def main(argv: list[str] | None = None) -> int:
+def _parse(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", help="write the figures as JSON to this path")
     ap.add_argument("--repeat", type=int, default=3, help="timed runs per figure (best kept)")
@@ -192,108 +195,67 @@ def main(argv: list[str] | None = None) -> int:
     bad = [n for n in args.batch if n < 1]
     if bad:
         ap.error(f"--batch sizes must be >= 1, got {bad[0]}")
-
-    import numba
-    from rich.console import Console
-    from rich.table import Table
-
-    from contour_env.engine.numpy_sim import BatchSim
-
-    t_import = time.perf_counter()
-    from contour_env.engine import compiled as fast
-
-    t_import = time.perf_counter() - t_import
-
-    sc, make = _sim_parts()
-    v2 = None
+    args.v2 = None
     if args.v2_scenario.lower() != "none":
+        from contour_env.engine.compiled import unsupported_reason
+
         try:
-            v2 = _sim_parts(args.v2_scenario)
+            args.v2 = _sim_parts(args.v2_scenario)
         except ValueError as exc:
             ap.error(f"--v2-scenario: {exc}")
-        reason = fast.unsupported_reason(v2[0], v2[1]())
+        reason = unsupported_reason(args.v2[0], args.v2[1]())
         if reason is not None:
             ap.error(f"--v2-scenario {args.v2_scenario}: the fast path does not support {reason}")
-    rows: list[dict] = []
-    notes: list[str] = []
+    return args
 
-    acro = bench_acrobot(args.acrobot_steps, args.repeat)
-    rows.append(
-        dict(figure="Acrobot-v1 env.step", path="gymnasium", n=1, rate=acro, unit="steps/s")
-    )
 
-    # ------------------------------------------------------------ one episode
+def bench_single(sc, make, args) -> tuple[list[dict], float]:
+    """One episode: numpy, fast in one call, fast with one tick() per tick; and the first
+    (compiling or cache-loading) fast call's time."""
+    from contour_env.engine.compiled import FastBatchSim
+    from contour_env.engine.numpy_sim import BatchSim
+
     k = sc.n_ticks
     sim_np = BatchSim(sc, make())
-    rate = k / _best(lambda: sim_np.run([0]), max(1, args.repeat - 1))
-    rows.append(dict(figure="one episode", path="numpy", n=1, rate=rate, unit="ticks/s"))
-
-    sim_f = fast.FastBatchSim(sc, make(), parallel=False)
+    rows = [dict(figure="one episode", path="numpy", n=1, unit="ticks/s")]
+    rows[-1]["rate"] = k / _best(lambda: sim_np.run([0]), max(1, args.repeat - 1))
+    sim_f = FastBatchSim(sc, make(), parallel=False)
     t0 = time.perf_counter()
     sim_f.run([0])
-    first_serial = time.perf_counter() - t0
-    rate = k / _best(lambda: sim_f.run([0]), args.repeat)
-    rows.append(dict(figure="one episode", path="fast", n=1, rate=rate, unit="ticks/s"))
+    first = time.perf_counter() - t0
+    rows.append(dict(figure="one episode", path="fast", n=1, unit="ticks/s"))
+    rows[-1]["rate"] = k / _best(lambda: sim_f.run([0]), args.repeat)
 
     def by_tick():
         sim_f.reset([0])
         while not sim_f.done:
             sim_f.tick()
 
-    rate = k / _best(by_tick, args.repeat)
-    rows.append(
-        dict(figure="one episode, tick() per tick", path="fast", n=1, rate=rate, unit="ticks/s")
-    )
+    rows.append(dict(figure="one episode, tick() per tick", path="fast", n=1, unit="ticks/s"))
+    rows[-1]["rate"] = k / _best(by_tick, args.repeat)
+    return rows, first
 
-    # ------------------------------------------------------------ the Gymnasium env
-    rate, note = bench_env(args.env_steps, args.repeat)
-    if rate is None:
-        notes.append(f"ContourTracking-v0 env.step: {note}")
-    else:
-        rows.append(
-            dict(
-                figure=f"ContourTracking-v0 env.step ({note})",
-                path="env",
-                n=1,
-                rate=rate,
-                unit="steps/s",
-            )
-        )
 
-    # ------------------------------------------------------------ batches
-    first_batch: dict[tuple[str, bool, bool], float] = {}
-    all_paths = ((False, False), (False, True), (True, False), (True, True))
-    rows += bench_batches(sc, make, args.batch, all_paths, args, first_batch)
-    if v2 is not None:
-        rows += bench_batches(*v2, args.batch, ((False, True), (True, True)), args, first_batch)
-
-    for r in rows:
-        r["x_acrobot"] = r["rate"] / acro
-
-    # ------------------------------------------------------------ targets
+def _targets(rows: list[dict], scenario: str) -> dict:
     single = next(r for r in rows if r["figure"] == "one episode" and r["path"] == "fast")
+    targets = {"single_episode_x_acrobot": (TARGET_SINGLE, single["x_acrobot"])}
     b1024 = [
-        r
+        r["x_acrobot"]
         for r in rows
         if r["figure"] == "batch"
         and r["n"] == 1024
         and "fast" in r["path"]
-        and r.get("scenario") == sc.name
+        and r.get("scenario") == scenario
     ]
-    targets = {
-        "single_episode_x_acrobot": {
-            "target": TARGET_SINGLE,
-            "got": single["x_acrobot"],
-            "met": single["x_acrobot"] >= TARGET_SINGLE,
-        }
-    }
     if b1024:
-        best = max(r["x_acrobot"] for r in b1024)
-        targets["batch_1024_x_acrobot"] = {
-            "target": TARGET_BATCH_1024,
-            "got": best,
-            "met": best >= TARGET_BATCH_1024,
-        }
+        targets["batch_1024_x_acrobot"] = (TARGET_BATCH_1024, max(b1024))
+    return {k: {"target": t, "got": g, "met": g >= t} for k, (t, g) in targets.items()}
+
+
+def _print(rows, targets, first_calls, t_import, notes) -> None:
+    import numba
+    from rich.console import Console
+    from rich.table import Table
 
     table = Table(title="simulation speed (CCCANTSMC), ratio to Acrobot-v1")
     for col in ("figure", "scenario", "path", "N", "rate", "unit", "x Acrobot"):
@@ -301,14 +263,9 @@ def main(argv: list[str] | None = None) -> int:
         table.add_column(col, justify="left" if left else "right")
     for r in rows:
         table.add_row(
-            r["figure"],
-            r.get("scenario", sc.name if r["path"] != "gymnasium" else ""),
-            r["path"],
-            str(r["n"]),
-            f"{r['rate']:,.0f}",
-            r["unit"],
-            f"{r['x_acrobot']:.1f}",
-        )
+            r["figure"], r.get("scenario", ""), r["path"], str(r["n"]), f"{r['rate']:,.0f}",
+            r["unit"], f"{r['x_acrobot']:.1f}",
+        )  # fmt: skip
     console = Console(width=120)
     console.print(table)
     for name, t in targets.items():
@@ -318,27 +275,72 @@ def main(argv: list[str] | None = None) -> int:
     console.print(
         f"numba {numba.__version__}, {numba.get_num_threads()} threads; import "
         f"contour_env.engine.compiled {t_import:.2f} s; first compiled call (compile on a cold "
-        f"cache, a cache load otherwise): one episode {first_serial:.2f} s; batches "
-        + ", ".join(
-            f"{name} {'lanes' if la else 'scalar'} {'prange' if pa else 'serial'} {t:.2f} s"
-            for (name, la, pa), t in first_batch.items()
-        )
+        "cache, a cache load otherwise): "
+        + ", ".join(f"{name} {t:.2f} s" for name, t in first_calls.items())
     )
     for note in notes:
         console.print(note)
 
+
+def _write_json(path: Path, out: dict) -> None:
+    """Atomically: a temporary file in the same folder, then renamed."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(out, fh, indent=2)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parse(argv)
+    import numba
+
+    t_import = time.perf_counter()
+    from contour_env.engine import compiled  # noqa: F401  (its import time is a figure)
+
+    t_import = time.perf_counter() - t_import
+    sc, make = _sim_parts()
+    notes: list[str] = []
+    acro = bench_acrobot(args.acrobot_steps, args.repeat)
+    rows = [dict(figure="Acrobot-v1 env.step", path="gymnasium", n=1, rate=acro, unit="steps/s")]
+    single, first_serial = bench_single(sc, make, args)
+    for r in single:
+        r["scenario"] = sc.name
+    rows += single
+    for path, kwargs in (("env", {}), ("env numpy", {"engine": "numpy"})):
+        rate, note = bench_env(args.env_steps, args.repeat, **kwargs)
+        if rate is None:
+            notes.append(f"ContourTracking-v0 env.step: {note}")
+        else:
+            rows.append(
+                dict(figure=f"ContourTracking-v0 env.step ({note})", path=path, n=1, rate=rate,
+                     unit="steps/s")
+            )  # fmt: skip
+    first_batch: dict[tuple[str, bool, bool], float] = {}
+    all_paths = ((False, False), (False, True), (True, False), (True, True))
+    rows += bench_batches(sc, make, args.batch, all_paths, args, first_batch)
+    if args.v2 is not None:
+        paths = ((False, True), (True, True))
+        rows += bench_batches(*args.v2, args.batch, paths, args, first_batch)
+    for r in rows:
+        r["x_acrobot"] = r["rate"] / acro
+    targets = _targets(rows, sc.name)
+    first_calls = {"one_episode": first_serial} | {
+        f"{name}_{'lanes' if la else 'scalar'}_{'prange' if pa else 'serial'}": t
+        for (name, la, pa), t in first_batch.items()
+    }
+    _print(rows, targets, first_calls, t_import, notes)
+    settings = {k: v for k, v in vars(args).items() if k != "v2"}
     out = {
         "rows": rows,
         "acrobot_steps_per_s": acro,
         "targets": targets,
         "notes": notes,
-        "first_call_s": {
-            "one_episode": first_serial,
-            **{
-                f"{name}_{'lanes' if la else 'scalar'}_{'prange' if pa else 'serial'}": t
-                for (name, la, pa), t in first_batch.items()
-            },
-        },
+        "first_call_s": first_calls,
         "import_fast_s": t_import,
         "machine": {
             "python": sys.version.split()[0],
@@ -348,20 +350,11 @@ def main(argv: list[str] | None = None) -> int:
             "numba_threads": numba.get_num_threads(),
             "numpy": np.__version__,
         },
-        "settings": vars(args),
+        "settings": settings,
     }
     if args.out:
-        path = Path(args.out)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w") as fh:
-                json.dump(out, fh, indent=2)
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-        console.print(f"wrote {path}")
+        _write_json(Path(args.out), out)
+        print(f"wrote {args.out}")
     return 0
 
 
