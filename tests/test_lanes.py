@@ -132,6 +132,12 @@ def test_arcs_match_numpy(sc):
     for name in ("ANTSMC", "CCCANTSMC"):
         ref, sim = _sims(sc, name)
         _run_tick_by_tick(ref, sim, SEEDS, every=13)
+    # Constant torques swing the arms through the workspace, far from the contour and past
+    # the arcs' ends: the distance and its sign everywhere, not only near the path.
+    over = np.random.default_rng(5).normal(scale=15.0, size=(len(SEEDS), 2))
+    ref, sim = _sims(sc, "PID")
+    _run_tick_by_tick(ref, sim, SEEDS, override=over, every=13)
+    assert np.ptp(ref.q, axis=0).max() > 1.0  # the premise: the arms went far apart
 
 
 def _v2_names():
