@@ -799,12 +799,108 @@ def _short(v: Any) -> str:
     return f"{v:.4g}" if isinstance(v, float) else str(v)
 
 
+def _ray_rss() -> dict[str, tuple[int, float]]:
+    """(count, RSS MiB) of this process's descendants (a local Ray instance's), by kind."""
+    import subprocess
+
+    out = subprocess.run(["ps", "-eo", "pid,ppid,rss,args"], capture_output=True, text=True).stdout
+    procs = {}
+    for line in out.splitlines()[1:]:
+        pid, ppid, kb, *args = line.split(None, 3)
+        procs[int(pid)] = (int(ppid), int(kb), args[0] if args else "")
+    mine, frontier = set(), {os.getpid()}
+    while frontier:
+        frontier = {p for p, (pp, _, _) in procs.items() if pp in frontier and p not in mine}
+        mine |= frontier
+    kinds = ("gcs_server", "raylet", "dashboard.py", "log_monitor", "DashboardAgent")
+    kinds += ("RuntimeEnvAgent", "ray::IDLE", "default_worker")
+    rows: dict[str, tuple[int, float]] = {}
+    for p in mine:
+        _, kb, args = procs[p]
+        key = next((k for k in kinds if k in args), None)
+        if key is None:
+            continue  # ps itself
+        n, mib = rows.get(key, (0, 0.0))
+        rows[key] = (n + 1, mib + kb / 1024)
+    return rows
+
+
+def startup_cost(repeats: int = 3, num_cpus: int = 2) -> list[dict[str, Any]]:
+    """Start and stop a local Ray instance ``repeats`` times: ``ray.init``'s wall time, the
+    first task's round trip, the RSS of Ray's processes, and Acrobot-v1 steps timed in the
+    same run as the anchor (``python train/sweep.py --startup-cost``)."""
+    import gymnasium as gym
+    import ray
+
+    def acrobot(n=10_000):
+        env = gym.make("Acrobot-v1")
+        env.reset(seed=0)
+        env.action_space.seed(0)
+        t0 = time.perf_counter()
+        for _ in range(n):
+            _, _, term, trunc, _ = env.step(env.action_space.sample())
+            if term or trunc:
+                env.reset()
+        return n / (time.perf_counter() - t0)
+
+    @ray.remote
+    def pid():
+        return os.getpid()
+
+    if ray.is_initialized():
+        raise UsageError("--startup-cost starts its own Ray instance; one is running here")
+    os.environ.setdefault("RAY_worker_niceness", "0")
+    rate = acrobot()
+    rows = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
+        t1 = time.perf_counter()
+        ray.get(pid.remote())
+        t2 = time.perf_counter()
+        time.sleep(1.0)
+        rss = _ray_rss()
+        ray.shutdown()
+        rows.append({"init_s": t1 - t0, "first_task_s": t2 - t1, "rss": rss})
+        time.sleep(1.0)
+    rate = (rate + acrobot()) / 2
+    for r in rows:
+        r["acrobot_steps_per_s"] = rate
+        r["init_acrobot_steps"] = r["init_s"] * rate
+    return rows
+
+
+def _print_startup(rows: list[dict[str, Any]]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    t = Table(title="a local Ray instance: start-up cost on this machine")
+    for col in ("run", "ray.init (s)", "= Acrobot-v1 steps", "first task (s)", "RSS (MiB)"):
+        t.add_column(col, justify="right")
+    for i, r in enumerate(rows):
+        total = sum(mib for _, mib in r["rss"].values())
+        t.add_row(
+            str(i),
+            f"{r['init_s']:.1f}",
+            f"{r['init_acrobot_steps']:.0f}",
+            f"{r['first_task_s']:.2f}",
+            f"{total:.0f}",
+        )
+    con = Console(width=None if sys.stdout.isatty() else 160)
+    con.print(t)
+    parts = ", ".join(f"{k} {n}x {mib:.0f}" for k, (n, mib) in sorted(rows[-1]["rss"].items()))
+    con.print(f"RSS (MiB) of the last run by process: {parts}", markup=False)
+    con.print(f"Acrobot-v1: {rows[0]['acrobot_steps_per_s']:.0f} steps/s (mean of before, after)")
+
+
 def build_cli() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="python train/sweep.py",
         description="Run a training sweep (a YAML sweep file) as Ray Tune trials.",
     )
-    p.add_argument("sweep_file", help="the sweep file (YAML; schema in contour_env.learn.sweep)")
+    p.add_argument(
+        "sweep_file", nargs="?", help="the sweep file (YAML; schema in contour_env.learn.sweep)"
+    )
     p.add_argument(
         "--out", default="runs/sweeps", help="folder of the sweeps (default runs/sweeps)"
     )
@@ -814,6 +910,11 @@ def build_cli() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="replace an existing sweep folder")
     p.add_argument("--export-best", metavar="AGENT_DIR", help="copy the best trial as an agent")
     p.add_argument("--verbose", type=int, default=1, help="Tune's verbosity (0-3, default 1)")
+    p.add_argument(
+        "--startup-cost",
+        action="store_true",
+        help="instead of a sweep: time a local Ray instance's start-up (3 times) and its memory",
+    )
     return p
 
 
@@ -830,6 +931,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             from ray import tune  # noqa: F401
         except ImportError:
             raise UsageError("Ray Tune is not installed: pip install -e '.[distributed]'") from None
+        if args.startup_cost:
+            _print_startup(startup_cost(num_cpus=args.num_cpus or 2))
+            return 0
+        if args.sweep_file is None:
+            raise UsageError("give a sweep file (or --startup-cost)")
         if args.export_best and Path(args.export_best).exists():
             raise UsageError(f"--export-best {args.export_best!r} exists; remove it first")
         sweep = load_sweep(args.sweep_file)
