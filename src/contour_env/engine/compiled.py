@@ -386,9 +386,12 @@ class FastBatchSim(TickClock):
         self.metrics._last_tau = self._LT
         self._sync_controller(mode)
         L = self._LAST
-        cols = {"e": (0, 2), "eps": (2, None), "tau": (3, 5), "tau_base": (5, 7), "p": (7, 9)}
         self.last = {
-            key: (L[:, lo] if hi is None else L[:, lo:hi]).copy() for key, (lo, hi) in cols.items()
+            "e": L[:, 0:2].copy(),
+            "eps": L[:, 2].copy(),
+            "tau": L[:, 3:5].copy(),
+            "tau_base": L[:, 5:7].copy(),
+            "p": L[:, 7:9].copy(),
         }
         return self.last
 
