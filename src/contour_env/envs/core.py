@@ -323,11 +323,14 @@ class BatchCore:
     def _observe(self, c: _Cohort, rows: np.ndarray, tau_base: np.ndarray):
         """Observation of the current state of ``rows`` and the raw signals behind it."""
         sig, task = self._signals(c, rows)
+        seen, seen_task = sig, task
         if self.cfg.observe == "measured":
             qm, dqm = c.sim.measured()
-            seen, seen_task = self._signals(c, rows, qm[rows], dqm[rows])
-        else:
-            seen, seen_task = sig, task
+            qm, dqm = qm[rows], dqm[rows]
+            # An ideal sensor measures the true state bit for bit: the same signals, computed
+            # once (the exact contour distance is half of a step's time on the compiled engine).
+            if not (np.array_equal(qm, sig["q"]) and np.array_equal(dqm, sig["dq"])):
+                seen, seen_task = self._signals(c, rows, qm, dqm)
         obs = np.concatenate(self._feature_columns(c, rows, seen, seen_task, tau_base), axis=1)
         finite = np.isfinite(obs)
         sig["finite"] = np.all(finite, axis=1)
