@@ -82,8 +82,8 @@ def _help(script: str) -> str:
 def _flag_uses(text: str) -> list[tuple[str, str, str]]:
     """(script, flag, where) for every ``--flag`` the README writes next to one of its scripts.
 
-    A flag belongs to the last script named before it in its paragraph (a code block is one
-    paragraph per command, continuation lines joined), else to the script in the heading of
+    A flag belongs to the last script named before it in its paragraph or list item (in a code
+    block, its command line, continuation lines joined), else to the script in the heading of
     its section; after ``python -m ...`` (another program) flags are not attributed."""
     uses = []
     section_script = None
@@ -95,7 +95,10 @@ def _flag_uses(text: str) -> list[tuple[str, str, str]]:
             section_script = m.group(1) if m else None
         if para.lstrip().startswith("```") and not para.lstrip().startswith("```bash"):
             continue
-        lines = para.split("\n") if para.lstrip().startswith("```bash") else [para]
+        if para.lstrip().startswith("```bash"):
+            lines = para.split("\n")
+        else:  # a paragraph, or each item of a list
+            lines = re.split(r"\n(?=\* )", para)
         for line in lines:
             current = section_script
             tokens = re.finditer(rf"{MENTION.pattern}|python -m [\w.]+|{FLAG.pattern}", line)
