@@ -7,7 +7,9 @@
 * :mod:`~contour_env.engine.kernel`: its scalar kernel (one episode at a time);
 * :mod:`~contour_env.engine.tables`: the contour and world tables both kernels read;
 * :mod:`~contour_env.engine.fastmath`: ``fma``, ``sincos``, ``tanh``, ... the lane kernel
-  inlines (branch-free, within a few ulp of the C library).
+  inlines (branch-free, within a few ulp of the C library);
+* :mod:`~contour_env.engine.notice`: the one line logged before a kernel compiles on a cold
+  numba cache.
 
 :func:`make_sim` is the one front door; it imports the compiled engine only when asked for, so
 ``numpy_sim`` never imports ``compiled`` (the dependency runs one way).
