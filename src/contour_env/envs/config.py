@@ -130,7 +130,7 @@ class EnvConfig:
     max_joint_error_rad: float = 1.0
     max_joint_speed_rad_s: float = 50.0
     render_size: int = 400
-    engine: str = "numpy"
+    engine: str = "numpy"  # the resolved engine: make_config turns the env's "auto" into this
     observe: str = "measured"
 
     def make_controller(self) -> Controller:
