@@ -63,6 +63,32 @@ def test_grid_trials_are_train_py_command_lines(tmp_path):
     assert sw.config_id(other, c) != sw.config_id(s, c)
 
 
+def test_optuna_space_samples_configurations_and_repeats_seeds(tmp_path):
+    tune = pytest.importorskip("ray.tune")
+    space = {
+        "hyperparams.learning_rate": {"loguniform": [1.0e-5, 1.0e-3]},
+        "env_kwargs.residual_fraction": [0.1, 0.2],
+    }
+    s = sw.load_sweep(_write(tmp_path, {**TINY, "seeds": [5, 7], "space": space}))
+    assert s.optuna
+    ps = sw._param_space(s)
+    assert isinstance(ps["hyperparams.learning_rate"], tune.search.sample.Float)
+    assert ps["hyperparams.learning_rate"].lower == 1.0e-5
+    assert ps["env_kwargs.residual_fraction"].categories == [0.1, 0.2]
+    assert ps["algo"].categories == ["ppo"]
+    # Tune's Repeater numbers the repeats of a configuration; each is one of the seeds
+    assert [sw.trial_seed(s, {"__trial_index__": i}) for i in (0, 1)] == [5, 7]
+    assert sw.trial_seed(s, {"seed": 3}) == 3
+    # train.py's checks run with each distribution at its low end
+    assert sw.check_trials(s, tmp_path / "runs") == 1 * 2  # search.samples x seeds
+    argv = sw.trial_argv(
+        s, {"algo": "ppo", "mode": "residual", **{k: 0.2 for k in space}}, 5, tmp_path
+    )
+    st = prepare(build_parser().parse_args(argv))
+    assert st["env_kwargs"]["residual_fraction"] == 0.2
+    assert st["hp"]["algo_kwargs"]["learning_rate"] == 0.2
+
+
 @pytest.mark.parametrize(
     ("patch", "message"),
     [

@@ -492,6 +492,13 @@ class TrialRun:
         self._thread.join(timeout)
 
 
+def trial_seed(sweep: Sweep, config: Mapping[str, Any]) -> int:
+    """A trial's seed: the grid's ``seed``, or with Optuna the seed of Tune's Repeater index."""
+    if "__trial_index__" in config:
+        return sweep.seeds[config["__trial_index__"]]
+    return config["seed"]
+
+
 def _metrics(row: Mapping[str, Any]) -> dict[str, Any]:
     def num(x):
         x = float(x)
@@ -514,9 +521,7 @@ def _trainable_class():
         def setup(self, config, sweep: Sweep, runs_dir: str):
             self.sweep = sweep
             cfg = {k: config[k] for k in sweep.space}
-            seed = config["seed"]
-            if "__trial_index__" in config:  # Repeater (Optuna): the repeat picks the seed
-                seed = sweep.seeds[config["__trial_index__"]]
+            seed = trial_seed(sweep, config)
             extra = {"trial_id": self.trial_id, "config": cfg, "seed": seed}
             self.trial = TrialRun(trial_argv(sweep, cfg, seed, Path(runs_dir)), extra).start()
             self.last: dict[str, Any] = {}
@@ -697,13 +702,13 @@ def results_table(grid, sweep: Sweep) -> list[dict[str, Any]]:
     """One row per trial, from its run folder (trial.json, config.yaml), best first."""
     rows = []
     for r in grid:
-        if not r.config:  # a trial an interrupted sweep had not started
-            rows.append({"run": None, "status": "not run", "best_val_score": math.nan})
+        if not r.config:  # failed before its first result, or not started (interrupted)
+            status = "error" if r.error else "not run"
+            err = _last_line(r.error) if r.error else None
+            rows.append({"run": None, "status": status, "best_val_score": math.nan, "error": err})
             continue
         cfg = dict(r.config.get("cfg", r.config))
-        seed = r.config.get("seed")
-        if "__trial_index__" in r.config:
-            seed = sweep.seeds[r.config["__trial_index__"]]
+        seed = trial_seed(sweep, r.config)
         cfg = {k: cfg[k] for k in sweep.space if k in cfg}
         folder = Path((r.metrics or {}).get("run_folder") or "")
         info = _read_json(folder / "trial.json") if folder.name else {}
