@@ -2,7 +2,9 @@
 the schema documents, run with random actions in all three action modes on both engines; an
 out-of-range value in a scenario file gives one clear line naming it.
 
-The CI sample is small (``N_CI`` short episodes); ``test_fuzz_full`` (slow) draws 200.
+The CI sample is small (``N_CI`` scenarios); ``test_fuzz_full`` (slow, ~20 min on 2 cores)
+draws 200 more. Episodes are 0.1 s (100 ticks, 20 agent steps) with the faults' onsets drawn
+inside them, so every component acts.
 """
 
 from __future__ import annotations
@@ -248,7 +250,7 @@ def test_fuzz_random_scenarios(seed):
 @pytest.mark.slow
 def test_fuzz_full():
     for seed in range(N_CI, N_CI + N_FULL):
-        _fuzz_one(seed, duration=1.0)
+        _fuzz_one(seed, duration=0.1)
 
 
 def test_random_scenarios_cover_every_component():
