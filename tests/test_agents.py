@@ -81,8 +81,8 @@ def sb3_agent(tmp_path_factory):
 def test_an_sb3_agents_episode_does_not_depend_on_the_batch_it_runs_in(sb3_agent):
     path, model = sb3_agent
     sc = get_scenario("tri_stuck").replace(duration_s=0.5)
-    alone, _ = run_agent(str(path), sc, [3])
-    batch, _ = run_agent(str(path), sc, list(range(12)))
+    alone, _ = run_agent(str(path), sc, [3], trust_agent_code=True)
+    batch, _ = run_agent(str(path), sc, list(range(12)), trust_agent_code=True)
     for k, v in alone.metrics.items():
         assert v[0] == batch.metrics[k][3], k
     # The row-wise predictor gives the model's own actions, to float32 rounding.
@@ -101,12 +101,12 @@ def test_an_sb3_agents_episode_does_not_depend_on_the_batch_it_runs_in(sb3_agent
 def test_sb3_model_file_runs_and_reproduces(sb3_agent):
     path, model = sb3_agent
     sc = get_scenario("tri_loe").replace(duration_s=0.3)
-    r1, share = run_agent(str(path), sc, [0, 1])
-    r2, _ = run_agent(str(path), sc, [0, 1])
+    r1, share = run_agent(str(path), sc, [0, 1], trust_agent_code=True)
+    r2, _ = run_agent(str(path), sc, [0, 1], trust_agent_code=True)
     np.testing.assert_array_equal(r1.metrics["contour_rms"], r2.metrics["contour_rms"])
     assert np.all(np.isfinite(share)) and np.all(share >= 0)
     # The same policy object gives the same numbers as its file.
-    model.env_kwargs = load_agent_config(str(path))["env_kwargs"]
+    model.env_kwargs = load_agent_config(str(path), trust_agent_code=True)["env_kwargs"]
     r3, _ = run_agent(model, sc, [0, 1])
     np.testing.assert_allclose(r3.metrics["contour_rms"], r1.metrics["contour_rms"], rtol=1e-6)
 
@@ -126,7 +126,7 @@ def test_mismatched_spaces_one_line(sb3_agent, tmp_path):
         match=r"expects observations of shape \(24,\), the env "
         r"gives \(8,\)",
     ):
-        run_agent(str(bad / "model.zip"), get_scenario("tri_loe"), [0])
+        run_agent(str(bad / "model.zip"), get_scenario("tri_loe"), [0], trust_agent_code=True)
 
 
 @pytest.mark.parametrize(
@@ -139,7 +139,7 @@ def test_mismatched_spaces_one_line(sb3_agent, tmp_path):
 )
 def test_bad_agent_specs(spec, pattern):
     with pytest.raises(ValueError, match=pattern):
-        load_agent_config(spec)
+        load_agent_config(spec, trust_agent_code=True)
 
 
 def test_leaderboard_scores_agents_with_do_no_harm(sb3_agent, tmp_path):
@@ -165,6 +165,7 @@ def test_leaderboard_scores_agents_with_do_no_harm(sb3_agent, tmp_path):
             "contour_env.learn.agents:CCCANTSMC_POLICY",
             "--agent",  # the same model again: scored under a second name
             str(path),
+            "--trust-agent-code",
             "--out",
             str(out),
         ],
@@ -219,7 +220,7 @@ def test_shipped_agent_was_trained_within_the_rules_and_runs(model):
     assert 0 < cfg["wall_time_s"] <= 30 * 60  # the training budget, recorded by train.py
     assert model.stat().st_size < 1_000_000  # small enough to commit
     sc = get_scenario("tri_nominal").replace(name="tri_short", duration_s=0.05)
-    res, share = run_agent(str(model), sc, [0, 1])
+    res, share = run_agent(str(model.parent), sc, [0, 1])  # the safe format, by default
     assert np.all(np.isfinite(res.metrics["contour_rms"]))
     assert res.metrics["contour_rms"].shape == (2,)
 
@@ -228,6 +229,6 @@ def test_v01_module_paths_in_agent_specs_still_load():
     """v0.2 moved the flat modules into subpackages; a v0.1 spec resolves to the same object."""
     from contour_env.learn import agents
 
-    old = load_agent_config("contour_env.agents:CCCANTSMC_POLICY")
-    new = load_agent_config("contour_env.learn.agents:CCCANTSMC_POLICY")
+    old = load_agent_config("contour_env.agents:CCCANTSMC_POLICY", trust_agent_code=True)
+    new = load_agent_config("contour_env.learn.agents:CCCANTSMC_POLICY", trust_agent_code=True)
     assert old["object"] is new["object"] is agents.CCCANTSMC_POLICY

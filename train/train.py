@@ -8,6 +8,13 @@ from contour_env.learn import safe_agent
 from contour_env.learn.training import main
 
 if __name__ == "__main__":
-    if safe_agent.handles(sys.argv[1:]):
-        raise SystemExit(safe_agent.main(sys.argv[1:]))
-    raise SystemExit(main())
+    argv = sys.argv[1:]
+    if safe_agent.handles(argv):
+        raise SystemExit(safe_agent.main(argv))
+    try:
+        status = main()
+    finally:
+        if "-h" in argv or "--help" in argv:  # the safe-format options, after training's
+            print()
+            safe_agent.build_parser().print_help()
+    raise SystemExit(status)

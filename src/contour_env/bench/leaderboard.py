@@ -53,6 +53,7 @@ from contour_env.bench.stats import (
 from contour_env.control.laws import CONTROLLERS, make_controller
 from contour_env.engine import simulate
 from contour_env.learn.agents import AGENTS_DIR, REPO_ROOT
+from contour_env.learn.safe_agent import sha256_file
 from contour_env.model.plant import TwoLinkArm
 from contour_env.model.scenarios import (
     DEFAULT_SUITE_VERSION,
@@ -90,8 +91,9 @@ class Method:
     """One entry of the leaderboard.
 
     ``kind`` is "classical" (a controller of ``contour_env.control.laws`` with ``params``) or
-    "agent" (an SB3 model file or a Python object with ``predict``, acting in the env).
-    ``base`` names the method a do-no-harm check compares against (agents only).
+    "agent" (a safe agent folder, an SB3 model file or a Python object with ``predict``,
+    acting in the env). ``base`` names the method a do-no-harm check compares against (agents
+    only). ``trusted``: the agent may run code from its files (``--trust-agent-code``).
     """
 
     name: str
@@ -100,6 +102,7 @@ class Method:
     params: dict = dataclasses.field(default_factory=dict)
     path: str | None = None
     base: str | None = None
+    trusted: bool = False
 
 
 def classical_methods() -> list[Method]:
@@ -113,26 +116,28 @@ def classical_methods() -> list[Method]:
 
 
 def shipped_agents() -> list[Method]:
-    """Every ``agents/<name>/model.zip`` that has a ``config.yaml`` beside it."""
+    """Every shipped agent in the safe format: ``agents/<name>/agent.yaml``."""
     out = []
     if AGENTS_DIR.is_dir():
-        for model in sorted(AGENTS_DIR.glob("*/model.zip")):
-            out.append(agent_method(str(model)))
+        for spec in sorted(AGENTS_DIR.glob("*/agent.yaml")):
+            out.append(agent_method(str(spec)))
     return out
 
 
-def agent_method(path: str) -> Method:
-    """A Method for ``--agent PATH``: an SB3 ``.zip`` (with ``config.yaml`` beside it, giving
-    the env's keyword arguments) or ``module:attribute`` naming an object with ``predict``."""
+def agent_method(path: str, trusted: bool = False) -> Method:
+    """A Method for ``--agent PATH``: a safe agent folder or its ``agent.yaml``; with
+    ``trusted`` (``--trust-agent-code``) also an SB3 ``.zip`` (with ``config.yaml`` beside it,
+    giving the env's keyword arguments) or ``module:attribute`` naming an object with
+    ``predict``. Without it those raise one line saying how to convert the file."""
     from contour_env.learn.agents import load_agent_config
 
-    cfg = load_agent_config(path)
+    cfg = load_agent_config(path, trust_agent_code=trusted)
     base = cfg.get("base") or cfg.get("env_kwargs", {}).get("controller", "CCCANTSMC")
     if not isinstance(base, str):
         base = getattr(base, "name", "CCCANTSMC")
     name = cfg.get("name") or Path(path).parent.name or path
     observe = agent_observe(cfg)
-    return Method(str(name), "agent", base, {"observe": observe}, path, base)
+    return Method(str(name), "agent", base, {"observe": observe}, path, base, trusted)
 
 
 def agent_observe(cfg: dict) -> str:
@@ -227,7 +232,14 @@ def _job(args) -> tuple[str, str, dict, dict | None, dict]:
     else:
         from contour_env.learn.agents import run_agent
 
-        res, share = run_agent(method.path, scenario, seeds, record=record, engine=engine)
+        res, share = run_agent(
+            method.path,
+            scenario,
+            seeds,
+            record=record,
+            engine=engine,
+            trust_agent_code=method.trusted,
+        )
         m = {k: np.asarray(v, dtype=float) for k, v in res.metrics.items()}
         m["residual_share"] = np.asarray(share, dtype=float)
     for k in SCORES:  # a score the engine does not accumulate (saturation share) is NaN
@@ -430,7 +442,7 @@ def _join_blocks(parts: list) -> tuple:
 
 
 # ---------------------------------------------------------------- provenance and output
-def provenance(methods, scenarios, seeds, suite_path: str) -> dict:
+def provenance(methods, scenarios, seeds, suite_path: str, scenario_files=()) -> dict:
     def git(*a):
         try:
             return (
@@ -459,7 +471,30 @@ def provenance(methods, scenarios, seeds, suite_path: str) -> dict:
         "scenario_hashes": {sc.name: sc.hash for sc in scenarios},
         "seeds": list(seeds),
         "methods": [dataclasses.asdict(m) for m in methods],
+        "agent_files": agent_file_hashes(methods),
+        "scenario_files": {_display_path(f): sha256_file(f) for f in dict.fromkeys(scenario_files)},
         "command": " ".join(sys.argv),
+    }
+
+
+def _display_path(path) -> str:
+    """``path`` relative to the repository when inside it (as ``sha256sum -c`` reads it from
+    the repository root), else absolute."""
+    p = Path(path).resolve()
+    try:
+        return str(p.relative_to(REPO_ROOT))
+    except ValueError:
+        return str(p)
+
+
+def agent_file_hashes(methods) -> dict[str, dict[str, str]]:
+    """method name -> {file: sha256} for every file each scored agent was read from."""
+    from contour_env.learn.agents import agent_files
+
+    return {
+        m.name: {_display_path(f): sha256_file(f) for f in agent_files(m.path)}
+        for m in methods
+        if m.kind == "agent" and m.path
     }
 
 
@@ -528,8 +563,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--agent",
         action="append",
         default=[],
-        help="an SB3 model .zip (with config.yaml beside it) or module:object with "
-        "predict(); repeatable",
+        help="a safe agent folder (agent.yaml, policy.safetensors; see train/train.py "
+        "--convert) or, with --trust-agent-code, an SB3 model .zip (with config.yaml beside "
+        "it) or module:object with predict(); repeatable",
+    )
+    ap.add_argument(
+        "--trust-agent-code",
+        action="store_true",
+        help="allow --agent files that run code when loaded (SB3 .zip, .pkl, module:object)",
     )
     ap.add_argument("--no-agents", action="store_true", help="skip the shipped agents")
     ap.add_argument("--out", default="out/leaderboard", help="output folder")
@@ -589,8 +630,10 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(args) -> int:
     t_start = time.perf_counter()
-    if args.seeds is not None and args.seeds < 1:
-        raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+    from contour_env.model.scenarios import MAX_SEEDS
+
+    if args.seeds is not None and not 1 <= args.seeds <= MAX_SEEDS:
+        raise ValueError(f"--seeds must be in 1..{MAX_SEEDS}, got {args.seeds}")
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     if args.seed_block is not None and (args.ray is None or args.seed_block < 1):
@@ -604,7 +647,8 @@ def _main(args) -> int:
     methods = classical_methods()
     if not args.no_agents:
         methods += shipped_agents()
-    methods = select_methods(methods, [agent_method(p) for p in args.agent], args.methods)
+    given = [agent_method(p, args.trust_agent_code) for p in args.agent]
+    methods = select_methods(methods, given, args.methods)
 
     chosen = get_suite(args.suite)
     splits = dict(chosen.splits)
@@ -660,16 +704,16 @@ def _main(args) -> int:
         paper_rows = table_rows(paper_results)
     t_paper = time.perf_counter()
 
-    prov = provenance(methods, scenarios, seeds, str(load_suite().path))
+    prov = provenance(methods, scenarios, seeds, str(load_suite().path), args.scenario_file)
     prov["seeds_per_scenario"] = per_seeds
     prov["deterministic_scenarios"] = deterministic
-    if args.ray is not None:
-        prov["ray"] = {"address": args.ray or "local", "seed_block": args.seed_block}
     prov["suite_version"], prov["suite_file"] = chosen.version, chosen.path
     prov["suite_hash"] = chosen.hash
     prov["privileged_agents"] = [
         m.name for m in methods if m.kind == "agent" and m.params.get("observe") == "true"
     ]
+    if args.ray is not None:
+        prov["ray"] = {"address": args.ray or "local", "seed_block": args.seed_block}
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
     try:

@@ -16,6 +16,24 @@ from contour_env.bench.stats import HARM_THRESHOLD, SCORES
 __all__ = ["render_markdown", "render_csv", "print_summary"]
 
 
+def _hashes_markdown(prov: dict) -> str:
+    """The provenance's file hashes as a ``sha256sum -c`` block (for leaderboard.md)."""
+    lines = [
+        f"{digest}  {name}"
+        for files in prov.get("agent_files", {}).values()
+        for name, digest in files.items()
+    ]
+    lines += [f"{d}  {n}" for n, d in prov.get("scenario_files", {}).items()]
+    if not lines:
+        return ""
+    return (
+        "## File hashes\n\n"
+        "sha256 of every agent file scored and every scenario file passed "
+        "(check with `sha256sum -c` from the repository root):\n\n"
+        "```\n" + "\n".join(dict.fromkeys(lines)) + "\n```\n\n"
+    )
+
+
 def _fmt(x, nd=3, scale=1.0):
     return "-" if x is None else f"{x * scale:.{nd}f}"
 
@@ -169,6 +187,7 @@ def render_markdown(
         for name, caption in plots:
             w(f"- [`{name}`]({name}): {caption}\n")
         w("\n")
+    w(_hashes_markdown(prov))
     return out.getvalue()
 
 

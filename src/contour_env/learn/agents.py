@@ -4,10 +4,19 @@ An *agent* is anything with SB3's ``predict(observation, state=None, episode_sta
 deterministic=True) -> (action, state)`` plus the env keyword arguments it was trained with
 (action mode, base controller, agent period, observation features, ...):
 
+* a safe agent folder (``agent.yaml``, ``policy.safetensors`` and, if training normalised
+  observations, ``obs_norm.safetensors``; :mod:`contour_env.learn.safe_agent`), given as the
+  folder or its ``agent.yaml``: plain data only, loaded by default;
 * an SB3 model file ``.../model.zip`` with a ``config.yaml`` beside it holding
   ``algo`` (``sac``, ``td3``, ``ppo``, or an sb3-contrib one) and ``env_kwargs``
   (and, if training normalised observations, ``vecnormalize.pkl`` beside it too);
 * ``module:attribute`` naming a Python object with ``predict`` and an ``env_kwargs`` dict.
+
+The last two run code from the agent's files (SB3 unpickles fields of the zip's ``data``, and
+the ``.pkl`` is a pickle) or its module, so they load only with ``trust_agent_code=True``
+(``--trust-agent-code`` on the command lines); without it they raise
+:class:`UntrustedAgentError`, one line saying how to convert the file
+(``python train/train.py --convert PATH``).
 
 :class:`ControllerPolicy` wraps a classical controller the same way: in residual mode on that
 controller as the base, with a zero residual, so the env runs exactly the controller and
@@ -18,13 +27,15 @@ directly).
 with the env's failure bounds lifted (episodes run their full length like the classical
 controllers'), and returns the same :class:`~contour_env.engine.numpy_sim.SimResult` as a classical
 run.
-SB3 models act through :class:`RowwisePredictor`: one observation at a time, so that an
-episode's actions depend on its own observations only, not on the batch it runs in.
+SB3 models and safe agents act through :class:`~contour_env.learn.safe_agent.RowwisePredictor`:
+one observation at a time, so that an episode's actions depend on its own observations only,
+not on the batch it runs in.
 """
 
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import pickle
 from pathlib import Path
 from typing import Any
@@ -32,14 +43,24 @@ from typing import Any
 import numpy as np
 import yaml
 
+from contour_env.learn.safe_agent import (
+    AGENT_FILE,
+    RowwisePredictor,
+    check_safe_agent,
+    load_safe_agent,
+    rowwise,
+)
 from contour_env.model.scenarios import Scenario
 
 __all__ = [
     "ControllerPolicy",
     "RowwisePredictor",
+    "UntrustedAgentError",
+    "agent_files",
     "load_agent_config",
     "load_policy",
     "named_controllers",
+    "rowwise",
     "run_agent",
     "SB3_ALGOS",
 ]
@@ -110,10 +131,50 @@ def _import_object(spec: str) -> Any:
     return obj
 
 
-def load_agent_config(path: str) -> dict:
-    """The agent's configuration: ``name``, ``algo``, ``env_kwargs`` (and ``object``)."""
+class UntrustedAgentError(ValueError):
+    """An agent whose loading would run code from its files, without ``trust_agent_code``."""
+
+
+TRUST_FLAG = "--trust-agent-code"
+
+
+def _refuse(path: str, what: str, convertible: bool = True) -> UntrustedAgentError:
+    how = (
+        f"convert it once where you trust it (python train/train.py --convert {path}) and "
+        "score the safe folder, or pass "
+        if convertible
+        else "pass "
+    )
+    return UntrustedAgentError(
+        f"agent {path!r} is {what}, and loading it runs code from it; {how}{TRUST_FLAG} "
+        "only if you trust its author"
+    )
+
+
+def _resolve_agent_path(path: str) -> Path:
+    """A folder stands for its ``agent.yaml`` (the safe format) or else its ``model.zip``."""
     p = Path(path)
+    if p.is_dir():
+        for name in (AGENT_FILE, "model.zip"):
+            if (p / name).is_file():
+                return p / name
+        raise ValueError(f"agent folder {path!r} has no {AGENT_FILE} (nor a model.zip)")
+    return p
+
+
+def load_agent_config(path: str, trust_agent_code: bool = False) -> dict:
+    """The agent's configuration: ``name``, ``algo``, ``env_kwargs`` (and ``base`` and ``safe``,
+    its ``agent.yaml``, for a safe agent; ``object`` for a Python object).
+
+    A safe agent (a folder or ``agent.yaml``) is checked here
+    (:func:`~contour_env.learn.safe_agent.check_safe_agent`), so a bad file fails before
+    anything is scored. An SB3 ``.zip``, a ``.pkl`` or a ``module:object``
+    raises :class:`UntrustedAgentError` unless ``trust_agent_code``.
+    """
+    p = _resolve_agent_path(path)
     if not p.exists() and ":" in path:
+        if not trust_agent_code:
+            raise _refuse(path, "a module:object spec", convertible=False)
         obj = _import_object(path)
         kwargs = getattr(obj, "env_kwargs", None)
         if not isinstance(kwargs, dict):
@@ -126,8 +187,22 @@ def load_agent_config(path: str) -> dict:
         }
     if not p.exists():
         raise ValueError(f"agent file {path!r} does not exist")
+    if p.suffix in (".yaml", ".yml"):
+        # Checked in full but for the weights' shapes, which load_policy checks when it builds
+        # the policy: no torch computation here, before the leaderboard forks its workers.
+        spec = check_safe_agent(p)["spec"]
+        cfg = {"name": str(spec["name"]), "algo": spec["algo"], "env_kwargs": spec["env_kwargs"]}
+        if spec.get("base") is not None:
+            cfg["base"] = str(spec["base"])
+        cfg["safe"] = str(p)
+        return cfg
+    if p.suffix in (".zip", ".pkl") and not trust_agent_code:
+        raise _refuse(str(p), "an SB3 model file" if p.suffix == ".zip" else "a pickle")
     if p.suffix != ".zip":
-        raise ValueError(f"agent file {path!r}: expected an SB3 model .zip or module:object")
+        raise ValueError(
+            f"agent file {path!r}: expected a safe agent folder or {AGENT_FILE}, an SB3 model "
+            ".zip or module:object"
+        )
     cfg_file = p.parent / "config.yaml"
     if not cfg_file.exists():
         raise ValueError(
@@ -142,68 +217,37 @@ def load_agent_config(path: str) -> dict:
     return cfg
 
 
-class RowwisePredictor:
-    """An SB3 model's ``predict``, evaluated one observation at a time.
+def agent_files(path: str) -> list[Path]:
+    """Every file scoring the agent ``path`` reads (for the provenance's sha256): a safe
+    agent's three, an SB3 model's zip, config.yaml and vecnormalize.pkl, a ``module:object``'s
+    module source."""
+    p = _resolve_agent_path(path)
+    if not p.exists() and ":" in path:
+        mod = MOVED_MODULES.get(path.partition(":")[0], path.partition(":")[0])
+        spec = importlib.util.find_spec(mod)
+        origin = getattr(spec, "origin", None)
+        return [Path(origin)] if origin and Path(origin).is_file() else []
+    if p.suffix in (".yaml", ".yml"):
+        from contour_env.learn.safe_agent import read_spec
 
-    A batched float32 matrix product rounds a row differently with the size of the batch
-    (last-bit differences, ~1e-7 in the action), and chaotic faulted episodes amplify that:
-    with the batched ``predict`` one ``tri_stuck`` episode of a residual agent scored 131.8 mm
-    in a batch of 10 seeds and 159.0 mm in a batch of 50. Row by row, an episode is the same
-    whatever episodes run beside it, as the classical controllers' episodes are. The actions
-    are post-processed as SB3's ``BasePolicy.predict`` does (unscaled when the policy squashes,
-    else clipped to the action space). Recurrent policies keep the model's own (batched)
-    ``predict``: use :func:`rowwise` to choose.
-    """
-
-    def __init__(self, model) -> None:
-        self.model = model
-        self.policy = model.policy
-        self.observation_space = model.observation_space
-        self.action_space = model.action_space
-
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        import torch as th
-        from gymnasium import spaces
-
-        pol = self.policy
-        pol.set_training_mode(False)
-        obs = np.asarray(observation)
-        single = obs.ndim == len(self.observation_space.shape)
-        obs_t, _ = pol.obs_to_tensor(obs[None] if single else obs)
-        with th.no_grad():
-            rows = [
-                pol._predict(obs_t[i : i + 1], deterministic=deterministic)
-                for i in range(len(obs_t))
-            ]
-        actions = th.cat(rows).cpu().numpy().reshape((-1, *self.action_space.shape))
-        if isinstance(self.action_space, spaces.Box):
-            if pol.squash_output:
-                actions = pol.unscale_action(actions)
-            else:
-                actions = np.clip(actions, self.action_space.low, self.action_space.high)
-        return (actions[0] if single else actions), state
+        spec = read_spec(p)
+        names = [(spec.get(k) or {}).get("file") for k in ("weights", "normalize")]
+        return [p] + [p.parent / n for n in names if isinstance(n, str)]
+    files = [p, p.parent / "config.yaml", p.parent / "vecnormalize.pkl"]
+    return [f for f in files if f.is_file()]
 
 
-def rowwise(model):
-    """``model`` as a :class:`RowwisePredictor` where that applies (a non-recurrent SB3 model
-    with a Box observation space, as this env's), else ``model`` itself."""
-    from gymnasium import spaces
-    from stable_baselines3.common.policies import BasePolicy
-
-    pol = getattr(model, "policy", None)
-    if (
-        not isinstance(pol, BasePolicy)
-        or type(pol).__name__.startswith("Recurrent")
-        or not isinstance(getattr(model, "observation_space", None), spaces.Box)
-    ):
-        return model
-    return RowwisePredictor(model)
-
-
-def load_policy(path: str, cfg: dict):
-    """The object with ``predict`` and, if any, the VecNormalize statistics."""
+def load_policy(path: str, cfg: dict, trust_agent_code: bool = False):
+    """The object with ``predict`` and, if any, the observation normaliser (``normalize_obs``:
+    a safe agent's :class:`~contour_env.learn.safe_agent.ObsNormalizer`, or an SB3 model's
+    VecNormalize)."""
     if cfg.get("object") is not None:
         return cfg["object"], None
+    if cfg.get("safe"):
+        agent = load_safe_agent(cfg["safe"])
+        return agent, agent.normalizer
+    if not trust_agent_code:
+        raise _refuse(str(path), "an SB3 model file")
     algo = cfg["algo"]
     if algo in ("tqc", "recurrentppo", "crossq"):
         mod = importlib.import_module("sb3_contrib")
@@ -211,7 +255,13 @@ def load_policy(path: str, cfg: dict):
     else:
         mod = importlib.import_module("stable_baselines3")
         cls = getattr(mod, algo.upper())
-    model = rowwise(cls.load(path, device="cpu"))
+    try:
+        model = rowwise(cls.load(path, device="cpu"))
+    except Exception as exc:  # noqa: BLE001 - an unreadable model file is one line
+        msg = " ".join(str(exc).split())[:200]
+        raise ValueError(
+            f"agent {str(path)!r} is not a readable SB3 model file ({type(exc).__name__}: {msg})"
+        ) from None
     norm = None
     stats = Path(path).parent / "vecnormalize.pkl"
     if stats.exists():
@@ -236,9 +286,18 @@ def _check_spaces(policy, obs_dim: int, act_dim: int, name: str) -> None:
 
 
 def run_agent(
-    path_or_policy, scenario: Scenario, seeds, record: bool = False, engine: str = "auto"
+    path_or_policy,
+    scenario: Scenario,
+    seeds,
+    record: bool = False,
+    engine: str = "auto",
+    trust_agent_code: bool = False,
 ):
     """Run the agent on ``scenario`` for the episode ``seeds`` (one batch).
+
+    ``path_or_policy``: an agent path (see :func:`load_agent_config`; an SB3 ``.zip`` or a
+    ``module:object`` needs ``trust_agent_code``) or an object with ``predict`` and
+    ``env_kwargs``.
 
     ``engine``: "auto" uses the compiled simulator where it supports the scenario and the
     base controller (as the leaderboard's classical runs do), else numpy.
@@ -250,8 +309,10 @@ def run_agent(
     from contour_env.envs.env import BatchCore, make_config, residual_action
 
     if isinstance(path_or_policy, (str, Path)):
-        cfg = load_agent_config(str(path_or_policy))
-        policy, norm = load_policy(str(path_or_policy), cfg)
+        cfg = load_agent_config(str(path_or_policy), trust_agent_code)
+        policy, norm = load_policy(
+            str(_resolve_agent_path(str(path_or_policy))), cfg, trust_agent_code
+        )
         name = cfg["name"]
     else:
         policy, norm = path_or_policy, None

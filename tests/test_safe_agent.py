@@ -1,0 +1,470 @@
+"""The safe agent format (issue 16): bitwise the SB3 model it was converted from, and hostile
+files refused in one line without running their payload."""
+
+import base64
+import hashlib
+import json
+import pickle
+import re
+import shutil
+import subprocess
+import sys
+import tracemalloc
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("safetensors")
+
+from contour_env.learn.agents import (  # noqa: E402
+    UntrustedAgentError,
+    load_agent_config,
+    load_policy,
+    run_agent,
+)
+from contour_env.learn.safe_agent import (  # noqa: E402
+    AGENT_FILE,
+    convert,
+    load_safe_agent,
+    sha256_file,
+)
+from contour_env.model.scenarios import get_scenario, load_suite  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+KWARGS = {"action_mode": "residual", "controller": "CCCANTSMC", "agent_period": 5}
+
+
+def _one_line(exc) -> str:
+    msg = str(exc.value if hasattr(exc, "value") else exc)
+    assert "\n" not in msg and msg
+    return msg
+
+
+def _venv(n=2):
+    from contour_env.envs.sb3 import ContourTrackingSB3VecEnv
+
+    return ContourTrackingSB3VecEnv(n, scenario="tri_nominal", **KWARGS)
+
+
+def _save(model, folder: Path, name: str, vecnorm=None) -> Path:
+    folder.mkdir(parents=True)
+    model.save(folder / "model.zip")
+    if vecnorm is not None:
+        vecnorm.save(str(folder / "vecnormalize.pkl"))
+    algo = type(model).__name__.lower()
+    cfg = {"algo": algo, "name": name, "env_kwargs": KWARGS}
+    (folder / "config.yaml").write_text(yaml.safe_dump(cfg))
+    return folder / "model.zip"
+
+
+@pytest.fixture(scope="module")
+def agents(tmp_path_factory):
+    """Tiny SB3 agents saved as a training run saves them: PPO with observation
+    normalisation (learned statistics), SAC (a squashing policy) and TD3 (untrained)."""
+    from stable_baselines3 import PPO, SAC, TD3
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    root = tmp_path_factory.mktemp("safe")
+    venv = VecNormalize(_venv(), clip_obs=5.0)
+    ppo = PPO("MlpPolicy", venv, n_steps=16, batch_size=16, n_epochs=1, seed=0, device="cpu")
+    ppo.learn(32)
+    out = {"ppo": (_save(ppo, root / "ppo_norm", "ppo_norm", venv), ppo, venv)}
+    for cls in (SAC, TD3):
+        m = cls("MlpPolicy", _venv(1), seed=0, device="cpu", policy_kwargs={"net_arch": [32]})
+        name = cls.__name__.lower()
+        out[name] = (_save(m, root / name, name), m, None)
+    return out
+
+
+def _recorded_observations(model, n_steps=40) -> np.ndarray:
+    """Raw observations of episodes the model acts in (the env's, not random numbers)."""
+    venv = _venv(2)
+    obs = venv.reset()
+    rows = []
+    for _ in range(n_steps):
+        rows.append(obs.copy())
+        action = np.random.default_rng(len(rows)).uniform(-1, 1, (2, *venv.action_space.shape))
+        obs, *_ = venv.step(action.astype(np.float32))
+    return np.concatenate(rows)
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+def test_safe_agent_acts_bitwise_as_the_sb3_model(agents, algo):
+    zip_path, model, venv = agents[algo]
+    dest = zip_path.parent / "safe"
+    convert(zip_path, dest)
+    agent = load_safe_agent(dest)
+    spec = yaml.safe_load((dest / AGENT_FILE).read_text())
+    assert spec["converted_from"]["sha256"] == hashlib.sha256(zip_path.read_bytes()).hexdigest()
+    obs = _recorded_observations(model)
+    if venv is not None:
+        normed = agent.normalizer.normalize_obs(obs)
+        assert normed.dtype == np.float32
+        np.testing.assert_array_equal(normed, venv.normalize_obs(obs))
+        assert 0 < np.abs(normed - obs).max()  # the statistics are not the identity
+        obs = normed
+    # SB3's own model, one observation at a time, is what the leaderboard runs.
+    theirs = np.stack([model.predict(o, deterministic=True)[0] for o in obs])
+    ours = agent.predict(obs)[0]
+    assert ours.dtype == theirs.dtype
+    np.testing.assert_array_equal(ours, theirs)
+    assert len(np.unique(ours[:, 0])) > 1  # the actions vary with the observation
+
+
+def test_safe_folder_scores_exactly_as_the_trusted_zip(agents):
+    zip_path, _, _ = agents["ppo"]
+    dest = zip_path.parent / "scored"
+    convert(zip_path, dest)
+    sc = get_scenario("tri_loe").replace(duration_s=0.3)
+    kw = {"engine": "numpy"}  # the agent is under test here, not the compiled engine
+    trusted, share_t = run_agent(str(zip_path), sc, [0, 1], trust_agent_code=True, **kw)
+    safe, share_s = run_agent(str(dest), sc, [0, 1], **kw)
+    for k, v in trusted.metrics.items():
+        np.testing.assert_array_equal(safe.metrics[k], v, err_msg=k)
+    np.testing.assert_array_equal(share_s, share_t)
+
+
+SHIPPED = sorted((ROOT / "agents").glob(f"*/{AGENT_FILE}"))
+
+
+def test_every_shipped_agent_is_in_the_safe_format():
+    zips = sorted(p.parent for p in (ROOT / "agents").glob("*/model.zip"))
+    assert zips and [p.parent for p in SHIPPED] == zips
+
+
+@pytest.mark.parametrize("spec", SHIPPED, ids=lambda p: p.parent.name)
+def test_shipped_safe_agent_acts_bitwise_as_its_zip(spec):
+    from stable_baselines3 import PPO, SAC, TD3
+
+    folder = spec.parent
+    doc = yaml.safe_load(spec.read_text())
+    cfg = yaml.safe_load((folder / "config.yaml").read_text())
+    assert doc["env_kwargs"] == cfg["env_kwargs"] and doc["name"] == cfg["name"]
+    assert doc.get("base") == cfg.get("base")
+    assert doc["converted_from"]["sha256"] == sha256_file(folder / "model.zip")
+    agent = load_safe_agent(folder)
+    model = {"ppo": PPO, "sac": SAC, "td3": TD3}[doc["algo"]].load(folder / "model.zip")
+    obs = np.random.default_rng(1).normal(size=(64, *model.observation_space.shape))
+    obs = obs.astype(np.float32)
+    theirs = np.stack([model.predict(o, deterministic=True)[0] for o in obs])
+    np.testing.assert_array_equal(agent.predict(obs)[0], theirs)
+
+
+# ---------------------------------------------------------------- what needs trust
+@pytest.mark.parametrize("what", ["zip", "pkl", "module"])
+def test_code_running_agents_need_the_trust_flag(agents, what):
+    zip_path = agents["ppo"][0]
+    path = {
+        "zip": str(zip_path),
+        "pkl": str(zip_path.parent / "vecnormalize.pkl"),
+        "module": "contour_env.learn.agents:CCCANTSMC_POLICY",
+    }[what]
+    with pytest.raises(UntrustedAgentError) as exc:
+        load_agent_config(path)
+    msg = _one_line(exc)
+    assert "--trust-agent-code" in msg and "runs code" in msg
+    if what != "module":
+        assert f"python train/train.py --convert {path}" in msg
+    if what == "zip":
+        cfg = load_agent_config(path, trust_agent_code=True)
+        with pytest.raises(UntrustedAgentError):
+            load_policy(path, cfg)
+        with pytest.raises(UntrustedAgentError):
+            run_agent(path, get_scenario("tri_loe"), [0])
+
+
+class _Payload:
+    """Unpickling this creates ``marker`` (``open(marker, "w")``): a stand-in for any code."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (open, (str(self.marker), "w"))
+
+
+def _evil_zip(src: Path, dest_dir: Path, marker: Path) -> Path:
+    """``src`` with one serialised field of its ``data`` replaced by the payload."""
+    dest_dir.mkdir()
+    shutil.copyfile(src.parent / "config.yaml", dest_dir / "config.yaml")
+    out = dest_dir / "model.zip"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(out, "w") as zout:
+        for item in zin.namelist():
+            blob = zin.read(item)
+            if item == "data":
+                data = json.loads(blob)
+                payload = base64.b64encode(pickle.dumps(_Payload(marker))).decode()
+                data["lr_schedule"][":serialized:"] = payload
+                blob = json.dumps(data).encode()
+            zout.writestr(item, blob)
+    return out
+
+
+def test_malicious_pickle_in_the_zips_data_does_not_run(agents, tmp_path):
+    marker = tmp_path / "pwned"
+    evil = _evil_zip(agents["ppo"][0], tmp_path / "evil", marker)
+    sc = get_scenario("tri_loe").replace(duration_s=0.1)
+    for call in (lambda: load_agent_config(str(evil)), lambda: run_agent(str(evil), sc, [0])):
+        with pytest.raises(UntrustedAgentError) as exc:
+            call()
+        _one_line(exc)
+        assert not marker.exists()
+    # The real command line, as the issue ran it, without the flag.
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "eval" / "leaderboard.py"), "--agent", str(evil),
+         "--scenarios", "paper_nofault", "--seeds", "1", "--no-agents", "--no-plots",
+         "--quiet", "--out", str(tmp_path / "lb")],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert r.returncode == 2 and not marker.exists()
+    (line,) = r.stderr.strip().splitlines()
+    assert "--trust-agent-code" in line and "train/train.py --convert" in line
+    assert not (tmp_path / "lb").exists()
+    # The payload is live: SB3's own loader runs it (so the checks above could fail).
+    from stable_baselines3 import PPO
+
+    PPO.load(evil, device="cpu")
+    assert marker.exists()
+
+
+def test_malicious_vecnormalize_pkl_is_never_read(agents, tmp_path):
+    zip_path = agents["ppo"][0]
+    marker = tmp_path / "pwned"
+    evil_pkl = pickle.dumps(_Payload(marker))
+    # Beside an SB3 zip: the zip is refused without the flag, the pickle is not opened.
+    folder = tmp_path / "zipped"
+    folder.mkdir()
+    for f in ("model.zip", "config.yaml"):
+        shutil.copyfile(zip_path.parent / f, folder / f)
+    (folder / "vecnormalize.pkl").write_bytes(evil_pkl)
+    with pytest.raises(UntrustedAgentError):
+        run_agent(str(folder / "model.zip"), get_scenario("tri_loe"), [0])
+    assert not marker.exists()
+    # Beside a safe agent: the loader reads its own files only.
+    safe = tmp_path / "safe"
+    convert(zip_path, safe)
+    (safe / "vecnormalize.pkl").write_bytes(evil_pkl)
+    sc = get_scenario("tri_loe").replace(duration_s=0.1)
+    res, _ = run_agent(str(safe), sc, [0], engine="numpy")
+    assert np.isfinite(res.metrics["contour_rms"][0]) and not marker.exists()
+
+
+def test_truncated_zip_is_one_line(agents, tmp_path):
+    zip_path = agents["ppo"][0]
+    folder = tmp_path / "cut"
+    folder.mkdir()
+    shutil.copyfile(zip_path.parent / "config.yaml", folder / "config.yaml")
+    blob = zip_path.read_bytes()
+    (folder / "model.zip").write_bytes(blob[: len(blob) // 2])
+    cut = str(folder / "model.zip")
+    cfg = load_agent_config(cut, trust_agent_code=True)
+    with pytest.raises(ValueError, match="is not a readable SB3 model file") as exc:
+        load_policy(cut, cfg, trust_agent_code=True)
+    _one_line(exc)
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "train" / "train.py"), "--convert", cut],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert r.returncode == 2
+    (line,) = r.stderr.strip().splitlines()
+    assert "is not a readable SB3 model file" in line and cut in line
+    assert not (folder / AGENT_FILE).exists()
+
+
+def _rewrite_weights(folder: Path, change) -> None:
+    """Replace the weights by ``change(tensors)`` and record the new file's sha256."""
+    from safetensors.torch import load_file, save_file
+
+    w = folder / "policy.safetensors"
+    save_file(change(load_file(str(w))), str(w))
+    spec = yaml.safe_load((folder / AGENT_FILE).read_text())
+    spec["weights"]["sha256"] = sha256_file(w)
+    (folder / AGENT_FILE).write_text(yaml.safe_dump(spec, sort_keys=False))
+
+
+def _edit_spec(folder: Path, edit) -> None:
+    spec = yaml.safe_load((folder / AGENT_FILE).read_text())
+    edit(spec)
+    (folder / AGENT_FILE).write_text(yaml.safe_dump(spec, sort_keys=False))
+
+
+def _shrink_first(t: dict) -> dict:
+    k = sorted(k for k in t if k.endswith("weight"))[0]
+    return {**t, k: t[k][:-1].clone()}
+
+
+def _truncate_weights(folder: Path) -> None:
+    w = folder / "policy.safetensors"
+    w.write_bytes(w.read_bytes()[:100])
+    _edit_spec(folder, lambda s: s["weights"].update(sha256=sha256_file(w)))
+
+
+HOSTILE = {
+    "shapes": (lambda f: _rewrite_weights(f, _shrink_first), r"has shape \(\d+, \d+\).*expects"),
+    "missing weight": (
+        lambda f: _rewrite_weights(f, lambda t: dict(list(t.items())[1:])),
+        "the weights file lacks",
+    ),
+    "changed weights": (
+        lambda f: (f / "policy.safetensors").write_bytes(
+            (f / "policy.safetensors").read_bytes()[:-4] + b"\0\0\0\0"
+        ),
+        "has sha256 .* agent.yaml says",
+    ),
+    "truncated weights": (_truncate_weights, "is not a readable safetensors file"),
+    "policy class": (
+        lambda f: _edit_spec(f, lambda s: s["policy"].update({"class": "builtins.eval"})),
+        "policy class 'builtins.eval' is not one of",
+    ),
+    "activation": (
+        lambda f: _edit_spec(f, lambda s: s["policy"]["kwargs"].update(activation_fn="os.system")),
+        "activation_fn: 'os.system' is not one of",
+    ),
+    "extractor": (
+        lambda f: _edit_spec(
+            f, lambda s: s["policy"]["kwargs"].update(features_extractor_class="NatureCNN")
+        ),
+        "features_extractor_class: 'NatureCNN' is not one of",
+    ),
+    "optimizer": (
+        lambda f: _edit_spec(
+            f, lambda s: s["policy"]["kwargs"].update(optimizer_class="torch.optim.Adam")
+        ),
+        "'optimizer_class' is not an argument of ActorCriticPolicy",
+    ),
+    "huge network": (
+        lambda f: _edit_spec(f, lambda s: s["policy"]["kwargs"].update(net_arch=[10**9])),
+        "net_arch: expected a list of at most",
+    ),
+    "huge space": (
+        lambda f: _edit_spec(f, lambda s: s["observation_space"].update(shape=[10**9])),
+        "observation_space.shape: expected",
+    ),
+    "format": (lambda f: _edit_spec(f, lambda s: s.update(format="pickle")), "format 'pickle'"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(HOSTILE))
+def test_hostile_safe_agent_files_are_one_line(agents, tmp_path, case):
+    break_it, pattern = HOSTILE[case]
+    folder = tmp_path / "agent"
+    convert(agents["ppo"][0], folder)
+    break_it(folder)
+    with pytest.raises(ValueError) as exc:
+        # Shapes are checked where the policy is built (load_policy), the rest before.
+        load_policy(str(folder), load_agent_config(str(folder)))
+    assert re.search(pattern, _one_line(exc)), str(exc.value)
+
+
+def test_object_constructing_yaml_tags_are_refused(agents, tmp_path):
+    marker = tmp_path / "pwned"
+    tag = f"!!python/object/apply:builtins.open [{str(marker)!r}, w]"
+    folder = tmp_path / "agent"
+    convert(agents["ppo"][0], folder)
+    text = (folder / AGENT_FILE).read_text()
+    (folder / AGENT_FILE).write_text(text.replace("name: ppo_norm", f"name: {tag}"))
+    with pytest.raises(ValueError, match="is not plain YAML") as exc:
+        load_agent_config(str(folder))
+    _one_line(exc)
+    scenario = tmp_path / "scenario.yaml"
+    scenario.write_text(f"name: evil\ncontour: {tag}\n")
+    with pytest.raises(ValueError, match="is not valid YAML: could not determine a constructor"):
+        load_suite(scenario)
+    assert not marker.exists()
+
+
+@pytest.mark.parametrize(
+    "entry,pattern",
+    [
+        ("duration_s: 1.0e+9", r"an episode of 1000000000\.0 s .* more than \d+ ticks"),
+        ("duration_s: 10.0\n  dt: 1.0e-9", r"more than \d+ ticks"),
+        ("seeds: 10000000", r"seeds must be an integer in 1\.\.\d+, got 10000000"),
+    ],
+)
+def test_absurd_scenario_sizes_are_refused_before_allocating(tmp_path, entry, pattern):
+    f = tmp_path / "big.yaml"
+    f.write_text(
+        "version: 1\nscenarios:\n big:\n  contour: {type: circle, center: [0.2, 0.12], "
+        f"radius: 0.06, period_s: 3.0}}\n  {entry}\n"
+    )
+    tracemalloc.start()
+    try:
+        with pytest.raises(ValueError) as exc:
+            load_suite(f)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert re.search(pattern, _one_line(exc)), str(exc.value)
+    assert peak < 20e6  # bytes: nothing sized by the request was allocated
+
+
+def test_absurd_seed_count_on_the_command_line(tmp_path, capsys):
+    from contour_env.bench.leaderboard import main
+
+    tracemalloc.start()
+    try:
+        rc = main(["--seeds", "10000000", "--scenarios", "tri_loe", "--no-agents",
+                   "--quiet", "--no-plots", "--out", str(tmp_path / "lb")])  # fmt: skip
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert rc == 2 and peak < 50e6
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "--seeds" in line and "10000000" in line
+
+
+# ---------------------------------------------------------------- provenance
+def test_leaderboard_records_the_sha256_of_every_file_it_scored(agents, tmp_path):
+    folder = tmp_path / "submitted"
+    convert(agents["ppo"][0], folder)
+    scenario = tmp_path / "mine.yaml"
+    scenario.write_text(
+        "name: mine\ncontour: {type: circle, center: [0.2, 0.12], radius: 0.06, period_s: 3.0}\n"
+        "q0: reference\nduration_s: 0.2\n"
+    )
+    out = tmp_path / "lb"
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "eval" / "leaderboard.py"), "--agent", str(folder),
+         "--scenario-file", str(scenario), "--methods", "CCCANTSMC", "--seeds", "1",
+         "--no-agents", "--no-plots", "--quiet", "--engine", "numpy", "--out", str(out)],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    prov = json.loads((out / "leaderboard.json").read_text())["provenance"]
+    files = {folder / n for n in ("agent.yaml", "policy.safetensors", "obs_norm.safetensors")}
+    expected = {str(f.resolve()): hashlib.sha256(f.read_bytes()).hexdigest() for f in files}
+    ((name, recorded),) = prov["agent_files"].items()
+    assert name.startswith("ppo_norm") and recorded == expected
+    want_scn = {str(scenario.resolve()): hashlib.sha256(scenario.read_bytes()).hexdigest()}
+    assert prov["scenario_files"] == want_scn
+    md = (out / "leaderboard.md").read_text()
+    block = md.split("## File hashes")[1].split("```")[1].strip()
+    assert set(block.splitlines()) == {f"{d}  {n}" for n, d in {**expected, **want_scn}.items()}
+    if shutil.which("sha256sum"):
+        check = subprocess.run(
+            ["sha256sum", "-c"], input=block + "\n", capture_output=True, text=True, cwd=ROOT
+        )
+        assert check.returncode == 0, check.stdout + check.stderr
+
+
+def test_export_writes_a_run_as_a_safe_agent_folder(agents, tmp_path):
+    zip_path = agents["ppo"][0]
+    run = tmp_path / "runs" / "tiny_seed0"
+    run.mkdir(parents=True)
+    shutil.copyfile(zip_path, run / "best_model.zip")
+    shutil.copyfile(zip_path.parent / "vecnormalize.pkl", run / "best_vecnormalize.pkl")
+    cfg = yaml.safe_load((zip_path.parent / "config.yaml").read_text())
+    (run / "config.yaml").write_text(yaml.safe_dump({**cfg, "status": "done", "best": {}}))
+    dest = tmp_path / "agents" / "tiny"
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "train" / "train.py"), "--export", str(run), str(dest)],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    agent = load_safe_agent(dest)
+    assert agent.name == "tiny" and agent.normalizer is not None
+    spec = yaml.safe_load((dest / AGENT_FILE).read_text())
+    assert spec["converted_from"]["sha256"] == sha256_file(run / "best_model.zip")
