@@ -1,7 +1,7 @@
-"""Thin front end: Optuna search of CCCANTSMC's gains on the train split
-(contour_env.learn.tuning)."""
+"""Thin front end: Optuna search of CCCANTSMC's gains on a suite's train split
+(contour_env.learn.tuning; ``train/tune.py --controller CCCANTSMC``)."""
 
 from contour_env.learn.tuning import main
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(main(controller="CCCANTSMC"))

@@ -1,19 +1,30 @@
-"""A fair classical baseline: black-box search of CCCANTSMC's gains on the train split.
+"""Fair classical baselines: black-box search of a law's gains on a suite's train split.
 
-``python train/tune_cccantsmc.py`` runs an Optuna TPE search (the sampler rl-baselines3-zoo
-uses) over the gains of CCCANTSMC, scoring each trial on the train split only (the same
-score as the leaderboard's headline: the geometric mean over scenarios of the contour RMS
-relative to CCCANTSMC with the paper's gains, seeds paired) and writes the best
-configuration to ``agents/cccantsmc_tuned.yaml``, which the leaderboard scores as
-``CCCANTSMC-tuned``.
+``python train/tune.py --controller CCCANTSMC|PID`` (``train/tune_cccantsmc.py`` is the same with
+CCCANTSMC) runs an Optuna TPE search (the sampler rl-baselines3-zoo uses) over the gains of the
+law, scoring each trial on the train split only with the leaderboard's headline: the geometric
+mean over scenarios of the contour RMS relative to CCCANTSMC with the paper's gains, seeds
+paired. It writes the best feasible configuration to the suite's file, which the leaderboard of
+that suite scores as ``<LAW>-tuned``: ``agents/v2/cccantsmc_tuned.yaml`` and
+``agents/v2/pid_tuned.yaml`` for suite v2 (the default, ``--suite 2``),
+``agents/cccantsmc_tuned.yaml`` for v1 (see :mod:`contour_env.control.named`).
+
+Effort constraint: a tuned law may not chatter more than its untuned law (Table 1 gains) on the
+train split. Each trial records its chattering ratio, the same paired geometric mean over the
+train scenarios of its chattering over the untuned law's (the leaderboard's effort scale), and
+the search is constrained, not penalised: each trial sets Optuna's constraint
+``trial.set_constraint("chattering", ratio - 1)`` (feasible when <= 0), which the TPE sampler
+models (c-TPE), and the file gets the trial of least score among the feasible ones
+(:func:`best_feasible`), never an infeasible trial however accurate. The study's first trial is
+the untuned law (ratio exactly 1, feasible), so a feasible trial always exists.
 
 The study lives in Optuna's RDB storage (``--storage URL``; default a sqlite file,
-``sqlite:///out/tune_cccantsmc.db``; any SQLAlchemy URL, e.g. a PostgreSQL or MySQL server, for
+``sqlite:///out/tune_<law>.db``; any SQLAlchemy URL, e.g. a PostgreSQL or MySQL server, for
 a database several machines share). Several workers may run the command at once against one
-storage: they join one study (``--study-name``, default derived from the split, scenarios and
-seeds), each runs ``--trials`` more trials, and each writes the study's best trial so far. A
-stopped worker resumes the same way. Give each worker its own ``--sampler-seed``: workers with
-the same seed draw the same random start-up trials.
+storage: they join one study (``--study-name``, default derived from the law, split, scenarios
+and seeds), each runs ``--trials`` more trials, and each writes the study's best feasible trial
+so far. A stopped worker resumes the same way. Give each worker its own ``--sampler-seed``:
+workers with the same seed draw the same random start-up trials.
 """
 
 from __future__ import annotations
@@ -35,13 +46,30 @@ import numpy as np
 import yaml
 
 from contour_env.control.laws import make_controller
+from contour_env.control.named import TUNABLE, tuned_file
 from contour_env.engine import simulate
 from contour_env.model.plant import TwoLinkArm
-from contour_env.model.scenarios import SUITE_VERSION, get_scenario, scenarios_in_split
+from contour_env.model.scenarios import DEFAULT_SUITE_VERSION, get_scenario, get_suite
 
 REPO_ROOT = Path(__file__).resolve().parents[3]
-DEFAULT_OUT = REPO_ROOT / "agents" / "cccantsmc_tuned.yaml"
-DEFAULT_STORAGE = "sqlite:///out/tune_cccantsmc.db"
+#: The reference of the objective (the leaderboard's headline): CCCANTSMC with Table 1 gains.
+REFERENCE = "CCCANTSMC"
+#: The constraint, as the output file states it.
+CONSTRAINT = (
+    "train chattering / the untuned law's (geometric mean over scenarios, seeds paired) <= 1: "
+    "Optuna constraint (trial.set_constraint('chattering', ratio - 1); feasible when <= 0), "
+    "modelled by the TPE sampler; the best feasible trial is kept"
+)
+
+
+def default_out(controller: str, suite: int) -> Path:
+    """Where the tuned configuration of ``controller`` for suite ``suite`` goes."""
+    return tuned_file(controller, suite)
+
+
+def default_storage(controller: str) -> str:
+    return f"sqlite:///out/tune_{controller.lower()}.db"
+
 
 #: The paper's gains as searched values: the study's first trial (enqueued once per study).
 PAPER_VALUES = {
@@ -66,8 +94,31 @@ SEARCH_SPACE = {
 }
 
 
-def params_from_trial_values(v: dict) -> dict:
+#: PID: log-uniform multipliers of Table 1's Kp, Ki, Kd (4500, 150, 650; both joints alike,
+#: as in Table 1). Ki's range reaches near zero (0.01 x) since a log scale cannot hold 0.
+PID_PAPER_VALUES = {"kp_scale": 1.0, "ki_scale": 1.0, "kd_scale": 1.0}
+PID_SEARCH_SPACE = {
+    "kp_scale": (0.1, 10.0, True),
+    "ki_scale": (0.01, 30.0, True),
+    "kd_scale": (0.1, 10.0, True),
+}
+PID_TABLE1 = {"kp": 4500.0, "ki": 150.0, "kd": 650.0}
+
+
+def search_space(controller: str) -> tuple[dict, dict]:
+    """``(SEARCH_SPACE, PAPER_VALUES)`` of a tunable law."""
+    if controller == "CCCANTSMC":
+        return SEARCH_SPACE, PAPER_VALUES
+    if controller == "PID":
+        return PID_SEARCH_SPACE, PID_PAPER_VALUES
+    raise ValueError(f"--controller {controller!r}: expected one of {', '.join(TUNABLE)}")
+
+
+def params_from_trial_values(v: dict, controller: str = "CCCANTSMC") -> dict:
     """Controller keyword arguments from the searched values."""
+    if controller == "PID":
+        return {k: [PID_TABLE1[k] * v[f"{k}_scale"]] * 2 for k in ("kp", "ki", "kd")}
+    search_space(controller)
     return {
         "c1": [10.0 * v["c1_scale"], 10.0 * v["c1_scale"]],
         "c2": [10.0 * v["c2_scale"], 13.5 * v["c2_scale"]],
@@ -79,17 +130,76 @@ def params_from_trial_values(v: dict) -> dict:
     }
 
 
-def score(params: dict, scenarios: list[str], seeds: list[int], baseline: dict) -> float:
-    """Geometric mean over scenarios of contour RMS / the paper-gain CCCANTSMC's (paired)."""
-    logs = []
+def run_metrics(
+    controller: str, params: dict, scenarios: list[str], seeds: list[int], suite: int
+) -> dict[str, dict[str, np.ndarray]]:
+    """Contour RMS and chattering per scenario and seed: ``{scenario: {metric: array}}``."""
+    out = {}
     for name in scenarios:
-        sc = get_scenario(name)
-        ctrl = make_controller("CCCANTSMC", TwoLinkArm(sc.params), sc.dt, **params)
-        r = simulate(sc, ctrl, seeds, engine="auto").metrics["contour_rms"]
-        if not np.all(np.isfinite(r)):
-            return 1e3  # diverged: worse than any finite ratio
-        logs.append(np.log(np.mean(r) / baseline[name]))
+        sc = get_scenario(name, suite=suite)
+        ctrl = make_controller(controller, TwoLinkArm(sc.params), sc.dt, **params)
+        m = simulate(sc, ctrl, seeds, engine="auto").metrics
+        out[name] = {k: np.asarray(m[k], dtype=float) for k in ("contour_rms", "chattering")}
+    return out
+
+
+def paired_ratio(runs: dict, refs: dict, metric: str) -> float:
+    """Geometric mean over scenarios of mean(run) / mean(reference) of ``metric`` (the
+    leaderboard's relative scale; inf if a run is not finite)."""
+    logs = []
+    for name, r in runs.items():
+        x = r[metric]
+        if not np.all(np.isfinite(x)):
+            return float("inf")
+        logs.append(np.log(np.mean(x) / np.mean(refs[name][metric])))
     return float(np.exp(np.mean(logs)))
+
+
+def score(
+    params: dict,
+    scenarios: list[str],
+    seeds: list[int],
+    baseline: dict,
+    controller: str = "CCCANTSMC",
+    untuned: dict | None = None,
+    suite: int = DEFAULT_SUITE_VERSION,
+) -> float | tuple[float, float]:
+    """Geometric mean over scenarios of contour RMS / the paper-gain CCCANTSMC's (paired).
+
+    ``baseline``: the reference's runs (:func:`run_metrics`) or, as before, its mean contour
+    RMS per scenario. With ``untuned`` (the untuned law's runs) it returns ``(score,
+    chattering ratio)``, the ratio on the same scale against the untuned law. A run that
+    diverges scores 1e3 (worse than any finite ratio) and a ratio of 1e3 (infeasible).
+    """
+    runs = run_metrics(controller, params, scenarios, seeds, suite)
+    refs = {
+        n: (b if isinstance(b, dict) else {"contour_rms": np.asarray([b])})
+        for n, b in baseline.items()
+    }
+    value = paired_ratio(runs, refs, "contour_rms")
+    finite = np.isfinite(value)
+    value = value if finite else 1e3
+    if untuned is None:
+        return value
+    chatter = paired_ratio(runs, untuned, "chattering") if finite else float("inf")
+    return value, (chatter if np.isfinite(chatter) else 1e3)
+
+
+def constraint_of(trial) -> tuple[float]:
+    """A trial's constraint, (chattering ratio - 1,): feasible when <= 0."""
+    return (float(trial.user_attrs.get("chattering_ratio", 1e3)) - 1.0,)
+
+
+def best_feasible(study):
+    """The complete trial of least score whose chattering ratio is <= 1 (None if none)."""
+    import optuna
+
+    ok = [
+        t
+        for t in study.trials
+        if t.state == optuna.trial.TrialState.COMPLETE and constraint_of(t)[0] <= 0.0
+    ]
+    return min(ok, key=lambda t: (t.value, t.number)) if ok else None
 
 
 def _redact(url: str) -> str:
@@ -113,10 +223,18 @@ def _sqlite_parent(storage: str) -> None:
         Path(storage[len(prefix) :]).parent.mkdir(parents=True, exist_ok=True)
 
 
-def open_study(storage: str, study_name: str, identity: dict, sampler_seed: int):
-    """Create or join the study ``study_name`` in ``storage``; its ``identity`` (split,
-    scenario hashes, seeds, suite version) must match the study's, or a ValueError says which
-    entry differs. Returns the study, its sampler a TPESampler seeded with ``sampler_seed``."""
+def open_study(
+    storage: str,
+    study_name: str,
+    identity: dict,
+    sampler_seed: int,
+    paper_values: dict | None = None,
+):
+    """Create or join the study ``study_name`` in ``storage``; its ``identity`` (law, split,
+    scenario hashes, seeds, suite version, constraint) must match the study's, or a ValueError
+    says which entry differs. Returns the study, its sampler a TPESampler seeded with
+    ``sampler_seed`` (it models the trials' constraints); ``paper_values`` (default
+    CCCANTSMC's) is enqueued as its first trial."""
     import optuna
 
     _sqlite_parent(storage)
@@ -162,33 +280,49 @@ def open_study(storage: str, study_name: str, identity: dict, sampler_seed: int)
     else:
         study.set_user_attr("sampler_seeds", [*seeds_used, sampler_seed])
     # Trial 0 is the paper's gains, so the result can only match or beat them on this split.
-    study.enqueue_trial(PAPER_VALUES, skip_if_exists=True)
+    study.enqueue_trial(paper_values or PAPER_VALUES, skip_if_exists=True)
     return study
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, controller: str | None = None) -> int:
+    """The tuner's command line; ``controller`` fixes the law (``train/tune_cccantsmc.py``),
+    otherwise ``--controller`` picks it (default CCCANTSMC)."""
     ap = argparse.ArgumentParser(
-        prog="python train/tune_cccantsmc.py",
-        description="Optuna search of CCCANTSMC's gains on the train split.",
+        prog="python train/tune_cccantsmc.py" if controller else "python train/tune.py",
+        description="Optuna search of a law's gains on a suite's train split, its chattering "
+        "constrained to the untuned law's.",
     )
+    if controller is None:
+        ap.add_argument(
+            "--controller", default="CCCANTSMC", choices=list(TUNABLE), help="law to tune"
+        )
     ap.add_argument("--trials", type=int, default=60, help="number of trials (default 60)")
     ap.add_argument("--seeds", type=int, default=3, help="seeds per scenario (default 3)")
+    ap.add_argument(
+        "--suite", default=str(DEFAULT_SUITE_VERSION), help="suite version: 1 or 2 (default 2)"
+    )
     ap.add_argument("--split", default="train", choices=["train", "validation"])
     ap.add_argument("--scenarios", help="comma-separated scenarios of the split (default: all)")
     ap.add_argument(
         "--storage",
-        default=DEFAULT_STORAGE,
-        help=f"Optuna storage URL (SQLAlchemy; default {DEFAULT_STORAGE}); workers that "
-        "share it join one study",
+        help="Optuna storage URL (SQLAlchemy; default sqlite:///out/tune_<law>.db); workers "
+        "that share it join one study",
     )
     ap.add_argument(
-        "--study-name", help="study to create or join (default: from split, scenarios, seeds)"
+        "--study-name", help="study to create or join (default: from law, split, scenarios, seeds)"
     )
     ap.add_argument("--sampler-seed", type=int, default=0)
-    ap.add_argument("--out", default=str(DEFAULT_OUT), help="output YAML")
+    ap.add_argument("--out", help="output YAML (default: the suite's tuned file of the law)")
     ap.add_argument("--force", action="store_true", help="overwrite an existing output file")
     args = ap.parse_args(argv)
-    out = Path(args.out)
+    law = controller or args.controller
+    try:
+        suite = get_suite(args.suite)
+    except ValueError as exc:
+        print(f"error: --suite: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out) if args.out else default_out(law, suite.version)
+    storage = args.storage or default_storage(law)
     if out.exists() and not args.force:
         print(f"error: {out} exists; pass --force to overwrite it", file=sys.stderr)
         return 2
@@ -199,84 +333,107 @@ def main(argv: list[str] | None = None) -> int:
     from rich.progress import Progress
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    scenarios = scenarios_in_split(args.split)
+    space, paper_values = search_space(law)
+    scenarios = [n for n, sp in suite.splits.items() if sp == args.split]
     if args.scenarios:
         picked = [s.strip() for s in args.scenarios.split(",") if s.strip()]
         bad = [s for s in picked if s not in scenarios]
         if bad or not picked:
             print(
                 f"error: --scenarios {bad[0] if bad else args.scenarios!r} is not a scenario of "
-                f"the {args.split} split; valid: {', '.join(scenarios)}",
+                f"the {args.split} split of suite v{suite.version}; valid: {', '.join(scenarios)}",
                 file=sys.stderr,
             )
             return 2
         scenarios = picked
     seeds = list(range(args.seeds))
-    hashes = {n: get_scenario(n).hash for n in scenarios}
+    hashes = {n: suite.scenarios[n].hash for n in scenarios}
     identity = {
+        "controller": law,
         "split": args.split,
         "scenarios": hashes,
         "seeds": seeds,
-        "suite_version": SUITE_VERSION,
+        "suite_version": suite.version,
+        "constraint": "chattering ratio <= 1",
     }
     study_name = args.study_name or (
-        f"cccantsmc-{args.split}-{len(scenarios)}sc-{args.seeds}seeds-"
+        f"{law.lower()}-v{suite.version}-{args.split}-{len(scenarios)}sc-{args.seeds}seeds-"
         + hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()[:8]
     )
     try:
-        study = open_study(args.storage, study_name, identity, args.sampler_seed)
+        study = open_study(storage, study_name, identity, args.sampler_seed, paper_values)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     worker = f"{platform.node()}:{os.getpid()}"
     t0 = time.time()
-    baseline = {}
-    for name in scenarios:
-        sc = get_scenario(name)
-        ctrl = make_controller("CCCANTSMC", TwoLinkArm(sc.params), sc.dt)
-        baseline[name] = float(
-            np.mean(simulate(sc, ctrl, seeds, engine="auto").metrics["contour_rms"])
-        )
+    reference = run_metrics(REFERENCE, {}, scenarios, seeds, suite.version)
+    untuned = (
+        reference if law == REFERENCE else run_metrics(law, {}, scenarios, seeds, suite.version)
+    )
 
     def objective(trial):
         trial.set_user_attr("worker", worker)
-        v = {}
-        for k, (lo, hi, log) in SEARCH_SPACE.items():
-            v[k] = trial.suggest_float(k, lo, hi, log=log)
-        return score(params_from_trial_values(v), scenarios, seeds, baseline)
+        v = {k: trial.suggest_float(k, lo, hi, log=log) for k, (lo, hi, log) in space.items()}
+        value, chatter = score(
+            params_from_trial_values(v, law),
+            scenarios,
+            seeds,
+            reference,
+            law,
+            untuned,
+            suite.version,
+        )
+        trial.set_user_attr("chattering_ratio", chatter)
+        trial.set_constraint("chattering", chatter - 1.0)
+        return value
+
+    def shown(s, t):
+        b = best_feasible(s)
+        return f"best feasible {b.value:.4f}" if b else "no feasible trial yet"
 
     with Progress() as bar:
-        task = bar.add_task("tuning CCCANTSMC", total=args.trials)
+        task = bar.add_task(f"tuning {law}", total=args.trials)
         study.optimize(
             objective,
             n_trials=args.trials,
-            callbacks=[
-                lambda s, t: bar.update(task, advance=1, description=f"best {s.best_value:.4f}")
-            ],
+            callbacks=[lambda s, t: bar.update(task, advance=1, description=shown(s, t))],
         )
-    best = study.best_trial  # over every worker's trials
+    best = best_feasible(study)  # over every worker's trials
+    if best is None:  # only if trial 0 (the untuned law) failed
+        print("error: no feasible trial in the study", file=sys.stderr)
+        return 1
     done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
-    params = params_from_trial_values(best.params)
+    infeasible = sum(constraint_of(t)[0] > 0 for t in done)
+    params = params_from_trial_values(best.params, law)
     commit = subprocess.run(
         ["git", "rev-parse", "HEAD"], cwd=REPO_ROOT, capture_output=True, text=True
     ).stdout.strip()
     doc = {
-        "name": "CCCANTSMC-tuned",
-        "controller": "CCCANTSMC",
+        "name": f"{law}-tuned",
+        "controller": law,
         "params": params,
         "tuning": {
             "objective": "geometric mean over scenarios of contour RMS / CCCANTSMC (paper gains)",
+            "constraint": CONSTRAINT,
             "best_value": float(best.value),
+            "chattering_ratio": float(best.user_attrs["chattering_ratio"]),
+            "searched": {
+                k: [lo, hi, "log" if log else "uniform"] for k, (lo, hi, log) in space.items()
+            },
+            "best_values": {k: float(x) for k, x in best.params.items()},
             "trials": len(done),
+            "trials_infeasible": int(infeasible),
             "trials_this_worker": args.trials,
             "best_trial": best.number,
             "study": study_name,
-            "storage": _redact(args.storage),
+            "storage": _redact(storage),
             "split": args.split,
             "scenarios": hashes,
-            "suite_version": SUITE_VERSION,
+            "suite_version": suite.version,
             "seeds": seeds,
-            "sampler": f"optuna TPESampler(seed={args.sampler_seed}), optuna {optuna.__version__}",
+            "sampler": f"optuna TPESampler(seed={args.sampler_seed}; constrained), "
+            f"optuna {optuna.__version__}",
             "wall_time_s": round(time.time() - t0, 1),
             "git_commit": commit,
             "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
@@ -284,9 +441,10 @@ def main(argv: list[str] | None = None) -> int:
     }
     _write_atomic(out, yaml.safe_dump(doc, sort_keys=False))
     print(
-        f"best score {best.value:.4f} (1.0 = the paper's gains) of {len(done)} trials in study "
-        f"{study_name!r}; this worker: {args.trials} trials in {doc['tuning']['wall_time_s']} s;"
-        f" wrote {out}"
+        f"best feasible score {best.value:.4f} (1.0 = CCCANTSMC's paper gains), chattering "
+        f"{doc['tuning']['chattering_ratio']:.4f} x untuned {law}, of {len(done)} trials "
+        f"({infeasible} infeasible) in study {study_name!r}; this worker: {args.trials} trials "
+        f"in {doc['tuning']['wall_time_s']} s; wrote {out}"
     )
     return 0
 
