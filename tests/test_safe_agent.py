@@ -17,21 +17,19 @@ import numpy as np
 import pytest
 import yaml
 
-pytest.importorskip("safetensors")
-
-from contour_env.learn.agents import (  # noqa: E402
+from contour_env.learn.agents import (
     UntrustedAgentError,
     load_agent_config,
     load_policy,
     run_agent,
 )
-from contour_env.learn.safe_agent import (  # noqa: E402
+from contour_env.learn.safe_agent import (
     AGENT_FILE,
     convert,
     load_safe_agent,
     sha256_file,
 )
-from contour_env.model.scenarios import get_scenario, load_suite  # noqa: E402
+from contour_env.model.scenarios import get_scenario, load_suite
 
 ROOT = Path(__file__).resolve().parents[1]
 KWARGS = {"action_mode": "residual", "controller": "CCCANTSMC", "agent_period": 5}
