@@ -454,6 +454,49 @@ def table_tuned(src: Sources) -> str:
     )
 
 
+#: The classical methods of the v1-against-v2 table, in its order (a method a suite's
+#: leaderboard lacks, e.g. PID-tuned on v1, is left out of that suite's rows).
+CLASSICAL = ("PID", "PID-tuned", "NTSMC", "ANTSMC", "CCCANTSMC", "CCCANTSMC-tuned")
+
+
+def table_suite_comparison(src: Sources) -> str:
+    """v1 against v2 for the classical controllers and the tuned baselines: contour RMS /
+    CCCANTSMC per split and over the suite, chattering / CCCANTSMC and saturation share over
+    the suite, from the two leaderboard copies (``docs/data/leaderboard_v1.json``, ``_v2``)."""
+    rows, lines = [], []
+    for version in (1, 2):
+        view = src.at(version)
+        board = view.leaderboard
+        by = {(r["method"], r["group"]): r for r in board["summary"]["aggregate"]}
+        splits = ("train", "validation", "test", "all")
+        for m in CLASSICAL:
+            if (m, "all") not in by:
+                continue
+            a = by[m, "all"]
+            rows.append(
+                [
+                    f"`{m}`",
+                    f"v{version}",
+                    *[_f(by[m, g]["rel_contour"]) if (m, g) in by else "-" for g in splits],
+                    _f(a.get("rel_chattering")),
+                    _f(a.get("saturation_share")),
+                    _f(a.get("contour_rms"), 3, 1e3),
+                ]
+            )
+        lines.append(_source_line(view))
+    header = ["method", "suite", "train", "validation", "test", "whole suite"]
+    header += ["chattering / CCCANTSMC", "saturation share", "contour RMS (mm)"]
+    return (
+        "Contour RMS relative to CCCANTSMC (paper gains), geometric mean over the scenarios of "
+        "each split, seeds paired; chattering on the same scale, saturation share (fraction of "
+        "ticks at the torque limit) and the mean contour RMS, over the whole suite. Each "
+        "suite's `-tuned` rows are tuned on that suite's train split.\n\n"
+        + _table(header, rows)
+        + "\n\n"
+        + "\n".join(lines)
+    )
+
+
 def table_suite(src: Sources) -> str:
     """The scenario suite: name, split, description and hash, from the suite file."""
     suite = src.suite
@@ -489,6 +532,7 @@ TABLES: dict[str, Callable[[Sources], str]] = {
     "tuned": table_tuned,
     "suite": table_suite,
     "splits": table_splits,
+    "suite-comparison": table_suite_comparison,
 }
 
 

@@ -376,15 +376,17 @@ def test_default_suite_seeds_resolve_every_scenario():
         for r in rows
         if r["ok"] is False
     ]
-    # The rule is stated for the suite's own tuned baseline (issue 14 item 6). While the shipped
-    # CCCANTSMC-tuned is v1's (tuned on scenarios this suite does not hold), say so, with the
-    # intervals, instead of passing or failing on another suite's gains.
+    # The rule is stated for the suite's own tuned baseline (issue 14 item 6): the suite's
+    # CCCANTSMC-tuned file (agents/v2/cccantsmc_tuned.yaml for v2). Without one, or with one
+    # tuned on scenarios this suite does not hold, say so, with the intervals, instead of
+    # passing or failing on another suite's gains.
     import yaml
 
-    from contour_env.learn.agents import AGENTS_DIR
+    from contour_env.control.named import NAMED_CONTROLLER_FILES_BY_SUITE
 
-    tuned = yaml.safe_load((AGENTS_DIR / "cccantsmc_tuned.yaml").read_text())
-    tuned_on = set((tuned.get("tuning") or {}).get("scenarios") or {})
+    path = NAMED_CONTROLLER_FILES_BY_SUITE[suite.version][0]
+    tuned = yaml.safe_load(path.read_text()) if path.is_file() else {}
+    tuned_on = set((tuned.get("tuning") or {}).get("scenarios") or {"(no file)"})
     if bad and not tuned_on <= set(suite.scenarios):
         pytest.xfail(
             "CCCANTSMC-tuned is tuned on another suite; with its gains: " + "; ".join(bad)

@@ -105,12 +105,13 @@ class Method:
     trusted: bool = False
 
 
-def classical_methods() -> list[Method]:
-    """The four controllers with Table 1 gains, and CCCANTSMC-tuned if it is shipped."""
+def classical_methods(suite: int | str | None = None) -> list[Method]:
+    """The four controllers with Table 1 gains, and the tuned ones shipped for suite ``suite``
+    (default v2: CCCANTSMC-tuned and PID-tuned; v1: CCCANTSMC-tuned)."""
     from contour_env.learn.agents import named_controllers
 
     out = [Method(name, "classical", name) for name in CONTROLLERS]
-    for name, (controller, params) in named_controllers().items():
+    for name, (controller, params) in named_controllers(suite).items():
         out.append(Method(name, "classical", controller, params))
     return out
 
@@ -644,7 +645,7 @@ def _main(args) -> int:
             f"output folder {str(out)!r} exists and is not empty; pass --force to overwrite it"
         )
 
-    methods = classical_methods()
+    methods = classical_methods(args.suite)
     if not args.no_agents:
         methods += shipped_agents()
     given = [agent_method(p, args.trust_agent_code) for p in args.agent]

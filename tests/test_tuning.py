@@ -1,0 +1,126 @@
+"""The tuner (contour_env.learn.tuning): its chattering constraint, its output file as the
+leaderboard reads it, and the shipped tuned files' provenance (issue 14 item 6)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+from contour_env.control import named
+from contour_env.control.laws import make_controller
+from contour_env.engine import simulate
+from contour_env.learn import tuning
+from contour_env.model.plant import TwoLinkArm
+from contour_env.model.scenarios import get_scenario, get_suite
+
+SC = "tri_nominal_v2"
+
+
+def _chattering_from_torque(law: str, params: dict, seeds: list[int]) -> float:
+    """Mean chattering (total variation of the applied torque per second, summed over the
+    joints) from the numpy engine's recorded torque, not from the engine's metric."""
+    sc = get_scenario(SC, suite=2)
+    ctrl = make_controller(law, TwoLinkArm(sc.params), sc.dt, **params)
+    tau = simulate(sc, ctrl, seeds, record=True, engine="numpy").trajectories["tau"]
+    tv = np.abs(np.diff(tau, axis=1)).sum(axis=(1, 2)) / (tau.shape[1] * sc.dt)
+    return float(np.mean(tv))
+
+
+def test_the_constraint_rejects_a_trial_that_chatters_more(tmp_path):
+    optuna = pytest.importorskip("optuna")
+    seeds = [0, 1]
+    ref = tuning.run_metrics("CCCANTSMC", {}, [SC], seeds, 2)
+    untuned = tuning.run_metrics("PID", {}, [SC], seeds, 2)
+    # Twice Table 1's Kd on a quantised, finite-difference velocity: more chattering.
+    loud = tuning.params_from_trial_values(
+        {"kp_scale": 1.0, "ki_scale": 1.0, "kd_scale": 2.0}, "PID"
+    )
+    value, ratio = tuning.score(loud, [SC], seeds, ref, "PID", untuned, 2)
+    expect = _chattering_from_torque("PID", loud, seeds) / _chattering_from_torque("PID", {}, seeds)
+    assert ratio == pytest.approx(expect, rel=1e-6)
+    assert ratio > 1.0
+    # In a study, the louder trial is never the one kept, even when it scores better.
+    study = optuna.create_study(direction="minimize")
+    for v, r in [(value, ratio), (value + 1.0, 1.0)]:
+        t = optuna.trial.create_trial(
+            params={"kd_scale": 1.0},
+            distributions={"kd_scale": optuna.distributions.FloatDistribution(0.1, 10.0)},
+            value=v,
+            user_attrs={"chattering_ratio": r},
+            system_attrs={"constraints:chattering": r - 1.0},
+        )
+        study.add_trial(t)
+    assert tuning.constraint_of(study.trials[0])[0] > 0.0
+    assert tuning.best_feasible(study).number == 1
+    assert study.best_trial.number == 1  # Optuna reads the same constraint
+
+
+def test_a_two_trial_run_writes_a_file_the_leaderboard_loads(tmp_path, monkeypatch):
+    pytest.importorskip("optuna")
+    from contour_env.bench import leaderboard
+
+    out = tmp_path / "pid_tuned.yaml"
+    argv = ["--controller", "PID", "--trials", "2", "--seeds", "1", "--scenarios", SC]
+    argv += ["--storage", f"sqlite:///{tmp_path / 's.db'}", "--out", str(out)]
+    assert tuning.main(argv) == 0
+    doc = yaml.safe_load(out.read_text())
+    assert doc["name"] == "PID-tuned" and doc["controller"] == "PID"
+    assert doc["tuning"]["trials"] == 2 and doc["tuning"]["chattering_ratio"] <= 1.0
+    monkeypatch.setitem(named.NAMED_CONTROLLER_FILES_BY_SUITE, 2, (out,))
+    methods = {m.name: m for m in leaderboard.classical_methods(2)}
+    assert methods["PID-tuned"].controller == "PID"
+    assert methods["PID-tuned"].params == doc["params"]
+    assert "PID-tuned" not in {m.name for m in leaderboard.classical_methods(1)}
+    # The leaderboard scores it: the file's gains, the same contour RMS as a direct run.
+    sc = get_scenario(SC, suite=2)
+    got = leaderboard._run_classical(methods["PID-tuned"], sc, [0], False).metrics
+    direct = tuning.run_metrics("PID", doc["params"], [SC], [0], 2)[SC]
+    assert got["contour_rms"] == pytest.approx(direct["contour_rms"], rel=1e-12)
+    # A second run does not overwrite it without --force: one line saying so.
+    assert tuning.main(argv) == 2
+
+
+def test_a_bad_controller_or_suite_is_one_line(capsys):
+    with pytest.raises(SystemExit):
+        tuning.main(["--controller", "NTSMC"])
+    assert "invalid choice: 'NTSMC'" in capsys.readouterr().err
+    assert tuning.main(["--suite", "7", "--out", "/nonexistent/x.yaml"]) == 2
+    assert "--suite: unknown suite version" in capsys.readouterr().err
+
+
+SHIPPED = [
+    (v, f)
+    for v, files in named.NAMED_CONTROLLER_FILES_BY_SUITE.items()
+    for f in files
+    if f.is_file()
+]
+
+
+@pytest.mark.parametrize("version,path", SHIPPED, ids=[f"v{v}-{f.stem}" for v, f in SHIPPED])
+def test_shipped_tuned_files_were_tuned_on_their_suites_train_split(version, path):
+    doc = yaml.safe_load(path.read_text())
+    t = doc["tuning"]
+    suite = get_suite(version)
+    train = {n: sc.hash for n, sc in suite.scenarios.items() if suite.splits[n] == "train"}
+    assert t["split"] == "train" and t["suite_version"] == version
+    assert t["scenarios"] == train
+
+
+V2 = [f for f in named.NAMED_CONTROLLER_FILES_BY_SUITE[2] if f.is_file()]
+
+
+@pytest.mark.parametrize("path", V2, ids=[f.stem for f in V2])
+def test_v2_tuned_files_score_and_chatter_as_recorded(path):
+    """Re-score a shipped v2 file on its own seeds: the recorded score and chattering ratio
+    come back, and the ratio meets the constraint."""
+    doc = yaml.safe_load(path.read_text())
+    t, law = doc["tuning"], doc["controller"]
+    names, seeds = list(t["scenarios"]), t["seeds"]
+    ref = tuning.run_metrics("CCCANTSMC", {}, names, seeds, 2)
+    untuned = tuning.run_metrics(law, {}, names, seeds, 2)
+    value, ratio = tuning.score(doc["params"], names, seeds, ref, law, untuned, 2)
+    assert value == pytest.approx(t["best_value"], rel=1e-9)
+    assert ratio == pytest.approx(t["chattering_ratio"], rel=1e-9)
+    assert ratio <= 1.0
+    assert named.named_controllers(2)[doc["name"]] == (law, doc["params"])
