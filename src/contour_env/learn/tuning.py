@@ -83,14 +83,17 @@ PAPER_VALUES = {
 }
 
 #: name -> (low, high, log scale). Multipliers of Table 1 for the vectors, absolute otherwise.
+#: Suite v1's file was tuned in a narrower box (c1, c2 x 0.25-4, upsilon x 0.1-3, kp_c 0-5e5 and
+#: kd_c 0-1e4 uniform); on v2 its best trial sat on four of those edges, so the box was widened
+#: (each file records the box it was searched in, ``tuning.searched``).
 SEARCH_SPACE = {
-    "c1_scale": (0.25, 4.0, True),
-    "c2_scale": (0.25, 4.0, True),
-    "upsilon_scale": (0.1, 3.0, True),
+    "c1_scale": (0.02, 4.0, True),
+    "c2_scale": (0.02, 4.0, True),
+    "upsilon_scale": (0.005, 3.0, True),
     "xi": (0.5, 200.0, True),
     "mu": (0.2, 0.9, False),
-    "kp_c": (0.0, 5e5, False),
-    "kd_c": (0.0, 1e4, False),
+    "kp_c": (10.0, 5e6, True),
+    "kd_c": (1.0, 1e5, True),
 }
 
 
@@ -355,6 +358,7 @@ def main(argv: list[str] | None = None, controller: str | None = None) -> int:
         "seeds": seeds,
         "suite_version": suite.version,
         "constraint": "chattering ratio <= 1",
+        "space": {k: list(v) for k, v in space.items()},
     }
     study_name = args.study_name or (
         f"{law.lower()}-v{suite.version}-{args.split}-{len(scenarios)}sc-{args.seeds}seeds-"
