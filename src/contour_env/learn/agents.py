@@ -9,7 +9,9 @@ deterministic=True) -> (action, state)`` plus the env keyword arguments it was t
   folder or its ``agent.yaml``: plain data only, loaded by default;
 * an SB3 model file ``.../model.zip`` with a ``config.yaml`` beside it holding
   ``algo`` (``sac``, ``td3``, ``ppo``, or an sb3-contrib one) and ``env_kwargs``
-  (and, if training normalised observations, ``vecnormalize.pkl`` beside it too);
+  (and, if training normalised observations, ``vecnormalize.pkl`` beside it too), or an
+  rl-baselines3-zoo run folder (``logs/ppo/ContourTracking-v0_1``: its ``<env>.zip``, with
+  ``<env>/args.yml`` for the env kwargs, read by a safe YAML loader; :mod:`.zoo`);
 * ``module:attribute`` naming a Python object with ``predict`` and an ``env_kwargs`` dict.
 
 The last two run code from the agent's files (SB3 unpickles fields of the zip's ``data``, and
@@ -38,11 +40,13 @@ import importlib
 import importlib.util
 import pickle
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import yaml
 
+from contour_env.control.named import NAMED_CONTROLLER_FILES, named_controllers
+from contour_env.engine.numpy_sim import SimResult
 from contour_env.learn.safe_agent import (
     AGENT_FILE,
     RowwisePredictor,
@@ -50,9 +54,11 @@ from contour_env.learn.safe_agent import (
     load_safe_agent,
     rowwise,
 )
-from contour_env.model.scenarios import Scenario
+from contour_env.learn.zoo import find_zoo_run
+from contour_env.model.scenarios import Scenario, get_scenario
 
 __all__ = [
+    "AgentRun",
     "ControllerPolicy",
     "RowwisePredictor",
     "UntrustedAgentError",
@@ -69,26 +75,9 @@ SB3_ALGOS = ("sac", "td3", "ppo", "a2c", "ddpg", "tqc", "recurrentppo", "crossq"
 
 REPO_ROOT = Path(__file__).resolve().parents[3]
 AGENTS_DIR = REPO_ROOT / "agents"
-#: Shipped controller configurations: a YAML with ``name``, ``controller`` and ``params``.
-NAMED_CONTROLLER_FILES = (AGENTS_DIR / "cccantsmc_tuned.yaml",)
-
-
-def named_controllers() -> dict[str, tuple[str, dict[str, Any]]]:
-    """Shipped named controller configurations: name -> (controller, params).
-
-    ``CCCANTSMC-tuned`` (``agents/cccantsmc_tuned.yaml``, written by
-    ``train/tune_cccantsmc.py``) is CCCANTSMC with the gains of the Optuna search.
-    """
-    out: dict[str, tuple[str, dict[str, Any]]] = {}
-    for f in NAMED_CONTROLLER_FILES:
-        if f.is_file():
-            cfg = yaml.safe_load(f.read_text()) or {}
-            if cfg.get("name"):
-                out[str(cfg["name"])] = (
-                    str(cfg.get("controller", "CCCANTSMC")),
-                    dict(cfg.get("params") or {}),
-                )
-    return out
+# Shipped controller configurations (CCCANTSMC-tuned) live below the env, in control.named, so
+# the env resolves controller="CCCANTSMC-tuned" itself; re-exported here for learn/ and bench/.
+_REEXPORTED = (NAMED_CONTROLLER_FILES, named_controllers)
 
 
 class ControllerPolicy:
@@ -152,13 +141,20 @@ def _refuse(path: str, what: str, convertible: bool = True) -> UntrustedAgentErr
 
 
 def _resolve_agent_path(path: str) -> Path:
-    """A folder stands for its ``agent.yaml`` (the safe format) or else its ``model.zip``."""
+    """A folder stands for its ``agent.yaml`` (the safe format), else its ``model.zip``, else
+    (an rl-baselines3-zoo run folder, :mod:`contour_env.learn.zoo`) its ``<env>.zip``."""
     p = Path(path)
     if p.is_dir():
         for name in (AGENT_FILE, "model.zip"):
             if (p / name).is_file():
                 return p / name
-        raise ValueError(f"agent folder {path!r} has no {AGENT_FILE} (nor a model.zip)")
+        zoo = find_zoo_run(p)
+        if zoo is not None:
+            return zoo.model
+        raise ValueError(
+            f"agent folder {path!r} has no {AGENT_FILE} (nor a model.zip, nor a zoo run's "
+            "<env>.zip with <env>/args.yml)"
+        )
     return p
 
 
@@ -204,6 +200,12 @@ def load_agent_config(path: str, trust_agent_code: bool = False) -> dict:
             ".zip or module:object"
         )
     cfg_file = p.parent / "config.yaml"
+    zoo = None if cfg_file.exists() else find_zoo_run(p)
+    if zoo is not None:  # an rl-baselines3-zoo run: args.yml and config.yml, read safely
+        cfg = {**zoo.config(), "vecnormalize": str(zoo.vecnormalize or "") or None}
+        if cfg["algo"] not in SB3_ALGOS:
+            raise ValueError(f"zoo run {path!r}: algo {cfg['algo']!r} is not one of {SB3_ALGOS}")
+        return cfg
     if not cfg_file.exists():
         raise ValueError(
             f"agent {path!r}: no config.yaml beside it (it names the algorithm and env kwargs)"
@@ -233,6 +235,9 @@ def agent_files(path: str) -> list[Path]:
         spec = read_spec(p)
         names = [(spec.get(k) or {}).get("file") for k in ("weights", "normalize")]
         return [p] + [p.parent / n for n in names if isinstance(n, str)]
+    zoo = None if (p.parent / "config.yaml").exists() else find_zoo_run(p)
+    if zoo is not None:
+        return zoo.files()
     files = [p, p.parent / "config.yaml", p.parent / "vecnormalize.pkl"]
     return [f for f in files if f.is_file()]
 
@@ -263,7 +268,7 @@ def load_policy(path: str, cfg: dict, trust_agent_code: bool = False):
             f"agent {str(path)!r} is not a readable SB3 model file ({type(exc).__name__}: {msg})"
         ) from None
     norm = None
-    stats = Path(path).parent / "vecnormalize.pkl"
+    stats = Path(cfg.get("vecnormalize") or Path(path).parent / "vecnormalize.pkl")  # zoo: own
     if stats.exists():
         with open(stats, "rb") as f:
             norm = pickle.load(f)
@@ -285,28 +290,52 @@ def _check_spaces(policy, obs_dim: int, act_dim: int, name: str) -> None:
         )
 
 
+class AgentRun(NamedTuple):
+    """What :func:`run_agent` returns: a named tuple, so ``result, share = run_agent(...)``
+    unpacks as before.
+
+    Attributes:
+        result: the :class:`~contour_env.engine.numpy_sim.SimResult` of the batch, as a
+            classical run gives: ``metrics`` (name -> one value per episode, in seed order),
+            ``trajectories`` (with ``record=True``, else None), ``seeds``, ``diverged``.
+        residual_share: one value per episode: the RMS of the agent's residual torque (as
+            commanded, after the dead zone) over the RMS of the applied torque; NaN outside
+            residual mode.
+    """
+
+    result: SimResult
+    residual_share: np.ndarray
+
+    @property
+    def metrics(self) -> dict[str, np.ndarray]:
+        """``result.metrics``."""
+        return self.result.metrics
+
+
 def run_agent(
     path_or_policy,
-    scenario: Scenario,
+    scenario: str | Scenario,
     seeds,
     record: bool = False,
     engine: str = "auto",
     trust_agent_code: bool = False,
-):
+) -> AgentRun:
     """Run the agent on ``scenario`` for the episode ``seeds`` (one batch).
 
     ``path_or_policy``: an agent path (see :func:`load_agent_config`; an SB3 ``.zip`` or a
     ``module:object`` needs ``trust_agent_code``) or an object with ``predict`` and
-    ``env_kwargs``.
+    ``env_kwargs``. ``scenario``: what the env accepts, a registered name (e.g. ``"tri_loe"``)
+    or a :class:`Scenario`; an unknown name raises ValueError listing the valid ones.
 
     ``engine``: "auto" uses the compiled simulator where it supports the scenario and the
     base controller (as the leaderboard's classical runs do), else numpy.
 
-    Returns ``(SimResult, residual_share)``; ``residual_share`` (one per episode) is the RMS of
-    the agent's residual torque (as commanded, after the dead zone) over the RMS of the applied
-    torque (NaN outside residual mode).
+    Actions outside [-1, 1] are clipped, as the env clips them. Returns an :class:`AgentRun`
+    ``(result, residual_share)``.
     """
     from contour_env.envs.env import BatchCore, make_config, residual_action
+
+    scenario = get_scenario(scenario)
 
     if isinstance(path_or_policy, (str, Path)):
         cfg = load_agent_config(str(path_or_policy), trust_agent_code)
@@ -381,7 +410,7 @@ def run_agent(
     if ecfg.action_mode == "residual":
         with np.errstate(divide="ignore", invalid="ignore"):
             share = np.sqrt(res_sq / ticks) / result.metrics["torque_rms"]
-    return result, share
+    return AgentRun(result, share)
 
 
 #: The classical controllers as policies, for ``--agent contour_env.learn.agents:CCCANTSMC_POLICY``.

@@ -1,0 +1,156 @@
+"""An rl-baselines3-zoo run folder scores directly (trusted) or converts to the safe format.
+
+The fake run is what ``python -m rl_zoo3.train --algo ppo --env ContourTracking-v0`` writes:
+``<env>.zip`` in the run folder, ``args.yml`` and ``config.yml`` (``yaml.dump`` of OrderedDicts,
+as the zoo's ExpManager._save_config does) and ``vecnormalize.pkl`` in ``<env>/``.
+"""
+
+import shutil
+import subprocess
+import sys
+from collections import OrderedDict
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from contour_env.learn.agents import (
+    UntrustedAgentError,
+    agent_files,
+    load_agent_config,
+    run_agent,
+)
+from contour_env.learn.zoo import find_zoo_run, load_zoo_yaml
+from contour_env.model.scenarios import paper_scenario
+
+pytest.importorskip("stable_baselines3")
+REPO = Path(__file__).resolve().parents[1]
+ENV_ID = "ContourTracking-v0"
+ENV_KWARGS = {"scenario": "paper", "action_mode": "residual", "agent_period": 10}
+
+
+def short():
+    return paper_scenario().replace(name="paper_short", duration_s=0.2)
+
+
+def _dump(path: Path, data: dict) -> None:
+    """As the zoo writes its files: yaml.dump (not safe_dump) of an OrderedDict, sorted."""
+    path.write_text(yaml.dump(OrderedDict(sorted(data.items()))))
+
+
+@pytest.fixture(scope="module")
+def zoo_run(tmp_path_factory) -> Path:
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    run = tmp_path_factory.mktemp("logs") / "ppo" / f"{ENV_ID}_1"
+    params = run / ENV_ID
+    params.mkdir(parents=True)
+    venv = VecNormalize(
+        DummyVecEnv([lambda: gym.make(ENV_ID, **ENV_KWARGS)]), norm_obs=True, norm_reward=False
+    )
+    model = PPO("MlpPolicy", venv, n_steps=16, batch_size=16, n_epochs=1, seed=0, device="cpu")
+    model.learn(32)
+    model.save(run / ENV_ID)  # SB3 adds .zip
+    venv.save(params / "vecnormalize.pkl")
+    hyper = {"n_timesteps": 32, "policy": "MlpPolicy", "n_steps": 16, "batch_size": 16,
+             "n_epochs": 1, "normalize": "{'norm_obs': True, 'norm_reward': False}"}  # fmt: skip
+    args = {"algo": "ppo", "env": ENV_ID, "env_kwargs": dict(ENV_KWARGS), "seed": 0,
+            "gym_packages": ["contour_env"], "n_timesteps": -1, "hyperparams": None,
+            "log_folder": "logs", "trained_agent": "", "eval_freq": -1}  # fmt: skip
+    _dump(params / "config.yml", hyper)
+    _dump(params / "args.yml", args)
+    return run
+
+
+def test_the_zoo_files_are_read_safely(zoo_run, tmp_path):
+    params = zoo_run / ENV_ID
+    text = (params / "args.yml").read_text()
+    assert "!!python/object/apply:collections.OrderedDict" in text  # the zoo's tag, kept
+    with pytest.raises(yaml.YAMLError):
+        yaml.safe_load(text)  # why a plain safe_load is not enough
+    assert load_zoo_yaml(params / "args.yml")["env_kwargs"] == ENV_KWARGS
+    run = find_zoo_run(zoo_run)
+    assert run.algo == "ppo" and run.env_id == ENV_ID and run.name == f"ppo-{ENV_ID}_1"
+    assert run.model == zoo_run / f"{ENV_ID}.zip"
+    assert run.vecnormalize == params / "vecnormalize.pkl"
+    assert run.env_kwargs == {**ENV_KWARGS, "observe": "measured"}  # the env's default
+    assert find_zoo_run(run.model) == run  # the zip stands for its run
+    assert find_zoo_run(tmp_path) is None  # not a zoo layout
+    # Any other Python tag is refused, and nothing runs.
+    marker = tmp_path / "ran"
+    evil = tmp_path / "evil.yml"
+    evil.write_text(f"!!python/object/apply:os.system ['touch {marker}']\n")
+    with pytest.raises(ValueError, match="not plain zoo YAML.*python/object/apply:os.system"):
+        load_zoo_yaml(evil)
+    assert not marker.exists()
+
+
+def test_a_zoo_run_scores_directly_with_trust_as_a_config_yaml_folder_does(zoo_run, tmp_path):
+    with pytest.raises(UntrustedAgentError, match="--convert"):
+        run_agent(str(zoo_run), short(), [0])
+    cfg = load_agent_config(str(zoo_run), trust_agent_code=True)
+    assert cfg["name"] == f"ppo-{ENV_ID}_1" and cfg["algo"] == "ppo"
+    names = sorted(f.name for f in agent_files(str(zoo_run)))
+    assert names == sorted([f"{ENV_ID}.zip", "args.yml", "config.yml", "vecnormalize.pkl"])
+    zoo = run_agent(str(zoo_run), short(), [0, 1], trust_agent_code=True)
+    # The same model as a hand-written agent folder: model.zip, config.yaml, vecnormalize.pkl.
+    manual = tmp_path / "manual"
+    manual.mkdir()
+    shutil.copy(zoo_run / f"{ENV_ID}.zip", manual / "model.zip")
+    shutil.copy(zoo_run / ENV_ID / "vecnormalize.pkl", manual / "vecnormalize.pkl")
+    env_kwargs = {**ENV_KWARGS, "observe": "measured"}
+    (manual / "config.yaml").write_text(yaml.safe_dump({"algo": "ppo", "env_kwargs": env_kwargs}))
+    ref = run_agent(str(manual / "model.zip"), short(), [0, 1], trust_agent_code=True)
+    for k in ref.metrics:
+        np.testing.assert_array_equal(zoo.metrics[k], ref.metrics[k], err_msg=k)
+    np.testing.assert_array_equal(zoo.residual_share, ref.residual_share)
+    # ... and without its VecNormalize statistics the agent acts differently (they are used).
+    (manual / "vecnormalize.pkl").unlink()
+    raw = run_agent(str(manual / "model.zip"), short(), [0, 1], trust_agent_code=True)
+    assert not np.array_equal(raw.residual_share, ref.residual_share)
+    from contour_env.bench.leaderboard import agent_method
+
+    m = agent_method(str(zoo_run), trusted=True)
+    assert (m.name, m.kind, m.controller) == (f"ppo-{ENV_ID}_1", "agent", "CCCANTSMC")
+
+
+def test_train_py_convert_writes_a_safe_agent_that_scores_the_same(zoo_run, tmp_path):
+    run = tmp_path / f"{ENV_ID}_1"
+    shutil.copytree(zoo_run, run)
+    res = subprocess.run(
+        [sys.executable, str(REPO / "train" / "train.py"), "--convert", str(run)],
+        capture_output=True, text=True, timeout=300, cwd=tmp_path,
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert (run / "agent.yaml").is_file()
+    safe = run_agent(str(run), short(), [0, 1])  # no trust needed: the safe format is preferred
+    trusted = run_agent(str(run / f"{ENV_ID}.zip"), short(), [0, 1], trust_agent_code=True)
+    for k in trusted.metrics:
+        np.testing.assert_array_equal(safe.metrics[k], trusted.metrics[k], err_msg=k)
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"args": {"env": "CartPole-v1"}}, "trained env 'CartPole-v1', not 'ContourTracking-v0'"),
+        ({"config": {"frame_stack": 4}}, "uses frame_stack = 4, which scoring here does not"),
+        ({"drop_stats": True}, "normalised observations .* but has no"),
+        ({"args": {"env_kwargs": [1, 2]}}, "env_kwargs must be a mapping"),
+    ],
+)
+def test_a_zoo_run_scoring_cannot_reproduce_is_one_line(zoo_run, tmp_path, change, message):
+    run = tmp_path / f"{ENV_ID}_1"
+    shutil.copytree(zoo_run, run)
+    params = run / ENV_ID
+    for name in ("args", "config"):
+        if name in change:
+            data = load_zoo_yaml(params / f"{name}.yml")
+            _dump(params / f"{name}.yml", {**data, **change[name]})
+    if change.get("drop_stats"):
+        (params / "vecnormalize.pkl").unlink()
+    with pytest.raises(ValueError, match=message) as err:
+        load_agent_config(str(run), trust_agent_code=True)
+    assert "\n" not in str(err.value)
