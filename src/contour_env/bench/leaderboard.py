@@ -566,7 +566,8 @@ def build_parser() -> argparse.ArgumentParser:
         default=[],
         help="a safe agent folder (agent.yaml, policy.safetensors; see train/train.py "
         "--convert) or, with --trust-agent-code, an SB3 model .zip (with config.yaml beside "
-        "it) or module:object with predict(); repeatable",
+        "it), an rl-baselines3-zoo run folder (logs/ppo/ContourTracking-v0_1) or "
+        "module:object with predict(); repeatable",
     )
     ap.add_argument(
         "--trust-agent-code",
