@@ -39,7 +39,7 @@ import numpy as np
 
 from contour_env.bench.plots import plot_all
 from contour_env.bench.report import _timing_line, print_summary, render_csv, render_markdown
-from contour_env.bench.runtime import Progress, run_timing, user_mode
+from contour_env.bench.runtime import Progress, acrobot_steps_per_s, run_timing, user_mode
 from contour_env.bench.stats import (
     HARM_THRESHOLD,
     N_BOOT,
@@ -615,8 +615,8 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=10_000,
         metavar="STEPS",
-        help="Acrobot-v1 steps timed at the end, to report the run's wall time in Acrobot-step "
-        "equivalents (default 10000; 0: skip)",
+        help="Acrobot-v1 steps timed before and after the run (their mean rate is the yardstick), "
+        "to report the wall time in Acrobot-step equivalents (default 10000; 0: skip)",
     )
     return ap
 
@@ -631,6 +631,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(args) -> int:
+    # Acrobot at the start and at the end: on a shared machine the load moves during a run.
+    acrobot_start = acrobot_steps_per_s(args.acrobot) if args.acrobot > 0 else None
     t_start = time.perf_counter()
     from contour_env.model.scenarios import MAX_SEEDS
 
@@ -733,7 +735,9 @@ def _main(args) -> int:
             "paper_table_s": t_paper - t_eval,
             "plots_s": t_plots - t_paper,
         }
-        timing = run_timing(t_plots - t_start, phases, job_times, t_eval_wall, args.acrobot)
+        timing = run_timing(
+            t_plots - t_start, phases, job_times, t_eval_wall, args.acrobot, acrobot_start
+        )
         doc = {
             "provenance": prov,
             "timing": timing,

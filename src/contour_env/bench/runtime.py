@@ -149,13 +149,20 @@ GOAL_ACROBOT_STEPS = 1.3e6
 
 
 def run_timing(
-    wall_s: float, phases: dict, jobs: list[dict], t_eval_wall: float, acrobot_steps: int
+    wall_s: float,
+    phases: dict,
+    jobs: list[dict],
+    t_eval_wall: float,
+    acrobot_steps: int,
+    acrobot_start: float | None = None,
 ) -> dict:
     """Where the run's time went, and its cost in Acrobot-step equivalents.
 
     ``jobs`` are :func:`evaluate`'s per-job timings; per worker process, the time from the
     start of the evaluation to its first job is its start-up. Acrobot-v1 is measured here, in
-    the same run, over ``acrobot_steps`` steps (0: not measured)."""
+    the same run, over ``acrobot_steps`` steps (0: not measured), after the run and, given
+    ``acrobot_start`` (the rate measured before it), the figure uses the mean of the two,
+    since on a shared machine the load can change during a run."""
     by_kind: dict[str, float] = {}
     by_engine: dict[str, float] = {}
     first: dict[int, float] = {}
@@ -164,7 +171,9 @@ def run_timing(
         eng = j["engine"].split(" ")[0]
         by_engine[eng] = by_engine.get(eng, 0.0) + j["seconds"]
         first[j["pid"]] = min(first.get(j["pid"], np.inf), j["start"] - t_eval_wall)
-    rate = acrobot_steps_per_s(acrobot_steps) if acrobot_steps > 0 else None
+    end = acrobot_steps_per_s(acrobot_steps) if acrobot_steps > 0 else None
+    rates = [r for r in (acrobot_start, end) if r is not None]
+    rate = float(np.mean(rates)) if rates else None
     slowest = sorted(jobs, key=lambda j: -j["seconds"])[:10]
     return {
         "wall_s": wall_s,
@@ -181,6 +190,7 @@ def run_timing(
             {k: j[k] for k in ("method", "scenario", "seconds", "engine")} for j in slowest
         ],
         "acrobot_steps_per_s": rate,
+        "acrobot_steps_per_s_start_end": [acrobot_start, end],
         "acrobot_step_equivalents": None if rate is None else wall_s * rate,
         "goal_acrobot_step_equivalents": GOAL_ACROBOT_STEPS,
         "jobs": jobs,
