@@ -7,7 +7,8 @@ interval lies within +-5 % of the ratio (:func:`~contour_env.bench.stats.interva
 deterministic scenario is scored once and reported as deterministic: it has no interval and
 nothing for seeds to resolve.
 
-    python -m contour_env.bench.resolution [--split test] [--scenarios a,b] [--seeds N]
+    python -m contour_env.bench.resolution [--suite v1|v2] [--split test] [--scenarios a,b]
+                                           [--seeds N]
 
 prints the table and exits 1 when a scenario breaks the rule.
 """
@@ -25,16 +26,16 @@ from contour_env.bench.leaderboard import (
     seeds_per_scenario,
 )
 from contour_env.bench.stats import REFERENCE, RESOLUTION_TOL, interval_within, relative_ci
-from contour_env.model.scenarios import Scenario, get_scenario, load_suite
+from contour_env.model.scenarios import Scenario, get_scenario, get_suite
 
 __all__ = ["seed_resolution", "main"]
 
 METHOD = "CCCANTSMC-tuned"
 
 
-def _suite_scenarios(split: str | None) -> list[Scenario]:
-    """The default suite's scenarios (of ``split`` unless None or "all")."""
-    suite = load_suite()
+def _suite_scenarios(split: str | None, suite: int | str | None = None) -> list[Scenario]:
+    """The scenarios of suite ``suite`` (None: the default) of ``split`` (None, "all": all)."""
+    suite = get_suite(suite)
     return [
         sc
         for n, sc in suite.scenarios.items()
@@ -50,6 +51,7 @@ def seed_resolution(
     first_seed: int = 0,
     tol: float = RESOLUTION_TOL,
     split: str | None = None,
+    suite: int | str | None = None,
     workers: int = 1,
     engine: str = "auto",
     progress: bool = False,
@@ -58,17 +60,18 @@ def seed_resolution(
     interval at the suite's seed count (or ``n_seeds``), and whether it meets the +-``tol``
     rule.
 
-    ``scenarios``: names in the default suite or :class:`Scenario` objects (default: every
-    scenario of the suite, or of its ``split``). Rows: ``scenario``, ``n_seeds``,
+    ``scenarios``: names or :class:`Scenario` objects (default: every scenario of the suite
+    ``suite``, None: the default one, or of its ``split``); ``method`` and ``reference`` are
+    that suite's classical methods (its own ``CCCANTSMC-tuned``). Rows: ``scenario``, ``n_seeds``,
     ``deterministic``, ``ratio``, ``lo``, ``hi`` (None when deterministic), ``half_width``
     (the larger relative distance of an end of the interval from the ratio) and ``ok``
     (None when deterministic).
     """
     if scenarios is None:
-        scs = _suite_scenarios(split)
+        scs = _suite_scenarios(split, suite)
     else:
-        scs = [get_scenario(s) for s in scenarios]
-    pool = {m.name: m for m in classical_methods()}
+        scs = [get_scenario(s, suite=suite) for s in scenarios]
+    pool = {m.name: m for m in classical_methods(suite)}
     missing = [n for n in (method, reference) if n not in pool]
     if missing:
         raise ValueError(f"method {missing[0]!r} is not available; valid: {', '.join(pool)}")
@@ -101,6 +104,7 @@ def main(argv: list[str] | None = None) -> int:
         description="Check that the default suite's seed counts resolve every scenario: the "
         f"paired 95 %% interval of {METHOD} over {REFERENCE} within +-5 %% of the ratio.",
     )
+    ap.add_argument("--suite", default=None, help="suite version, v1 or v2 (default: v2)")
     ap.add_argument("--scenarios", help="comma-separated scenario names (default: all)")
     ap.add_argument("--split", default="all", choices=["all", "train", "validation", "test"])
     ap.add_argument("--seeds", type=int, help="seeds per scenario (default: the suite's)")
@@ -111,7 +115,12 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
         names = None if args.scenarios is None else [s.strip() for s in args.scenarios.split(",")]
         rows = seed_resolution(
-            names, n_seeds=args.seeds, split=args.split, workers=args.workers, progress=True
+            names,
+            n_seeds=args.seeds,
+            split=args.split,
+            suite=args.suite,
+            workers=args.workers,
+            progress=True,
         )
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
