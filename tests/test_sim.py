@@ -155,3 +155,52 @@ def test_paper_command_prints_table_and_writes_figures(tmp_path, capsys):
     for name in ("fig6_joint_tracking.png", "fig7_joint_error.png", "fig8_contour.png"):
         assert (tmp_path / name).stat().st_size > 10_000
     assert main(["--scenario", "nope", "--no-plots"]) == 2
+
+
+@pytest.mark.parametrize(
+    "name,kind",
+    [
+        ("tri_nominal", "lanes"),  # straight pieces, ideal sensor
+        ("tri_delay", "scalar"),  # sensing delay: v0.1 ran the scalar kernel
+        ("circle_bias", "scalar"),  # an arc
+        ("tri_noise", "numpy"),  # a noisy sensor: v0.1 had no compiled path for it
+    ],
+)
+def test_engine_v01_picks_the_kernel_release_01_picked(name, kind):
+    """engine="v0.1" (what --suite v1 scores with) runs each v1 scenario where v0.1 ran it, so
+    the v1 suite's published numbers reproduce; "auto" runs them all on the lanes today."""
+    from contour_env.engine import make_sim
+    from contour_env.engine.compiled import FastBatchSim
+
+    sc = get_scenario(name, suite="v1")
+    ctrl = make_controller("CCCANTSMC", TwoLinkArm(sc.params), sc.dt)
+    sim = make_sim(sc, ctrl, engine="v0.1")
+    if kind == "numpy":
+        assert isinstance(sim, BatchSim)
+        return
+    assert isinstance(sim, FastBatchSim) and sim.lanes == "v0.1"
+    sim.reset(list(range(2)))
+    assert sim._use_lanes() == (kind == "lanes")
+    auto = make_sim(sc, ctrl, engine="auto")
+    auto.reset(list(range(2)))
+    assert auto._use_lanes()
+
+
+def test_engine_v01_reproduces_the_scalar_kernel_bitwise():
+    """On a delay scenario "v0.1" is the scalar kernel exactly, not merely close to it."""
+    from contour_env.engine.compiled import FastBatchSim
+
+    sc = get_scenario("tri_delay", suite="v1").replace(duration_s=0.3)
+    mk = lambda: make_controller("CCCANTSMC", TwoLinkArm(sc.params), sc.dt)  # noqa: E731
+    a = FastBatchSim(sc, mk(), lanes="v0.1").run([0, 1])
+    b = FastBatchSim(sc, mk(), lanes=False).run([0, 1])
+    for k in a.metrics:
+        np.testing.assert_array_equal(a.metrics[k], b.metrics[k])
+
+
+def test_bad_lanes_value_is_one_line():
+    from contour_env.engine.compiled import FastBatchSim
+
+    sc = get_scenario("tri_nominal", suite="v1")
+    with pytest.raises(ValueError, match=r"lanes must be None, True, False or 'v0.1', got 'x'"):
+        FastBatchSim(sc, make_controller("PID", TwoLinkArm(sc.params), sc.dt), lanes="x")

@@ -601,9 +601,10 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument(
         "--engine",
         default="auto",
-        choices=["auto", "numpy", "fast"],
+        choices=["auto", "numpy", "fast", "v0.1"],
         help="simulator: the compiled one where it supports the scenario (auto, "
-        "default), numpy only, or compiled only",
+        "default), numpy only, compiled only, or the engine release 0.1 picked per scenario "
+        "(v0.1; what auto means for --suite v1, so its published numbers reproduce)",
     )
     ap.add_argument(
         "--quiet",
@@ -688,7 +689,7 @@ def _main(args) -> int:
         workers=args.workers,
         record_scenarios=() if args.no_plots else record,
         progress=not args.quiet,
-        engine=args.engine,
+        engine="v0.1" if args.engine == "auto" and chosen.version == 1 else args.engine,
         timings=job_times,
         ray_address=args.ray,
         seed_block=args.seed_block,

@@ -26,7 +26,13 @@ from contour_env.model.scenarios import Scenario, get_scenario
 
 __all__ = ["ENGINES", "BatchSim", "SimResult", "make_sim", "simulate"]
 
-ENGINES = ("numpy", "fast", "auto")
+#: "numpy": BatchSim; "fast": FastBatchSim (raises where unsupported); "auto": FastBatchSim
+#: where it supports the scenario and controller, numpy otherwise; "v0.1": the engine and
+#: kernel release 0.1 picked (numpy for a noisy sensor, the compiled scalar kernel for sensing
+#: delay, quantisation or arcs, the lanes otherwise). The engines agree to the last bits, but
+#: a chaotic episode (v1's ``tri_delay`` under the tuned gains) turns last bits into
+#: millimetres, so the v1 suite is scored with "v0.1" to reproduce its published numbers.
+ENGINES = ("numpy", "fast", "auto", "v0.1")
 
 
 def make_sim(
@@ -48,11 +54,16 @@ def make_sim(
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
     scenario, controller = _named(scenario, controller)
-    if engine in ("fast", "auto"):
+    if engine == "v0.1" and scenario.sensor.noisy:
+        engine = "numpy"
+    if engine in ("fast", "auto", "v0.1"):
         from contour_env.engine import compiled as fast
 
         if engine == "fast" or fast.supports(scenario, controller):
-            return fast.FastBatchSim(scenario, controller, record=record, parallel=parallel)
+            lanes = "v0.1" if engine == "v0.1" else None
+            return fast.FastBatchSim(
+                scenario, controller, record=record, parallel=parallel, lanes=lanes
+            )
     return BatchSim(scenario, controller, record=record)
 
 

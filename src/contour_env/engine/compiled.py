@@ -145,7 +145,11 @@ class FastBatchSim(TickClock):
         parallel: run episodes across cores with ``numba.prange``; None picks it for batches
             of ``PARALLEL_MIN_BATCH`` or more when numba has more than one thread.
         lanes: run on the SIMD lane kernel of :mod:`contour_env.engine.lanes`: None or True
-            (default None); False: the scalar kernel of :mod:`contour_env.engine.kernel`.
+            (default None); False: the scalar kernel of :mod:`contour_env.engine.kernel`;
+            ``"v0.1"``: the kernel release 0.1 chose (the scalar one for a batch with sensing
+            delay, quantisation or an arc in its contour, the lanes otherwise), so the v1
+            suite's episodes are those its published numbers came from (see
+            :data:`contour_env.engine.ENGINES`).
 
     Raises:
         NotImplementedError: naming the first component the fast path does not support.
@@ -157,8 +161,10 @@ class FastBatchSim(TickClock):
         controller: Controller,
         record: bool = False,
         parallel: bool | None = None,
-        lanes: bool | None = None,
+        lanes: bool | str | None = None,
     ):
+        if lanes not in (None, True, False, "v0.1"):
+            raise ValueError(f"lanes must be None, True, False or 'v0.1', got {lanes!r}")
         reason = unsupported_reason(scenario, controller)
         if reason is not None:
             raise NotImplementedError(
@@ -335,7 +341,15 @@ class FastBatchSim(TickClock):
     # ---------------------------------------------------------------- ticks
     def _use_lanes(self) -> bool:
         """Whether this batch runs on the lane kernel (see contour_env.engine.lanes): every
-        supported scenario does, unless ``lanes=False``."""
+        supported scenario does, unless ``lanes=False`` (or, with ``lanes="v0.1"``, where
+        release 0.1 ran the scalar kernel: sensing delay, quantisation, arcs)."""
+        if self.lanes == "v0.1":
+            return (
+                self._cin[9] == 0
+                and self._cin[10] == 0
+                and self._AR.shape[0] == 0
+                and self._n_lines > 0
+            )
         return self.lanes is not False
 
     def tick(
