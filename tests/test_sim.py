@@ -204,3 +204,16 @@ def test_bad_lanes_value_is_one_line():
     sc = get_scenario("tri_nominal", suite="v1")
     with pytest.raises(ValueError, match=r"lanes must be None, True, False or 'v0.1', got 'x'"):
         FastBatchSim(sc, make_controller("PID", TwoLinkArm(sc.params), sc.dt), lanes="x")
+
+
+def test_env_engine_v01_resolves_as_release_01_did():
+    """The agents' path (run_agent -> the env) takes "v0.1" too, so v1 agents are scored where
+    v0.1 scored them: numpy for a noisy sensor, the compiled engine with v0.1's kernel choice."""
+    from contour_env.envs.config import make_config
+
+    assert make_config(scenario=get_scenario("tri_noise", suite="v1"), engine="v0.1").engine == (
+        "numpy"
+    )
+    assert make_config(scenario=get_scenario("tri_delay", suite="v1"), engine="v0.1").engine == (
+        "v0.1"
+    )

@@ -167,8 +167,10 @@ _KWARGS = (
 )
 #: The simulators: ``"auto"`` (the default) resolves to ``"fast"`` where the compiled engine
 #: runs the scenario and base controller (same episodes, several times faster), else
-#: ``"numpy"``; :attr:`EnvConfig.engine` holds the resolved one.
-ENGINES = ("auto", "numpy", "fast")
+#: ``"numpy"``; :attr:`EnvConfig.engine` holds the resolved one. ``"v0.1"``: the engine and
+#: kernel release 0.1 picked (see :data:`contour_env.engine.ENGINES`), which the leaderboard
+#: uses for the v1 suite so its published numbers reproduce.
+ENGINES = ("auto", "numpy", "fast", "v0.1")
 #: What the agent's state features are computed from: ``"measured"`` (default), the state
 #: the base controller measures at the same tick (the sensor's delay, noise, encoder grid and
 #: velocity estimate); ``"true"``, the plant's true state (privileged: no real controller has
@@ -408,6 +410,10 @@ def _engine(engine: Any, scenario: Scenario, probe: Controller) -> str:
     scenario (``"auto"``: fast where supported and numba imports, else numpy)."""
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {', '.join(map(repr, ENGINES))}, got {engine!r}")
+    if engine == "v0.1":
+        if scenario.sensor.noisy:
+            return "numpy"
+        return "numpy" if _engine("auto", scenario, probe) == "numpy" else "v0.1"
     if engine == "auto":
         try:
             from contour_env.engine.compiled import unsupported_reason

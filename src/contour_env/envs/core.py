@@ -138,13 +138,17 @@ class BatchCore:
     def _new_sim(self) -> BatchSim:
         if self._pool:
             return self._pool.pop()
-        if self.cfg.engine == "fast":
+        if self.cfg.engine in ("fast", "v0.1"):
             from contour_env.engine.compiled import FastBatchSim
 
             # Serial kernels: the env calls one tick at a time, where a thread pool's fork and
             # join cost more than the batch (measured on 2 cores).
             return FastBatchSim(
-                self.scenario, self.cfg.make_controller(), record=self.record, parallel=False
+                self.scenario,
+                self.cfg.make_controller(),
+                record=self.record,
+                parallel=False,
+                lanes="v0.1" if self.cfg.engine == "v0.1" else None,
             )
         return BatchSim(self.scenario, self.cfg.make_controller(), record=self.record)
 
