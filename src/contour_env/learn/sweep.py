@@ -57,17 +57,22 @@ import json
 import math
 import os
 import queue
-import re
 import sys
 import threading
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+# The sweep file's reader lives in sweep_file; its names stay importable from here.
+from contour_env.learn.sweep_file import (  # noqa: F401
+    DISTRIBUTIONS,
+    Sweep,
+    _is_distribution,
+    load_sweep,
+)
 from contour_env.learn.training import UsageError, build_parser, export_run, prepare, train_one
 
 __all__ = [
@@ -82,232 +87,6 @@ __all__ = [
 
 #: What a trial reports to Tune and what ASHA and the final table rank by (lower is better).
 METRIC = "best_val_score"
-DISTRIBUTIONS = ("uniform", "loguniform", "randint", "choice")
-_TOP_KEYS = {
-    "name",
-    "algo",
-    "mode",
-    "seeds",
-    "budget",
-    "options",
-    "env_kwargs",
-    "hyperparams",
-    "space",
-    "search",
-    "pruning",
-    "resources",
-}
-#: train.py options a sweep sets itself.
-_OWN_OPTIONS = {"algo", "mode", "seed", "seeds", "out", "name", "force", "export", "resume"}
-
-
-def _is_distribution(v: Any) -> bool:
-    return isinstance(v, Mapping) and len(v) == 1 and next(iter(v)) in DISTRIBUTIONS
-
-
-@dataclass(frozen=True)
-class Sweep:
-    """A parsed sweep file (see the module docstring for the schema)."""
-
-    name: str
-    seeds: list[int]
-    minutes: float | None
-    timesteps: int | None
-    options: dict[str, Any]
-    env_kwargs: dict[str, Any]
-    hyperparams: dict[str, Any]
-    space: dict[str, Any]  # algo and mode included
-    samples: int = 1
-    search_seed: int = 0
-    pruning: dict[str, Any] | None = None
-    cpus_per_trial: float = 1.0
-    max_concurrent: int | None = None
-    source: str = ""
-    raw: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def optuna(self) -> bool:
-        """Whether the space has a distribution (then Optuna samples it)."""
-        return any(_is_distribution(v) for v in self.space.values())
-
-
-def _mapping(doc: Mapping, key: str, where: str) -> dict:
-    v = doc.get(key) or {}
-    if not isinstance(v, Mapping):
-        raise UsageError(f"{where}: {key} must be a mapping, got {v!r}")
-    return dict(v)
-
-
-def _check_space(space: Mapping[str, Any], where: str) -> None:
-    for key, v in space.items():
-        head, _, tail = str(key).partition(".")
-        if head in ("hyperparams", "env_kwargs"):
-            if not tail:
-                raise UsageError(f"{where}: space key {key!r} names no {head} entry")
-        elif head.replace("-", "_") in _OWN_OPTIONS - {"algo", "mode"}:
-            raise UsageError(f"{where}: space key {key!r} is set by the sweep itself")
-        if _is_distribution(v):
-            kind, args = next(iter(v.items()))
-            ok = isinstance(args, list) and (
-                (kind == "choice" and len(args) >= 1) or (kind != "choice" and len(args) == 2)
-            )
-            if not ok:
-                raise UsageError(
-                    f"{where}: space {key}: {kind} expects "
-                    + ("a list of values" if kind == "choice" else "[low, high]")
-                    + f", got {args!r}"
-                )
-            if kind == "loguniform" and not (0 < args[0] < args[1]):
-                raise UsageError(f"{where}: space {key}: loguniform needs 0 < low < high")
-        elif not isinstance(v, list) or not v:
-            raise UsageError(
-                f"{where}: space {key} must be a non-empty list (grid) or one of "
-                f"{{{', '.join(DISTRIBUTIONS)}: ...}} (Optuna), got {v!r}"
-            )
-
-
-def _read_doc(path: Path) -> dict:
-    where = str(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise UsageError(f"sweep file {where!r}: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise UsageError(f"sweep file {where!r} is not YAML: {str(exc).splitlines()[0]}") from None
-    if not isinstance(doc, Mapping):
-        raise UsageError(f"{where}: a sweep file is a mapping, got {type(doc).__name__}")
-    unknown = sorted(set(doc) - _TOP_KEYS)
-    if unknown:
-        raise UsageError(
-            f"{where}: unknown key {unknown[0]!r}; valid: {', '.join(sorted(_TOP_KEYS))}"
-        )
-    if "algo" not in doc:
-        raise UsageError(f"{where}: algo is required (ppo, sac, td3, or a list of them)")
-    return dict(doc)
-
-
-def _seeds(doc: Mapping, where: str) -> list[int]:
-    seeds = doc.get("seeds", [0])
-    seeds = [seeds] if isinstance(seeds, int) else seeds
-    if (
-        not isinstance(seeds, list)
-        or not seeds
-        or not all(isinstance(s, int) and not isinstance(s, bool) for s in seeds)
-        or len(set(seeds)) != len(seeds)
-    ):
-        raise UsageError(f"{where}: seeds must be a list of distinct integers, got {seeds!r}")
-    return list(seeds)
-
-
-def _budget(doc: Mapping, where: str) -> tuple[float | None, int | None]:
-    budget = _mapping(doc, "budget", where)
-    bad = sorted(set(budget) - {"minutes", "timesteps"})
-    if bad:
-        raise UsageError(f"{where}: budget: unknown key {bad[0]!r}; valid: minutes, timesteps")
-    minutes, timesteps = budget.get("minutes"), budget.get("timesteps")
-    if minutes is not None and not (isinstance(minutes, (int, float)) and minutes > 0):
-        raise UsageError(f"{where}: budget minutes must be > 0, got {minutes!r}")
-    if timesteps is not None and not (isinstance(timesteps, int) and timesteps > 0):
-        raise UsageError(f"{where}: budget timesteps must be an integer > 0, got {timesteps!r}")
-    return (float(minutes) if minutes is not None else None), timesteps
-
-
-def _options(doc: Mapping, path: Path) -> dict[str, Any]:
-    where = str(path)
-    options = {str(k).replace("-", "_"): v for k, v in _mapping(doc, "options", where).items()}
-    own = sorted(set(options) & (_OWN_OPTIONS | {"max_minutes", "timesteps"}))
-    if own:
-        raise UsageError(
-            f"{where}: options: {own[0]!r} is set by the sweep (algo, mode, seeds, budget, "
-            "its own folders)"
-        )
-    # Paths are read by trial processes, whose working folder differs.
-    if options.get("conf_file"):
-        options["conf_file"] = str((path.parent / options["conf_file"]).resolve())
-    return options
-
-
-def _space(doc: Mapping, where: str) -> dict[str, Any]:
-    space = _mapping(doc, "space", where)
-    for key in ("algo", "mode"):
-        if key in space:
-            raise UsageError(f"{where}: give {key} at the top level (a list is a grid)")
-    top = {}
-    for key in ("algo", "mode"):
-        v = doc.get(key, "residual" if key == "mode" else None)
-        top[key] = v if isinstance(v, list) else [v]
-    space = {**top, **space}
-    _check_space(space, where)
-    return space
-
-
-def _pruning(doc: Mapping, where: str) -> dict[str, Any] | None:
-    pruning = doc.get("pruning")
-    if pruning is None or pruning is False:
-        return None
-    if not isinstance(pruning, Mapping):
-        raise UsageError(f"{where}: pruning must be a mapping or false, got {pruning!r}")
-    pruning = {"grace_period": 10_000, "reduction_factor": 2, **pruning}
-    bad = sorted(set(pruning) - {"grace_period", "reduction_factor"})
-    if bad:
-        raise UsageError(
-            f"{where}: pruning: unknown key {bad[0]!r}; valid: grace_period, reduction_factor"
-        )
-    if not (isinstance(pruning["grace_period"], int) and pruning["grace_period"] > 0):
-        raise UsageError(f"{where}: pruning grace_period must be an integer > 0 (env steps)")
-    rf = pruning["reduction_factor"]
-    if not (isinstance(rf, (int, float)) and rf > 1):
-        raise UsageError(f"{where}: pruning reduction_factor must be > 1, got {rf!r}")
-    return pruning
-
-
-def _resources(doc: Mapping, where: str) -> tuple[float, int | None]:
-    res = _mapping(doc, "resources", where)
-    bad = sorted(set(res) - {"cpus_per_trial", "max_concurrent"})
-    if bad:
-        raise UsageError(
-            f"{where}: resources: unknown key {bad[0]!r}; valid: cpus_per_trial, max_concurrent"
-        )
-    cpus = res.get("cpus_per_trial", 1)
-    if not isinstance(cpus, (int, float)) or cpus <= 0:
-        raise UsageError(f"{where}: resources cpus_per_trial must be > 0, got {cpus!r}")
-    conc = res.get("max_concurrent")
-    if conc is not None and not (isinstance(conc, int) and conc >= 1):
-        raise UsageError(f"{where}: resources max_concurrent must be an integer >= 1")
-    return float(cpus), conc
-
-
-def load_sweep(path: str | Path) -> Sweep:
-    """Read and check a sweep file; a bad entry raises UsageError naming it."""
-    path = Path(path)
-    where = str(path)
-    doc = _read_doc(path)
-    name = doc.get("name") or path.stem
-    if not re.fullmatch(r"[A-Za-z0-9_.+-]+", str(name)):
-        raise UsageError(f"{where}: name {name!r}: use letters, digits and _ . + - only")
-    minutes, timesteps = _budget(doc, where)
-    search = _mapping(doc, "search", where)
-    samples = search.get("samples", 1)
-    if not isinstance(samples, int) or samples < 1:
-        raise UsageError(f"{where}: search samples must be an integer >= 1, got {samples!r}")
-    cpus, conc = _resources(doc, where)
-    return Sweep(
-        name=str(name),
-        seeds=_seeds(doc, where),
-        minutes=minutes,
-        timesteps=timesteps,
-        options=_options(doc, path),
-        env_kwargs=_mapping(doc, "env_kwargs", where),
-        hyperparams=_mapping(doc, "hyperparams", where),
-        space=_space(doc, where),
-        samples=samples,
-        search_seed=int(search.get("seed", 0)),
-        pruning=_pruning(doc, where),
-        cpus_per_trial=cpus,
-        max_concurrent=conc,
-        source=str(path.resolve()),
-        raw=doc,
-    )
 
 
 # ---------------------------------------------------------------- trials
