@@ -287,9 +287,8 @@ def open_study(
     return study
 
 
-def main(argv: list[str] | None = None, controller: str | None = None) -> int:
-    """The tuner's command line; ``controller`` fixes the law (``train/tune_cccantsmc.py``),
-    otherwise ``--controller`` picks it (default CCCANTSMC)."""
+def _build_parser(controller: str | None) -> argparse.ArgumentParser:
+    """The tuner's argument parser (``--controller`` only when ``controller`` is None)."""
     ap = argparse.ArgumentParser(
         prog="python train/tune_cccantsmc.py" if controller else "python train/tune.py",
         description="Optuna search of a law's gains on a suite's train split, its chattering "
@@ -317,45 +316,32 @@ def main(argv: list[str] | None = None, controller: str | None = None) -> int:
     ap.add_argument("--sampler-seed", type=int, default=0)
     ap.add_argument("--out", help="output YAML (default: the suite's tuned file of the law)")
     ap.add_argument("--force", action="store_true", help="overwrite an existing output file")
-    args = ap.parse_args(argv)
-    law = controller or args.controller
-    try:
-        suite = get_suite(args.suite)
-    except ValueError as exc:
-        print(f"error: --suite: {exc}", file=sys.stderr)
-        return 2
-    out = Path(args.out) if args.out else default_out(law, suite.version)
-    storage = args.storage or default_storage(law)
-    if out.exists() and not args.force:
-        print(f"error: {out} exists; pass --force to overwrite it", file=sys.stderr)
-        return 2
-    if args.trials < 1 or args.seeds < 1:
-        print("error: --trials and --seeds must be >= 1", file=sys.stderr)
-        return 2
-    import optuna
-    from rich.progress import Progress
+    return ap
 
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    space, paper_values = search_space(law)
+
+def _pick_scenarios(args: argparse.Namespace, suite) -> list[str]:
+    """The split's scenarios, or those ``--scenarios`` names (ValueError: one not in it)."""
     scenarios = [n for n, sp in suite.splits.items() if sp == args.split]
-    if args.scenarios:
-        picked = [s.strip() for s in args.scenarios.split(",") if s.strip()]
-        bad = [s for s in picked if s not in scenarios]
-        if bad or not picked:
-            print(
-                f"error: --scenarios {bad[0] if bad else args.scenarios!r} is not a scenario of "
-                f"the {args.split} split of suite v{suite.version}; valid: {', '.join(scenarios)}",
-                file=sys.stderr,
-            )
-            return 2
-        scenarios = picked
-    seeds = list(range(args.seeds))
-    hashes = {n: suite.scenarios[n].hash for n in scenarios}
+    if not args.scenarios:
+        return scenarios
+    picked = [s.strip() for s in args.scenarios.split(",") if s.strip()]
+    bad = [s for s in picked if s not in scenarios]
+    if bad or not picked:
+        raise ValueError(
+            f"--scenarios {bad[0] if bad else args.scenarios!r} is not a scenario of "
+            f"the {args.split} split of suite v{suite.version}; valid: {', '.join(scenarios)}"
+        )
+    return picked
+
+
+def _study_identity(law: str, args, suite, scenarios: list[str], space: dict) -> tuple[dict, str]:
+    """The study's identity (what its trials score) and its name (``--study-name`` or one
+    derived from law, suite, split, scenarios, seeds and a hash of the identity)."""
     identity = {
         "controller": law,
         "split": args.split,
-        "scenarios": hashes,
-        "seeds": seeds,
+        "scenarios": {n: suite.scenarios[n].hash for n in scenarios},
+        "seeds": list(range(args.seeds)),
         "suite_version": suite.version,
         "constraint": "chattering ratio <= 1",
         "space": {k: list(v) for k, v in space.items()},
@@ -364,16 +350,17 @@ def main(argv: list[str] | None = None, controller: str | None = None) -> int:
         f"{law.lower()}-v{suite.version}-{args.split}-{len(scenarios)}sc-{args.seeds}seeds-"
         + hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()[:8]
     )
-    try:
-        study = open_study(storage, study_name, identity, args.sampler_seed, paper_values)
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    return identity, study_name
+
+
+def _run_trials(study, law: str, space: dict, scenarios, seeds, suite_version: int, n: int):
+    """Run ``n`` trials of ``study`` (a rich progress bar showing the best feasible score)."""
+    from rich.progress import Progress
+
     worker = f"{platform.node()}:{os.getpid()}"
-    t0 = time.time()
-    reference = run_metrics(REFERENCE, {}, scenarios, seeds, suite.version)
+    reference = run_metrics(REFERENCE, {}, scenarios, seeds, suite_version)
     untuned = (
-        reference if law == REFERENCE else run_metrics(law, {}, scenarios, seeds, suite.version)
+        reference if law == REFERENCE else run_metrics(law, {}, scenarios, seeds, suite_version)
     )
 
     def objective(trial):
@@ -386,7 +373,7 @@ def main(argv: list[str] | None = None, controller: str | None = None) -> int:
             reference,
             law,
             untuned,
-            suite.version,
+            suite_version,
         )
         trial.set_user_attr("chattering_ratio", chatter)
         trial.set_constraint("chattering", chatter - 1.0)
@@ -397,26 +384,25 @@ def main(argv: list[str] | None = None, controller: str | None = None) -> int:
         return f"best feasible {b.value:.4f}" if b else "no feasible trial yet"
 
     with Progress() as bar:
-        task = bar.add_task(f"tuning {law}", total=args.trials)
+        task = bar.add_task(f"tuning {law}", total=n)
         study.optimize(
             objective,
-            n_trials=args.trials,
+            n_trials=n,
             callbacks=[lambda s, t: bar.update(task, advance=1, description=shown(s, t))],
         )
-    best = best_feasible(study)  # over every worker's trials
-    if best is None:  # only if trial 0 (the untuned law) failed
-        print("error: no feasible trial in the study", file=sys.stderr)
-        return 1
-    done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
-    infeasible = sum(constraint_of(t)[0] > 0 for t in done)
-    params = params_from_trial_values(best.params, law)
+
+
+def _tuned_doc(law, best, done, infeasible, space, identity, study_name, storage, args, t0):
+    """The output file's content: the best feasible trial's gains and how they were found."""
+    import optuna
+
     commit = subprocess.run(
         ["git", "rev-parse", "HEAD"], cwd=REPO_ROOT, capture_output=True, text=True
     ).stdout.strip()
-    doc = {
+    return {
         "name": f"{law}-tuned",
         "controller": law,
-        "params": params,
+        "params": params_from_trial_values(best.params, law),
         "tuning": {
             "objective": "geometric mean over scenarios of contour RMS / CCCANTSMC (paper gains)",
             "constraint": CONSTRAINT,
@@ -433,9 +419,9 @@ def main(argv: list[str] | None = None, controller: str | None = None) -> int:
             "study": study_name,
             "storage": _redact(storage),
             "split": args.split,
-            "scenarios": hashes,
-            "suite_version": suite.version,
-            "seeds": seeds,
+            "scenarios": identity["scenarios"],
+            "suite_version": identity["suite_version"],
+            "seeds": identity["seeds"],
             "sampler": f"optuna TPESampler(seed={args.sampler_seed}; constrained), "
             f"optuna {optuna.__version__}",
             "wall_time_s": round(time.time() - t0, 1),
@@ -443,6 +429,46 @@ def main(argv: list[str] | None = None, controller: str | None = None) -> int:
             "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         },
     }
+
+
+def main(argv: list[str] | None = None, controller: str | None = None) -> int:
+    """The tuner's command line; ``controller`` fixes the law (``train/tune_cccantsmc.py``),
+    otherwise ``--controller`` picks it (default CCCANTSMC)."""
+    args = _build_parser(controller).parse_args(argv)
+    law = controller or args.controller
+    try:
+        suite = get_suite(args.suite)
+    except ValueError as exc:
+        print(f"error: --suite: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out) if args.out else default_out(law, suite.version)
+    storage = args.storage or default_storage(law)
+    if out.exists() and not args.force:
+        print(f"error: {out} exists; pass --force to overwrite it", file=sys.stderr)
+        return 2
+    if args.trials < 1 or args.seeds < 1:
+        print("error: --trials and --seeds must be >= 1", file=sys.stderr)
+        return 2
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    space, paper_values = search_space(law)
+    try:
+        scenarios = _pick_scenarios(args, suite)
+        identity, study_name = _study_identity(law, args, suite, scenarios, space)
+        study = open_study(storage, study_name, identity, args.sampler_seed, paper_values)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    t0 = time.time()
+    _run_trials(study, law, space, scenarios, identity["seeds"], suite.version, args.trials)
+    best = best_feasible(study)  # over every worker's trials
+    if best is None:  # only if trial 0 (the untuned law) failed
+        print("error: no feasible trial in the study", file=sys.stderr)
+        return 1
+    done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    infeasible = sum(constraint_of(t)[0] > 0 for t in done)
+    doc = _tuned_doc(law, best, done, infeasible, space, identity, study_name, storage, args, t0)
     _write_atomic(out, yaml.safe_dump(doc, sort_keys=False))
     print(
         f"best feasible score {best.value:.4f} (1.0 = CCCANTSMC's paper gains), chattering "
