@@ -312,41 +312,25 @@ class AgentRun(NamedTuple):
         return self.result.metrics
 
 
-def run_agent(
-    path_or_policy,
-    scenario: str | Scenario,
-    seeds,
-    record: bool = False,
-    engine: str = "auto",
-    trust_agent_code: bool = False,
-) -> AgentRun:
-    """Run the agent on ``scenario`` for the episode ``seeds`` (one batch).
-
-    ``path_or_policy``: an agent path (see :func:`load_agent_config`; an SB3 ``.zip`` or a
-    ``module:object`` needs ``trust_agent_code``) or an object with ``predict`` and
-    ``env_kwargs``. ``scenario``: what the env accepts, a registered name (e.g. ``"tri_loe"``)
-    or a :class:`Scenario`; an unknown name raises ValueError listing the valid ones.
-
-    ``engine``: "auto" uses the compiled simulator where it supports the scenario and the
-    base controller (as the leaderboard's classical runs do), else numpy.
-
-    Actions outside [-1, 1] are clipped, as the env clips them. Returns an :class:`AgentRun`
-    ``(result, residual_share)``.
-    """
-    from contour_env.envs.env import BatchCore, make_config, residual_action
-
-    scenario = get_scenario(scenario)
-
+def _policy_of(path_or_policy, trust_agent_code: bool):
+    """``(policy, obs normaliser or None, config, name)`` of an agent path or policy object."""
     if isinstance(path_or_policy, (str, Path)):
         cfg = load_agent_config(str(path_or_policy), trust_agent_code)
         policy, norm = load_policy(
             str(_resolve_agent_path(str(path_or_policy))), cfg, trust_agent_code
         )
-        name = cfg["name"]
-    else:
-        policy, norm = path_or_policy, None
-        cfg = {"env_kwargs": dict(path_or_policy.env_kwargs)}
-        name = getattr(policy, "name", type(policy).__name__)
+        return policy, norm, cfg, cfg["name"]
+    cfg = {"env_kwargs": dict(path_or_policy.env_kwargs)}
+    name = getattr(path_or_policy, "name", type(path_or_policy).__name__)
+    return path_or_policy, None, cfg, name
+
+
+def _eval_env_kwargs(path_or_policy, cfg: dict, scenario: Scenario, engine: str) -> dict:
+    """The env kwargs an evaluation runs the agent with: its own, every episode run to its
+    end, and ``engine`` ("auto": the compiled simulator where it supports the scenario and
+    the base controller, else numpy)."""
+    from contour_env.envs.env import make_config
+
     kwargs = dict(cfg["env_kwargs"])
     if isinstance(path_or_policy, (str, Path)) and "object" not in cfg:
         from contour_env.envs.config import LEGACY_AGENT_OBSERVE
@@ -364,11 +348,16 @@ def run_agent(
         probe = make_config(scenario=scenario, **kwargs)
         engine = "fast" if fast.supports(scenario, probe.make_controller()) else "numpy"
     kwargs["engine"] = engine
-    ecfg = make_config(scenario=scenario, **kwargs)
-    seeds = [int(s) for s in seeds]
+    return kwargs
+
+
+def _drive(policy, norm, core, ecfg, seeds: list[int]):
+    """Step the batch with the policy's deterministic actions until every episode ends;
+    returns ``(sim, per-episode sum of squared residual torque x ticks, ticks run)``: the
+    batch's simulator (taken at reset; the core lets go of it when the episodes end)."""
+    from contour_env.envs.env import residual_action
+
     n = len(seeds)
-    core = BatchCore(n, ecfg, record=record)
-    _check_spaces(policy, core.obs_dim, core.act_dim, name)
     slots = np.arange(n)
     batch = core.reset(slots, seeds)
     sim = core._cohort[0].sim
@@ -393,18 +382,60 @@ def run_agent(
         obs = obs.copy()
         obs[live] = batch.obs
         done[live] = batch.terminated | batch.truncated
+    return sim, res_sq, ticks
+
+
+def _finish_neutral(sim, action_mode: str, n: int) -> int:
+    """Run the ticks left (``n`` episodes) with a neutral action; returns how many."""
     # An episode that failed early (the env's joint-range bound, which evaluation cannot lift)
     # is finished with a neutral action (zero residual: the base controller; zero gains
     # change; zero torque in torque mode), so every episode is scored over its full length
     # like the classical controllers' runs.
+    ticks = 0
     while not sim.done:
-        if ecfg.action_mode == "torque":
+        if action_mode == "torque":
             sim.tick(torque_override=np.zeros((n, 2)))
         else:
-            if ecfg.action_mode == "gains":
+            if action_mode == "gains":
                 sim.controller.set_gain_scale({})
             sim.tick()
         ticks += 1
+    return ticks
+
+
+def run_agent(
+    path_or_policy,
+    scenario: str | Scenario,
+    seeds,
+    record: bool = False,
+    engine: str = "auto",
+    trust_agent_code: bool = False,
+) -> AgentRun:
+    """Run the agent on ``scenario`` for the episode ``seeds`` (one batch).
+
+    ``path_or_policy``: an agent path (see :func:`load_agent_config`; an SB3 ``.zip`` or a
+    ``module:object`` needs ``trust_agent_code``) or an object with ``predict`` and
+    ``env_kwargs``. ``scenario``: what the env accepts, a registered name (e.g. ``"tri_loe"``)
+    or a :class:`Scenario`; an unknown name raises ValueError listing the valid ones.
+
+    ``engine``: "auto" uses the compiled simulator where it supports the scenario and the
+    base controller (as the leaderboard's classical runs do), else numpy.
+
+    Actions outside [-1, 1] are clipped, as the env clips them. Returns an :class:`AgentRun`
+    ``(result, residual_share)``.
+    """
+    from contour_env.envs.env import BatchCore, make_config
+
+    scenario = get_scenario(scenario)
+    policy, norm, cfg, name = _policy_of(path_or_policy, trust_agent_code)
+    kwargs = _eval_env_kwargs(path_or_policy, cfg, scenario, engine)
+    ecfg = make_config(scenario=scenario, **kwargs)
+    seeds = [int(s) for s in seeds]
+    n = len(seeds)
+    core = BatchCore(n, ecfg, record=record)
+    _check_spaces(policy, core.obs_dim, core.act_dim, name)
+    sim, res_sq, ticks = _drive(policy, norm, core, ecfg, seeds)
+    ticks += _finish_neutral(sim, ecfg.action_mode, n)
     result = sim.result()
     share = np.full(n, np.nan)
     if ecfg.action_mode == "residual":
