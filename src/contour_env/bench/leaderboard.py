@@ -523,11 +523,8 @@ def _pick(names: str | None, valid: Sequence[str], what: str) -> list[str]:
     return out
 
 
-def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
-        prog="python eval/leaderboard.py",
-        description="Score every method on the scenario suite and write the leaderboard.",
-    )
+def _add_selection_args(ap: argparse.ArgumentParser) -> None:
+    """What to score: methods, scenarios (split, suite, own files) and seeds."""
     ap.add_argument(
         "--methods",
         help="comma-separated method names (default: all); --agent files are always scored",
@@ -560,6 +557,10 @@ def build_parser() -> argparse.ArgumentParser:
         f"{DEFAULT_SEEDS} where it gives none); a deterministic scenario is scored once",
     )
     ap.add_argument("--first-seed", type=int, default=0, help="first seed (default 0)")
+
+
+def _add_agent_args(ap: argparse.ArgumentParser) -> None:
+    """Which agents to score besides the classical methods."""
     ap.add_argument(
         "--agent",
         action="append",
@@ -575,6 +576,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="allow --agent files that run code when loaded (SB3 .zip, .pkl, module:object)",
     )
     ap.add_argument("--no-agents", action="store_true", help="skip the shipped agents")
+
+
+def _add_run_args(ap: argparse.ArgumentParser) -> None:
+    """Where the output goes and how the run is executed, shown and timed."""
     ap.add_argument("--out", default="out/leaderboard", help="output folder")
     ap.add_argument("--force", action="store_true", help="overwrite an existing output folder")
     ap.add_argument(
@@ -619,6 +624,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="Acrobot-v1 steps timed before and after the run (their mean rate is the yardstick), "
         "to report the wall time in Acrobot-step equivalents (default 10000; 0: skip)",
     )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="python eval/leaderboard.py",
+        description="Score every method on the scenario suite and write the leaderboard.",
+    )
+    _add_selection_args(ap)
+    _add_agent_args(ap)
+    _add_run_args(ap)
     return ap
 
 
@@ -631,10 +646,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
-def _main(args) -> int:
-    # Acrobot at the start and at the end: on a shared machine the load moves during a run.
-    acrobot_start = acrobot_steps_per_s(args.acrobot) if args.acrobot > 0 else None
-    t_start = time.perf_counter()
+def _check_args(args) -> Path:
+    """One line naming a bad ``--seeds``, ``--workers``, ``--seed-block`` or a non-empty
+    output folder (without ``--force``); returns the output folder."""
     from contour_env.model.scenarios import MAX_SEEDS
 
     if args.seeds is not None and not 1 <= args.seeds <= MAX_SEEDS:
@@ -648,14 +662,22 @@ def _main(args) -> int:
         raise ValueError(
             f"output folder {str(out)!r} exists and is not empty; pass --force to overwrite it"
         )
+    return out
 
+
+def _resolve_methods(args) -> list[Method]:
+    """The classical methods of the suite, the shipped agents (unless ``--no-agents``) and the
+    ``--agent`` files, narrowed to ``--methods``."""
     methods = classical_methods(args.suite)
     if not args.no_agents:
         methods += shipped_agents()
     given = [agent_method(p, args.trust_agent_code) for p in args.agent]
-    methods = select_methods(methods, given, args.methods)
+    return select_methods(methods, given, args.methods)
 
-    chosen = get_suite(args.suite)
+
+def _resolve_scenarios(args, chosen) -> tuple[list[Scenario], dict[str, str]]:
+    """The scenarios to score (``--scenarios`` of the split of suite ``chosen``, then those of
+    every ``--scenario-file``) and each one's split ("custom" for a file's)."""
     splits = dict(chosen.splits)
     scenarios: list[Scenario] = []
     if args.scenarios is not None or not args.scenario_file:
@@ -675,40 +697,25 @@ def _main(args) -> int:
             object.__setattr__(sc, "_ref", (n, str(Path(f).resolve())))
             scenarios.append(sc)
             splits[n] = "custom"
-    per_seeds = seeds_per_scenario(scenarios, args.seeds, args.first_seed)
-    deterministic = [s.name for s in scenarios if is_deterministic(s)]
-    seeds = max(per_seeds.values(), key=len)
-    record = ["paper"] if any(s.name == "paper" for s in scenarios) else [scenarios[0].name]
+    return scenarios, splits
 
-    t_setup = time.perf_counter()
-    t_eval_wall, job_times = time.time(), []
-    scores, trajs = evaluate(
-        methods,
-        scenarios,
-        per_seeds,
-        workers=args.workers,
-        record_scenarios=() if args.no_plots else record,
-        progress=not args.quiet,
-        engine="v0.1" if args.engine == "auto" and chosen.version == 1 else args.engine,
-        timings=job_times,
-        ray_address=args.ray,
-        seed_block=args.seed_block,
-    )
-    t_eval = time.perf_counter()
-    summary = summarize_results(
-        scores, methods, [s.name for s in scenarios], splits, deterministic=deterministic
-    )
 
-    paper_rows, paper_results = None, None
+def _paper_table(scenarios: Sequence[Scenario], record: bool):
+    """``(rows, results)`` of the paper's Table 2 when the paper scenario is scored unchanged,
+    else ``(None, None)``."""
     if any(s.name == "paper" for s in scenarios) and get_scenario("paper").hash == next(
         s.hash for s in scenarios if s.name == "paper"
     ):
         from contour_env.bench.paper import run_paper_table, table_rows
 
-        paper_results = run_paper_table("paper", record=not args.no_plots)
-        paper_rows = table_rows(paper_results)
-    t_paper = time.perf_counter()
+        paper_results = run_paper_table("paper", record=record)
+        return table_rows(paper_results), paper_results
+    return None, None
 
+
+def _run_provenance(args, methods, scenarios, seeds, per_seeds, deterministic, chosen) -> dict:
+    """:func:`provenance` with the run's seeds, deterministic scenarios, suite, privileged
+    agents and Ray settings."""
     prov = provenance(methods, scenarios, seeds, str(load_suite().path), args.scenario_file)
     prov["seeds_per_scenario"] = per_seeds
     prov["deterministic_scenarios"] = deterministic
@@ -719,6 +726,14 @@ def _main(args) -> int:
     ]
     if args.ray is not None:
         prov["ray"] = {"address": args.ray or "local", "seed_block": args.seed_block}
+    return prov
+
+
+def _write_outputs(out: Path, args, run: dict, clock: dict) -> tuple[dict, list]:
+    """Write the plots, leaderboard.json, .md and .csv into a fresh folder beside ``out``, then
+    swap it in for ``out``. ``run`` holds the results (summary, scores, trajs, paper_rows,
+    paper_results, prov); ``clock`` the phase marks. Returns ``(timing, plots)``."""
+    summary, scores, prov, paper_rows = run["summary"], run["scores"], run["prov"], run["paper"]
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
     try:
@@ -727,17 +742,24 @@ def _main(args) -> int:
         plots = (
             []
             if args.no_plots
-            else plot_all(summary, scores, trajs, tmp, paper_results, seed=args.first_seed)
+            else plot_all(
+                summary, scores, run["trajs"], tmp, run["paper_results"], seed=args.first_seed
+            )
         )
         t_plots = time.perf_counter()
         phases = {
-            "setup_s": t_setup - t_start,
-            "evaluate_s": t_eval - t_setup,
-            "paper_table_s": t_paper - t_eval,
-            "plots_s": t_plots - t_paper,
+            "setup_s": clock["setup"] - clock["start"],
+            "evaluate_s": clock["eval"] - clock["setup"],
+            "paper_table_s": clock["paper"] - clock["eval"],
+            "plots_s": t_plots - clock["paper"],
         }
         timing = run_timing(
-            t_plots - t_start, phases, job_times, t_eval_wall, args.acrobot, acrobot_start
+            t_plots - clock["start"],
+            phases,
+            clock["jobs"],
+            clock["eval_wall"],
+            args.acrobot,
+            clock["acrobot_start"],
         )
         doc = {
             "provenance": prov,
@@ -762,6 +784,11 @@ def _main(args) -> int:
     finally:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
+    return timing, plots
+
+
+def _print_report(summary: dict, prov: dict, timing: dict, out: Path, args, plots) -> None:
+    """The terminal summary, the privileged-agents note, the Acrobot line and what was written."""
     print_summary(summary)
     if prov["privileged_agents"]:
         print(privileged_note(prov).strip())
@@ -772,6 +799,53 @@ def _main(args) -> int:
         f"wrote {out}/leaderboard.md, leaderboard.csv, leaderboard.json"
         + ("" if args.no_plots else f" and {len(plots)} PNG plots")
     )
+
+
+def _main(args) -> int:
+    # Acrobot at the start and at the end: on a shared machine the load moves during a run.
+    acrobot_start = acrobot_steps_per_s(args.acrobot) if args.acrobot > 0 else None
+    clock = {"start": time.perf_counter(), "acrobot_start": acrobot_start}
+    out = _check_args(args)
+    methods = _resolve_methods(args)
+    chosen = get_suite(args.suite)
+    scenarios, splits = _resolve_scenarios(args, chosen)
+    per_seeds = seeds_per_scenario(scenarios, args.seeds, args.first_seed)
+    deterministic = [s.name for s in scenarios if is_deterministic(s)]
+    seeds = max(per_seeds.values(), key=len)
+    record = ["paper"] if any(s.name == "paper" for s in scenarios) else [scenarios[0].name]
+
+    clock["setup"] = time.perf_counter()
+    clock["eval_wall"], clock["jobs"] = time.time(), []
+    scores, trajs = evaluate(
+        methods,
+        scenarios,
+        per_seeds,
+        workers=args.workers,
+        record_scenarios=() if args.no_plots else record,
+        progress=not args.quiet,
+        engine="v0.1" if args.engine == "auto" and chosen.version == 1 else args.engine,
+        timings=clock["jobs"],
+        ray_address=args.ray,
+        seed_block=args.seed_block,
+    )
+    clock["eval"] = time.perf_counter()
+    summary = summarize_results(
+        scores, methods, [s.name for s in scenarios], splits, deterministic=deterministic
+    )
+    paper_rows, paper_results = _paper_table(scenarios, record=not args.no_plots)
+    clock["paper"] = time.perf_counter()
+
+    prov = _run_provenance(args, methods, scenarios, seeds, per_seeds, deterministic, chosen)
+    run = {
+        "summary": summary,
+        "scores": scores,
+        "trajs": trajs,
+        "paper": paper_rows,
+        "paper_results": paper_results,
+        "prov": prov,
+    }
+    timing, plots = _write_outputs(out, args, run, clock)
+    _print_report(summary, prov, timing, out, args, plots)
     return 0
 
 

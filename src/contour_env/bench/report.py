@@ -91,37 +91,23 @@ def _timing_line(timing: dict | None) -> str:
     )
 
 
-def render_markdown(
-    summary: dict,
-    paper_rows: list[dict] | None,
-    prov: dict,
-    plots: Sequence[tuple[str, str]] = (),
-    timing: dict | None = None,
-) -> str:
-    """leaderboard.md: aggregates per split, per-scenario table, do-no-harm table, the paper's
-    Table 2, the plots written (``(file name, caption)``) and the run's Acrobot-step cost."""
-    out = io.StringIO()
-    w = out.write
-    w("# contour-env leaderboard\n\n")
-    w(
-        f"Suite version {prov['suite_version']}, {_seeds_line(prov)}, "
-        f"commit `{prov['git_commit']}`{' (dirty)' if prov['git_dirty'] else ''}, "
-        f"{prov['date']}.\n\n"
-    )
-    w(_timing_line(timing))
-    w(
-        "Means over seeds (aggregates: mean over scenarios) with 95 % bootstrap intervals. "
-        "Methods are sorted by their contour RMS relative to the reference, scenario by "
-        "scenario, as a geometric mean over scenarios (robust to one scenario with errors of "
-        "another order of magnitude; < 1 is better than the reference). Chattering / reference "
-        "is the same paired geometric mean of the chattering. *Dominates* says whether the "
-        "method is no worse than the reference on both ratios and better on one ('yes (CI)': "
-        "both 95 % intervals lie below 1). Saturation share: the fraction of ticks with the "
-        "drive's command at its torque limit (mean over scenarios; '-' where the engine does "
-        "not report it). "
-        "Contour in mm, joints in mrad, torque RMS in N m, chattering in kN m/s. Rank by contour "
-        "RMS (1 = best), averaged over scenarios.\n\n"
-    )
+_INTRO = (
+    "Means over seeds (aggregates: mean over scenarios) with 95 % bootstrap intervals. "
+    "Methods are sorted by their contour RMS relative to the reference, scenario by "
+    "scenario, as a geometric mean over scenarios (robust to one scenario with errors of "
+    "another order of magnitude; < 1 is better than the reference). Chattering / reference "
+    "is the same paired geometric mean of the chattering. *Dominates* says whether the "
+    "method is no worse than the reference on both ratios and better on one ('yes (CI)': "
+    "both 95 % intervals lie below 1). Saturation share: the fraction of ticks with the "
+    "drive's command at its torque limit (mean over scenarios; '-' where the engine does "
+    "not report it). "
+    "Contour in mm, joints in mrad, torque RMS in N m, chattering in kN m/s. Rank by contour "
+    "RMS (1 = best), averaged over scenarios.\n\n"
+)
+
+
+def _aggregate_markdown(w, summary: dict) -> None:
+    """One table per aggregate group (all, each split), methods sorted by relative contour."""
     for group in dict.fromkeys(r["group"] for r in summary["aggregate"]):
         rows = [r for r in summary["aggregate"] if r["group"] == group]
         rows.sort(key=lambda r: r["rel_contour"])
@@ -147,6 +133,10 @@ def render_markdown(
                 f"{r['mean_rank']:.2f} | {harm} |\n"
             )
         w("\n")
+
+
+def _per_scenario_markdown(w, summary: dict) -> None:
+    """The per-scenario contour table and, when agents are scored, the do-no-harm table."""
     w("## Per scenario (contour RMS [mm], 95 % CI; rank)\n\n")
     methods = list(dict.fromkeys(r["method"] for r in summary["per_scenario"]))
     w("| scenario | split | " + " | ".join(methods) + " |\n")
@@ -167,21 +157,49 @@ def render_markdown(
         w("|---|" + "---|" * len(agents) + "\n")
         _scenario_table(w, scen, agents, row_of, lambda r: _ci(r, "vs_base"), False)
         w("\n")
-    if paper_rows:
-        w("## The paper scenario beside the paper's Table 2\n\n")
+
+
+def _paper_markdown(w, paper_rows: list[dict]) -> None:
+    """The paper scenario's rows beside the paper's Table 2."""
+    w("## The paper scenario beside the paper's Table 2\n\n")
+    w(
+        "| controller | joint 1 [rad] | paper | joint 2 [rad] | paper | contour [m] | paper | "
+        "CCCANTSMC gain [%] | paper |\n|---|---|---|---|---|---|---|---|---|\n"
+    )
+    for r in paper_rows:
         w(
-            "| controller | joint 1 [rad] | paper | joint 2 [rad] | paper | contour [m] | paper | "
-            "CCCANTSMC gain [%] | paper |\n|---|---|---|---|---|---|---|---|---|\n"
+            f"| {r['controller']} | {_fmt(r['joint1_rms'], 4)} | "
+            f"{_fmt(r['paper_joint1'], 4)} | "
+            f"{_fmt(r['joint2_rms'], 4)} | {_fmt(r['paper_joint2'], 4)} | "
+            f"{_fmt(r['contour_rms'], 5)} | {_fmt(r['paper_contour'], 4)} | "
+            f"{_fmt(r['improvement_pct'], 1)} | {_fmt(r['paper_improvement_pct'], 1)} |\n"
         )
-        for r in paper_rows:
-            w(
-                f"| {r['controller']} | {_fmt(r['joint1_rms'], 4)} | "
-                f"{_fmt(r['paper_joint1'], 4)} | "
-                f"{_fmt(r['joint2_rms'], 4)} | {_fmt(r['paper_joint2'], 4)} | "
-                f"{_fmt(r['contour_rms'], 5)} | {_fmt(r['paper_contour'], 4)} | "
-                f"{_fmt(r['improvement_pct'], 1)} | {_fmt(r['paper_improvement_pct'], 1)} |\n"
-            )
-        w("\n")
+    w("\n")
+
+
+def render_markdown(
+    summary: dict,
+    paper_rows: list[dict] | None,
+    prov: dict,
+    plots: Sequence[tuple[str, str]] = (),
+    timing: dict | None = None,
+) -> str:
+    """leaderboard.md: aggregates per split, per-scenario table, do-no-harm table, the paper's
+    Table 2, the plots written (``(file name, caption)``) and the run's Acrobot-step cost."""
+    out = io.StringIO()
+    w = out.write
+    w("# contour-env leaderboard\n\n")
+    w(
+        f"Suite version {prov['suite_version']}, {_seeds_line(prov)}, "
+        f"commit `{prov['git_commit']}`{' (dirty)' if prov['git_dirty'] else ''}, "
+        f"{prov['date']}.\n\n"
+    )
+    w(_timing_line(timing))
+    w(_INTRO)
+    _aggregate_markdown(w, summary)
+    _per_scenario_markdown(w, summary)
+    if paper_rows:
+        _paper_markdown(w, paper_rows)
     if plots:
         w("## Plots written\n\n")
         for name, caption in plots:

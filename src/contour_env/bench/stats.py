@@ -108,6 +108,109 @@ def interval_within(ratio: float, lo: float, hi: float, tol: float = RESOLUTION_
     return bool(ratio * (1.0 - tol) <= lo and hi <= ratio * (1.0 + tol))
 
 
+def _score_cells(row: dict, s: dict, deterministic: bool) -> None:
+    """Fill ``row`` with each score's mean over seeds and its bootstrap interval (None where the
+    score is absent or all NaN; no interval for a deterministic scenario)."""
+    for k in SCORES:
+        x = s.get(k)
+        if x is None or np.all(np.isnan(x)):
+            row[k] = row[f"{k}_lo"] = row[f"{k}_hi"] = None
+            continue
+        lo, hi = (None, None) if deterministic else bootstrap_ci(x)
+        row[k], row[f"{k}_lo"], row[f"{k}_hi"] = float(np.mean(x)), lo, hi
+
+
+def _scenario_rows(
+    scores: dict, methods: Sequence, sname: str, splits: dict[str, str], deterministic: bool
+) -> list[dict]:
+    """One row per method on scenario ``sname``: rank by mean contour RMS, the scores with
+    their intervals and, for a method with a scored base, the do-no-harm check."""
+    means = {m.name: float(np.mean(scores[m.name][sname]["contour_rms"])) for m in methods}
+    order = sorted(means, key=means.get)
+    ranks = {name: order.index(name) + 1 for name in means}
+    rows = []
+    for m in methods:
+        s = scores[m.name][sname]
+        row = {
+            "method": m.name,
+            "scenario": sname,
+            "split": splits.get(sname, "custom"),
+            "rank": ranks[m.name],
+            "n_seeds": int(len(s["contour_rms"])),
+            "deterministic": deterministic,
+        }
+        _score_cells(row, s, deterministic)
+        if m.base is not None and m.base in means:
+            worse = means[m.name] > (1 + HARM_THRESHOLD) * means[m.base]
+            row["harm"] = bool(worse)
+            # The ratio the check reads, with its paired bootstrap interval: how far the
+            # seeds at hand can tell the agent from its base on this scenario.
+            row["vs_base"], row["vs_base_lo"], row["vs_base_hi"] = relative_ci(
+                [s["contour_rms"]], [scores[m.base][sname]["contour_rms"]]
+            )
+            if deterministic:
+                row["vs_base_lo"] = row["vs_base_hi"] = None
+        rows.append(row)
+    return rows
+
+
+def _groups(scenario_names: Sequence[str], splits: dict[str, str]) -> dict[str, list[str]]:
+    """The aggregate groups: "all", and each split that holds some but not all scenarios."""
+    groups = {"all": list(scenario_names)}
+    for sp in ("train", "validation", "test", "custom"):
+        names = [n for n in scenario_names if splits.get(n, "custom") == sp]
+        if names and len(names) < len(scenario_names):
+            groups[sp] = names
+    return groups
+
+
+def _aggregate_row(
+    scores: dict,
+    m,
+    gname: str,
+    names: list[str],
+    ref: str,
+    per_scenario: list[dict],
+    deterministic: set[str],
+) -> dict:
+    """Method ``m`` over the scenarios ``names`` of group ``gname``: ratios to ``ref``,
+    dominance, aggregate scores, mean rank and the scenarios where it does harm."""
+    row = {"method": m.name, "group": gname, "n_scenarios": len(names), "reference": ref}
+    row["rel_contour"], row["rel_contour_lo"], row["rel_contour_hi"] = relative_ci(
+        [scores[m.name][n]["contour_rms"] for n in names],
+        [scores[ref][n]["contour_rms"] for n in names],
+    )
+    # Effort on the headline's scale: the same paired geometric mean, of chattering.
+    row["rel_chattering"], row["rel_chattering_lo"], row["rel_chattering_hi"] = relative_ci(
+        [scores[m.name][n]["chattering"] for n in names],
+        [scores[ref][n]["chattering"] for n in names],
+    )
+    if m.name == ref:
+        row["dominates_ref"] = row["dominates_ref_ci"] = None
+    else:
+        row["dominates_ref"] = dominance(row["rel_contour"], row["rel_chattering"])
+        # ... and the seeds resolve it: both intervals below 1.
+        row["dominates_ref_ci"] = bool(
+            row["rel_contour_hi"] < 1.0 and row["rel_chattering_hi"] < 1.0
+        )
+    for k in SCORES:
+        xs = [scores[m.name][n].get(k, np.full(1, np.nan)) for n in names]
+        if all(np.all(np.isnan(x)) for x in xs):
+            row[k] = row[f"{k}_lo"] = row[f"{k}_hi"] = None
+            continue
+        row[k], row[f"{k}_lo"], row[f"{k}_hi"] = aggregate_ci(xs)
+    mine = [r for r in per_scenario if r["method"] == m.name and r["scenario"] in names]
+    row["mean_rank"] = float(np.mean([r["rank"] for r in mine]))
+    harms = [r["scenario"] for r in mine if r.get("harm")]
+    row["harm_scenarios"] = harms if m.base is not None else None
+    row["deterministic"] = all(n in deterministic for n in names)
+    if row["deterministic"]:  # one episode per scenario: no interval to give
+        for key in [k for k in row if k.endswith(("_lo", "_hi"))]:
+            row[key] = None
+        row["dominates_ref_ci"] = None
+    return row
+
+
 def summarize_results(
     scores: dict,
     methods: Sequence,
@@ -124,85 +227,11 @@ def summarize_results(
     deterministic = set(deterministic)
     per_scenario = []
     for sname in scenario_names:
-        means = {m.name: float(np.mean(scores[m.name][sname]["contour_rms"])) for m in methods}
-        order = sorted(means, key=means.get)
-        ranks = {name: order.index(name) + 1 for name in means}
-        for m in methods:
-            s = scores[m.name][sname]
-            row = {
-                "method": m.name,
-                "scenario": sname,
-                "split": splits.get(sname, "custom"),
-                "rank": ranks[m.name],
-                "n_seeds": int(len(s["contour_rms"])),
-                "deterministic": sname in deterministic,
-            }
-            for k in SCORES:
-                x = s.get(k)
-                if x is None or np.all(np.isnan(x)):
-                    row[k] = row[f"{k}_lo"] = row[f"{k}_hi"] = None
-                    continue
-                lo, hi = (None, None) if sname in deterministic else bootstrap_ci(x)
-                row[k], row[f"{k}_lo"], row[f"{k}_hi"] = float(np.mean(x)), lo, hi
-            if m.base is not None and m.base in means:
-                worse = means[m.name] > (1 + HARM_THRESHOLD) * means[m.base]
-                row["harm"] = bool(worse)
-                # The ratio the check reads, with its paired bootstrap interval: how far the
-                # seeds at hand can tell the agent from its base on this scenario.
-                row["vs_base"], row["vs_base_lo"], row["vs_base_hi"] = relative_ci(
-                    [s["contour_rms"]], [scores[m.base][sname]["contour_rms"]]
-                )
-                if sname in deterministic:
-                    row["vs_base_lo"] = row["vs_base_hi"] = None
-            per_scenario.append(row)
-
-    groups = {"all": list(scenario_names)}
-    for sp in ("train", "validation", "test", "custom"):
-        names = [n for n in scenario_names if splits.get(n, "custom") == sp]
-        if names and len(names) < len(scenario_names):
-            groups[sp] = names
-    aggregate = []
+        per_scenario += _scenario_rows(scores, methods, sname, splits, sname in deterministic)
     ref = REFERENCE if any(m.name == REFERENCE for m in methods) else methods[0].name
-    for gname, names in groups.items():
-        for m in methods:
-            row = {"method": m.name, "group": gname, "n_scenarios": len(names), "reference": ref}
-            row["rel_contour"], row["rel_contour_lo"], row["rel_contour_hi"] = relative_ci(
-                [scores[m.name][n]["contour_rms"] for n in names],
-                [scores[ref][n]["contour_rms"] for n in names],
-            )
-            # Effort on the headline's scale: the same paired geometric mean, of chattering.
-            row["rel_chattering"], row["rel_chattering_lo"], row["rel_chattering_hi"] = relative_ci(
-                [scores[m.name][n]["chattering"] for n in names],
-                [scores[ref][n]["chattering"] for n in names],
-            )
-            if m.name == ref:
-                row["dominates_ref"] = row["dominates_ref_ci"] = None
-            else:
-                row["dominates_ref"] = dominance(row["rel_contour"], row["rel_chattering"])
-                # ... and the seeds resolve it: both intervals below 1.
-                row["dominates_ref_ci"] = bool(
-                    row["rel_contour_hi"] < 1.0 and row["rel_chattering_hi"] < 1.0
-                )
-            for k in SCORES:
-                xs = [scores[m.name][n].get(k, np.full(1, np.nan)) for n in names]
-                if all(np.all(np.isnan(x)) for x in xs):
-                    row[k] = row[f"{k}_lo"] = row[f"{k}_hi"] = None
-                    continue
-                row[k], row[f"{k}_lo"], row[f"{k}_hi"] = aggregate_ci(xs)
-            ranks = [
-                r["rank"] for r in per_scenario if r["method"] == m.name and r["scenario"] in names
-            ]
-            row["mean_rank"] = float(np.mean(ranks))
-            harms = [
-                r["scenario"]
-                for r in per_scenario
-                if r["method"] == m.name and r["scenario"] in names and r.get("harm")
-            ]
-            row["harm_scenarios"] = harms if m.base is not None else None
-            row["deterministic"] = all(n in deterministic for n in names)
-            if row["deterministic"]:  # one episode per scenario: no interval to give
-                for key in [k for k in row if k.endswith(("_lo", "_hi"))]:
-                    row[key] = None
-                row["dominates_ref_ci"] = None
-            aggregate.append(row)
+    aggregate = [
+        _aggregate_row(scores, m, gname, names, ref, per_scenario, deterministic)
+        for gname, names in _groups(scenario_names, splits).items()
+        for m in methods
+    ]
     return {"per_scenario": per_scenario, "aggregate": aggregate}
