@@ -462,17 +462,11 @@ def _seed_count(where: str, value: Any) -> int:
     return int(value)
 
 
-def load_suite(path: str | Path | None = None) -> Suite:
-    """Read a suite file (the format of ``data/suite_v2.yaml``) or a single-scenario file.
-
-    A single-scenario file is one ``Scenario.from_dict`` mapping with a ``name`` (and an
-    optional ``split``, default "test"). A suite may give ``seeds`` (top level: the default
-    count; per scenario: its own) and, per scenario, ``deterministic: true``. Errors name the
-    file and the scenario. ``path`` None reads the default suite's file.
-    """
+def _read_suite_doc(path: Path) -> dict:
+    """A scenario file's mapping, a single-scenario file wrapped as a one-scenario suite;
+    ValueError (one line naming the file) if it is missing, too big, not YAML or no mapping."""
     import yaml
 
-    path = Path(SUITE_PATH if path is None else path)
     try:
         size = path.stat().st_size
         if size > MAX_SUITE_BYTES:
@@ -495,39 +489,60 @@ def load_suite(path: str | Path | None = None) -> Suite:
         raise ValueError(f"scenario file {str(path)!r}: expected a mapping at the top level")
     if "scenarios" not in doc:
         doc = {"version": doc.get("version", 0), "scenarios": {doc.get("name", path.stem): doc}}
+    return doc
+
+
+def _suite_entry(
+    where_file: str, name: str, entry: Any, defaults: Mapping, default_seeds: int
+) -> tuple[Scenario, str, int, bool]:
+    """One scenario of a suite file: ``(scenario, split, seed count, deterministic)``."""
+    where = f"{where_file}, scenario {name!r}"
+    if not isinstance(entry, Mapping):
+        raise ValueError(f"{where}: expected a mapping, got {entry!r}")
+    entry = dict(entry)
+    split = entry.pop("split", "test")
+    if split not in SPLIT_NAMES:
+        raise ValueError(f"{where}: split must be one of {SPLIT_NAMES}, got {split!r}")
+    det = entry.pop("deterministic", False)
+    if not isinstance(det, bool):
+        raise ValueError(f"{where}: deterministic must be true or false, got {det!r}")
+    if "seeds" in entry:
+        n_seeds = _seed_count(where, entry.pop("seeds"))
+        if det:
+            raise ValueError(
+                f"{where}: a deterministic scenario is scored once; give no seeds, got {n_seeds!r}"
+            )
+    else:
+        n_seeds = default_seeds
+    if entry.pop("inherit_defaults", True):
+        entry = _merge(defaults, entry)
+    entry.pop("name", None)
+    try:
+        scenario = Scenario.from_dict(entry, name=name)
+    except ValueError as exc:
+        raise ValueError(f"{where_file}: {exc}") from None
+    return scenario, split, (1 if det else n_seeds), det
+
+
+def load_suite(path: str | Path | None = None) -> Suite:
+    """Read a suite file (the format of ``data/suite_v2.yaml``) or a single-scenario file.
+
+    A single-scenario file is one ``Scenario.from_dict`` mapping with a ``name`` (and an
+    optional ``split``, default "test"). A suite may give ``seeds`` (top level: the default
+    count; per scenario: its own) and, per scenario, ``deterministic: true``. Errors name the
+    file and the scenario. ``path`` None reads the default suite's file.
+    """
+    path = Path(SUITE_PATH if path is None else path)
+    doc = _read_suite_doc(path)
     where_file = f"scenario file {str(path)!r}"
     defaults = doc.get("defaults", {}) or {}
     default_seeds = _seed_count(where_file, doc.get("seeds", DEFAULT_SEEDS))
     scenarios, splits, seeds, deterministic = {}, {}, {}, {}
     for name, entry in doc["scenarios"].items():
-        where = f"{where_file}, scenario {name!r}"
-        if not isinstance(entry, Mapping):
-            raise ValueError(f"{where}: expected a mapping, got {entry!r}")
-        entry = dict(entry)
-        split = entry.pop("split", "test")
-        if split not in SPLIT_NAMES:
-            raise ValueError(f"{where}: split must be one of {SPLIT_NAMES}, got {split!r}")
-        det = entry.pop("deterministic", False)
-        if not isinstance(det, bool):
-            raise ValueError(f"{where}: deterministic must be true or false, got {det!r}")
-        if "seeds" in entry:
-            n_seeds = _seed_count(where, entry.pop("seeds"))
-            if det:
-                raise ValueError(
-                    f"{where}: a deterministic scenario is scored once; give no seeds, got "
-                    f"{n_seeds!r}"
-                )
-        else:
-            n_seeds = default_seeds
-        if entry.pop("inherit_defaults", True):
-            entry = _merge(defaults, entry)
-        entry.pop("name", None)
-        try:
-            scenarios[name] = Scenario.from_dict(entry, name=name)
-        except ValueError as exc:
-            raise ValueError(f"{where_file}: {exc}") from None
+        sc, split, n_seeds, det = _suite_entry(where_file, name, entry, defaults, default_seeds)
+        scenarios[name] = sc
         splits[name] = split
-        seeds[name] = 1 if det else n_seeds
+        seeds[name] = n_seeds
         deterministic[name] = det
     if "seeds" in doc:
         for name, sc in scenarios.items():
