@@ -299,7 +299,7 @@ def test_a_new_leaderboard_is_trimmed_and_rendered(tmp_path):
     assert results.main(["--root", str(root), "--leaderboard", str(small)]) == 0
     trimmed = json.loads((root / results.LEADERBOARD).read_text())
     assert "raw" not in trimmed and trimmed == results.trim_leaderboard(trimmed)
-    readme = (root / "README.md").read_text()
+    readme = (root / "docs" / "results.md").read_text()  # the v1 headline, with the agents
     head = readme.split("results.py: headline begin -->", 1)[1].split("<!--", 1)[0]
     rows = [r for r in head.split("\n") if r.startswith("| `")]
     names = {r.split("`")[1] for r in rows}
@@ -328,9 +328,10 @@ def test_a_marker_with_a_version_reads_that_versions_leaderboard(tmp_path):
     v2 = text.split("headline-v2 begin -->", 1)[1]
     assert "`docs/data/leaderboard_v2.json`: suite version 2" in v2
     assert {r.split("`")[1] for r in v2.split("\n") if r.startswith("| `")} == {"PID", "CCCANTSMC"}
-    # The unversioned tables still read v1's copy, with the shipped agents in it.
-    readme = (root / "README.md").read_text()
-    assert readme == (ROOT / "README.md").read_text()
+    # The unversioned tables still read v1's copy, with the shipped agents in it (docs/results.md
+    # has only unversioned ones; the README's suite-comparison reads v2's copy too).
+    results_md = (root / "docs" / "results.md").read_text()
+    assert results_md == (ROOT / "docs" / "results.md").read_text()
 
 
 def test_the_committed_leaderboard_copy_is_trimmed():
