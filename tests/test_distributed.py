@@ -47,12 +47,18 @@ def test_two_tuner_workers_join_one_sqlite_study(tmp_path):
     paper = [t for t in done if t.params["xi"] == 10.0 and t.params["kp_c"] == 500.0]
     assert len(paper) == 1  # enqueued once, though both workers asked
     assert sorted(study.user_attrs["sampler_seeds"]) == [1, 2]
-    # The worker that finished last wrote the best of all four trials.
+    # The worker that finished last wrote the best feasible trial of all four (a trial that
+    # chatters more than the untuned law is infeasible, however accurate: learn.tuning).
+    from contour_env.learn.tuning import constraint_of
+
     docs = [yaml.safe_load((tmp_path / f"w{k}.yaml").read_text()) for k in (1, 2)]
     last = max(docs, key=lambda d: d["tuning"]["trials"])
     assert last["tuning"]["trials"] == 4
-    assert last["tuning"]["best_value"] == min(t.value for t in done)
-    best = min(done, key=lambda t: t.value)
+    feasible = [t for t in done if constraint_of(t)[0] <= 0.0]
+    assert feasible  # the paper-gain trial has a ratio of exactly 1
+    assert last["tuning"]["trials_infeasible"] == len(done) - len(feasible)
+    assert last["tuning"]["best_value"] == min(t.value for t in feasible)
+    best = min(feasible, key=lambda t: t.value)
     assert last["tuning"]["best_trial"] == best.number
     assert last["params"]["xi"] == best.params["xi"]
 
