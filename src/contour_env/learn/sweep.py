@@ -510,7 +510,9 @@ def results_table(grid, sweep: Sweep) -> list[dict[str, Any]]:
                 "error": _last_line(r.error) if r.error else None,
             }
         )
-    rows.sort(key=lambda x: (math.isnan(x["best_val_score"]), x["best_val_score"]))
+    # By score, ties (e.g. trials whose best is the base at step 0) by run name, so a resumed
+    # sweep lists its trials in the same order as the run it resumes.
+    rows.sort(key=lambda x: (math.isnan(x["best_val_score"]), x["best_val_score"], x["run"] or ""))
     return rows
 
 
