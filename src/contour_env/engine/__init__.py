@@ -54,12 +54,11 @@ def make_sim(
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
     scenario, controller = _named(scenario, controller)
-    if engine == "v0.1" and scenario.sensor.noisy:
-        engine = "numpy"
     if engine in ("fast", "auto", "v0.1"):
         from contour_env.engine import compiled as fast
 
-        if engine == "fast" or fast.supports(scenario, controller):
+        release = "v0.1" if engine == "v0.1" else None
+        if engine == "fast" or fast.supports(scenario, controller, release=release):
             lanes = "v0.1" if engine == "v0.1" else None
             return fast.FastBatchSim(
                 scenario, controller, record=record, parallel=parallel, lanes=lanes

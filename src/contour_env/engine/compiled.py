@@ -128,8 +128,12 @@ def unsupported_reason(scenario: Scenario, controller: Controller) -> str | None
     return None
 
 
-def supports(scenario: Scenario, controller: Controller) -> bool:
-    """Whether :class:`FastBatchSim` can run ``scenario`` with ``controller``."""
+def supports(scenario: Scenario, controller: Controller, release: str | None = None) -> bool:
+    """Whether :class:`FastBatchSim` can run ``scenario`` with ``controller``; with
+    ``release="v0.1"``, whether release 0.1's compiled engine could (it had no noisy sensors),
+    the one place the ``"v0.1"`` engine's numpy fallback is decided."""
+    if release == "v0.1" and scenario.sensor.noisy:
+        return False
     return unsupported_reason(scenario, controller) is None
 
 

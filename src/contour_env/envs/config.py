@@ -410,16 +410,15 @@ def _engine(engine: Any, scenario: Scenario, probe: Controller) -> str:
     scenario (``"auto"``: fast where supported and numba imports, else numpy)."""
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {', '.join(map(repr, ENGINES))}, got {engine!r}")
-    if engine == "v0.1":
-        if scenario.sensor.noisy:
-            return "numpy"
-        return "numpy" if _engine("auto", scenario, probe) == "numpy" else "v0.1"
-    if engine == "auto":
+    if engine in ("auto", "v0.1"):
         try:
-            from contour_env.engine.compiled import unsupported_reason
+            from contour_env.engine.compiled import supports
         except ImportError:  # numba missing: the numpy engine gives the same episodes
             return "numpy"
-        return "numpy" if unsupported_reason(scenario, probe) is not None else "fast"
+        release = "v0.1" if engine == "v0.1" else None
+        if not supports(scenario, probe, release=release):
+            return "numpy"
+        return "fast" if release is None else "v0.1"
     if engine == "fast":
         try:
             from contour_env.engine.compiled import unsupported_reason
