@@ -329,8 +329,6 @@ def _eval_env_kwargs(path_or_policy, cfg: dict, scenario: Scenario, engine: str)
     """The env kwargs an evaluation runs the agent with: its own, every episode run to its
     end, and ``engine`` ("auto": the compiled simulator where it supports the scenario and
     the base controller, else numpy)."""
-    from contour_env.envs.env import make_config
-
     kwargs = dict(cfg["env_kwargs"])
     if isinstance(path_or_policy, (str, Path)) and "object" not in cfg:
         from contour_env.envs.config import LEGACY_AGENT_OBSERVE
@@ -342,12 +340,7 @@ def _eval_env_kwargs(path_or_policy, cfg: dict, scenario: Scenario, engine: str)
     kwargs.update(
         max_contour_error_m=np.inf, max_joint_error_rad=np.inf, max_joint_speed_rad_s=np.inf
     )
-    if engine == "auto":
-        from contour_env.engine import compiled as fast
-
-        probe = make_config(scenario=scenario, **kwargs)
-        engine = "fast" if fast.supports(scenario, probe.make_controller()) else "numpy"
-    kwargs["engine"] = engine
+    kwargs["engine"] = engine  # the env resolves "auto" (and "v0.1") itself: envs.config
     return kwargs
 
 
