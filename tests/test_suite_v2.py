@@ -332,6 +332,25 @@ def test_scenario_file_seed_errors(tmp_path):
         assert "\n" not in str(info.value)
 
 
+def test_scenario_file_shape_errors(tmp_path):
+    """A suite file whose scenarios or defaults are not mappings gets one line naming them."""
+    for text, pattern in [
+        ("scenarios: 3\n", r"scenarios must be a non-empty mapping of name -> scenario, got 3"),
+        ("scenarios: {}\n", r"scenarios must be a non-empty mapping .* got \{\}"),
+        ("scenarios: [a, b]\n", r"scenarios must be a non-empty mapping .* got \['a', 'b'\]"),
+        (
+            "defaults: 7\nscenarios:\n  x:\n    contour: {type: paper_triangle}\n",
+            "defaults must be a mapping, got 7",
+        ),
+    ]:
+        f = tmp_path / "s.yaml"
+        f.write_text(text)
+        with pytest.raises(ValueError, match=pattern) as info:
+            load_suite(f)
+        assert "\n" not in str(info.value)
+        assert str(f) in str(info.value)
+
+
 # ---------------------------------------------------------------- the fair observation
 def _env_and_sim(observe, name="tri_slow_drive_v2", steps=7, seed=3):
     from contour_env.envs.env import ContourTrackingEnv

@@ -536,9 +536,17 @@ def load_suite(path: str | Path | None = None) -> Suite:
     doc = _read_suite_doc(path)
     where_file = f"scenario file {str(path)!r}"
     defaults = doc.get("defaults", {}) or {}
+    if not isinstance(defaults, dict):
+        raise ValueError(f"{where_file}: defaults must be a mapping, got {defaults!r}")
+    entries = doc["scenarios"]
+    if not isinstance(entries, dict) or not entries:
+        raise ValueError(
+            f"{where_file}: scenarios must be a non-empty mapping of name -> scenario, "
+            f"got {entries!r}"
+        )
     default_seeds = _seed_count(where_file, doc.get("seeds", DEFAULT_SEEDS))
     scenarios, splits, seeds, deterministic = {}, {}, {}, {}
-    for name, entry in doc["scenarios"].items():
+    for name, entry in entries.items():
         sc, split, n_seeds, det = _suite_entry(where_file, name, entry, defaults, default_seeds)
         scenarios[name] = sc
         splits[name] = split
