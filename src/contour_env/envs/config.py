@@ -56,6 +56,7 @@ OBS_FEATURES = (
     "base_torque",
     "sliding",
     "k_hat",
+    "saturation",
     "prev_action",
     "time",
     "fault",
@@ -69,7 +70,9 @@ DEFAULT_OBS_FEATURES = (
     "corner",
     "joint_state",
 )
-_CONTROLLER_FEATURES = ("base_torque", "sliding", "k_hat")
+_CONTROLLER_FEATURES = ("base_torque", "sliding", "k_hat", "saturation")
+#: The most agent-step observations ``obs_history`` may stack (:mod:`contour_env.envs.history`).
+MAX_OBS_HISTORY = 64
 
 #: Normalisation scales of the observation (value / scale).
 OBS_SCALES = {
@@ -116,6 +119,7 @@ class EnvConfig:
     controller_kwargs: Mapping[str, Any] = field(default_factory=dict)
     agent_period: int = 5
     obs_features: tuple[str, ...] = DEFAULT_OBS_FEATURES
+    obs_history: int = 1
     preview_s: tuple[float, ...] = (0.01, 0.025, 0.05)
     reward_weights: Mapping[str, float] = field(
         default_factory=lambda: dict(DEFAULT_REWARD_WEIGHTS)
@@ -150,6 +154,7 @@ _KWARGS = (
     "controller_kwargs",
     "agent_period",
     "obs_features",
+    "obs_history",
     "preview_s",
     "reward_weights",
     "residual_fraction",
@@ -451,6 +456,9 @@ def make_config(**kwargs: Any) -> EnvConfig:
         "agent_period", kw.get("agent_period", 5), 1, math.inf, ">= 1 (control ticks)"
     )
     feats = _obs_features(kw.get("obs_features", DEFAULT_OBS_FEATURES), mode)
+    history = _integer(
+        "obs_history", kw.get("obs_history", 1), 1, MAX_OBS_HISTORY, f"in [1, {MAX_OBS_HISTORY}]"
+    )
     preview = _preview(kw.get("preview_s", (0.01, 0.025, 0.05)))
     weights = _reward_weights(kw.get("reward_weights"))
     residual = _residual(kw)
@@ -475,6 +483,7 @@ def make_config(**kwargs: Any) -> EnvConfig:
         controller_kwargs=ckw,
         agent_period=period,
         obs_features=feats,
+        obs_history=history,
         preview_s=preview,
         reward_weights=weights,
         gains=gains if mode == "gains" else (),
@@ -500,7 +509,8 @@ def residual_action(action: np.ndarray, deadzone: float) -> np.ndarray:
 
 
 def obs_layout(cfg: EnvConfig) -> tuple[dict[str, slice], list[str]]:
-    """Slices of each feature group in the observation, and one label per index."""
+    """Slices of each feature group in one frame of the observation (the whole observation
+    when ``obs_history`` is 1), and one label per index."""
     n_act = action_dim(cfg)
     labels_of = {
         "joint_error": ["e1", "e2", "de1", "de2"],
@@ -513,6 +523,7 @@ def obs_layout(cfg: EnvConfig) -> tuple[dict[str, slice], list[str]]:
         "base_torque": ["tau_base1", "tau_base2"],
         "sliding": ["s1", "s2"],
         "k_hat": ["k_hat1", "k_hat2"],
+        "saturation": ["sat1", "sat2"],
         "prev_action": [f"prev_action{i}" for i in range(n_act)],
         "time": ["time"],
         "fault": ["fault"],
@@ -530,9 +541,11 @@ def action_dim(cfg: EnvConfig) -> int:
 
 
 def make_spaces(cfg: EnvConfig) -> tuple[spaces.Box, spaces.Box]:
-    """(observation_space, action_space) of one episode."""
+    """(observation_space, action_space) of one episode: ``obs_history`` frames of the
+    :func:`obs_layout` observation (:mod:`contour_env.envs.history`)."""
     _, labels = obs_layout(cfg)
-    obs = spaces.Box(-OBS_CLIP, OBS_CLIP, shape=(len(labels),), dtype=np.float32)
+    shape = (len(labels) * cfg.obs_history,)
+    obs = spaces.Box(-OBS_CLIP, OBS_CLIP, shape=shape, dtype=np.float32)
     act = spaces.Box(-1.0, 1.0, shape=(action_dim(cfg),), dtype=np.float32)
     return obs, act
 

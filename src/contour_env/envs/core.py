@@ -33,6 +33,7 @@ from contour_env.envs.config import (
     obs_layout,
     residual_action,
 )
+from contour_env.envs.history import ObsHistory
 from contour_env.model.contours import Polyline
 from contour_env.model.plant import TwoLinkArm
 
@@ -86,8 +87,11 @@ class BatchCore:
         self.n_ticks = sc.n_ticks
         self.dt = sc.dt
         self.n_agent_steps = -(-self.n_ticks // cfg.agent_period)
-        self.obs_index, self.obs_labels = obs_layout(cfg)
-        self.obs_dim = len(self.obs_labels)
+        self.obs_index, self.obs_labels = obs_layout(cfg)  # of one frame
+        self.frame_dim = len(self.obs_labels)
+        # obs_history > 1: the observations of reset/step are the last K frames, stacked.
+        self.history = ObsHistory(self.n, self.frame_dim, cfg.obs_history)
+        self.obs_dim = self.history.obs_dim
         self.act_dim = action_dim(cfg)
         self.track_path = track_path
         self.record = record  # keep full trajectories in the simulators (evaluation plots)
@@ -199,6 +203,8 @@ class BatchCore:
         info["episode_seed"] = np.array(seeds, dtype=object)
         self._keep_for_drawing(slots, sig, 0)
         no = np.zeros(len(slots), dtype=bool)
+        if self.history.k > 1:
+            obs = self.history.reset(slots, obs)
         return StepBatch(obs, zeros, no, no.copy(), info, [None] * len(slots))
 
     def _retire(self, s: int) -> None:
@@ -220,7 +226,7 @@ class BatchCore:
         m = len(slots)
         pos = np.full(self.n, -1, dtype=np.int64)
         pos[slots] = np.arange(m)
-        obs = np.zeros((m, self.obs_dim), dtype=np.float32)
+        obs = np.zeros((m, self.frame_dim), dtype=np.float32)
         reward = np.zeros(m)
         term = np.zeros(m, dtype=bool)
         trunc = np.zeros(m, dtype=bool)
@@ -249,6 +255,8 @@ class BatchCore:
         done = term | trunc
         for j in np.flatnonzero(done):
             self._retire(int(slots[j]))
+        if self.history.k > 1:
+            obs = self.history.push(slots, obs)
         return StepBatch(obs, reward, term, trunc, info, metrics)
 
     def _advance(self, c: _Cohort, rows: np.ndarray, act: np.ndarray):
@@ -397,6 +405,10 @@ class BatchCore:
             ahead = self.ref.pd[idx][None, :, :] - sig["p"][:, None, :]
             return [ahead.reshape(m, -1) / sc["preview"]]
 
+        def saturated() -> np.ndarray:  # the base command at the torque limit, per joint
+            lim = np.broadcast_to(np.asarray(c.sim.limit, dtype=float), (c.sim.n, 2))[rows]
+            return (np.abs(tau_base) >= lim).astype(float)
+
         def internal(key: str) -> list[np.ndarray]:
             return [np.asarray(c.sim.controller.internals()[key])[rows] / sc[key]]
 
@@ -411,6 +423,7 @@ class BatchCore:
             "base_torque": lambda: [tau_base / c.scale[rows]],
             "sliding": lambda: internal("s"),
             "k_hat": lambda: internal("k_hat"),
+            "saturation": lambda: [saturated()],
             "prev_action": lambda: [self.prev_action[c.slots[rows]]],
             "time": lambda: [np.full((m, 1), sig["t"] / (n_ticks * self.dt))],
             "fault": lambda: [sig["fault"].astype(float)[:, None]],

@@ -71,6 +71,8 @@ class ContourTrackingEnv(gym.Env):
       batch); ``controller_kwargs={}`` are its parameters (names only).
     * ``agent_period=5``: control ticks per agent step.
     * ``obs_features=DEFAULT_OBS_FEATURES``: feature groups of the observation (table below).
+    * ``obs_history=1``: agent steps of observations stacked into one (K frames, oldest first;
+      after a reset every frame is the first observation: :mod:`contour_env.envs.history`).
     * ``preview_s=(0.01, 0.025, 0.05)``: look-ahead times of the reference preview [s].
     * ``reward_weights=None``: overrides of :data:`DEFAULT_REWARD_WEIGHTS` (partial dict).
     * ``residual_fraction=0.05``: residual bound as a fraction of the torque limit.
@@ -166,11 +168,13 @@ class ContourTrackingEnv(gym.Env):
     | 2 | base_torque | base controller torque at the last tick (before residual and clip) | limit |
     | 2 | sliding | sliding variable s of the base controller | 10 rad/s |
     | 2 | k_hat | adaptive estimate K_hat of the base controller | 10 N m |
+    | 2 | saturation | 1 where the last tick's base torque was at the limit (0 after reset) | 1 |
     | A | prev_action | the action of the last step (0 after reset) | 1 |
     | 1 | time | ``t / duration`` | 1 |
     | 1 | fault | 1 once a fault has begun (not observed by default) | 1 |
 
-    ``env.obs_index`` maps each group to its slice, ``env.obs_labels`` names every index.
+    ``env.obs_index`` maps each group to its slice, ``env.obs_labels`` names every index (of
+    one frame: with ``obs_history=K`` the observation is K such frames, D x K values).
 
     ## Reward
 
@@ -227,6 +231,7 @@ class ContourTrackingEnv(gym.Env):
         controller_kwargs: Mapping[str, Any] | None = None,
         agent_period: int = 5,
         obs_features: Sequence[str] = DEFAULT_OBS_FEATURES,
+        obs_history: int = 1,
         preview_s: Sequence[float] = (0.01, 0.025, 0.05),
         reward_weights: Mapping[str, float] | None = None,
         residual_fraction: float = 0.05,
