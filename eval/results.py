@@ -40,7 +40,17 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The documents whose generated blocks are rewritten, relative to the repository root.
-DOCS = ("README.md", "docs/model.md", "docs/benchmark.md", "docs/speed.md", "docs/results.md")
+DOCS = (
+    "README.md",
+    "docs/model.md",
+    "docs/benchmark.md",
+    "docs/speed.md",
+    "docs/results.md",
+    "docs/cluster.md",
+)
+#: The seed-resolution check of each suite version, as ``contour_env.bench.resolution --out``
+#: writes it.
+RESOLUTIONS = "docs/data/resolution_v{version}.json"
 #: The trimmed leaderboard copy of each suite version (``leaderboard_v1.json``, ...).
 LEADERBOARDS = "docs/data/leaderboard_v{version}.json"
 #: The suite file of each version, relative to the repository root.
@@ -135,6 +145,20 @@ class Sources:
         key = ("suite", self.version)
         if key not in self._cache:
             self._cache[key] = load_suite(ROOT / self.suite_file)
+        return self._cache[key]
+
+    @property
+    def resolution(self) -> dict:
+        key = ("resolution", self.version)
+        if key not in self._cache:
+            rel = RESOLUTIONS.format(version=self.version)
+            try:
+                self._cache[key] = json.loads((self.root / rel).read_text())
+            except FileNotFoundError:
+                raise ResultsError(
+                    f"{rel} does not exist; run python -m contour_env.bench.resolution "
+                    f"--suite v{self.version} --seeds 50 --out {rel}"
+                ) from None
         return self._cache[key]
 
     def tuned(self) -> dict | None:
@@ -521,6 +545,40 @@ def table_splits(src: Sources) -> str:
     return _table(["split", "n", "scenarios"], rows)
 
 
+def table_resolution(src: Sources) -> str:
+    """Can seeds resolve the suite? Per scenario, the paired interval of CCCANTSMC-tuned over
+    CCCANTSMC, the seeds a +-5 % interval would need and how much of the spread the drawn
+    drive chain explains, from ``docs/data/resolution_v<N>.json``."""
+    doc = src.resolution
+    suite = src.suite
+    rows = []
+    for r in doc["rows"]:
+        split = suite.splits.get(r["scenario"], "-")
+        if r["deterministic"]:
+            rows.append([f"`{r['scenario']}`", split, "1", _f(r["ratio"]), "deterministic"])
+            rows[-1] += ["-"] * 4
+            continue
+        rows.append(
+            [
+                f"`{r['scenario']}`",
+                split,
+                str(r["n_seeds"]),
+                _f(r["ratio"]),
+                f"[{_f(r['lo'])}, {_f(r['hi'])}]",
+                f"{100 * r['half_width']:.1f} %",
+                "yes" if r["ok"] else "no",
+                str(r["seeds_needed"]),
+                "-" if r["drive_r2"] is None else f"{r['drive_r2']:.2f}",
+            ]
+        )
+    header = ["scenario", "split", "seeds", f"{doc['method']} / {doc['reference']}", "95 % CI"]
+    header += ["half width", f"within +-{100 * doc['tol']:.0f} %", "seeds needed", "drive R^2"]
+    return (
+        _table(header, rows)
+        + f"\n\n*From `{RESOLUTIONS.format(version=src.version)}`, made by `{doc['command']}`.*"
+    )
+
+
 TABLES: dict[str, Callable[[Sources], str]] = {
     "headline": table_headline,
     **{f"aggregate-{g}": _table_group(g) for g in ("all", "train", "validation", "test")},
@@ -533,6 +591,7 @@ TABLES: dict[str, Callable[[Sources], str]] = {
     "suite": table_suite,
     "splits": table_splits,
     "suite-comparison": table_suite_comparison,
+    "resolution": table_resolution,
 }
 
 

@@ -397,6 +397,43 @@ def test_resolution_flags_v1_tri_stuck():
     assert row["ok"] is False and row["half_width"] > 0.05
 
 
+def test_seeds_needed_scales_as_the_square_of_the_width():
+    from contour_env.bench.resolution import seeds_needed
+
+    assert seeds_needed(10, 0.10) == 40  # twice as wide: four times the seeds
+    assert seeds_needed(50, 0.05) == 50
+    assert seeds_needed(20, 0.025) == 5  # already within: fewer would do
+
+
+def test_drive_r2_sees_a_spread_made_by_the_draws():
+    """Per-seed scores that follow a drawn feature are explained (R^2 near 1); scores that
+    are noise independent of it are not (adjusted R^2 near 0)."""
+    from contour_env.bench.resolution import drive_r2
+
+    rng = np.random.default_rng(0)
+    f = rng.uniform(size=(200, 2))
+    r = np.ones(200)
+    assert drive_r2(1.0 + 0.3 * f[:, 0], r, f) > 0.99
+    assert abs(drive_r2(1.0 + 0.3 * rng.uniform(size=200), r, f)) < 0.05
+    assert drive_r2(np.ones(3), np.ones(3), f[:3]) is None  # too few seeds for two features
+
+
+def test_drive_features_are_the_drawn_drive_chain():
+    """On a v2 scenario the features are each episode's own draws (log torque limit, lag,
+    delay, log encoder step), as the sampled actuator and sensor hold them."""
+    from contour_env.bench.resolution import drive_features
+    from contour_env.engine.numpy_sim import sample_episodes
+
+    sc = get_scenario("tri_nominal_v2", suite="v2")
+    seeds = list(range(12))
+    f = drive_features(sc, seeds)
+    ep = sample_episodes(sc, seeds)
+    lim = np.broadcast_to(np.asarray(ep.actuator.torque_limit_nm, dtype=float), (12, 2))
+    assert f.shape[0] == 12 and f.shape[1] >= 3
+    assert any(np.allclose(f[:, j], np.log(lim[:, 0])) for j in range(f.shape[1]))
+    assert np.all(np.ptp(f, axis=0) > 0)
+
+
 # ---------------------------------------------------------------- what a user sees
 def test_progress_lines_when_stderr_is_not_a_terminal():
     buf = io.StringIO()

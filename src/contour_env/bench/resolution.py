@@ -8,16 +8,30 @@ deterministic scenario is scored once and reported as deterministic: it has no i
 nothing for seeds to resolve.
 
     python -m contour_env.bench.resolution [--suite v1|v2] [--split test] [--scenarios a,b]
-                                           [--seeds N]
+                                           [--seeds N] [--out FILE.json]
 
-prints the table and exits 1 when a scenario breaks the rule.
+prints the table and exits 1 when a scenario breaks the rule. Beside each interval it gives
+the seed count the rule would need if the interval shrinks as 1/sqrt(seeds)
+(``seeds_needed``), and how much of the seed-to-seed spread of the ratio the episode's drawn
+drive chain explains (``drive_r2``: the adjusted R^2 of a linear fit of each seed's influence on the
+ratio, ``x_i / mean(x) - r_i / mean(r)``, on the drawn log torque limits, drive lag, sensing
+delay and log encoder step). A high ``drive_r2`` says the spread is the suite's own draws
+(each law's error depends on the drive it gets), not chaos, and more seeds are the only cure.
+``--out`` writes the rows as JSON (atomically), the source of the table in docs/benchmark.md.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
+import os
 import sys
+import tempfile
 from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
 
 from contour_env.bench.leaderboard import (
     classical_methods,
@@ -31,6 +45,55 @@ from contour_env.model.scenarios import Scenario, get_scenario, get_suite
 __all__ = ["seed_resolution", "main"]
 
 METHOD = "CCCANTSMC-tuned"
+
+
+def seeds_needed(n_seeds: int, half_width: float, tol: float = RESOLUTION_TOL) -> int:
+    """Seeds for a +-``tol`` interval, from one of relative half width ``half_width`` at
+    ``n_seeds`` seeds, if the width falls as 1/sqrt(seeds) (at least ``n_seeds`` if it is
+    already wide, at most what it is when already within)."""
+    return max(1, math.ceil(n_seeds * (half_width / tol) ** 2))
+
+
+def drive_features(sc: Scenario, seeds: Sequence[int]) -> np.ndarray:
+    """(seeds, k) the drive chain each episode draws: log torque limit per joint, the drive
+    lag, the sensing delay and the log encoder step (columns that do not vary are dropped)."""
+    from contour_env.engine.numpy_sim import sample_episodes
+
+    ep = sample_episodes(sc, seeds)
+    n = len(seeds)
+
+    def cols(x) -> np.ndarray:
+        if x is None:
+            return np.zeros((n, 0))
+        a = np.asarray(x, dtype=float)
+        return np.broadcast_to(a.reshape(-1, 1) if a.ndim == 1 else a, (n, 2))
+
+    with np.errstate(divide="ignore"):
+        parts = [
+            np.log(cols(ep.actuator.torque_limit_nm)),
+            cols(ep.actuator.time_constant_s),
+            cols(ep.sensor.delay_ticks),
+            np.log(cols(ep.sensor._qstep)),
+        ]
+    f = np.concatenate([p for p in parts if p.size], axis=1)
+    f = f[:, np.all(np.isfinite(f), axis=0)]
+    return f[:, np.ptp(f, axis=0) > 0]
+
+
+def drive_r2(x: np.ndarray, r: np.ndarray, features: np.ndarray) -> float | None:
+    """Adjusted R^2 of the linear fit of each seed's influence on mean(x) / mean(r) on
+    ``features`` (None with fewer than two more seeds than features, or no spread to
+    explain)."""
+    x, r = np.asarray(x, dtype=float), np.asarray(r, dtype=float)
+    y = x / x.mean() - r / r.mean()
+    n = y.size
+    a = np.column_stack([np.ones(n), features])
+    if n < a.shape[1] + 2 or not np.all(np.isfinite(y)) or y.var() == 0:
+        return None
+    beta, *_ = np.linalg.lstsq(a, y, rcond=None)
+    r2 = 1.0 - np.var(y - a @ beta) / np.var(y)
+    k = a.shape[1] - 1  # adjusted for the number of features (a null fit scores ~0)
+    return float(1.0 - (1.0 - r2) * (n - 1) / (n - k - 1))
 
 
 def _suite_scenarios(split: str | None, suite: int | str | None = None) -> list[Scenario]:
@@ -64,8 +127,9 @@ def seed_resolution(
     ``suite``, None: the default one, or of its ``split``); ``method`` and ``reference`` are
     that suite's classical methods (its own ``CCCANTSMC-tuned``). Rows: ``scenario``, ``n_seeds``,
     ``deterministic``, ``ratio``, ``lo``, ``hi`` (None when deterministic), ``half_width``
-    (the larger relative distance of an end of the interval from the ratio) and ``ok``
-    (None when deterministic).
+    (the larger relative distance of an end of the interval from the ratio), ``ok``, and
+    ``seeds_needed`` and ``drive_r2`` (see the module docstring); the last four None when
+    deterministic.
     """
     if scenarios is None:
         scs = _suite_scenarios(split, suite)
@@ -84,6 +148,7 @@ def seed_resolution(
         x = scores[method][sc.name]["contour_rms"]
         r = scores[reference][sc.name]["contour_rms"]
         ratio, lo, hi = relative_ci([x], [r])
+        hw = None if det else max(hi / ratio - 1.0, 1.0 - lo / ratio)
         row = {
             "scenario": sc.name,
             "n_seeds": len(seeds[sc.name]),
@@ -91,8 +156,10 @@ def seed_resolution(
             "ratio": ratio,
             "lo": None if det else lo,
             "hi": None if det else hi,
-            "half_width": None if det else max(hi / ratio - 1.0, 1.0 - lo / ratio),
+            "half_width": hw,
             "ok": None if det else interval_within(ratio, lo, hi, tol),
+            "seeds_needed": None if det else seeds_needed(len(x), hw, tol),
+            "drive_r2": None if det else drive_r2(x, r, drive_features(sc, seeds[sc.name])),
         }
         rows.append(row)
     return rows
@@ -109,6 +176,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--split", default="all", choices=["all", "train", "validation", "test"])
     ap.add_argument("--seeds", type=int, help="seeds per scenario (default: the suite's)")
     ap.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    ap.add_argument("--out", help="also write the rows as JSON to this file")
     args = ap.parse_args(argv)
     try:
         if args.seeds is not None and args.seeds < 1:
@@ -125,15 +193,18 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    if args.out:
+        _write_json(Path(args.out), rows, args)
     from rich.console import Console
     from rich.table import Table
 
     t = Table(title=f"{METHOD} / {REFERENCE}, contour RMS, paired 95 % CI")
-    for col in ("scenario", "seeds", "ratio", "95 % CI", "half width", "within +-5 %"):
+    cols = ("scenario", "seeds", "ratio", "95 % CI", "half width", "within +-5 %", "seeds needed")
+    for col in (*cols, "drive R^2"):
         t.add_column(col, justify="left" if col == "scenario" else "right")
     for r in rows:
         if r["deterministic"]:
-            t.add_row(r["scenario"], "1", f"{r['ratio']:.3f}", "deterministic", "-", "-")
+            t.add_row(r["scenario"], "1", f"{r['ratio']:.3f}", "deterministic", *["-"] * 4)
             continue
         t.add_row(
             r["scenario"],
@@ -142,9 +213,49 @@ def main(argv: list[str] | None = None) -> int:
             f"[{r['lo']:.3f}, {r['hi']:.3f}]",
             f"{100 * r['half_width']:.1f} %",
             "yes" if r["ok"] else "NO",
+            str(r["seeds_needed"]),
+            "-" if r["drive_r2"] is None else f"{r['drive_r2']:.2f}",
         )
     Console(width=120).print(t)
     return 0 if all(r["ok"] is not False for r in rows) else 1
+
+
+def _write_json(path: Path, rows: list[dict], args: argparse.Namespace) -> None:
+    """The rows and how they were made, written to a temporary file and renamed into place."""
+    doc = {
+        "method": METHOD,
+        "reference": REFERENCE,
+        "tol": RESOLUTION_TOL,
+        "suite": args.suite or "v2",
+        "split": args.split,
+        "seeds": args.seeds,
+        "command": _command(args, path),
+        "rows": rows,
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(doc, fh, indent=1)
+            fh.write("\n")
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+def _command(args: argparse.Namespace, path: Path) -> str:
+    """The command line that makes this file again."""
+    parts = ["python -m contour_env.bench.resolution"]
+    for flag in ("suite", "scenarios", "seeds", "workers"):
+        value = getattr(args, flag)
+        if value is not None and not (flag == "workers" and value == 1):
+            parts.append(f"--{flag} {value}")
+    if args.split != "all":
+        parts.append(f"--split {args.split}")
+    parts.append(f"--out {path}")
+    return " ".join(parts)
 
 
 if __name__ == "__main__":
