@@ -118,6 +118,147 @@ def sha256_file(path: str | Path) -> str:
 
 
 # ---------------------------------------------------------------- acting row by row
+class _Plan:
+    """The modules a recognised SB3 policy's deterministic action goes through, in order.
+
+    ``trunk``: ``nn.Linear`` and activation modules applied in turn; ``head``: the ``nn.Linear``
+    after them giving the Gaussian mean (None: the trunk's output is the action); ``side``:
+    SAC's ``log_std`` layer, evaluated only to see whether SB3's distribution would refuse a
+    NaN; ``squash``: ``tanh`` of the mean (SAC); ``log_std``: PPO's parameter, whose ``exp``
+    must be positive for SB3's ``Normal`` to accept it.
+    """
+
+    __slots__ = ("trunk", "head", "side", "squash", "log_std")
+
+    def __init__(self, trunk, head=None, side=None, squash=False, log_std=None) -> None:
+        self.trunk, self.head, self.side = trunk, head, side
+        self.squash, self.log_std = squash, log_std
+
+
+def _plain_mlp(seq) -> list | None:
+    """The modules of an ``nn.Sequential`` of ``nn.Linear`` and allowlisted activations (SB3's
+    ``create_mlp``; possibly empty), else None."""
+    import torch as th
+
+    if type(seq) is not th.nn.Sequential:
+        return None
+    acts = tuple(getattr(th.nn, a) for a in ACTIVATIONS)
+    mods = list(seq)
+    return mods if all(type(m) is th.nn.Linear or type(m) in acts for m in mods) else None
+
+
+def _linear(m):
+    """``m`` if it is an ``nn.Linear`` (exactly), else None."""
+    import torch as th
+
+    return m if type(m) is th.nn.Linear else None
+
+
+def _flat_features(pol, extractor) -> bool:
+    """Whether ``extract_features`` is ``obs.float()`` and nothing else: SB3's
+    ``FlattenExtractor`` on a 1-D Box observation (no image scaling, a flatten that is a
+    no-op on a ``(1, d)`` row)."""
+    from gymnasium import spaces
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+
+    space = pol.observation_space
+    return (
+        type(extractor) is FlattenExtractor
+        and isinstance(space, spaces.Box)
+        and len(space.shape) == 1
+    )
+
+
+def _plan_of(pol) -> _Plan | None:
+    """The :class:`_Plan` of SB3's MlpPolicy for PPO/A2C (a diagonal Gaussian's mean), SAC
+    (``tanh`` of the squashed Gaussian's mean) and TD3/DDPG (the actor's ``mu``), checked
+    against the exact classes SB3 computes them with; None for any other policy."""
+    from stable_baselines3.common.distributions import (
+        DiagGaussianDistribution,
+        SquashedDiagGaussianDistribution,
+    )
+    from stable_baselines3.common.policies import ActorCriticPolicy
+    from stable_baselines3.common.torch_layers import MlpExtractor
+    from stable_baselines3.sac.policies import Actor as SACActor
+    from stable_baselines3.sac.policies import SACPolicy
+    from stable_baselines3.td3.policies import Actor as TD3Actor
+    from stable_baselines3.td3.policies import TD3Policy
+
+    if type(pol) is ActorCriticPolicy:
+        if (
+            type(pol.action_dist) is not DiagGaussianDistribution
+            or pol.use_sde
+            or pol.squash_output
+            or type(pol.mlp_extractor) is not MlpExtractor
+            or not _flat_features(pol, pol.pi_features_extractor)
+        ):
+            return None
+        trunk, head = _plain_mlp(pol.mlp_extractor.policy_net), _linear(pol.action_net)
+        if trunk is None or head is None:
+            return None
+        return _Plan(trunk, head=head, log_std=pol.log_std)
+    if type(pol) is SACPolicy:
+        actor = pol.actor
+        if (
+            type(actor) is not SACActor
+            or actor.use_sde
+            or type(actor.action_dist) is not SquashedDiagGaussianDistribution
+            or not _flat_features(pol, actor.features_extractor)
+        ):
+            return None
+        trunk, head, side = _plain_mlp(actor.latent_pi), _linear(actor.mu), _linear(actor.log_std)
+        if trunk is None or head is None or side is None:
+            return None
+        return _Plan(trunk, head=head, side=side, squash=True)
+    if type(pol) is TD3Policy:
+        actor = pol.actor
+        if type(actor) is not TD3Actor or not _flat_features(pol, actor.features_extractor):
+            return None
+        trunk = _plain_mlp(actor.mu)
+        return None if not trunk else _Plan(trunk)
+    return None
+
+
+def _direct_rows(plan: _Plan, obs_t):
+    """The deterministic actions of ``obs_t`` (``(n, d)``), each row computed alone with the
+    same torch calls on the same ``(1, d)`` shapes as SB3's modules make (``F.linear`` is what
+    ``nn.Linear.forward`` calls; an activation module's own ``forward``), hence the same bits;
+    None where SB3's distribution would refuse its parameters (a NaN mean or log-std, a
+    non-positive standard deviation): the caller then runs SB3's own path, which raises as it
+    always did (or, with torch's distribution checks off, gives what it gives)."""
+    import torch as th
+    from torch.nn import functional as F
+
+    # nn.Linear.forward is F.linear(x, weight, bias), nn.Tanh.forward is th.tanh(x).
+    trunk = [
+        (F.linear, (m.weight, m.bias))
+        if type(m) is th.nn.Linear
+        else (th.tanh if type(m) is th.nn.Tanh else m.forward, ())
+        for m in plan.trunk
+    ]
+    head = None if plan.head is None else (plan.head.weight, plan.head.bias)
+    side = None if plan.side is None else (plan.side.weight, plan.side.bias)
+    tanh = th.tanh if plan.squash else None
+    x_all = obs_t.float()  # preprocess_obs of a Box observation; the flatten is a no-op
+    rows, sides = [], []
+    with th.inference_mode():
+        if plan.log_std is not None and not bool((plan.log_std.exp() > 0).all()):
+            return None
+        for i in range(len(x_all)):
+            x = x_all[i : i + 1]
+            for fn, args in trunk:
+                x = fn(x, *args)
+            if side is not None:
+                sides.append(F.linear(x, *side))
+            if head is not None:
+                x = F.linear(x, *head)
+            rows.append(x if tanh is None else tanh(x))
+        actions = th.cat(rows).numpy()
+        if np.isnan(actions).any() or (sides and th.cat(sides).isnan().any()):
+            return None
+    return actions
+
+
 class RowwisePredictor:
     """An SB3 model's (or policy's) ``predict``, evaluated one observation at a time.
 
@@ -129,29 +270,51 @@ class RowwisePredictor:
     are post-processed as SB3's ``BasePolicy.predict`` does (unscaled when the policy squashes,
     else clipped to the action space). Recurrent policies keep the model's own (batched)
     ``predict``: use :func:`rowwise` to choose.
+
+    Deterministic actions of SB3's MlpPolicy for PPO/A2C, SAC and TD3/DDPG (``direct=True``,
+    the default) skip SB3's per-row machinery (distribution objects, module hooks, the
+    recursive ``set_training_mode``): each row goes through the same torch calls on the same
+    shapes as the modules make, so the actions are bitwise those of SB3's ``_predict`` row by
+    row (a test checks every shipped agent and SAC and TD3 models), about five times faster.
+    Any other policy, stochastic actions, or parameters SB3's distribution would refuse run
+    SB3's ``_predict`` one row at a time, as does ``direct=False``. Which modules to call is
+    read from the policy at the first ``predict``; their weights at every call (training
+    updates them in place).
     """
 
-    def __init__(self, model) -> None:
+    def __init__(self, model, direct: bool = True) -> None:
         self.model = model
         self.policy = getattr(model, "policy", model)
         self.observation_space = self.policy.observation_space
         self.action_space = self.policy.action_space
+        self.direct = direct
+        self._plan: _Plan | None | bool = False  # False: not looked at yet
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         import torch as th
         from gymnasium import spaces
 
         pol = self.policy
-        pol.set_training_mode(False)
         obs = np.asarray(observation)
         single = obs.ndim == len(self.observation_space.shape)
         obs_t, _ = pol.obs_to_tensor(obs[None] if single else obs)
-        with th.no_grad():
-            rows = [
-                pol._predict(obs_t[i : i + 1], deterministic=deterministic)
-                for i in range(len(obs_t))
-            ]
-        actions = th.cat(rows).cpu().numpy().reshape((-1, *self.action_space.shape))
+        if self._plan is False:
+            self._plan = _plan_of(pol) if self.direct else None
+        plan = self._plan if deterministic else None
+        actions = None
+        if plan is not None:
+            if pol.training:  # as SB3's predict leaves it; these modules act alike in both
+                pol.set_training_mode(False)
+            actions = _direct_rows(plan, obs_t)
+        if actions is None:
+            pol.set_training_mode(False)
+            with th.no_grad():
+                rows = [
+                    pol._predict(obs_t[i : i + 1], deterministic=deterministic)
+                    for i in range(len(obs_t))
+                ]
+            actions = th.cat(rows).cpu().numpy()
+        actions = actions.reshape((-1, *self.action_space.shape))
         if isinstance(self.action_space, spaces.Box):
             if pol.squash_output:
                 actions = pol.unscale_action(actions)
@@ -427,12 +590,14 @@ def export_policy(
     base: str | None = None,
     vecnormalize=None,
     source: Mapping[str, Any] | None = None,
+    suite: Mapping[str, Any] | None = None,
 ) -> Path:
     """Write ``policy`` (an SB3 policy) and its VecNormalize statistics in the safe format.
 
     Writes ``dest/policy.safetensors``, ``dest/obs_norm.safetensors`` (if ``vecnormalize``
     normalises observations) and last ``dest/agent.yaml``, each atomically; returns
-    ``dest/agent.yaml``. ``source`` (e.g. the converted file and its sha256) is recorded.
+    ``dest/agent.yaml``. ``source`` (e.g. the converted file and its sha256) and ``suite`` (the
+    suite trained on, as a run's config.yaml records it) are recorded.
     """
     from safetensors.numpy import save_file as save_numpy
     from safetensors.torch import save_file
@@ -473,6 +638,8 @@ def export_policy(
         }
     if source:
         spec["converted_from"] = dict(source)
+    if suite:  # the suite trained on: version, hash, scenario hashes (learn.settings)
+        spec["suite"] = yaml.safe_load(yaml.safe_dump(dict(suite), sort_keys=False))
     text = yaml.safe_dump(spec, sort_keys=False, width=100)
     _write_atomic(out / AGENT_FILE, lambda p: Path(p).write_text(text))
     return out / AGENT_FILE
@@ -614,8 +781,22 @@ def load_safe_agent(path: str | Path) -> SafeAgent:
     c = check_safe_agent(path)
     what = f"agent file {str(c['path'])!r}"
     tensors = _read_tensors(c["weights_file"], "torch", f"{what}: weights")
+    kwargs = dict(c["kwargs"])
+    # The weights loaded below replace every initial one, so the orthogonal initialisation
+    # (QR factorisations: tens of ms with two busy threads, for every job the leaderboard
+    # runs) is skipped; the attribute is set back, so the policy describes itself as before.
+    ortho = "ortho_init" in inspect.signature(c["cls"]).parameters
+    ortho_init = bool(kwargs.pop("ortho_init", True)) if ortho else None
     with th.random.fork_rng():  # the constructor's random initialisation leaves no trace
-        policy = c["cls"](c["observation_space"], c["action_space"], lambda _: 0.0, **c["kwargs"])
+        policy = c["cls"](
+            c["observation_space"],
+            c["action_space"],
+            lambda _: 0.0,
+            **kwargs,
+            **({"ortho_init": False} if ortho else {}),
+        )
+    if ortho:
+        policy.ortho_init = ortho_init
     expected = policy.state_dict()
     missing = sorted(set(expected) - set(tensors))
     extra = sorted(set(tensors) - set(expected))
@@ -703,6 +884,7 @@ def convert(path: str | Path, dest: str | Path | None = None, force: bool = Fals
         base=cfg.get("base"),
         vecnormalize=vecnorm,
         source={"file": p.name, "sha256": sha256_file(p)},
+        suite=cfg.get("suite") if isinstance(cfg.get("suite"), Mapping) else None,
     )
     _check_same_actions(model, vecnorm, load_safe_agent(written))
     return written
