@@ -366,10 +366,10 @@ def test_seed_resolution_matches_a_direct_computation():
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 14 item 5 is not met yet: measured on v2 with its own CCCANTSMC-tuned at 10 "
-    "seeds (python -m contour_env.bench.resolution), the paired intervals are +-9.5 % "
-    "(tri_saturation_v2) to +-55 % (tri_stuck_v2); strict, so this fails once the suite "
-    "meets the rule and the mark must go",
+    reason="issue 14 item 5 is not met: at 50 seeds the paired intervals of CCCANTSMC-tuned / "
+    "CCCANTSMC on v2 are +-6.5 % (tri_saturation_v2) to +-25 % (tri_stuck_v2), mostly the "
+    "drawn drive chain, not chaos (docs/benchmark.md, 'Can the seeds resolve v2?'); strict, so "
+    "this fails once the suite meets the rule and the mark must go",
 )
 def test_default_suite_seeds_resolve_every_scenario():
     """Issue 14 item 5: at the suite's seed counts, CCCANTSMC-tuned / CCCANTSMC has a paired

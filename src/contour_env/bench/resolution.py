@@ -176,6 +176,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--split", default="all", choices=["all", "train", "validation", "test"])
     ap.add_argument("--seeds", type=int, help="seeds per scenario (default: the suite's)")
     ap.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    ap.add_argument("--method", default=METHOD, help=f"the method (default {METHOD})")
+    ap.add_argument(
+        "--reference", default=REFERENCE, help=f"the reference (default {REFERENCE}, the rule's)"
+    )
     ap.add_argument("--out", help="also write the rows as JSON to this file")
     args = ap.parse_args(argv)
     try:
@@ -184,6 +188,8 @@ def main(argv: list[str] | None = None) -> int:
         names = None if args.scenarios is None else [s.strip() for s in args.scenarios.split(",")]
         rows = seed_resolution(
             names,
+            method=args.method,
+            reference=args.reference,
             n_seeds=args.seeds,
             split=args.split,
             suite=args.suite,
@@ -198,7 +204,7 @@ def main(argv: list[str] | None = None) -> int:
     from rich.console import Console
     from rich.table import Table
 
-    t = Table(title=f"{METHOD} / {REFERENCE}, contour RMS, paired 95 % CI")
+    t = Table(title=f"{args.method} / {args.reference}, contour RMS, paired 95 % CI")
     cols = ("scenario", "seeds", "ratio", "95 % CI", "half width", "within +-5 %", "seeds needed")
     for col in (*cols, "drive R^2"):
         t.add_column(col, justify="left" if col == "scenario" else "right")
@@ -223,8 +229,8 @@ def main(argv: list[str] | None = None) -> int:
 def _write_json(path: Path, rows: list[dict], args: argparse.Namespace) -> None:
     """The rows and how they were made, written to a temporary file and renamed into place."""
     doc = {
-        "method": METHOD,
-        "reference": REFERENCE,
+        "method": args.method,
+        "reference": args.reference,
         "tol": RESOLUTION_TOL,
         "suite": args.suite or "v2",
         "split": args.split,
@@ -248,9 +254,10 @@ def _write_json(path: Path, rows: list[dict], args: argparse.Namespace) -> None:
 def _command(args: argparse.Namespace, path: Path) -> str:
     """The command line that makes this file again."""
     parts = ["python -m contour_env.bench.resolution"]
-    for flag in ("suite", "scenarios", "seeds", "workers"):
+    defaults = {"workers": 1, "method": METHOD, "reference": REFERENCE}
+    for flag in ("suite", "scenarios", "seeds", "workers", "method", "reference"):
         value = getattr(args, flag)
-        if value is not None and not (flag == "workers" and value == 1):
+        if value is not None and value != defaults.get(flag):
             parts.append(f"--{flag} {value}")
     if args.split != "all":
         parts.append(f"--split {args.split}")
