@@ -2,7 +2,7 @@
 
 The C library's ``sin``, ``cos``, ``tanh``, ``expm1`` and ``pow`` are opaque calls: a loop
 that calls them cannot be vectorised, and they took about two thirds of the scalar kernel's
-time (README, "Simulation speed"). These versions are straight-line floating-point code (no
+time (docs/speed.md, "Where the time goes"). These versions are straight-line floating-point code (no
 calls, no branches: selects only), which numba inlines and LLVM vectorises across a loop over
 episodes:
 
