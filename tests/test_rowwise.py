@@ -178,3 +178,24 @@ def test_nan_observation_in_td3_is_sb3s_nan(venv):
     slow = RowwisePredictor(model, direct=False).predict(obs)[0]
     np.testing.assert_array_equal(actions, slow)  # NaN where SB3 gives NaN
     assert np.isnan(actions[3]).all() and not np.isnan(np.delete(actions, 3, axis=0)).any()
+
+
+def test_a_log_std_changed_to_zero_std_fails_as_sb3s_path_does(venv):
+    """PPO's standard deviation, exp(log_std), must be positive for SB3's Gaussian: changed
+    in place after a first predict (as training changes it), the direct path sees it."""
+    from stable_baselines3 import PPO
+
+    model = PPO("MlpPolicy", venv, seed=0, device="cpu")
+    obs = _observations(venv.observation_space.shape[0], n=10)
+    fast = RowwisePredictor(model)
+    fast.predict(obs)
+    with th.no_grad():
+        model.policy.log_std.fill_(-1e3)  # exp underflows to 0
+    with pytest.raises(ValueError) as slow:
+        RowwisePredictor(model, direct=False).predict(obs)
+    with pytest.raises(ValueError) as direct:
+        fast.predict(obs)
+    assert str(direct.value) == str(slow.value)
+    with th.no_grad():
+        model.policy.log_std.fill_(0.0)
+    assert np.array_equal(fast.predict(obs)[0], _same(model, obs))

@@ -128,11 +128,22 @@ class _Plan:
     must be positive for SB3's ``Normal`` to accept it.
     """
 
-    __slots__ = ("trunk", "head", "side", "squash", "log_std")
+    __slots__ = ("trunk", "head", "side", "squash", "log_std", "_std_checked")
 
     def __init__(self, trunk, head=None, side=None, squash=False, log_std=None) -> None:
         self.trunk, self.head, self.side = trunk, head, side
         self.squash, self.log_std = squash, log_std
+        self._std_checked: tuple[int, bool] | None = None  # (log_std's version, exp > 0)
+
+    def std_ok(self) -> bool:
+        """Whether ``exp(log_std)`` is positive (True without a ``log_std``), computed again
+        only when the tensor changed (its in-place version counter: training's updates)."""
+        if self.log_std is None:
+            return True
+        version = self.log_std._version
+        if self._std_checked is None or self._std_checked[0] != version:
+            self._std_checked = (version, bool((self.log_std.exp() > 0).all()))
+        return self._std_checked[1]
 
 
 def _plain_mlp(seq) -> list | None:
@@ -242,7 +253,7 @@ def _direct_rows(plan: _Plan, obs_t):
     x_all = obs_t.float()  # preprocess_obs of a Box observation; the flatten is a no-op
     rows, sides = [], []
     with th.inference_mode():
-        if plan.log_std is not None and not bool((plan.log_std.exp() > 0).all()):
+        if not plan.std_ok():
             return None
         for i in range(len(x_all)):
             x = x_all[i : i + 1]
