@@ -108,7 +108,8 @@ def test_smoke_run_writes_a_complete_run_folder(runs, key):
     for k in ("agent_period", "obs_features", "residual_fraction"):
         assert k in kw
     assert "engine" not in kw and "scenario" not in kw
-    assert cfg["seed"] == 0 and cfg["suite_version"] == SUITE_VERSION
+    # tri_nominal and circle_nominal are suite v1's: the run records the suite they belong to.
+    assert cfg["seed"] == 0 and cfg["suite_version"] == 1 == cfg["suite"]["version"]
     (train,) = cfg["train_scenarios"]
     assert train["name"] == "tri_nominal" and train["hash"] == get_scenario("tri_nominal").hash
     assert train["engine"] == ("numpy" if "--engine" in SMOKE[key] else _fast_or_numpy())
@@ -403,7 +404,7 @@ def test_named_base_controller_is_expanded_into_the_env_kwargs(tmp_path):
     from contour_env.bench.leaderboard import agent_method
     from contour_env.learn.agents import named_controllers
 
-    named = named_controllers()
+    named = named_controllers(1)  # tri_nominal, circle_nominal: suite v1's, so its tuned gains
     if "CCCANTSMC-tuned" not in named:
         pytest.skip("agents/cccantsmc_tuned.yaml is not shipped")
     controller, params = named["CCCANTSMC-tuned"]
@@ -486,3 +487,82 @@ def test_bad_q0_spread_fails_in_one_line(tmp_path, value):
     assert r.returncode == 2
     last = r.stderr.strip().splitlines()[-1]
     assert last.endswith(f"--q0-spread must lie in [0, 1] rad, got {float(value)}")
+
+
+# ---------------------------------------------------------------- the suite of a run
+def test_suite_picks_the_splits_and_the_tuned_base_and_is_recorded(tmp_path):
+    from contour_env.learn.agents import named_controllers
+    from contour_env.model.scenarios import get_suite, scenarios_in_split
+
+    for version in (1, 2):
+        args = _args("--suite", f"v{version}", "--controller", "CCCANTSMC-tuned", "--out", tmp_path)
+        s = training.prepare(args)
+        assert s["train"] == scenarios_in_split("train", suite=version)
+        assert s["val"] == scenarios_in_split("validation", suite=version)
+        assert (
+            s["env_kwargs"]["controller_kwargs"] == named_controllers(version)["CCCANTSMC-tuned"][1]
+        )  # that suite's tuned gains
+        rec, suite = s["suite"], get_suite(version)
+        assert rec["version"] == version and rec["hash"] == suite.hash
+        assert rec["scenario_hashes"] == {n: sc.hash for n, sc in suite.scenarios.items()}
+    assert named_controllers(1)["CCCANTSMC-tuned"] != named_controllers(2)["CCCANTSMC-tuned"]
+    # Without --suite: the default suite (v2), or the one suite holding the named scenarios.
+    assert training.prepare(_args("--out", tmp_path))["suite"]["version"] == SUITE_VERSION == 2
+    args = _args("--out", tmp_path, "--scenarios", "tri_loe", "--val-scenarios", "tri_lag")
+    assert training.prepare(args)["suite"]["version"] == 1
+    args = _args(
+        "--out", tmp_path, "--scenarios", "tri_loe", "--val-scenarios", "tri_slow_drive_v2"
+    )
+    assert training.prepare(args)["suite"] is None  # spans suites: none recorded
+
+
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        (["--suite", "v3"], "--suite 'v3' is unknown; valid: v1, v2"),
+        (
+            ["--suite", "v1", "--scenarios", "tri_nominal_v2"],
+            "--scenarios: 'tri_nominal_v2' is a scenario of suite v2, not of --suite v1",
+        ),
+    ],
+)
+def test_bad_suite_fails_in_one_line(tmp_path, argv, expected):
+    r = cli("--algo", "ppo", "--out", tmp_path, *argv)
+    assert _one_line_error(r) == f"train.py: error: {expected}"
+
+
+@pytest.mark.slow
+def test_history_agent_trains_exports_and_evaluates_with_its_stacked_observation(tmp_path):
+    """train.py with obs_history and the optional features: the model sees K frames, the
+    exported safe agent records them and the suite, and run_agent scores it like the zip."""
+    from contour_env.envs.env import ContourTrackingEnv
+    from contour_env.learn.safe_agent import main as safe_main
+    from contour_env.model.scenarios import get_suite
+
+    feats = "[joint_error, contour_error, k_hat, sliding, base_torque, saturation]"
+    r = cli(
+        "--algo", "ppo", "--mode", "residual", "--suite", "v2", "--timesteps", "100",
+        "--n-envs", "1", "--scenarios", "tri_nominal_v2", "--val-scenarios", "tri_slow_drive_v2",
+        "--eval-seeds", "1", "--checkpoint-freq", "0", "--no-progress-bar", "--out", tmp_path,
+        "--name", "hist", "--hyperparams", *TINY_PPO,
+        "--env-kwargs", "obs_history=3", f"obs_features={feats}",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    run = tmp_path / "hist_seed0"
+    cfg = yaml.safe_load((run / "config.yaml").read_text())
+    assert cfg["env_kwargs"]["obs_history"] == 3 and cfg["suite"]["version"] == 2
+    frame = ContourTrackingEnv(
+        "tri_nominal_v2", obs_features=cfg["env_kwargs"]["obs_features"]
+    ).observation_space.shape[0]
+    model = _algo("ppo").load(run / "model.zip", device="cpu")
+    assert model.observation_space.shape == (3 * frame,)
+    agent = tmp_path / "agent"
+    assert safe_main(["--export", str(run), str(agent), "--export-model", "final"]) == 0
+    spec = yaml.safe_load((agent / "agent.yaml").read_text())
+    assert spec["env_kwargs"]["obs_history"] == 3
+    assert spec["suite"]["version"] == 2 and spec["suite"]["hash"] == get_suite(2).hash
+    sc = get_scenario("tri_slow_drive_v2").replace(duration_s=0.2)
+    safe = run_agent(str(agent), sc, [0, 1])
+    trusted = run_agent(str(run / "model.zip"), sc, [0, 1], trust_agent_code=True)
+    for k, v in trusted.metrics.items():
+        np.testing.assert_array_equal(safe.metrics[k], v, err_msg=k)

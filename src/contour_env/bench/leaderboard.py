@@ -116,12 +116,30 @@ def classical_methods(suite: int | str | None = None) -> list[Method]:
     return out
 
 
-def shipped_agents() -> list[Method]:
-    """Every shipped agent in the safe format: ``agents/<name>/agent.yaml``."""
+def agent_suite_version(spec_file: str | Path) -> int:
+    """The suite version an agent was trained on: its ``agent.yaml``'s ``suite.version``; an
+    agent file without one predates the record, and was trained on suite v1."""
+    import yaml
+
+    try:
+        spec = yaml.safe_load(Path(spec_file).read_text())
+        return int(spec["suite"]["version"])
+    except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError):
+        return 1
+
+
+def shipped_agents(suite: int | str | None = None) -> list[Method]:
+    """The shipped agents (safe format) of suite ``suite`` (default: the default suite, v2):
+    ``agents/<name>/agent.yaml`` (the v1 agents) and ``agents/v2/<name>/agent.yaml``, each kept
+    where the suite it records (:func:`agent_suite_version`) is the one scored: an agent is
+    scored on the suite it was trained for, against that suite's tuned base."""
+    version = get_suite(suite).version
     out = []
     if AGENTS_DIR.is_dir():
-        for spec in sorted(AGENTS_DIR.glob("*/agent.yaml")):
-            out.append(agent_method(str(spec)))
+        specs = sorted(AGENTS_DIR.glob("*/agent.yaml")) + sorted(AGENTS_DIR.glob("v*/*/agent.yaml"))
+        for spec in specs:
+            if agent_suite_version(spec) == version:
+                out.append(agent_method(str(spec)))
     return out
 
 
@@ -670,7 +688,7 @@ def _resolve_methods(args) -> list[Method]:
     ``--agent`` files, narrowed to ``--methods``."""
     methods = classical_methods(args.suite)
     if not args.no_agents:
-        methods += shipped_agents()
+        methods += shipped_agents(args.suite)
     given = [agent_method(p, args.trust_agent_code) for p in args.agent]
     return select_methods(methods, given, args.methods)
 

@@ -29,7 +29,7 @@ from contour_env.learn.hyperparams import (
 )
 from contour_env.learn.runs import _plain
 
-__all__ = ["build_parser", "prepare"]
+__all__ = ["build_parser", "prepare", "suite_record"]
 
 #: env kwargs that do not define the agent's env (training machinery only).
 _NOT_AGENT_KWARGS = ("scenario", "render_size", "engine")
@@ -46,6 +46,11 @@ def _training_options(a) -> None:
     a("--algo", help="sac, td3, ppo (tqc, recurrentppo with sb3-contrib); required")
     a("--mode", default="residual", help="action mode: residual, gains or torque")
     a("--split", default="train", help="scenarios to train on: train or validation")
+    a(
+        "--suite",
+        help="suite version whose splits and tuned base (CCCANTSMC-tuned, PID-tuned) to use: v1 "
+        "or v2 (default: v2, or the one suite holding every --scenarios/--val-scenarios name)",
+    )
     a("--scenarios", nargs="+", help="train on these scenarios instead of the whole split")
     a("--val-scenarios", nargs="+", help="validation scenarios (default: the validation split)")
     a("--timesteps", type=int, help="env steps (default: n_timesteps of the hyperparameters)")
@@ -183,16 +188,37 @@ def _check_options(args: argparse.Namespace) -> tuple[str, type, str]:
     return algo, cls, args.mode
 
 
-def _scenarios(args: argparse.Namespace, notes: list[str]) -> tuple[list[str], list[str]]:
-    """The training and validation scenarios (never a test-split one)."""
+def _chosen_suite(args: argparse.Namespace):
+    """The suite of ``--suite`` (a one-line error for a bad value), or None if not given."""
+    from contour_env.model.scenarios import SUITES, get_suite
+
+    if args.suite is None:
+        return None
+    try:
+        return get_suite(args.suite)
+    except (KeyError, ValueError):
+        valid = ", ".join(f"v{v}" for v in sorted(SUITES))
+        raise UsageError(f"--suite {args.suite!r} is unknown; valid: {valid}") from None
+
+
+def _scenarios(
+    args: argparse.Namespace, notes: list[str], chosen=None
+) -> tuple[list[str], list[str]]:
+    """The training and validation scenarios (never a test-split one), of the splits of suite
+    ``chosen`` (a ``Suite``; None: the default suite), whose scenarios they must be."""
     from contour_env.model.scenarios import SCENARIOS, SUITES, scenarios_in_split
 
     if args.split not in ("train", "validation"):
         raise UsageError(f"--split must be train or validation (never test), got {args.split!r}")
     # A test scenario of any suite version (names are unique across versions).
     test = {n for v in SUITES for n in scenarios_in_split("test", suite=v)}
-    train = list(args.scenarios) if args.scenarios else scenarios_in_split(args.split)
-    val = list(args.val_scenarios) if args.val_scenarios else scenarios_in_split("validation")
+    version = chosen.version if chosen is not None else None
+    train = list(args.scenarios) if args.scenarios else scenarios_in_split(args.split, version)
+    val = (
+        list(args.val_scenarios)
+        if args.val_scenarios
+        else scenarios_in_split("validation", version)
+    )
     for opt, names in (("--scenarios", train), ("--val-scenarios", val)):
         for n in names:
             if n not in SCENARIOS:
@@ -201,12 +227,54 @@ def _scenarios(args: argparse.Namespace, notes: list[str]) -> tuple[list[str], l
                 raise UsageError(f"{opt}: unknown scenario {n!r}{hint}")
             if n in test:
                 raise UsageError(f"{opt}: {n!r} is a test-split scenario; never train on it")
+            if chosen is not None and n not in chosen.scenarios:
+                other = [v for v, su in sorted(SUITES.items()) if n in su.scenarios]
+                raise UsageError(
+                    f"{opt}: {n!r} is a scenario of suite v{other[0]}, not of --suite "
+                    f"v{chosen.version}"
+                )
         if len(set(names)) != len(names):
             raise UsageError(f"{opt} lists a scenario twice")
     both = [n for n in val if n in train]
     if both:
         notes.append(f"validating on training scenarios: {', '.join(both)}")
     return train, val
+
+
+def _run_suite(chosen, names: Sequence[str]):
+    """The suite a run belongs to: ``chosen`` (``--suite``), else the default suite if it holds
+    every scenario named, else the one suite that does (None: the names span suites)."""
+    from contour_env.model.scenarios import SUITES, get_suite
+
+    if chosen is not None:
+        return chosen
+    default = get_suite()
+    holders = [default] + [su for su in SUITES.values() if su is not default]
+    for su in holders:
+        if all(n in su.scenarios for n in names):
+            return su
+    return None
+
+
+def suite_record(suite) -> dict[str, Any] | None:
+    """What a run's config.yaml (and an agent exported from it) records of its suite: the
+    version, the suite's hash and file, and every scenario's hash (so a later change of any
+    scenario shows)."""
+    if suite is None:
+        return None
+    from contour_env.learn.hyperparams import REPO_ROOT
+
+    path = Path(suite.path)
+    try:
+        path = path.resolve().relative_to(REPO_ROOT)
+    except ValueError:
+        pass
+    return {
+        "version": int(suite.version),
+        "hash": suite.hash,
+        "file": str(path),
+        "scenario_hashes": {n: sc.hash for n, sc in suite.scenarios.items()},
+    }
 
 
 def _hyperparams(args, algo: str, mode: str, notes: list[str]) -> tuple[Path, dict, bool]:
@@ -221,8 +289,9 @@ def _hyperparams(args, algo: str, mode: str, notes: list[str]) -> tuple[Path, di
     return conf, apply_overrides(hp_raw, args.hyperparams), read
 
 
-def _named_base(env_kwargs: dict[str, Any]) -> str | None:
-    """Expand a shipped named configuration (CCCANTSMC-tuned) into ``env_kwargs``.
+def _named_base(env_kwargs: dict[str, Any], suite: int | None = None) -> str | None:
+    """Expand a shipped named configuration (CCCANTSMC-tuned) of suite version ``suite``
+    (None: the default suite) into ``env_kwargs``.
 
     Its controller and gains go into env_kwargs explicitly, so the run does not depend on the
     file changing later; an explicit ``controller_kwargs`` entry wins. Returns the name.
@@ -230,7 +299,7 @@ def _named_base(env_kwargs: dict[str, Any]) -> str | None:
     from contour_env.learn.agents import named_controllers
 
     base_name = env_kwargs.get("controller", "CCCANTSMC")
-    named = named_controllers()
+    named = named_controllers(suite)
     if not (isinstance(base_name, str) and base_name in named):
         return None
     controller, params = named[base_name]
@@ -323,10 +392,12 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
     """Validate every argument and resolve the settings (nothing is built or written)."""
     algo, cls, mode = _check_options(args)
     notes: list[str] = []
-    train, val = _scenarios(args, notes)
+    chosen = _chosen_suite(args)
+    train, val = _scenarios(args, notes, chosen)
+    suite = _run_suite(chosen, train + val)
     conf, hp_raw, conf_read = _hyperparams(args, algo, mode, notes)
     env_kwargs = _env_kwargs(args, hp_raw, conf, mode)
-    base = _named_base(env_kwargs)
+    base = _named_base(env_kwargs, suite.version if suite is not None else None)
     if args.reward_scale not in ("none", "base"):
         raise UsageError(f"--reward-scale {args.reward_scale!r} is unknown; valid: none, base")
     cfg = _env_config(env_kwargs, train, val)
@@ -359,4 +430,5 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
         "notes": notes,
         "base": base,
         "q0_spread": q0_spread,
+        "suite": suite_record(suite),
     }

@@ -274,7 +274,7 @@ def _set_logger(model, folder: Path, verbose: int) -> None:
 
 def _run_config(args, s, seed: int, started: str, env: _TrainEnv, model, validator, resumed):
     """config.yaml of a run as it starts (the summary is added when it ends)."""
-    from contour_env.model.scenarios import SUITE_VERSION, get_scenario
+    from contour_env.model.scenarios import get_scenario
 
     hp = s["hp"]
     return {
@@ -310,7 +310,9 @@ def _run_config(args, s, seed: int, started: str, env: _TrainEnv, model, validat
         ],
         "validation_seeds": list(validator.seeds) if validator else [],
         "validation_reference": "CCCANTSMC",
-        "suite_version": SUITE_VERSION,
+        # The suite of the run's scenarios (settings.suite_record); None if they span suites.
+        "suite_version": s["suite"]["version"] if s["suite"] else None,
+        "suite": s["suite"],
         "resumed": resumed,
         "cli": {**vars(args), "argv": sys.argv[1:]},
         "versions": versions(),
