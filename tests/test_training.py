@@ -544,7 +544,7 @@ def test_history_agent_trains_exports_and_evaluates_with_its_stacked_observation
         "--algo", "ppo", "--mode", "residual", "--suite", "v2", "--timesteps", "100",
         "--n-envs", "1", "--scenarios", "tri_nominal_v2", "--val-scenarios", "tri_slow_drive_v2",
         "--eval-seeds", "1", "--checkpoint-freq", "0", "--no-progress-bar", "--out", tmp_path,
-        "--name", "hist", "--hyperparams", *TINY_PPO,
+        "--name", "hist", "--engine", "numpy", "--eval-engine", "numpy", "--hyperparams", *TINY_PPO,
         "--env-kwargs", "obs_history=3", f"obs_features={feats}",
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
@@ -552,7 +552,7 @@ def test_history_agent_trains_exports_and_evaluates_with_its_stacked_observation
     cfg = yaml.safe_load((run / "config.yaml").read_text())
     assert cfg["env_kwargs"]["obs_history"] == 3 and cfg["suite"]["version"] == 2
     frame = ContourTrackingEnv(
-        "tri_nominal_v2", obs_features=cfg["env_kwargs"]["obs_features"]
+        "tri_nominal_v2", obs_features=cfg["env_kwargs"]["obs_features"], engine="numpy"
     ).observation_space.shape[0]
     model = _algo("ppo").load(run / "model.zip", device="cpu")
     assert model.observation_space.shape == (3 * frame,)
@@ -562,7 +562,7 @@ def test_history_agent_trains_exports_and_evaluates_with_its_stacked_observation
     assert spec["env_kwargs"]["obs_history"] == 3
     assert spec["suite"]["version"] == 2 and spec["suite"]["hash"] == get_suite(2).hash
     sc = get_scenario("tri_slow_drive_v2").replace(duration_s=0.2)
-    safe = run_agent(str(agent), sc, [0, 1])
-    trusted = run_agent(str(run / "model.zip"), sc, [0, 1], trust_agent_code=True)
+    safe = run_agent(str(agent), sc, [0, 1], engine="numpy")
+    trusted = run_agent(str(run / "model.zip"), sc, [0, 1], trust_agent_code=True, engine="numpy")
     for k, v in trusted.metrics.items():
         np.testing.assert_array_equal(safe.metrics[k], v, err_msg=k)
