@@ -48,6 +48,12 @@ SMOKE = {
 }
 
 
+#: The shipped hyperparameter files: the shared ones and suite v2's (agents/hyperparams/v2/).
+HYPERPARAM_FILES = sorted((ROOT / "agents" / "hyperparams").glob("*.yml")) + sorted(
+    (ROOT / "agents" / "hyperparams" / "v2").glob("*.yml")
+)
+
+
 def cli(*args, cwd=ROOT) -> subprocess.CompletedProcess:
     return subprocess.run(
         [sys.executable, str(TRAIN), *map(str, args)],
@@ -288,7 +294,7 @@ def test_overrides_are_yaml_and_reach_into_mappings():
 
 
 @pytest.mark.parametrize(
-    "path", sorted((ROOT / "agents" / "hyperparams").glob("*.yml")), ids=lambda p: p.stem
+    "path", HYPERPARAM_FILES, ids=lambda p: str(p.relative_to(ROOT / "agents" / "hyperparams"))
 )
 def test_shipped_hyperparameter_files_resolve(path):
     algo, mode = path.stem.split("_")
@@ -337,7 +343,7 @@ def _same_value(ours, zoo):
 
 
 @pytest.mark.parametrize(
-    "path", sorted((ROOT / "agents" / "hyperparams").glob("*.yml")), ids=lambda p: p.stem
+    "path", HYPERPARAM_FILES, ids=lambda p: str(p.relative_to(ROOT / "agents" / "hyperparams"))
 )
 def test_shipped_hyperparameter_files_resolve_as_rl_zoo_resolves_them(path, tmp_path):
     from contour_env.envs.env import make_config
