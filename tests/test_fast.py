@@ -25,8 +25,10 @@ import pytest
 
 from contour_env.control.laws import CCCANTSMC, NONSINGULAR, make_controller
 from contour_env.engine.compiled import FastBatchSim, _contour_tables, _signed_distance, supports
+from contour_env.engine.lissajous import scalar_distance
 from contour_env.engine.numpy_sim import BatchSim
-from contour_env.model.contours import Circle, Lissajous, Polyline, paper_triangle
+from contour_env.engine.tables import curve_table
+from contour_env.model.contours import Circle, Lissajous, ParametricCurve, Polyline, paper_triangle
 from contour_env.model.metrics import METRIC_NAMES
 from contour_env.model.plant import TwoLinkArm
 from contour_env.model.scenarios import Scenario, get_scenario, paper_scenario
@@ -265,6 +267,75 @@ def test_signed_distance_equals_exact_error(contour):
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-15)
 
 
+#: Lissajous curves for the compiled distance: the v2 ellipse's shape counter-clockwise and
+#: clockwise, a figure eight (it crosses itself), an open piece of a 3:2 curve, and ten laps of
+#: an ellipse (a longer search grid; every point of the path ten times).
+LISSAJOUS = {
+    "ellipse": Lissajous((0.2, 0.15), (0.08, 0.05), (1 / 3, 1 / 3), duration_s=3.0),
+    "ellipse_cw": Lissajous((0.2, 0.15), (0.08, 0.05), (0.5, 0.5), phase=(-np.pi / 2, 0.0)),
+    "figure8": Lissajous((0.2, 0.1), (0.06, 0.04), (0.5, 1.0), phase=(0.0, 0.0)),
+    "open_3_2": Lissajous((0.2, 0.1), (0.05, 0.04), (1.5, 1.0), phase=(0.3, 0.0), duration_s=1.4),
+    "ten_laps": Lissajous((0.2, 0.1), (0.05, 0.03), (1.0, 1.0), duration_s=10.0),
+}
+
+
+def lissajous_points(contour, n=1500, seed=0):
+    """Points over the workspace, near the centre (several local minima), and on and near the
+    path (where the sign matters)."""
+    rng = np.random.default_rng(seed)
+    far = rng.uniform(-0.05, 0.4, size=(n, 2))
+    centre = contour.center + rng.normal(scale=0.01, size=(200, 2))
+    on = contour.sample(300)
+    return np.vstack([far, centre, on + rng.normal(scale=1e-3, size=on.shape), on])
+
+
+@pytest.mark.parametrize("key", sorted(LISSAJOUS))
+def test_curve_distance_equals_exact_error(key):
+    """The scalar kernel's Lissajous distance against the model's exact_error (same grid
+    search and Newton refinement, both run to machine precision)."""
+    contour = LISSAJOUS[key]
+    pts = lissajous_points(contour)
+    cv = curve_table(contour)
+    got = np.array([scalar_distance(x, y, cv) for x, y in pts])
+    want, _ = contour.exact_error(pts)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-15)
+
+
+def test_curve_distance_sign_outside_and_inside():
+    """Known distances and signs on an ellipse's axes (inside positive when it runs counter-
+    clockwise, negative when clockwise), from the geometry alone, not from numpy."""
+    c, (a, b), d = np.array([0.2, 0.15]), (0.08, 0.05), 0.01  # d < b^2 / a: the vertex is nearest
+    offsets = {(a + d, 0.0): -d, (a - d, 0.0): d, (0.0, b + d): -d, (0.0, -(b - d)): d}
+    for phase, turn in (((np.pi / 2, 0.0), 1.0), ((-np.pi / 2, 0.0), -1.0)):
+        cv = curve_table(Lissajous(c, (a, b), (0.5, 0.5), phase=phase))
+        for (dx, dy), want in offsets.items():
+            got = scalar_distance(c[0] + dx, c[1] + dy, cv)
+            assert got == pytest.approx(turn * want, abs=1e-15), (phase, dx, dy)
+
+
+def _curve_start(contour, p, lanes):
+    """The first tick's contour error with the tip at p (the arm still), on the kernel asked."""
+    sc = Scenario(name="curve", contour=contour, duration_s=0.01)
+    q0 = TwoLinkArm(sc.params).inverse_kinematics(np.asarray(p))
+    sc = sc.replace(q0=tuple(q0))
+    sim = FastBatchSim(sc, make_controller("PID", TwoLinkArm(sc.params)), lanes=lanes)
+    sim.reset([0])
+    return sim.advance(1, torque_override=np.zeros((1, 2)))["eps"][0]
+
+
+@pytest.mark.parametrize("lanes", [False, True])
+def test_compiled_contour_error_sign_on_an_ellipse(lanes):
+    """Through the whole simulator: a tip outside the counter-clockwise ellipse has a negative
+    contour error, inside a positive one, of the size the geometry gives."""
+    ell, d = LISSAJOUS["ellipse"], 0.01
+    c = ell.center
+    for dx, want in ((0.08 + d, -d), (0.08 - d, d)):
+        p = c + [dx, 0.0]
+        got = _curve_start(ell, p, lanes)
+        assert got == pytest.approx(want, abs=1e-12)
+        assert got == pytest.approx(float(ell.exact_error(p)[0]), abs=1e-15)
+
+
 # ---------------------------------------------------------------- the fast path itself
 @pytest.mark.parametrize("lanes", [False, True])
 def test_batch_equals_single_episodes_and_serial_equals_parallel(lanes):
@@ -395,11 +466,20 @@ def test_unsupported_components_raise_a_clear_error():
     noise = base.replace(world=WorldSpec(disturbances=(NoiseDisturbanceSpec(std_nm=1.0),)))
     with pytest.raises(NotImplementedError, match="NoiseDisturbanceSpec.*BatchSim"):
         FastBatchSim(noise, make_controller("PID", model))
-    curve = Scenario(
-        name="liss", contour=Lissajous((0.2, 0.1), (0.03, 0.03)), q0=(0.0, 1.5), duration_s=0.1
-    )
-    with pytest.raises(NotImplementedError, match="contour Lissajous"):
+
+    def wave(t):  # a parametric curve other than Lissajous: numpy's alone
+        w = 2 * np.pi
+        z = np.zeros_like(t)
+        p = np.stack([0.2 + 0.02 * t, 0.1 + 0.02 * np.sin(w * t)], axis=1)
+        v = np.stack([0.02 + z, 0.02 * w * np.cos(w * t)], axis=1)
+        return p, v, np.stack([z, -0.02 * w * w * np.sin(w * t)], axis=1)
+
+    curve = Scenario(name="wave", contour=ParametricCurve(wave, 1.0), q0=(0.0, 1.5), duration_s=0.1)
+    with pytest.raises(NotImplementedError, match="contour ParametricCurve"):
         FastBatchSim(curve, make_controller("PID", model))
+    ellipse = curve.replace(contour=LISSAJOUS["ellipse"])
+    assert supports(ellipse, make_controller("PID", model))
+    assert not supports(ellipse, make_controller("PID", model), release="v0.1")  # numpy in 0.1
 
     class MyController(CCCANTSMC):
         pass

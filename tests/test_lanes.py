@@ -12,8 +12,8 @@ Within the lane kernel (batch vs single episode, serial vs parallel, block bound
 are bit-identical.
 
 Every component of the v2 suite runs on the lane kernel (sensor delay, noise, quantisation, the
-encoder's finite-difference velocity, rounded corners and circles): each is checked here on its
-own, and every scenario of the v2 suite as a whole.
+encoder's finite-difference velocity, rounded corners, circles and Lissajous curves): each is
+checked here on its own, and every scenario of the v2 suite as a whole.
 """
 
 import numpy as np
@@ -21,16 +21,20 @@ import pytest
 import test_fast
 from test_fast import (
     CONTROLLER_CONFIGS,
+    LISSAJOUS,
     TOL,
     _other_components_scenario,
     _random_scenario,
+    lissajous_points,
     sensor_cases,
 )
 
 from contour_env.control.laws import make_controller
 from contour_env.engine import lanes
 from contour_env.engine.compiled import FastBatchSim, unsupported_reason
+from contour_env.engine.lissajous import CW_ROWS, lane_distance, scalar_distance
 from contour_env.engine.numpy_sim import BatchSim
+from contour_env.engine.tables import curve_table
 from contour_env.model.contours import Circle, paper_triangle
 from contour_env.model.metrics import METRIC_NAMES
 from contour_env.model.plant import TwoLinkArm
@@ -140,6 +144,42 @@ def test_arcs_match_numpy(sc):
     assert np.ptp(ref.q, axis=0).max() > 1.0  # the premise: the arms went far apart
 
 
+@pytest.mark.parametrize("key", sorted(LISSAJOUS))
+def test_lane_curve_distance_equals_exact_error(key):
+    """The lane kernel's Lissajous distance (all points as the lanes of one call) against the
+    model's exact_error and the scalar kernel's, over the workspace and near the path."""
+    contour = LISSAJOUS[key]
+    pts = lissajous_points(contour, seed=1)
+    cv = curve_table(contour)
+    v = np.zeros((3, pts.shape[0]))
+    v[0], v[1] = pts[:, 0], pts[:, 1]
+    lane_distance(v, np.empty((CW_ROWS, pts.shape[0])), cv, pts.shape[0], 0, 1, 2)
+    want, _ = contour.exact_error(pts)
+    np.testing.assert_allclose(v[2], want, rtol=0, atol=1e-15)
+    scalar = np.array([scalar_distance(x, y, cv) for x, y in pts])
+    np.testing.assert_allclose(v[2], scalar, rtol=0, atol=1e-15)
+    assert np.any(v[2] > 1e-3) and np.any(v[2] < -1e-3)  # both sides of the path were probed
+
+
+def _on_curve(contour, duration_s=0.4):
+    sc = Scenario(name="curve", contour=contour, duration_s=duration_s)
+    q0 = TwoLinkArm(sc.params).inverse_kinematics(contour.reference(0.0)[0])
+    return sc.replace(q0=tuple(q0 + 0.01), actuator=_random_scenario().actuator)
+
+
+@pytest.mark.parametrize("key", ["ellipse_cw", "figure8", "open_3_2"])
+def test_lissajous_matches_numpy(key):
+    """Lissajous contours through the whole simulator, tick by tick, and with constant torques
+    that swing the arms far from the path (the distance and its sign everywhere)."""
+    sc = _on_curve(LISSAJOUS[key])
+    ref, sim = _sims(sc, "CCCANTSMC")
+    _run_tick_by_tick(ref, sim, SEEDS, every=13)
+    over = np.random.default_rng(6).normal(scale=15.0, size=(len(SEEDS), 2))
+    ref, sim = _sims(sc, "PID")
+    _run_tick_by_tick(ref, sim, SEEDS, override=over, every=13)
+    assert np.ptp(ref.q, axis=0).max() > 1.0  # the premise: the arms went far apart
+
+
 def _v2_names():
     try:
         return sorted(get_suite(2).scenarios)
@@ -160,10 +200,7 @@ def test_v2_scenarios_match_numpy(scenario):
     rad from numpy, the lanes 7.9e-11.
     """
     sc = get_suite(2).scenarios[scenario]
-    reason = unsupported_reason(sc, make_controller("PID", TwoLinkArm(sc.params)))
-    if reason is not None:  # the parametric curves' exact distance is numpy's alone
-        assert reason.startswith("the contour Lissajous"), reason
-        pytest.skip(f"FastBatchSim does not support {reason} (numpy engine)")
+    assert unsupported_reason(sc, make_controller("PID", TwoLinkArm(sc.params))) is None
     seeds = [0, 1, 2]
     for name in ("PID", "CCCANTSMC"):
         model = TwoLinkArm(sc.params)
@@ -273,3 +310,4 @@ def test_which_batches_run_on_the_lane_kernel():
     assert uses(paper.replace(sensor=SensorSpec(encoder_bits=18, velocity_cutoff_hz=200.0)))
     assert uses(paper.replace(contour=paper_triangle(corner_radius=0.02)))  # arcs
     assert uses(_circle())
+    assert uses(_on_curve(LISSAJOUS["ellipse"]))

@@ -6,6 +6,7 @@
 * :mod:`~contour_env.engine.lanes`: its SIMD lane kernel (episodes side by side, the default);
 * :mod:`~contour_env.engine.kernel`: its scalar kernel (one episode at a time);
 * :mod:`~contour_env.engine.tables`: the contour and world tables both kernels read;
+* :mod:`~contour_env.engine.lissajous`: both kernels' exact distance to a Lissajous contour;
 * :mod:`~contour_env.engine.fastmath`: ``fma``, ``sincos``, ``tanh``, ... the lane kernel
   inlines (branch-free, within a few ulp of the C library);
 * :mod:`~contour_env.engine.notice`: the one line logged before a kernel compiles on a cold

@@ -29,10 +29,12 @@ numpy Sensor's own arrays, advanced in place, so :meth:`FastBatchSim.measured` i
 ``peek`` as in ``BatchSim``. Memory is O(N) unless ``record=True``.
 
 Supported (anything else raises ``NotImplementedError`` naming the component; see
-:func:`supports`): contours ``Polyline`` (sharp or rounded corners) and ``Circle``; friction;
-sinusoid and step disturbances; the paper fault, loss of effectiveness, bias torque, stuck
-joint, torque-limit drop, dropout and no-fault; every sensor (delay, noise, quantisation or
-encoder bits, the filtered finite-difference velocity); actuators with limit and lag; the
+:func:`supports`): contours ``Polyline`` (sharp or rounded corners), ``Circle`` and
+``Lissajous`` (its exact distance by numpy's grid search and Newton refinement, in
+:mod:`contour_env.engine.lissajous`; other ``ParametricCurve`` contours are numpy's alone);
+friction; sinusoid and step disturbances; the paper fault, loss of effectiveness, bias torque,
+stuck joint, torque-limit drop, dropout and no-fault; every sensor (delay, noise, quantisation
+or encoder bits, the filtered finite-difference velocity); actuators with limit and lag; the
 controllers PID, NTSMC, ANTSMC and CCCANTSMC with every ``SMCParams`` option and
 ``Controller.gain_scale``. The metrics include ``saturation_share``.
 """
@@ -60,8 +62,9 @@ from contour_env.engine.notice import first_call_notice
 from contour_env.engine.numpy_sim import RefGrid, SimResult, TickClock, sample_episodes
 from contour_env.engine.tables import col as _col
 from contour_env.engine.tables import contour_tables as _contour_tables
+from contour_env.engine.tables import curve_table as _curve_table
 from contour_env.engine.tables import world_table as _world_table
-from contour_env.model.contours import Circle, Polyline
+from contour_env.model.contours import Circle, Lissajous, Polyline
 from contour_env.model.metrics import OnlineMetrics
 from contour_env.model.plant import TwoLinkArm
 from contour_env.model.scenarios import Scenario
@@ -111,8 +114,8 @@ def unsupported_reason(scenario: Scenario, controller: Controller) -> str | None
     if not isinstance(controller.model, TwoLinkArm):
         return f"a controller model of type {type(controller.model).__name__}"
     contour = scenario.contour
-    if type(contour) not in (Polyline, Circle):
-        return f"the contour {type(contour).__name__} (supported: Polyline, Circle)"
+    if type(contour) not in (Polyline, Circle, Lissajous):
+        return f"the contour {type(contour).__name__} (supported: Polyline, Circle, Lissajous)"
     world = scenario.world
     if world.friction is not None and type(world.friction) is not FrictionSpec:
         return f"the friction {type(world.friction).__name__}"
@@ -130,9 +133,9 @@ def unsupported_reason(scenario: Scenario, controller: Controller) -> str | None
 
 def supports(scenario: Scenario, controller: Controller, release: str | None = None) -> bool:
     """Whether :class:`FastBatchSim` can run ``scenario`` with ``controller``; with
-    ``release="v0.1"``, whether release 0.1's compiled engine could (it had no noisy sensors),
-    the one place the ``"v0.1"`` engine's numpy fallback is decided."""
-    if release == "v0.1" and scenario.sensor.noisy:
+    ``release="v0.1"``, whether release 0.1's compiled engine could (it had no noisy sensors and
+    no Lissajous contours), the one place the ``"v0.1"`` engine's numpy fallback is decided."""
+    if release == "v0.1" and (scenario.sensor.noisy or type(scenario.contour) is Lissajous):
         return False
     return unsupported_reason(scenario, controller) is None
 
@@ -186,6 +189,7 @@ class FastBatchSim(TickClock):
             np.concatenate([r.qd, r.dqd, r.ddqd, r.pd, r.normal], axis=1)
         )
         self._LN, self._JN, self._AR, self._n_lines = _contour_tables(scenario.contour)
+        self._CV = _curve_table(scenario.contour)
         self.dt = scenario.dt
         self.n_ticks = scenario.n_ticks
         self.n = 0
@@ -449,7 +453,8 @@ class FastBatchSim(TickClock):
             int(self.scenario.substeps), self._X, self._LT, self._PP, self._cfl, self._cin,
             self._gains(), self._kind, self._off, self._W, self._S, self._delay, sen._ring,
             self._noise, self._std, self._quant, sen._qprev, sen._v, self._valpha, self._lim,
-            self._alpha, self._has_lag, self._REF, self._LN, self._JN, self._AR, self._n_lines,
+            self._alpha, self._has_lag, self._REF, self._LN, self._JN, self._AR, self._CV,
+            self._n_lines,
             float(self.nominal.params.L1), float(self.nominal.params.L2), mode, r, met.e2,
             met.eps2, met.eps_max, met.tau2, met.tv, met.sat, self.diverged, self._LAST,
             self.record, self._RQ, self._RE, self._RT, self._RP, self._RF,

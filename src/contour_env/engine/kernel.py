@@ -9,9 +9,11 @@ order (see :mod:`contour_env.engine.compiled` for what still differs in the last
 
 World components are a small table (kind, offset into a per-episode parameter row W) walked in
 the order of ``World.external`` so that the force sum rounds as in numpy; the tables are built by
-:mod:`contour_env.engine.tables`. Columns of the packed per-tick reference REF (K + 1, 10):
-qd(2) dqd(2) ddqd(2) pd(2) normal(2). Columns of LAST (N, 12): e(2) eps tau(2) tau_base(2) p(2)
-s_or_e(2) ctrl_eps.
+:mod:`contour_env.engine.tables`. The contour error is the distance to the pieces of LN and AR
+(:func:`_signed_distance`), or for a Lissajous curve to its table CV
+(:func:`contour_env.engine.lissajous.scalar_distance`). Columns of the packed per-tick
+reference REF (K + 1, 10): qd(2) dqd(2) ddqd(2) pd(2) normal(2). Columns of LAST (N, 12): e(2)
+eps tau(2) tau_base(2) p(2) s_or_e(2) ctrl_eps.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from contour_env.engine.lanes import (
     K_TLD,
     controller_constants,
 )
+from contour_env.engine.lissajous import scalar_distance
 
 #: Columns of LAST (N, 12): e(2) eps tau(2) tau_base(2) p(2) s_or_e(2) ctrl_eps.
 LAST_COLS = 12
@@ -292,6 +295,7 @@ def _episode(  # noqa: C901 (one function so that numba keeps the episode's stat
     LN,
     JN,
     AR,
+    CV,
     n_lines,
     L1,
     L2,
@@ -333,6 +337,7 @@ def _episode(  # noqa: C901 (one function so that numba keeps the episode's stat
     noisy = cin[11] != 0
     fd = cin[12] != 0
     ideal = n_delay == 0 and not has_quant and not noisy  # the measured q is the true q
+    curve = CV.shape[0] > 0  # a Lissajous contour: its table CV (engine.lissajous)
     qp0 = qp1 = ve0 = ve1 = va0 = va1 = 0.0  # velocity estimate: last angle, output, gain
     if fd:
         qp0, qp1, ve0, ve1 = qprev[i, 0], qprev[i, 1], vest[i, 0], vest[i, 1]
@@ -587,7 +592,10 @@ def _episode(  # noqa: C901 (one function so that numba keeps the episode's stat
             fc12 = math.cos(q0 + q1)
         p0 = L1 * fc1 + L2 * fc12
         p1 = L1 * fs1 + L2 * fs12
-        eps = _signed_distance(p0, p1, LN, JN, AR, n_lines)
+        if curve:
+            eps = scalar_distance(p0, p1, CV)
+        else:
+            eps = _signed_distance(p0, p1, LN, JN, AR, n_lines)
         e2_0 = e2_0 + e0 * e0
         e2_1 = e2_1 + e1 * e1
         eps2 = eps2 + eps * eps
@@ -679,22 +687,22 @@ def _episode(  # noqa: C901 (one function so that numba keeps the episode's stat
 @njit(cache=True)
 def _run_serial(n_steps, k0, count0, w0, pos0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off, W,
                 S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha, has_lag, REF,
-                LN, JN, AR, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV, SAT, DIV, LAST,
-                rec, RQ, RE, RT, RP, RF):  # fmt: skip
+                LN, JN, AR, CV, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV, SAT, DIV,
+                LAST, rec, RQ, RE, RT, RP, RF):  # fmt: skip
     for i in range(X.shape[0]):
         _episode(i, n_steps, k0, count0, w0, pos0, dt, substeps, X, LT, PP, cfl, cin, G, kind,
                  off, W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha,
-                 has_lag, REF, LN, JN, AR, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV,
-                 SAT, DIV, LAST, rec, RQ, RE, RT, RP, RF)  # fmt: skip
+                 has_lag, REF, LN, JN, AR, CV, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2,
+                 TV, SAT, DIV, LAST, rec, RQ, RE, RT, RP, RF)  # fmt: skip
 
 
 @njit(cache=True, parallel=True)
 def _run_parallel(n_steps, k0, count0, w0, pos0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off,
                   W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha, has_lag,
-                  REF, LN, JN, AR, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV, SAT, DIV,
-                  LAST, rec, RQ, RE, RT, RP, RF):  # fmt: skip
+                  REF, LN, JN, AR, CV, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV, SAT,
+                  DIV, LAST, rec, RQ, RE, RT, RP, RF):  # fmt: skip
     for i in prange(X.shape[0]):
         _episode(i, n_steps, k0, count0, w0, pos0, dt, substeps, X, LT, PP, cfl, cin, G, kind,
                  off, W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha,
-                 has_lag, REF, LN, JN, AR, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV,
-                 SAT, DIV, LAST, rec, RQ, RE, RT, RP, RF)  # fmt: skip
+                 has_lag, REF, LN, JN, AR, CV, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2,
+                 TV, SAT, DIV, LAST, rec, RQ, RE, RT, RP, RF)  # fmt: skip

@@ -25,6 +25,10 @@ calls, as Sensor.measure does), q rounded to the encoder grid, and the drive's v
 estimate (the filtered backward difference of the measured angle) when it is on; the metrics
 take the true angles.
 
+A Lissajous contour has no pieces: its distance is numpy's grid search and Newton
+refinement (:func:`contour_env.engine.lissajous.lane_distance`), loops over the episodes
+too, each Newton loop run until no episode of the block still iterates.
+
 Used by ``FastBatchSim`` for every supported scenario and batch size (one episode runs as fast
 as on the scalar kernel, and a batch then equals its episodes run one by one, bit for bit),
 with or without recorded trajectories.
@@ -39,6 +43,7 @@ from numba import get_num_threads, njit, prange
 
 from contour_env.engine.fastmath import expm1 as _expm1
 from contour_env.engine.fastmath import fma, powpos, sincos, tanh
+from contour_env.engine.lissajous import CW_ROWS, lane_distance
 
 __all__ = ["BLOCK", "run_lanes"]
 
@@ -109,7 +114,7 @@ def controller_constants(cin, cfl):
 @njit(cache=True, fastmath=_FM, error_model="numpy")
 def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl, cin, G, kind,  # noqa: C901
            off, W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha, has_lag,
-           REF, LN, JN, AR, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV, SAT, DIV, LAST,
+           REF, LN, JN, AR, CV, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV, SAT, DIV, LAST,
            rec, RQ, RE, RT, RP, RF):  # fmt: skip
     nl = hi - lo
     # One array for every per-episode variable of the block: a compile-time row stride, so
@@ -162,6 +167,8 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
             V[_VE + c, j] = vest[i, c] if fd else 0.0
             V[_VA + c, j] = valpha[i, c] if fd else 0.0
     n_arcs = AR.shape[0]
+    curve = CV.shape[0] > 0  # a Lissajous contour (engine.lissajous): no LN, AR pieces
+    CW = np.empty((CW_ROWS, BLOCK))  # its scratch
     width = W.shape[1]
     WT = np.empty((width, nl))
     ST = np.empty((width, nl))
@@ -441,6 +448,8 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
             V[_BEX, j] = 0.0
             V[_BEY, j] = 0.0
         # -------------------------------------------------------------- contour distance
+        if curve:  # the signed distance to the Lissajous curve, into V[_EPS]
+            lane_distance(V, CW, CV, nl, _P0, _P1, _EPS)
         for m in range(n_lines):
             ax = LN[m, 0]
             ay = LN[m, 1]
@@ -520,6 +529,7 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
             side = JN[jj, 0] * (px - JN[jj, 2]) + JN[jj, 1] * (py - JN[jj, 3])
             alt = -dist if side < 0 else dist
             signed = alt if V[_BFEAT, j] != 0 else signed
+            signed = V[_EPS, j] if curve else signed
             V[_EPS, j] = signed
             V[_EPS2, j] = V[_EPS2, j] + signed * signed
             ae = abs(signed)
@@ -774,7 +784,7 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
 @njit(cache=True, parallel=True)
 def _run_blocks(n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off,
                 W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha, has_lag,
-                REF, LN, JN, AR, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV, SAT, DIV,
+                REF, LN, JN, AR, CV, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV, SAT, DIV,
                 LAST, rec, RQ, RE, RT, RP, RF, block):  # fmt: skip
     n = X.shape[0]
     nb = (n + block - 1) // block
@@ -783,22 +793,22 @@ def _run_blocks(n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl, ci
         hi = min(n, lo + block)
         _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl, cin, G,
                kind, off, W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha,
-               has_lag, REF, LN, JN, AR, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV, SAT,
-               DIV, LAST, rec, RQ, RE, RT, RP, RF)  # fmt: skip
+               has_lag, REF, LN, JN, AR, CV, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV,
+               SAT, DIV, LAST, rec, RQ, RE, RT, RP, RF)  # fmt: skip
 
 
 @njit(cache=True)
 def _run_blocks_serial(n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl, cin, G, kind,
                        off, W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha,
-                       has_lag, REF, LN, JN, AR, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2,
+                       has_lag, REF, LN, JN, AR, CV, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2,
                        TV, SAT, DIV, LAST, rec, RQ, RE, RT, RP, RF, block):  # fmt: skip
     n = X.shape[0]
     for lo in range(0, n, block):
         hi = min(n, lo + block)
         _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl, cin, G,
                kind, off, W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha,
-               has_lag, REF, LN, JN, AR, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV, SAT,
-               DIV, LAST, rec, RQ, RE, RT, RP, RF)  # fmt: skip
+               has_lag, REF, LN, JN, AR, CV, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV,
+               SAT, DIV, LAST, rec, RQ, RE, RT, RP, RF)  # fmt: skip
 
 
 def run_lanes(*args, parallel: bool = True, block: int | None = None) -> None:

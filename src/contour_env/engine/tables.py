@@ -1,6 +1,6 @@
-"""The tables the compiled kernels read: a contour's pieces (LN, JN, AR) and a world's components
-(kind, offset, W), built from the numpy model's own arrays so that both engines see the same
-numbers, bit for bit.
+"""The tables the compiled kernels read: a contour's pieces (LN, JN, AR), a Lissajous curve's
+constants and search grid (CV) and a world's components (kind, offset, W), built from the numpy
+model's own arrays so that both engines see the same numbers, bit for bit.
 """
 
 from __future__ import annotations
@@ -18,7 +18,9 @@ from contour_env.engine.lanes import (
     K_STUCK,
     K_TLD,
 )
-from contour_env.model.contours import Polyline, _left, _unit
+from contour_env.engine.lissajous import CV_HEAD
+from contour_env.model.contours import Lissajous, Polyline, _left, _unit
+from contour_env.model.contours.base import _TWO_PI
 from contour_env.model.world import (
     BiasTorque,
     Dropout,
@@ -32,15 +34,19 @@ from contour_env.model.world import (
     TorqueLimitDrop,
 )
 
-__all__ = ["contour_tables", "world_table", "col"]
+__all__ = ["contour_tables", "curve_table", "world_table", "col"]
 
 
 def contour_tables(contour) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """Pieces of a Polyline or Circle as the kernels' tables LN, JN, AR (kernel._signed_distance).
 
     Built with the same numpy expressions as ``contours._arc_nearest`` and
-    ``Polyline._build_pieces`` so the stored end points are bit-identical.
+    ``Polyline._build_pieces`` so the stored end points are bit-identical. A Lissajous curve has
+    no pieces (its table is :func:`curve_table`): LN and AR are empty, JN two rows of zeros
+    (the lane kernel's sign step reads a row of it whatever the contour).
     """
+    if isinstance(contour, Lissajous):
+        return np.zeros((0, 7)), np.zeros((2, 4)), np.zeros((0, 17)), 0
     if isinstance(contour, Polyline):
         li, ai = contour._line_ids, contour._arc_ids
         ln = np.empty((li.size, 7))
@@ -83,6 +89,24 @@ def contour_tables(contour) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
         np.ascontiguousarray(ar),
         int(ln.shape[0]),
     )
+
+
+def curve_table(contour) -> np.ndarray:
+    """A Lissajous curve as the kernels' table CV (its layout: ``engine.lissajous.CV_HEAD``): its
+    centre and duration, amplitude, angular frequency ``2 pi freq`` (the model's expression)
+    and phase, then the model's own search grid ``_grid``, ``_grid_p`` (the points numpy's
+    exact distance starts from). Any other contour: an empty (0, 3) table."""
+    if not isinstance(contour, Lissajous):
+        return np.zeros((0, 3))
+    w = _TWO_PI * contour.freq
+    cv = np.zeros((CV_HEAD + contour._grid.shape[0], 3))
+    cv[0] = contour.center[0], contour.center[1], contour.duration_s
+    cv[1, 0:2] = contour.amplitude
+    cv[2, 0:2] = w
+    cv[3, 0:2] = contour.phase
+    cv[CV_HEAD:, 0] = contour._grid
+    cv[CV_HEAD:, 1:3] = contour._grid_p
+    return cv
 
 
 def col(x, n: int) -> np.ndarray:
