@@ -199,3 +199,40 @@ def test_a_log_std_changed_to_zero_std_fails_as_sb3s_path_does(venv):
     with th.no_grad():
         model.policy.log_std.fill_(0.0)
     assert np.array_equal(fast.predict(obs)[0], _same(model, obs))
+
+
+class _BangBang:
+    """Torque-mode actions from the observation's sign pattern: some arms leave the joint
+    range early (the env ends those episodes; run_agent finishes them with zero torque)."""
+
+    def __init__(self):
+        self.env_kwargs = {"action_mode": "torque", "controller": "PID", "agent_period": 5}
+        self.w = np.random.default_rng(3).normal(size=(64, 2))
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        obs = np.asarray(obs)
+        return np.sign(obs @ self.w[: obs.shape[-1]]), state
+
+
+def test_episodes_ending_at_different_steps_score_as_alone(monkeypatch):
+    """The batch loop's two cases (every episode running; some over) give each episode what
+    it gets alone."""
+    from contour_env.envs.env import BatchCore
+
+    stepped = []
+    step = BatchCore.step
+
+    def counting(self, slots, actions):
+        stepped.append(len(slots))
+        return step(self, slots, actions)
+
+    monkeypatch.setattr(BatchCore, "step", counting)
+    sc = get_scenario("tri_stuck").replace(duration_s=0.5)
+    seeds = list(range(5))
+    policy = _BangBang()
+    batch, _ = run_agent(policy, sc, seeds, engine="numpy")
+    assert stepped[0] == len(seeds) and 0 < min(stepped) < len(seeds)  # some ended early
+    for i, s in enumerate(seeds):
+        alone, _ = run_agent(policy, sc, [s], engine="numpy")
+        for k, v in alone.metrics.items():
+            assert np.array_equal(v, batch.metrics[k][i : i + 1], equal_nan=True), (s, k)

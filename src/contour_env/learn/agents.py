@@ -360,21 +360,34 @@ def _drive(policy, norm, core, ecfg, seeds: list[int]):
     ticks = 0
     done = np.zeros(n, dtype=bool)
     bound = ecfg.residual_fraction * core._cohort[0].scale
-    while not np.all(done):
+    while not done.all():
+        # While every episode runs (the usual case: all end together) the whole arrays stand
+        # for their live rows: the same values, without a boolean mask's copies each step.
+        every = not done.any()
         live = ~done
         o = norm.normalize_obs(obs) if norm is not None else obs
         action, state = policy.predict(o, state=state, episode_start=start, deterministic=True)
         action = np.clip(np.asarray(action, dtype=float).reshape(n, core.act_dim), -1.0, 1.0)
         start = np.zeros(n, dtype=bool)
         n_t = min(ecfg.agent_period, sim.n_ticks - sim.k)
+        act = action if every else action[live]
         if ecfg.action_mode == "residual":
-            u = residual_action(action[live], ecfg.residual_deadzone)
-            res_sq[live] += n_t * np.mean((u * bound[live]) ** 2, axis=1)
+            u = residual_action(act, ecfg.residual_deadzone)
+            sq = (u * (bound if every else bound[live])) ** 2
+            mean_sq = np.add.reduce(sq, axis=1) / sq.shape[1]  # np.mean(sq, axis=1), bitwise
+            if every:
+                res_sq += n_t * mean_sq
+            else:
+                res_sq[live] += n_t * mean_sq
         ticks += n_t
-        batch = core.step(slots[live], action[live])
-        obs = obs.copy()
-        obs[live] = batch.obs
-        done[live] = batch.terminated | batch.truncated
+        batch = core.step(slots if every else slots[live], act)
+        ended = batch.terminated | batch.truncated
+        if every:
+            obs, done = batch.obs.astype(obs.dtype), ended
+        else:
+            obs = obs.copy()
+            obs[live] = batch.obs
+            done[live] = ended
     return sim, res_sq, ticks
 
 
