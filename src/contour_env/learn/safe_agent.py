@@ -912,7 +912,7 @@ def _check_same_actions(model, vecnorm, agent: SafeAgent, n: int = 256) -> None:
         obs = a
     obs = obs.astype(np.float32)
     ours = agent.predict(obs)[0]
-    theirs = RowwisePredictor(model).predict(obs)[0]
+    theirs = RowwisePredictor(model, direct=False).predict(obs)[0]  # SB3's own, row by row
     if ours.dtype != theirs.dtype or not np.array_equal(ours, theirs):
         raise ValueError("conversion check failed: the rebuilt policy's actions differ")
 
