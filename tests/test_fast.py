@@ -25,7 +25,7 @@ import pytest
 
 from contour_env.control.laws import CCCANTSMC, NONSINGULAR, make_controller
 from contour_env.engine.compiled import FastBatchSim, _contour_tables, _signed_distance, supports
-from contour_env.engine.lissajous import scalar_distance
+from contour_env.engine.lissajous import CV_HEAD, scalar_distance
 from contour_env.engine.numpy_sim import BatchSim
 from contour_env.engine.tables import curve_table
 from contour_env.model.contours import Circle, Lissajous, ParametricCurve, Polyline, paper_triangle
@@ -299,6 +299,25 @@ def test_curve_distance_equals_exact_error(key):
     got = np.array([scalar_distance(x, y, cv) for x, y in pts])
     want, _ = contour.exact_error(pts)
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("key", sorted(LISSAJOUS))
+def test_curve_table_circles_hold_the_curve(key):
+    """The kernels skip a chunk of the search grid by its circle (engine.lissajous): each must
+    hold the curve over its grid points' Newton brackets, here sampled 50 times finer."""
+    contour = LISSAJOUS[key]
+    cv = curve_table(contour)
+    m, size = int(cv[1, 2]), int(cv[2, 2])
+    grid = contour._grid
+    t = np.linspace(0.0, contour.duration_s, 50 * m)
+    p = contour.reference(t)[0]
+    circles = cv[CV_HEAD + m :]
+    assert circles.shape[0] == -(-m // size) and size < m
+    for k, (x, y, r) in enumerate(circles):
+        lo, hi = grid[max(k * size - 1, 0)], grid[min((k + 1) * size, m - 1)]
+        inside = np.hypot(*(p[(t >= lo) & (t <= hi)] - (x, y)).T)
+        assert inside.max() <= r
+        assert r < 4 * inside.max()  # tight enough to skip most of the grid
 
 
 def test_curve_distance_sign_outside_and_inside():

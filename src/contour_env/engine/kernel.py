@@ -337,7 +337,7 @@ def _episode(  # noqa: C901 (one function so that numba keeps the episode's stat
     noisy = cin[11] != 0
     fd = cin[12] != 0
     ideal = n_delay == 0 and not has_quant and not noisy  # the measured q is the true q
-    curve = CV.shape[0] > 0  # a Lissajous contour: its table CV (engine.lissajous)
+    curve = CV.shape[0] > 0  # a Lissajous contour: its table CV (lissajous.scalar_distance)
     qp0 = qp1 = ve0 = ve1 = va0 = va1 = 0.0  # velocity estimate: last angle, output, gain
     if fd:
         qp0, qp1, ve0, ve1 = qprev[i, 0], qprev[i, 1], vest[i, 0], vest[i, 1]

@@ -26,8 +26,8 @@ estimate (the filtered backward difference of the measured angle) when it is on;
 take the true angles.
 
 A Lissajous contour has no pieces: its distance is numpy's grid search and Newton
-refinement (:func:`contour_env.engine.lissajous.lane_distance`), loops over the episodes
-too, each Newton loop run until no episode of the block still iterates.
+refinement (:func:`contour_env.engine.lissajous.lane_distance`, one call a tick), loops over
+the episodes too, each Newton loop run until no episode of the block still iterates.
 
 Used by ``FastBatchSim`` for every supported scenario and batch size (one episode runs as fast
 as on the scalar kernel, and a batch then equals its episodes run one by one, bit for bit),
@@ -448,7 +448,7 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
             V[_BEX, j] = 0.0
             V[_BEY, j] = 0.0
         # -------------------------------------------------------------- contour distance
-        if curve:  # the signed distance to the Lissajous curve, into V[_EPS]
+        if curve:  # the signed distance to the Lissajous curve, into V[_EPS] (a call)
             lane_distance(V, CW, CV, nl, _P0, _P1, _EPS)
         for m in range(n_lines):
             ax = LN[m, 0]

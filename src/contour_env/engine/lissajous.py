@@ -5,7 +5,7 @@ algorithm (``ParametricCurve._nearest``), once across the lanes of a block
 
 The steps and their floating-point operations are numpy's, in its order:
 
-1. the squared distance from the tip to each point of the curve's search grid (the model's own
+1. the squared distance from the tip to the points of the curve's search grid (the model's own
    ``_grid`` / ``_grid_p``, copied into the table CV), ``(x - gx)^2 + (y - gy)^2``;
 2. the grid's local minima (``values <= left and values <= right``, the ends padded with
    +inf), and of those the four smallest (``_candidates``, k = 4);
@@ -23,6 +23,17 @@ p, v and a are Lissajous's own expressions: ``c + amp sin(w t + phase)``, ``(amp
 Where the kernels differ from numpy, and why it is below the tests' tolerances
 (tests/test_lanes.py, tests/test_fast.py):
 
+* steps 1-2 skip the parts of the grid that cannot hold the nearest point: the grid is cut
+  into chunks of ``CV_CHUNK`` points, each with a circle that holds the curve over its points'
+  Newton brackets (built by :func:`contour_env.engine.tables.curve_table`); a chunk whose circle
+  is farther from the tip than the farthest point of the nearest circle holds no local minimum
+  that numpy could pick (all of its points, grid or refined, are farther than the nearest grid
+  point), so the candidates that can win are numpy's (where numpy's four included ones that
+  cannot, the next local minima take their places; their grid values exceed all of numpy's
+  four, so they change the result only where two parts of the curve lie within the grid's
+  sampling error of the same distance). A lane ignores the chunks it does not need even where
+  another lane of its block searches them, so its result does not depend on its batch. The
+  full grid is 4096 distances a tick; near the path, the chunks searched hold a few hundred;
 * numpy iterates every candidate of the whole batch until all have converged, so a converged
   candidate may take more steps (each moving t by an ulp or so); here each candidate stops at
   its own convergence, which keeps an episode's result independent of the rest of its batch
@@ -45,21 +56,28 @@ from numba import njit
 
 from contour_env.engine.fastmath import sincos
 
-__all__ = ["CV_HEAD", "CW_ROWS", "lane_distance", "scalar_distance"]
+__all__ = ["CV_CHUNK", "CV_HEAD", "CW_ROWS", "lane_distance", "scalar_distance"]
 
 #: The curve table CV (built by :func:`contour_env.engine.tables.curve_table`): CV_HEAD rows of
-#: constants, (centre x, centre y, duration), (amplitude x, y, 0), (w x, y, 0), (phase x, y,
-#: 0), then one row per grid point, (t, x, y). A contour that is not a Lissajous curve has an
-#: empty table (0 rows).
+#: constants, (centre x, centre y, duration), (amplitude x, y, grid points m), (w x, y, grid
+#: points per chunk), (phase x, y, 0), then one row per grid point, (t, x, y), then one row per
+#: chunk of CV_CHUNK grid points, (x, y, radius) of a circle that holds the curve over the
+#: chunk's Newton brackets. A contour that is not a Lissajous curve has an empty table (0 rows).
 CV_HEAD = 4
+#: Grid points per chunk of the search.
+CV_CHUNK = 32
 
 # Rows of the lane kernel's scratch CW (one column per lane): the grid values two and one
 # points back, the four smallest local minima (values, then grid indices, ascending), the
 # Newton state of the candidate being refined (t, bracket, still iterating), the best point
-# so far (value, t).
+# so far (value, t), the bound on the nearest grid point's distance, whether the lane searches
+# the current chunk.
 _PV2, _PV1, _BV, _BI, _NT, _NLO, _NHI, _NACT, _BOBJ, _BT = 0, 1, 2, 6, 10, 11, 12, 13, 14, 15
+_UB, _ON = 16, 17
 #: Rows of the scratch array :func:`lane_distance` needs.
-CW_ROWS = 16
+CW_ROWS = 18
+#: The bounds' relative margin (for the rounding of the distances to the chunks' circles).
+_MARGIN = 1e-9
 _K = 4  # candidates refined (ParametricCurve._best_times' k)
 _ITERS = 80  # Newton steps at most (ParametricCurve._refine)
 
@@ -84,11 +102,84 @@ def _keep(CW, j, v, idx):
     CW[_BI, j] = idx if c0 else i0
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def lane_distance(V, CW, CV, nl, r_px, r_py, r_eps):
     """The signed distance from each lane's tip (rows ``r_px``, ``r_py`` of V) to the curve of
     CV into row ``r_eps`` of V, for lanes 0..nl-1; CW is scratch of ``CW_ROWS`` rows. Every loop
-    runs over the lanes with selects only (a Newton loop stops when no lane iterates)."""
+    runs over the lanes with selects only (a Newton loop stops when no lane iterates).
+
+    Not inlined: the lane kernel calls it once a tick. Inlined into ``lanes._block`` it ran ten
+    times slower (the ellipse_paperfault_v2 episodes: 0.5 s against 0.05 s for 10 x 3000 ticks),
+    LLVM optimising the one huge function less well."""
+    _lane_candidates(V, CW, CV, nl, r_px, r_py)
+    _lane_nearest(V, CW, CV, nl, r_px, r_py)
+    _lane_sign(V, CW, CV, nl, r_px, r_py, r_eps)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _lane_candidates(V, CW, CV, nl, r_px, r_py):
+    """Steps 1-2 over the chunks that can hold the nearest point: the four smallest local
+    minima of the grid's squared distances (CW rows _BV, _BI)."""
+    g = CV_HEAD
+    m = int(CV[1, 2])  # grid points
+    size = int(CV[2, 2])  # grid points per chunk
+    n_chunks = (m + size - 1) // size
+    kc = g + m  # the chunks' rows
+    for j in range(nl):
+        CW[_UB, j] = np.inf
+        for c in range(_K):
+            CW[_BV + c, j] = np.inf
+            CW[_BI + c, j] = 0.0
+    for k in range(n_chunks):  # the farthest point of the nearest chunk's circle
+        ccx, ccy, rr = CV[kc + k, 0], CV[kc + k, 1], CV[kc + k, 2]
+        for j in range(nl):
+            dx = V[r_px, j] - ccx
+            dy = V[r_py, j] - ccy
+            ub = math.sqrt(dx * dx + dy * dy) + rr
+            CW[_UB, j] = ub if ub < CW[_UB, j] else CW[_UB, j]
+    for j in range(nl):
+        CW[_UB, j] = CW[_UB, j] * (1.0 + _MARGIN)
+    for k in range(n_chunks):
+        ccx, ccy, rr = CV[kc + k, 0], CV[kc + k, 1], CV[kc + k, 2]
+        searched = 0
+        for j in range(nl):
+            dx = V[r_px, j] - ccx
+            dy = V[r_py, j] - ccy
+            on = math.sqrt(dx * dx + dy * dy) - rr <= CW[_UB, j]
+            CW[_ON, j] = 1.0 if on else 0.0
+            searched += 1 if on else 0
+        if searched == 0:
+            continue  # no lane of the block searches this chunk
+        i0 = k * size
+        i1 = min(i0 + size, m)
+        gx, gy = CV[g + max(i0 - 1, 0), 1], CV[g + max(i0 - 1, 0), 2]
+        for j in range(nl):  # the left neighbour of the chunk's first point (+inf: none)
+            dx = V[r_px, j] - gx
+            dy = V[r_py, j] - gy
+            CW[_PV2, j] = dx * dx + dy * dy if i0 > 0 else np.inf
+        gx, gy = CV[g + i0, 1], CV[g + i0, 2]
+        for j in range(nl):
+            dx = V[r_px, j] - gx
+            dy = V[r_py, j] - gy
+            CW[_PV1, j] = dx * dx + dy * dy
+        for i in range(i0 + 1, i1 + 1):  # grid point i - 1 between its neighbours
+            gx, gy = CV[g + min(i, m - 1), 1], CV[g + min(i, m - 1), 2]
+            idx = float(i - 1)
+            end = i >= m  # past the last grid point: +inf
+            for j in range(nl):
+                dx = V[r_px, j] - gx
+                dy = V[r_py, j] - gy
+                cur = np.inf if end else dx * dx + dy * dy
+                pv = CW[_PV1, j]
+                v = pv if (pv <= CW[_PV2, j] and pv <= cur and CW[_ON, j] != 0.0) else np.inf
+                _keep(CW, j, v, idx)
+                CW[_PV2, j] = pv
+                CW[_PV1, j] = cur
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _lane_nearest(V, CW, CV, nl, r_px, r_py):
+    """Steps 3-4: each candidate refined, the nearest point's time into CW row _BT."""
     cx, cy, dur = CV[0, 0], CV[0, 1], CV[0, 2]
     ax, ay = CV[1, 0], CV[1, 1]
     wx, wy = CV[2, 0], CV[2, 1]
@@ -97,35 +188,7 @@ def lane_distance(V, CW, CV, nl, r_px, r_py, r_eps):
     kx, ky = (-ax) * wx * wx, (-ay) * wy * wy  # -amp * w * w, the acceleration's
     tol = 4e-16 * dur
     g = CV_HEAD
-    m = CV.shape[0] - g
-    # 1-2: the grid's squared distances, its local minima, the four smallest of them.
-    gx, gy = CV[g, 1], CV[g, 2]
-    for j in range(nl):
-        dx = V[r_px, j] - gx
-        dy = V[r_py, j] - gy
-        CW[_PV1, j] = dx * dx + dy * dy
-        CW[_PV2, j] = np.inf
-        for c in range(_K):
-            CW[_BV + c, j] = np.inf
-            CW[_BI + c, j] = 0.0
-    for i in range(1, m):
-        gx, gy = CV[g + i, 1], CV[g + i, 2]
-        idx = float(i - 1)
-        for j in range(nl):
-            dx = V[r_px, j] - gx
-            dy = V[r_py, j] - gy
-            cur = dx * dx + dy * dy
-            pv = CW[_PV1, j]
-            v = pv if (pv <= CW[_PV2, j] and pv <= cur) else np.inf
-            _keep(CW, j, v, idx)
-            CW[_PV2, j] = pv
-            CW[_PV1, j] = cur
-    idx = float(m - 1)
-    for j in range(nl):  # the last grid point (its right neighbour: +inf)
-        pv = CW[_PV1, j]
-        v = pv if (pv <= CW[_PV2, j] and pv <= np.inf) else np.inf
-        _keep(CW, j, v, idx)
-    # 3-4: refine each candidate, keep the nearest.
+    m = int(CV[1, 2])  # grid points
     for j in range(nl):
         CW[_BOBJ, j] = np.inf
         CW[_BT, j] = 0.0
@@ -186,7 +249,17 @@ def lane_distance(V, CW, CV, nl, r_px, r_py, r_eps):
             better = ob < CW[_BOBJ, j]
             CW[_BOBJ, j] = ob if better else CW[_BOBJ, j]
             CW[_BT, j] = tt if better else CW[_BT, j]
-    # 5: the signed distance at the nearest point.
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _lane_sign(V, CW, CV, nl, r_px, r_py, r_eps):
+    """Step 5: the signed distance at the nearest point into V row r_eps."""
+    cx, cy = CV[0, 0], CV[0, 1]
+    ax, ay = CV[1, 0], CV[1, 1]
+    wx, wy = CV[2, 0], CV[2, 1]
+    fx, fy = CV[3, 0], CV[3, 1]
+    vx, vy = ax * wx, ay * wy  # amp * w, the velocity's factor
+    kx, ky = (-ax) * wx * wx, (-ay) * wy * wy  # -amp * w * w, the acceleration's
     for j in range(nl):
         t = CW[_BT, j]
         s0, c0 = sincos(t * wx + fx)
@@ -257,32 +330,49 @@ def scalar_distance(px, py, CV):
     """Lissajous._nearest for one point (px, py): the exact signed distance to the curve of CV
     (the steps of the module doc, with the C library's sin, cos and hypot)."""
     g = CV_HEAD
-    m = CV.shape[0] - g
+    m = int(CV[1, 2])  # grid points
+    size = int(CV[2, 2])
+    n_chunks = (m + size - 1) // size
+    kc = g + m  # the chunks' rows
+    ub = np.inf  # the farthest point of the nearest chunk's circle
+    for k in range(n_chunks):
+        u = math.hypot(px - CV[kc + k, 0], py - CV[kc + k, 1]) + CV[kc + k, 2]
+        ub = u if u < ub else ub
+    ub = ub * (1.0 + _MARGIN)
     b0 = b1 = b2 = b3 = np.inf
     i0 = i1 = i2 = i3 = 0
-    dx = px - CV[g, 1]
-    dy = py - CV[g, 2]
-    prev = dx * dx + dy * dy
-    prev2 = np.inf
-    for i in range(1, m + 1):
-        if i < m:
-            dx = px - CV[g + i, 1]
-            dy = py - CV[g + i, 2]
-            cur = dx * dx + dy * dy
-        else:
-            cur = np.inf
-        if prev <= prev2 and prev <= cur and prev < b3:  # a local minimum among the four least
-            ix = i - 1
-            if prev < b0:
-                b0, b1, b2, b3, i0, i1, i2, i3 = prev, b0, b1, b2, ix, i0, i1, i2
-            elif prev < b1:
-                b1, b2, b3, i1, i2, i3 = prev, b1, b2, ix, i1, i2
-            elif prev < b2:
-                b2, b3, i2, i3 = prev, b2, ix, i2
+    for k in range(n_chunks):
+        if math.hypot(px - CV[kc + k, 0], py - CV[kc + k, 1]) - CV[kc + k, 2] > ub:
+            continue  # no point of this chunk can be the nearest
+        lo = k * size
+        hi = min(lo + size, m)
+        prev2 = np.inf
+        if lo > 0:
+            dx = px - CV[g + lo - 1, 1]
+            dy = py - CV[g + lo - 1, 2]
+            prev2 = dx * dx + dy * dy
+        dx = px - CV[g + lo, 1]
+        dy = py - CV[g + lo, 2]
+        prev = dx * dx + dy * dy
+        for i in range(lo + 1, hi + 1):  # grid point i - 1 between its neighbours
+            if i < m:
+                dx = px - CV[g + i, 1]
+                dy = py - CV[g + i, 2]
+                cur = dx * dx + dy * dy
             else:
-                b3, i3 = prev, ix
-        prev2 = prev
-        prev = cur
+                cur = np.inf
+            if prev <= prev2 and prev <= cur and prev < b3:  # a local minimum, among the 4 least
+                ix = i - 1
+                if prev < b0:
+                    b0, b1, b2, b3, i0, i1, i2, i3 = prev, b0, b1, b2, ix, i0, i1, i2
+                elif prev < b1:
+                    b1, b2, b3, i1, i2, i3 = prev, b1, b2, ix, i1, i2
+                elif prev < b2:
+                    b2, b3, i2, i3 = prev, b2, ix, i2
+                else:
+                    b3, i3 = prev, ix
+            prev2 = prev
+            prev = cur
     best = np.inf
     tb = 0.0
     for c in range(_K):

@@ -18,7 +18,7 @@ from contour_env.engine.lanes import (
     K_STUCK,
     K_TLD,
 )
-from contour_env.engine.lissajous import CV_HEAD
+from contour_env.engine.lissajous import CV_CHUNK, CV_HEAD
 from contour_env.model.contours import Lissajous, Polyline, _left, _unit
 from contour_env.model.contours.base import _TWO_PI
 from contour_env.model.world import (
@@ -94,18 +94,32 @@ def contour_tables(contour) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
 def curve_table(contour) -> np.ndarray:
     """A Lissajous curve as the kernels' table CV (its layout: ``engine.lissajous.CV_HEAD``): its
     centre and duration, amplitude, angular frequency ``2 pi freq`` (the model's expression)
-    and phase, then the model's own search grid ``_grid``, ``_grid_p`` (the points numpy's
-    exact distance starts from). Any other contour: an empty (0, 3) table."""
+    and phase, the model's own search grid ``_grid``, ``_grid_p`` (the points numpy's exact
+    distance starts from), and per chunk of ``CV_CHUNK`` grid points a circle that holds the
+    curve over the chunk's Newton brackets (from the grid point before the chunk to the one
+    after it): centred on the bounding box of those grid points, its radius the farthest of
+    them plus the curve's largest distance from its chords, ``dt^2 / 8 max |a|``, with a
+    margin. Any other contour: an empty (0, 3) table."""
     if not isinstance(contour, Lissajous):
         return np.zeros((0, 3))
     w = _TWO_PI * contour.freq
-    cv = np.zeros((CV_HEAD + contour._grid.shape[0], 3))
+    grid, gp = contour._grid, contour._grid_p
+    m = grid.shape[0]
+    n_chunks = -(-m // CV_CHUNK)
+    cv = np.zeros((CV_HEAD + m + n_chunks, 3))
     cv[0] = contour.center[0], contour.center[1], contour.duration_s
-    cv[1, 0:2] = contour.amplitude
-    cv[2, 0:2] = w
+    cv[1] = contour.amplitude[0], contour.amplitude[1], m
+    cv[2] = w[0], w[1], CV_CHUNK
     cv[3, 0:2] = contour.phase
-    cv[CV_HEAD:, 0] = contour._grid
-    cv[CV_HEAD:, 1:3] = contour._grid_p
+    cv[CV_HEAD : CV_HEAD + m, 0] = grid
+    cv[CV_HEAD : CV_HEAD + m, 1:3] = gp
+    a_max = float(np.hypot(*(contour.amplitude * w * w)))
+    sag = float(np.max(np.diff(grid))) ** 2 / 8.0 * a_max
+    for k in range(n_chunks):
+        pts = gp[max(k * CV_CHUNK - 1, 0) : min((k + 1) * CV_CHUNK, m - 1) + 1]
+        c = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+        r = float(np.max(np.hypot(*(pts - c).T))) + sag
+        cv[CV_HEAD + m + k] = c[0], c[1], r * (1.0 + 1e-9) + 1e-12
     return cv
 
 
