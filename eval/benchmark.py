@@ -4,7 +4,9 @@
 
 Figures (each also as a ratio to Acrobot-v1's steps per second measured first, in this run):
 
-* Acrobot-v1: ``env.step`` calls per second (``gym.make``, random actions, reset on done);
+* Acrobot-v1: ``env.step`` calls per second (``gym.make``, random actions, reset on done;
+  the actions are drawn from the action space before the timed loop, here and for every env
+  below: ``Box.sample`` alone costs ~20 us, ``Discrete.sample`` ~1 us);
 * one episode of the ``paper`` scenario with CCCANTSMC: control ticks per second (true-plant
   RK4 step + controller + metrics), numpy path (``sim.BatchSim``) and fast path
   (``fast.FastBatchSim``: one compiled call per episode, and one ``tick()`` call per tick);
@@ -18,7 +20,15 @@ Figures (each also as a ratio to Acrobot-v1's steps per second measured first, i
 * the same batches on a v2 scenario (``--v2-scenario``, default ``tri_loe_v2``: the whole drive
   chain, i.e. torque limit, drive lag, 1-2 ticks of delay, a 17-19 bit encoder and its filtered
   finite-difference velocity, with a loss-of-effectiveness fault), numpy path and the two
-  kernels across the cores, beside ``paper``.
+  kernels across the cores, beside ``paper``;
+* the batched envs in env steps per second (random actions, autoreset): the SB3 VecEnv of the
+  training, :class:`contour_env.learn.vec.ScenarioMixVecEnv`, at N = ``--vec-n`` (default 64)
+  over the v2 train split's scenarios (infos at episode ends only, as training uses it), and
+  one :class:`~contour_env.envs.sb3.ContourTrackingSB3VecEnv` and one
+  :class:`~contour_env.envs.vector.ContourTrackingVectorEnv` of N envs on the v2 scenario.
+
+Targets (issue 17): ``env.step`` at least 1x Acrobot's, the SB3 VecEnv over the train mix at
+N = 64 at least 30x (issue 5's: one compiled episode 10x, a batch of 1024 200x, in ticks).
 
 Rates are the best of ``--repeat`` timed runs (the first, compiling, call is timed apart and
 reported). The numpy path runs at most ``--numpy-ticks`` ticks per batch (its cost per tick is
@@ -41,6 +51,10 @@ import numpy as np
 # Targets of the project's issue 5, as multiples of Acrobot's steps per second.
 TARGET_SINGLE = 10.0
 TARGET_BATCH_1024 = 200.0
+# Issue 17's, in env steps per second: one env.step, the SB3 VecEnv over the v2 train mix.
+TARGET_ENV_STEP = 1.0
+TARGET_SB3_MIX = 30.0
+_N_ACTIONS = 1000  # random actions drawn before a timed loop, used in turn
 
 
 def _best(fn, repeat: int) -> float:
@@ -64,10 +78,11 @@ def bench_acrobot(steps: int, repeat: int) -> float:
     env = gym.make("Acrobot-v1")
     env.reset(seed=0)
     env.action_space.seed(0)
+    acts = [env.action_space.sample() for _ in range(_N_ACTIONS)]
 
     def go():
-        for _ in range(steps):
-            _, _, term, trunc, _ = env.step(env.action_space.sample())
+        for i in range(steps):
+            _, _, term, trunc, _ = env.step(acts[i % _N_ACTIONS])
             if term or trunc:
                 env.reset()
 
@@ -157,10 +172,11 @@ def bench_env(steps: int, repeat: int, **env_kwargs) -> tuple[float | None, str]
         return None, f"skipped: {type(exc).__name__}: {exc}"
     env.reset(seed=0)
     env.action_space.seed(0)
+    acts = [env.action_space.sample() for _ in range(_N_ACTIONS)]
 
     def go():
-        for _ in range(steps):
-            _, _, term, trunc, _ = env.step(env.action_space.sample())
+        for i in range(steps):
+            _, _, term, trunc, _ = env.step(acts[i % _N_ACTIONS])
             if term or trunc:
                 env.reset()
 
@@ -171,6 +187,66 @@ def bench_env(steps: int, repeat: int, **env_kwargs) -> tuple[float | None, str]
     engine = getattr(getattr(env.unwrapped, "config", None), "engine", None)
     how = "engine=" + env_kwargs["engine"] if "engine" in env_kwargs else "default engine"
     return rate, f"{how}: {engine}, {note}"
+
+
+def _vec_rate(venv, n: int, steps: int, repeat: int, sb3: bool) -> float:
+    """Env steps per second of a vector env of ``n`` envs under random actions in [-1, 1]."""
+    rng = np.random.default_rng(0)
+    shape = (n, *(venv.action_space.shape[1:] if not sb3 else venv.action_space.shape))
+    acts = [rng.uniform(-1, 1, shape).astype(np.float32) for _ in range(16)]
+    if sb3:
+        venv.seed(0)
+        venv.reset()
+    else:
+        venv.reset(seed=0)
+
+    def go():
+        for i in range(steps):
+            if sb3:
+                venv.step_async(acts[i % 16])
+                venv.step_wait()
+            else:
+                venv.step(acts[i % 16])
+
+    go()  # warm up (compiles or loads the kernels)
+    return n * steps / _best(go, repeat)
+
+
+def bench_vec(args) -> tuple[list[dict], list[str]]:
+    """The batched envs' env steps per second (see the module docstring)."""
+    rows: list[dict] = []
+    notes: list[str] = []
+    n, steps = args.vec_n, args.vec_steps
+    try:
+        from contour_env.envs.sb3 import ContourTrackingSB3VecEnv
+        from contour_env.envs.vector import ContourTrackingVectorEnv
+        from contour_env.learn.vec import ScenarioMixVecEnv, engines_for
+        from contour_env.model.scenarios import scenarios_in_split
+    except ImportError as exc:  # SB3 is optional here: say why the rows are missing
+        return rows, [f"vector envs skipped: {type(exc).__name__}: {exc}"]
+    train = scenarios_in_split("train")
+    mix = ScenarioMixVecEnv(train, n, {}, engines_for(train, {}, "auto"))
+    rate = _vec_rate(mix, n, steps, args.repeat, sb3=True)
+    rows.append(
+        dict(figure=f"SB3 VecEnv, v2 train mix ({len(train)} scenarios)", path="ScenarioMixVecEnv",
+             n=n, rate=rate, unit="env steps/s", scenario="train split")
+    )  # fmt: skip
+    if args.v2 is not None:
+        name = args.v2[0].name
+        for infos in ("step", "episode"):
+            venv = ContourTrackingSB3VecEnv(n, scenario=name, infos=infos)
+            rows.append(
+                dict(figure=f"SB3 VecEnv (infos={infos})", path="ContourTrackingSB3VecEnv", n=n,
+                     rate=_vec_rate(venv, n, steps, args.repeat, sb3=True), unit="env steps/s",
+                     scenario=name)
+            )  # fmt: skip
+        venv = ContourTrackingVectorEnv(n, scenario=name)
+        rows.append(
+            dict(figure="gymnasium vector env", path="ContourTrackingVectorEnv", n=n,
+                 rate=_vec_rate(venv, n, steps, args.repeat, sb3=False), unit="env steps/s",
+                 scenario=name)
+        )  # fmt: skip
+    return rows, notes
 
 
 def _parse(argv: list[str] | None) -> argparse.Namespace:
@@ -186,15 +262,20 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
         default="tri_loe_v2",
         help="the v2 scenario whose batches are timed beside paper's ('none': skip)",
     )
+    ap.add_argument("--vec-n", type=int, default=64, help="envs of the vector-env figures")
+    ap.add_argument("--vec-steps", type=int, default=300, help="vector steps per timed run")
     ap.add_argument("--quick", action="store_true", help="fewer repeats and steps (smoke test)")
     args = ap.parse_args(argv)
     if args.quick:
         args.repeat, args.acrobot_steps, args.env_steps, args.numpy_ticks = 1, 3000, 500, 50
+        args.vec_steps = min(args.vec_steps, 100)
         args.batch = args.batch or [64, 1024]
     args.batch = args.batch or [64, 1024, 4096]
     bad = [n for n in args.batch if n < 1]
     if bad:
         ap.error(f"--batch sizes must be >= 1, got {bad[0]}")
+    if args.vec_n < 8:
+        ap.error(f"--vec-n must be >= 8 (one env per train scenario), got {args.vec_n}")
     args.v2 = None
     if args.v2_scenario.lower() != "none":
         from contour_env.engine.compiled import unsupported_reason
@@ -239,6 +320,12 @@ def bench_single(sc, make, args) -> tuple[list[dict], float]:
 def _targets(rows: list[dict], scenario: str) -> dict:
     single = next(r for r in rows if r["figure"] == "one episode" and r["path"] == "fast")
     targets = {"single_episode_x_acrobot": (TARGET_SINGLE, single["x_acrobot"])}
+    env = [r for r in rows if r["path"] == "env"]
+    if env:
+        targets["env_step_x_acrobot"] = (TARGET_ENV_STEP, env[0]["x_acrobot"])
+    mix = [r for r in rows if r["path"] == "ScenarioMixVecEnv" and r["n"] == 64]
+    if mix:
+        targets["sb3_train_mix_64_x_acrobot"] = (TARGET_SB3_MIX, mix[0]["x_acrobot"])
     b1024 = [
         r["x_acrobot"]
         for r in rows
@@ -320,6 +407,9 @@ def main(argv: list[str] | None = None) -> int:
                 dict(figure=f"ContourTracking-v0 env.step ({note})", path=path, n=1, rate=rate,
                      unit="steps/s")
             )  # fmt: skip
+    vec_rows, vec_notes = bench_vec(args)
+    rows += vec_rows
+    notes += vec_notes
     first_batch: dict[tuple[str, bool, bool], float] = {}
     all_paths = ((False, False), (False, True), (True, False), (True, True))
     rows += bench_batches(sc, make, args.batch, all_paths, args, first_batch)

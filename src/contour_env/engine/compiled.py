@@ -56,6 +56,7 @@ from contour_env.engine.lanes import (
     C_SMC,
     _run_blocks,
     _run_blocks_serial,
+    lane_block,
     run_lanes,
 )
 from contour_env.engine.notice import first_call_notice
@@ -84,6 +85,9 @@ from contour_env.model.world import (
 __all__ = ["FastBatchSim", "supports", "unsupported_reason", "fast_simulate"]
 # Also importable from here (tests use them): the kernel's distance and the contour tables.
 _REEXPORTED = (_signed_distance, _contour_tables)
+
+_NO_SUMS = np.zeros((0, 4))  # _run_kernel's sums when none are asked for
+_ARG_GAINS = 12  # the gains' index in _kernel_args
 
 # Batches at least this large use the prange kernel by default: on 2 cores prange halves the
 # time of a call already at N = 2 with 10 ticks (the thread start costs ~5 us per call).
@@ -297,6 +301,9 @@ class FastBatchSim(TickClock):
         self._RP = np.zeros((m, t, 2))
         self._RF = np.zeros((m, t), dtype=bool)
         self.last: dict[str, np.ndarray] = {}
+        self._sum_call = None  # advance_sums' argument list (of these arrays)
+        self._ctrl_in_x = False  # whether the controller's state is only in the kernel's arrays
+        self._ctrl_mode = 0
 
     def _setup_sensor(self) -> None:
         """The sensor's arrays for the kernels. The delay ring, the velocity estimate's state
@@ -389,33 +396,116 @@ class FastBatchSim(TickClock):
             raise ValueError(f"n_ticks must be an integer >= 1, got {n_ticks!r}")
         m = min(int(n_ticks), self.n_ticks - self.k)
         mode, r = self._command(residual, torque_override, limit_base)
+        self._ticks(m, mode, r, _NO_SUMS)
+        return self.last
+
+    @property
+    def last(self) -> dict[str, np.ndarray]:
+        """The signals of the last tick (as ``BatchSim.last``: copies), built when read."""
+        if self._last is None:
+            L = self._LAST
+            self._last = {
+                "e": L[:, 0:2].copy(),
+                "eps": L[:, 2].copy(),
+                "tau": L[:, 3:5].copy(),
+                "tau_base": L[:, 5:7].copy(),
+                "p": L[:, 7:9].copy(),
+            }
+        return self._last
+
+    @last.setter
+    def last(self, value: dict[str, np.ndarray]) -> None:
+        self._last = value
+
+    def advance_sums(self, n_ticks: int, mode: int, r: np.ndarray, sums: np.ndarray) -> None:
+        """The env's agent step (``contour_env.envs.fast_step``): ``n_ticks`` ticks as
+        :meth:`advance` runs them (``mode``: 0 base, 1 + residual ``r``, 2 override ``r``,
+        3 + residual after the limit; ``r`` (N, 2) float64), adding to ``sums`` (N, 4) the
+        reward's sums over them (:meth:`_run_kernel`). Lane kernel only. The base
+        controller's state stays in the kernel's arrays until :meth:`sync_controller` (or the
+        next :meth:`advance`) copies it to the controller: an env step reads it from there."""
+        if self.done:
+            raise RuntimeError("the episode is over: call reset() first")
+        m = min(int(n_ticks), self.n_ticks - self.k)
+        call = self._sum_call
+        if call is None or call[0][call[1]] is not r or call[0][call[1] - 1] != mode:
+            call = self._sum_call = self._lane_call(mode, r)
+        a, _, fn, block = call
+        ctrl = self.controller
+        if not self._ctrl_in_x:
+            self._X[:, 4:6] = ctrl.integral if isinstance(ctrl, PID) else ctrl.k_hat
+        if ctrl.gain_scale:
+            a[_ARG_GAINS] = self._gains()
+        sen, met, done, acc0 = self.sensor, self.metrics, 0, 1
+        nring = sen._ring.shape[0]
+        while done < m:  # as _ticks, on the argument list built once
+            steps = m - done
+            if self._noisy:
+                if sen._pos >= sen.noise_chunk:
+                    sen._refill()
+                steps = min(steps, sen.noise_chunk - sen._pos)
+            a[0], a[1], a[2], a[3] = steps, self.k, met.count, sen._w
+            a[4] = sen._pos if self._noisy else 0
+            fn(*a, sums, acc0, block)
+            self.k += steps
+            met.count += steps
+            sen._w = (sen._w + steps) % nring
+            if self._noisy:
+                sen._pos += steps
+            done += steps
+            acc0 = 0
+        met._last_tau = self._LT
+        self._ctrl_in_x, self._ctrl_mode = True, mode
+        self._last = None
+
+    def sync_controller(self) -> None:
+        """Copy the base controller's state and last signals from the kernel's arrays to it,
+        after :meth:`advance_sums` (as every :meth:`advance` does)."""
+        if self._ctrl_in_x:
+            self._ctrl_in_x = False
+            self._sync_controller(self._ctrl_mode)
+
+    def _lane_call(self, mode: int, r: np.ndarray) -> tuple[list, int, Callable, int]:
+        """The lane kernel's argument list for :meth:`advance_sums` (the arrays are this
+        episode batch's own, updated in place; the caller sets the tick counters, and the
+        gains where they are scheduled), the index of ``r`` in it, the kernel and its block."""
+        if not self._use_lanes():
+            raise ValueError("advance_sums needs the lane kernel (lanes=False was asked for)")
+        parallel = self.parallel
+        if parallel is None:
+            parallel = self.n >= PARALLEL_MIN_BATCH and get_num_threads() > 1
+        a = list(self._kernel_args(0, mode, r))
+        if np.shape(a[_ARG_GAINS]) != (self.n, 8):  # the place advance_sums updates
+            raise RuntimeError("FastBatchSim._kernel_args moved the gains: fix _ARG_GAINS")
+        ir = next(i for i, x in enumerate(a) if x is r)
+        fn = _run_blocks if parallel else _run_blocks_serial
+        first_call_notice(fn)
+        return a, ir, fn, lane_block(self.n, bool(parallel))
+
+    def _ticks(self, m: int, mode: int, r: np.ndarray, sums: np.ndarray) -> None:
+        """``m`` ticks in kernel calls of at most one noise chunk each (controller synced)."""
+        self.sync_controller()
         ctrl = self.controller
         self._X[:, 4:6] = ctrl.integral if isinstance(ctrl, PID) else ctrl.k_hat
         sen, done = self.sensor, 0
+        acc0 = 1 if sums.shape[0] else -1  # the first tick's state is the step's start
         while done < m:  # one kernel call per chunk of the sensor's noise
             steps = m - done
             if self._noisy:
                 if sen._pos >= sen.noise_chunk:
                     sen._refill()  # the draws Sensor.measure makes, in its order
                 steps = min(steps, sen.noise_chunk - sen._pos)
-            self._run_kernel(steps, mode, r)
+            self._run_kernel(steps, mode, r, sums, acc0)
             self.k += steps
             self.metrics.count += steps
             sen._w = (sen._w + steps) % sen._ring.shape[0]
             if self._noisy:
                 sen._pos += steps
             done += steps
+            acc0 = 0 if acc0 >= 0 else acc0
         self.metrics._last_tau = self._LT
         self._sync_controller(mode)
-        L = self._LAST
-        self.last = {
-            "e": L[:, 0:2].copy(),
-            "eps": L[:, 2].copy(),
-            "tau": L[:, 3:5].copy(),
-            "tau_base": L[:, 5:7].copy(),
-            "p": L[:, 7:9].copy(),
-        }
-        return self.last
+        self._last = None  # ``last`` is built from _LAST when read
 
     def _command(self, residual, torque_override, limit_base) -> tuple[int, np.ndarray]:
         """The kernel's mode (0 base, 1 + residual, 2 override, 3 + residual after the limit)
@@ -442,11 +532,30 @@ class FastBatchSim(TickClock):
                 if ctrl.contour:
                     ctrl._last["eps"] = L[:, 11].copy()
 
-    def _run_kernel(self, m: int, mode: int, r: np.ndarray) -> None:
-        """``m`` ticks from tick ``k`` on the lane or the scalar kernel (state in place)."""
+    def _run_kernel(
+        self, m: int, mode: int, r: np.ndarray, sums: np.ndarray = _NO_SUMS, acc0: int = -1
+    ) -> None:
+        """``m`` ticks from tick ``k`` on the lane or the scalar kernel (state in place).
+
+        ``acc0 >= 0`` (lane kernel only): add to ``sums`` (N, 4) the env's reward sums over the
+        ticks (:data:`contour_env.engine.lanes._AW`: ``|eps|`` and ``|e1| + |e2|`` from the
+        call's tick ``acc0`` on, ``tau1^2`` and ``tau2^2`` of every tick)."""
         parallel = self.parallel
         if parallel is None:
             parallel = self.n >= PARALLEL_MIN_BATCH and get_num_threads() > 1
+        args = self._kernel_args(m, mode, r)
+        if self._use_lanes():
+            first_call_notice(_run_blocks if parallel else _run_blocks_serial)
+            run_lanes(*args, sums, int(acc0), parallel=bool(parallel))
+        else:
+            if acc0 >= 0:
+                raise ValueError("reward sums need the lane kernel (lanes=False was asked for)")
+            first_call_notice(_run_parallel if parallel else _run_serial)
+            (_run_parallel if parallel else _run_serial)(*args)
+
+    def _kernel_args(self, m: int, mode: int, r: np.ndarray) -> tuple:
+        """Both kernels' arguments for ``m`` ticks from tick ``k`` (the lane kernel's reward
+        sums and block follow them)."""
         met, sen = self.metrics, self.sensor
         args = (
             m, self.k, met.count, sen._w, sen._pos if self._noisy else 0, float(self.dt),
@@ -459,12 +568,7 @@ class FastBatchSim(TickClock):
             met.eps2, met.eps_max, met.tau2, met.tv, met.sat, self.diverged, self._LAST,
             self.record, self._RQ, self._RE, self._RT, self._RP, self._RF,
         )  # fmt: skip
-        if self._use_lanes():
-            first_call_notice(_run_blocks if parallel else _run_blocks_serial)
-            run_lanes(*args, parallel=bool(parallel))
-        else:
-            first_call_notice(_run_parallel if parallel else _run_serial)
-            (_run_parallel if parallel else _run_serial)(*args)
+        return args
 
     # ---------------------------------------------------------------- whole episodes
     def run(

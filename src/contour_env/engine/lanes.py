@@ -76,7 +76,10 @@ _QM0, _STD, _QS, _QK, _DLY, _QP, _VE, _VA = 90, 94, 98, 100, 102, 103, 105, 107
 # The true forward kinematics for the metrics (sin q1, cos q1, sin q12, cos q12), the distance
 # so far, the radius to the best arc, the saturated-tick count.
 _FS1, _FC1, _FS12, _FC12, _DIST, _BRHO, _SAT = 109, 110, 111, 112, 113, 114, 115
-_NV = 116
+# The env's sums over an agent step (RW, when acc0 >= 0): |eps| and |e1| + |e2| of the ticks
+# from the call's tick acc0 on, and tau1^2, tau2^2 of every tick.
+_AW = 116
+_NV = 120
 
 
 @njit(cache=True, inline="always")
@@ -115,7 +118,7 @@ def controller_constants(cin, cfl):
 def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl, cin, G, kind,  # noqa: C901
            off, W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha, has_lag,
            REF, LN, JN, AR, CV, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV, SAT, DIV, LAST,
-           rec, RQ, RE, RT, RP, RF):  # fmt: skip
+           rec, RQ, RE, RT, RP, RF, RW, acc0):  # fmt: skip
     nl = hi - lo
     # One array for every per-episode variable of the block: a compile-time row stride, so
     # the vectoriser needs no run-time alias checks between them.
@@ -149,6 +152,8 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
         V[_TV1, j] = TV[i, 1]
         V[_DIV, j] = 1.0 if DIV[i] else 0.0
         V[_SAT, j] = SAT[i]
+        for c in range(4):
+            V[_AW + c, j] = RW[i, c] if acc0 >= 0 else 0.0
     n_delay = cin[9]
     has_quant = cin[10] != 0
     noisy = cin[11] != 0
@@ -534,6 +539,14 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
             V[_EPS2, j] = V[_EPS2, j] + signed * signed
             ae = abs(signed)
             V[_EMAX, j] = ae if (ae > V[_EMAX, j] or ae != ae) else V[_EMAX, j]
+        if acc0 >= 0:  # the env's reward sums (see _AW)
+            on = kk >= acc0
+            for j in range(nl):
+                e_ = V[_AW + 1, j] + abs(V[_E0, j])
+                V[_AW, j] = V[_AW, j] + abs(V[_EPS, j]) if on else V[_AW, j]
+                V[_AW + 1, j] = e_ + abs(V[_E1, j]) if on else V[_AW + 1, j]
+                V[_AW + 2, j] = V[_AW + 2, j] + V[_TAU0, j] * V[_TAU0, j]
+                V[_AW + 3, j] = V[_AW + 3, j] + V[_TAU1, j] * V[_TAU1, j]
         if rec:  # trajectories, as the scalar kernel records them
             for j in range(nl):
                 i = lo + j
@@ -768,6 +781,9 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
         TV[i, 0], TV[i, 1] = V[_TV0, j], V[_TV1, j]
         DIV[i] = V[_DIV, j] != 0.0
         SAT[i] = V[_SAT, j]
+        if acc0 >= 0:
+            for c in range(4):
+                RW[i, c] = V[_AW + c, j]
         if fd:
             for c in range(2):
                 qprev[i, c] = V[_QP + c, j]
@@ -785,7 +801,7 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
 def _run_blocks(n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl, cin, G, kind, off,
                 W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha, has_lag,
                 REF, LN, JN, AR, CV, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV, SAT, DIV,
-                LAST, rec, RQ, RE, RT, RP, RF, block):  # fmt: skip
+                LAST, rec, RQ, RE, RT, RP, RF, RW, acc0, block):  # fmt: skip
     n = X.shape[0]
     nb = (n + block - 1) // block
     for ib in prange(nb):
@@ -794,21 +810,29 @@ def _run_blocks(n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl, ci
         _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl, cin, G,
                kind, off, W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha,
                has_lag, REF, LN, JN, AR, CV, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV,
-               SAT, DIV, LAST, rec, RQ, RE, RT, RP, RF)  # fmt: skip
+               SAT, DIV, LAST, rec, RQ, RE, RT, RP, RF, RW, acc0)  # fmt: skip
 
 
 @njit(cache=True)
 def _run_blocks_serial(n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl, cin, G, kind,
                        off, W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha,
                        has_lag, REF, LN, JN, AR, CV, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2,
-                       TV, SAT, DIV, LAST, rec, RQ, RE, RT, RP, RF, block):  # fmt: skip
+                       TV, SAT, DIV, LAST, rec, RQ, RE, RT, RP, RF, RW, acc0, block):  # fmt: skip
     n = X.shape[0]
     for lo in range(0, n, block):
         hi = min(n, lo + block)
         _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl, cin, G,
                kind, off, W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha,
                has_lag, REF, LN, JN, AR, CV, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV,
-               SAT, DIV, LAST, rec, RQ, RE, RT, RP, RF)  # fmt: skip
+               SAT, DIV, LAST, rec, RQ, RE, RT, RP, RF, RW, acc0)  # fmt: skip
+
+
+def lane_block(n: int, parallel: bool) -> int:
+    """Episodes per block for a batch of ``n``: ``BLOCK``, or fewer (a multiple of 8) so that
+    a small batch still gives every thread a block."""
+    threads = get_num_threads() if parallel else 1
+    per_thread = -(-n // threads)  # ceil(n / threads)
+    return min(BLOCK, max(8, 8 * -(-per_thread // 8)))  # a multiple of 8
 
 
 def run_lanes(*args, parallel: bool = True, block: int | None = None) -> None:
@@ -818,10 +842,7 @@ def run_lanes(*args, parallel: bool = True, block: int | None = None) -> None:
     batch still gives every thread a block.
     """
     if block is None:
-        n = args[7].shape[0]  # X
-        threads = get_num_threads() if parallel else 1
-        per_thread = -(-n // threads)  # ceil(n / threads)
-        block = min(BLOCK, max(8, 8 * -(-per_thread // 8)))  # a multiple of 8
+        block = lane_block(args[7].shape[0], parallel)  # args[7]: X
     if not 1 <= block <= BLOCK:
         raise ValueError(f"block must be in [1, {BLOCK}], got {block}")
     (_run_blocks if parallel else _run_blocks_serial)(*args, block)

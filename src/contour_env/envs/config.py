@@ -558,6 +558,6 @@ def check_actions(actions: Any, shape: tuple[int, ...]) -> np.ndarray:
         raise ValueError(f"action must be an array of shape {shape}, got {actions!r}") from None
     if a.shape != shape:
         raise ValueError(f"action must have shape {shape}, got {a.shape}")
-    if np.any(np.isnan(a)):
+    if np.isnan(a).any():
         raise ValueError(f"action contains NaN: {a.tolist()}")
-    return np.clip(a, -1.0, 1.0)
+    return a.clip(-1.0, 1.0)

@@ -33,6 +33,7 @@ from contour_env.envs.config import (
     obs_layout,
     residual_action,
 )
+from contour_env.envs.fast_step import REASONS, FastStep, fast_step_supported, reference_table
 from contour_env.envs.history import ObsHistory
 from contour_env.model.contours import Polyline
 from contour_env.model.plant import TwoLinkArm
@@ -40,6 +41,7 @@ from contour_env.model.plant import TwoLinkArm
 __all__ = ["BatchCore", "StepBatch"]
 
 _BIG = 1e6  # finite stand-in for non-finite reward terms
+_REASON_NAMES = np.array(REASONS, dtype=object)  # FastStep's termination codes
 
 
 class _Cohort:
@@ -49,6 +51,9 @@ class _Cohort:
         self.sim = sim
         self.slots = slots  # (rows,) slot index of each row, -1 once retired
         self.scale = scale  # (rows, 2) torque scale [N m]
+        self.fast: FastStep | None = None  # the compiled step, where it runs (envs.fast_step)
+        self.rows = np.arange(len(slots))
+        self.retired = False  # whether a row has been retired
 
     @property
     def live(self) -> np.ndarray:
@@ -102,6 +107,7 @@ class BatchCore:
         )
         d = self.ref.normal
         self._direction = np.stack([d[:, 1], -d[:, 0]], axis=1)
+        self._fast_ref = reference_table(self.ref) if cfg.engine == "fast" else None
         if cfg.action_mode == "gains":
             probe = cfg.make_controller()
             b = np.array(
@@ -187,6 +193,8 @@ class BatchCore:
         sim.reset(seeds)
         c = _Cohort(sim, slots.copy(), None)  # type: ignore[arg-type]
         c.scale = self._torque_scale(sim)
+        if fast_step_supported(self.cfg, sim):
+            c.fast = FastStep(self, sim, c.scale)
         self._cohorts.append(c)
         for r, s in enumerate(slots):
             self._cohort[s] = c
@@ -211,6 +219,7 @@ class BatchCore:
         c = self._cohort[s]
         if c is not None:
             c.slots[self._row[s]] = -1
+            c.retired = True
             if not np.any(c.live):
                 self._release(c)
         self._cohort[s] = None
@@ -220,7 +229,10 @@ class BatchCore:
     def step(self, slots: Sequence[int], actions: np.ndarray) -> StepBatch:
         """One agent step of the live episodes in ``slots``; ``actions`` (len(slots), A)."""
         slots = np.asarray(slots, dtype=np.int64)
-        if not np.all(self.live[slots]):
+        whole = self._whole_cohort(slots)
+        if whole is not None:  # one cohort, all of it live, in slot order: nothing to scatter
+            return self._step_whole(whole, slots, actions)
+        if not self.live[slots].all():
             bad = int(slots[np.argmin(self.live[slots])])
             raise RuntimeError(f"episode {bad} is over (or was never reset): call reset() first")
         m = len(slots)
@@ -259,7 +271,61 @@ class BatchCore:
             obs = self.history.push(slots, obs)
         return StepBatch(obs, reward, term, trunc, info, metrics)
 
+    def step_one(self, action: np.ndarray) -> tuple | None:
+        """The env's step of a one-slot core on the fast step: ``(obs, reward, terminated,
+        truncated, info)`` of its episode, as ``step([0], action[None])`` gives them (info as
+        plain values); None where the fast step does not run (then call :meth:`step`)."""
+        c = self._cohort[0]
+        if self.n != 1 or c is None or c.fast is None or c.retired or self.history.k > 1:
+            return None
+        act = action.reshape(1, -1)
+        obs, out, code, flags, t, n_done = c.fast.step_raw(act, c.rows, c.slots)
+        row = out[:, 0].tolist()
+        info = {
+            "t": t,
+            "q": np.array(row[7:9]),
+            "dq": np.array(row[9:11]),
+            "contour_error": row[11],
+            "joint_error": np.array(row[12:14]),
+            "torque": np.array(row[15:17]),
+            "fault_active": row[14] != 0.0,
+            "reward_terms": dict(zip(DEFAULT_REWARD_WEIGHTS, row[1:7], strict=True)),
+            "termination_reason": REASONS[int(code[0])],
+        }
+        if self.track_path:
+            self.paths[0].append(np.array(row[17:19]))
+        if n_done:
+            res = c.sim.result().metrics
+            info["episode_metrics"] = {k: float(v[0]) for k, v in res.items()}
+            self._retire(0)
+        return obs[0], row[0], bool(flags[0, 0]), bool(flags[1, 0]), info
+
+    def _whole_cohort(self, slots: np.ndarray) -> _Cohort | None:
+        """The cohort whose rows are exactly ``slots`` (in order, every one live), if any."""
+        if len(self._cohorts) != 1:
+            return None
+        c = self._cohorts[0]
+        if c.retired or len(c.slots) != len(slots):
+            return None
+        if len(slots) == 1 or np.array_equal(c.slots, slots):
+            return c if c.slots[0] == slots[0] else None
+        return None
+
+    def _step_whole(self, c: _Cohort, slots: np.ndarray, actions: np.ndarray) -> StepBatch:
+        """``step`` of one whole cohort: its rows are the slots, in order."""
+        act = np.ascontiguousarray(actions, dtype=float)
+        o, r, te, tr, info, met = self._advance(c, c.rows, act)
+        done = te | tr
+        if done.any():
+            for j in np.flatnonzero(done):
+                self._retire(int(slots[j]))
+        if self.history.k > 1:
+            o = self.history.push(slots, o)
+        return StepBatch(o, r, te, tr, info, met)
+
     def _advance(self, c: _Cohort, rows: np.ndarray, act: np.ndarray):
+        if c.fast is not None:
+            return self._advance_fast(c, rows, act)
         cfg = self.cfg
         sim = c.sim
         n_t = min(cfg.agent_period, sim.n_ticks - sim.k)
@@ -330,6 +396,33 @@ class BatchCore:
                 metrics[j] = {k: float(v[rows[j]]) for k, v in res.items()}
         self._keep_for_drawing(slots, sig, sim.k)
         return obs, reward, terminated, np.asarray(truncated), info, metrics
+
+    def _advance_fast(self, c: _Cohort, rows: np.ndarray, act: np.ndarray):
+        """``_advance`` on :class:`~contour_env.envs.fast_step.FastStep`: the same results
+        (it also updates the previous actions and drawing state of the slots)."""
+        slots = c.slots if rows is c.rows else c.slots[rows]
+        obs, reward, code, terms_arr, st, flags, t, n_done = c.fast.step(act, rows, slots)
+        m = len(rows)
+        info = {
+            "t": np.full(m, t),
+            "q": st[:, 0:2],
+            "dq": st[:, 2:4],
+            "contour_error": st[:, 4],
+            "joint_error": st[:, 5:7],
+            "torque": st[:, 8:10],
+            "fault_active": flags[2],
+            "reward_terms": dict(zip(DEFAULT_REWARD_WEIGHTS, terms_arr, strict=True)),
+            "termination_reason": _REASON_NAMES[code],
+        }
+        metrics: list[dict[str, float] | None] = [None] * m
+        if n_done:
+            res = c.sim.result().metrics
+            for j in np.flatnonzero(flags[0] | flags[1]):
+                metrics[j] = {k: float(v[rows[j]]) for k, v in res.items()}
+        if self.track_path:
+            for j, s in enumerate(slots):
+                self.paths[s].append(st[j, 10:12].copy())
+        return obs, reward, flags[0], flags[1], info, metrics
 
     # ------------------------------------------------------------------ observation
     def _observe(self, c: _Cohort, rows: np.ndarray, tau_base: np.ndarray):

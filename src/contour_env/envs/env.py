@@ -283,6 +283,9 @@ class ContourTrackingEnv(gym.Env):
 
     def step(self, action):
         a = check_actions(action, self.action_space.shape)
+        fast = self._core.step_one(a)
+        if fast is not None:
+            return fast
         out = self._core.step([0], a[None])
         return (
             out.obs[0],

@@ -13,6 +13,13 @@ episode was truncated (not terminated). ``seed(s)`` gives sub-environment i the 
 at the next ``reset()``, so the episodes equal those of N single environments with those seeds.
 The sub-environments share one configuration: ``get_attr`` / ``set_attr`` / ``env_method``
 act on that shared batch (``env_method("render")`` renders each sub-env).
+
+``infos="episode"`` keeps only what SB3's algorithms and ``VecMonitor`` read: a step's
+``infos[i]`` is empty unless sub-env i's episode ended there, when it is the env's info of that
+last step (``episode_metrics``, ``termination_reason``, ...) with ``terminal_observation`` and
+``TimeLimit.truncated``. Building N info dicts per step costs more than the step itself at
+N = 64 (the training env, :mod:`contour_env.learn.vec`, uses it). ``infos="step"`` (default):
+every step's info, as ``ContourTrackingEnv.step`` gives it.
 """
 
 from __future__ import annotations
@@ -37,6 +44,8 @@ from contour_env.envs.vector import SlotSeeds
 
 __all__ = ["ContourTrackingSB3VecEnv"]
 
+_INFOS = ("step", "episode")
+
 
 class ContourTrackingSB3VecEnv(VecEnv):
     """N episodes of ``ContourTracking-v0`` as an SB3 ``VecEnv`` (see the module docstring).
@@ -44,10 +53,21 @@ class ContourTrackingSB3VecEnv(VecEnv):
     Args:
         num_envs: number of sub-environments.
         render_mode: None or ``"rgb_array"``.
+        infos: ``"step"`` (every step's info) or ``"episode"`` (only at an episode's end; see
+            the module docstring).
         **kwargs: the keyword arguments of :class:`contour_env.envs.env.ContourTrackingEnv`.
     """
 
-    def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs: Any):
+    def __init__(
+        self,
+        num_envs: int = 1,
+        render_mode: str | None = None,
+        infos: str = "step",
+        **kwargs: Any,
+    ):
+        if infos not in _INFOS:
+            raise ValueError(f"infos must be one of {', '.join(map(repr, _INFOS))}, got {infos!r}")
+        self._all_infos = infos == "step"
         _unknown_kwargs({k: v for k, v in kwargs.items() if k not in _KWARGS}, _KWARGS)
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
@@ -57,6 +77,7 @@ class ContourTrackingSB3VecEnv(VecEnv):
         obs_space, act_space = make_spaces(self.config)
         self._slot_seeds = SlotSeeds(int(num_envs))
         self._actions: np.ndarray | None = None
+        self._slots = np.arange(int(num_envs))
         super().__init__(int(num_envs), obs_space, act_space)
         self.metadata = {**self.metadata, "render_fps": self._core.fps}
 
@@ -80,14 +101,19 @@ class ContourTrackingSB3VecEnv(VecEnv):
         n = self.num_envs
         a = check_actions(self._actions, (n, *self.action_space.shape))
         self._actions = None
-        slots = np.arange(n)
-        out = self._core.step(slots, a)
+        out = self._core.step(self._slots, a)
         obs = out.obs.copy()
         dones = out.terminated | out.truncated
-        infos = [_info_row(out, i) for i in range(n)]
-        for i in range(n):
-            infos[i]["TimeLimit.truncated"] = bool(out.truncated[i] and not out.terminated[i])
         done_idx = np.flatnonzero(dones)
+        if self._all_infos:
+            infos = [_info_row(out, i) for i in range(n)]
+            for i in range(n):
+                infos[i]["TimeLimit.truncated"] = bool(out.truncated[i] and not out.terminated[i])
+        else:
+            infos = [{} for _ in range(n)]
+            for i in done_idx:
+                infos[i] = _info_row(out, i)
+                infos[i]["TimeLimit.truncated"] = bool(out.truncated[i] and not out.terminated[i])
         if done_idx.size:
             for i in done_idx:
                 infos[i]["terminal_observation"] = obs[i].copy()

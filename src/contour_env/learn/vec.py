@@ -62,7 +62,8 @@ class ScenarioMixVecEnv(VecEnv):
 
     Env ``i`` runs ``scenarios[i % len(scenarios)]`` (a suite name or a Scenario); the envs of
     one scenario share one :class:`~contour_env.envs.sb3.ContourTrackingSB3VecEnv` (one batched
-    simulation). ``seed(s)`` gives env i the seed ``s + i``.
+    simulation). ``seed(s)`` gives env i the seed ``s + i``. ``infos``: the sub-envs' (default
+    ``"episode"``: an env's info only at its episode's end, all that SB3 and VecMonitor read).
     """
 
     def __init__(
@@ -72,6 +73,7 @@ class ScenarioMixVecEnv(VecEnv):
         env_kwargs: Mapping[str, Any],
         engines: Mapping[str, str],
         per_scenario: Mapping[str, Mapping[str, Any]] | None = None,
+        infos: str = "episode",
     ):
         if n_envs < len(scenarios):
             raise UsageError(
@@ -85,6 +87,7 @@ class ScenarioMixVecEnv(VecEnv):
                 num_envs=len(g),
                 scenario=sc,
                 engine=engines[name],
+                infos=infos,
                 **{**env_kwargs, **dict((per_scenario or {}).get(name, {}))},
             )
             for sc, name, g in zip(scenarios, self.scenarios, groups, strict=True)
