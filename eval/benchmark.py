@@ -234,7 +234,12 @@ def bench_vec(args) -> tuple[list[dict], list[str]]:
     if args.v2 is not None:
         name = args.v2[0].name
         for infos in ("step", "episode"):
-            venv = ContourTrackingSB3VecEnv(n, scenario=name, infos=infos)
+            try:
+                venv = ContourTrackingSB3VecEnv(n, scenario=name, infos=infos)
+            except (TypeError, ValueError):  # before the infos option: every step's infos
+                if infos == "episode":
+                    continue
+                venv = ContourTrackingSB3VecEnv(n, scenario=name)
             rows.append(
                 dict(figure=f"SB3 VecEnv (infos={infos})", path="ContourTrackingSB3VecEnv", n=n,
                      rate=_vec_rate(venv, n, steps, args.repeat, sb3=True), unit="env steps/s",

@@ -19,6 +19,10 @@ def test_quick_benchmark_writes_every_figure_as_a_ratio(tmp_path):
             "16",
             "--env-steps",
             "50",
+            "--vec-n",
+            "8",
+            "--vec-steps",
+            "5",
             "--out",
             str(out),
         ],  # fmt: skip
@@ -34,10 +38,23 @@ def test_quick_benchmark_writes_every_figure_as_a_ratio(tmp_path):
     assert paths == {"numpy", "fast scalar serial", "fast scalar prange", "fast lanes serial",
                      "fast lanes prange (default)"}  # fmt: skip
     # The batches of a v2 scenario (the whole drive chain) beside paper's, on both kernels.
-    v2 = {row["path"] for row in data["rows"] if row.get("scenario") == "tri_loe_v2"}
+    v2 = {
+        row["path"]
+        for row in data["rows"]
+        if row.get("scenario") == "tri_loe_v2" and row["figure"] == "batch"
+    }
     assert v2 == {"numpy", "fast scalar prange", "fast lanes prange (default)"}
+    # The batched envs in env steps: the training's scenario mix, one SB3 VecEnv per infos
+    # option and the gymnasium vector env, N = --vec-n.
+    vec = [row for row in data["rows"] if row["unit"] == "env steps/s"]
+    assert sorted(row["path"] for row in vec) == [
+        "ContourTrackingSB3VecEnv", "ContourTrackingSB3VecEnv", "ContourTrackingVectorEnv",
+        "ScenarioMixVecEnv",
+    ]  # fmt: skip
+    assert all(row["n"] == 8 for row in vec)
     for row in data["rows"]:
         assert row["rate"] > 0
         assert abs(row["x_acrobot"] - row["rate"] / acro) <= 1e-9 * row["x_acrobot"]
-    assert set(data["targets"]) == {"single_episode_x_acrobot"}  # no N = 1024 in this run
+    # No N = 1024 batch and no 64-env mix in this run: those targets are not reported.
+    assert set(data["targets"]) == {"single_episode_x_acrobot", "env_step_x_acrobot"}
     assert "wrote" in r.stdout

@@ -209,3 +209,40 @@ def test_engines_without_the_fast_step_keep_the_numpy_observation():
         env = ContourTrackingEnv(_scenario("tri_loe_v2"), engine=engine)
         env.reset(seed=0)
         assert env.unwrapped._core._cohorts[0].fast is None
+
+
+@pytest.mark.parametrize("name", ["tri_noise_v2", "tri_loe_v2"])
+def test_advance_sums_is_advance_with_the_rewards_sums(name):
+    """FastBatchSim.advance_sums runs the ticks advance runs (bit for bit: state, metrics,
+    controller once synced) and its sums are those of the ticks' own signals: |eps| and
+    |e1| + |e2| after ticks 1..n-1, tau_j^2 of every tick (across a noise-chunk refill)."""
+    from contour_env.control.laws import make_controller
+    from contour_env.engine.compiled import FastBatchSim
+    from contour_env.model.plant import TwoLinkArm
+
+    sc = get_scenario(name)
+
+    def sim():
+        s = FastBatchSim(sc, make_controller("CCCANTSMC", TwoLinkArm(sc.params), sc.dt))
+        s.reset([1, 2, 3])
+        return s
+
+    a, b = sim(), sim()
+    r = np.random.default_rng(0).uniform(-20, 20, (3, 2))
+    for step in range(60):  # 300 ticks: past the 256-tick noise chunk
+        sums = np.zeros((3, 4))
+        a.advance_sums(5, 1, r, sums)
+        want = np.zeros((3, 4))
+        for j in range(5):
+            last = b.tick(residual=r)
+            if j > 0:
+                want[:, 0] += np.abs(last["eps"])
+                want[:, 1] += np.abs(last["e"][:, 0]) + np.abs(last["e"][:, 1])
+            want[:, 2:] += last["tau"] ** 2
+        np.testing.assert_allclose(sums, want, rtol=1e-14, atol=0, err_msg=f"step {step}")
+        np.testing.assert_array_equal(a._X, b._X)
+    a.sync_controller()
+    np.testing.assert_array_equal(a.controller.k_hat, b.controller.k_hat)
+    for k, v in a.result().metrics.items():
+        np.testing.assert_array_equal(v, b.result().metrics[k], err_msg=k)
+    np.testing.assert_array_equal(a.last["tau"], b.last["tau"])

@@ -11,13 +11,18 @@ core groups episodes that started together into *cohorts*, one ``BatchSim`` each
 that ends is retired from its cohort (the cohort keeps simulating it with a neutral action and
 ignores it) and its reset starts a new cohort; a cohort is recycled when it has no live
 episode. Without early terminations a batch is one cohort, i.e. one vectorised ``BatchSim``.
+
+On the compiled engine a cohort steps through :class:`contour_env.envs.fast_step.FastStep`
+where it supports the configuration (one kernel call for the agent step's ticks and their
+reward sums, one compiled call for the observation, reward, termination and info); elsewhere,
+and at every reset, the numpy code below computes them: it is the reference the fast step is
+tested against (``tests/test_fast_step.py``).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -54,22 +59,37 @@ class _Cohort:
         self.fast: FastStep | None = None  # the compiled step, where it runs (envs.fast_step)
         self.rows = np.arange(len(slots))
         self.retired = False  # whether a row has been retired
+        self.seen_slots: np.ndarray | None = None  # a slots array found equal to ``slots``
 
     @property
     def live(self) -> np.ndarray:
         return self.slots >= 0
 
 
-@dataclass
 class StepBatch:
-    """Per-episode results of a reset or a step, arrays over the requested slots."""
+    """Per-episode results of a reset or a step, arrays over the requested slots: ``obs``,
+    ``reward``, ``terminated``, ``truncated``, ``info`` (a dict of arrays; given as a function
+    that builds it, it is built when first read) and ``metrics``."""
 
-    obs: np.ndarray
-    reward: np.ndarray
-    terminated: np.ndarray
-    truncated: np.ndarray
-    info: dict[str, Any]
-    metrics: list[dict[str, float] | None]
+    __slots__ = ("obs", "reward", "terminated", "truncated", "_info", "metrics")
+
+    def __init__(
+        self,
+        obs: np.ndarray,
+        reward: np.ndarray,
+        terminated: np.ndarray,
+        truncated: np.ndarray,
+        info: dict[str, Any] | Callable[[], dict[str, Any]],
+        metrics: list[dict[str, float] | None],
+    ):
+        self.obs, self.reward, self.terminated, self.truncated = obs, reward, terminated, truncated
+        self._info, self.metrics = info, metrics
+
+    @property
+    def info(self) -> dict[str, Any]:
+        if callable(self._info):
+            self._info = self._info()
+        return self._info
 
 
 class BatchCore:
@@ -259,7 +279,7 @@ class BatchCore:
             act[live_rows] = actions[p]
             o, r, te, tr, info, met = self._advance(c, live_rows, act)
             obs[p], reward[p], term[p], trunc[p] = o, r, te, tr
-            parts.append((p, info))
+            parts.append((p, info() if callable(info) else info))
             for j, pj in enumerate(p):
                 metrics[pj] = met[j]
         info = _merge_infos(parts, m)
@@ -281,13 +301,14 @@ class BatchCore:
         act = action.reshape(1, -1)
         obs, out, code, flags, t, n_done = c.fast.step_raw(act, c.rows, c.slots)
         row = out[:, 0].tolist()
+        col = out[:, 0]  # this step's own array: its slices need no copy
         info = {
             "t": t,
-            "q": np.array(row[7:9]),
-            "dq": np.array(row[9:11]),
+            "q": col[7:9],
+            "dq": col[9:11],
             "contour_error": row[11],
-            "joint_error": np.array(row[12:14]),
-            "torque": np.array(row[15:17]),
+            "joint_error": col[12:14],
+            "torque": col[15:17],
             "fault_active": row[14] != 0.0,
             "reward_terms": dict(zip(DEFAULT_REWARD_WEIGHTS, row[1:7], strict=True)),
             "termination_reason": REASONS[int(code[0])],
@@ -307,8 +328,12 @@ class BatchCore:
         c = self._cohorts[0]
         if c.retired or len(c.slots) != len(slots):
             return None
+        if slots is c.seen_slots:  # the array a front end passes every step (not mutated)
+            return c
         if len(slots) == 1 or np.array_equal(c.slots, slots):
-            return c if c.slots[0] == slots[0] else None
+            if c.slots[0] == slots[0]:
+                c.seen_slots = slots
+                return c
         return None
 
     def _step_whole(self, c: _Cohort, slots: np.ndarray, actions: np.ndarray) -> StepBatch:
@@ -403,17 +428,20 @@ class BatchCore:
         slots = c.slots if rows is c.rows else c.slots[rows]
         obs, reward, code, terms_arr, st, flags, t, n_done = c.fast.step(act, rows, slots)
         m = len(rows)
-        info = {
-            "t": np.full(m, t),
-            "q": st[:, 0:2],
-            "dq": st[:, 2:4],
-            "contour_error": st[:, 4],
-            "joint_error": st[:, 5:7],
-            "torque": st[:, 8:10],
-            "fault_active": flags[2],
-            "reward_terms": dict(zip(DEFAULT_REWARD_WEIGHTS, terms_arr, strict=True)),
-            "termination_reason": _REASON_NAMES[code],
-        }
+
+        def info() -> dict[str, Any]:  # built when read (SB3's infos="episode" reads few)
+            return {
+                "t": np.full(m, t),
+                "q": st[:, 0:2],
+                "dq": st[:, 2:4],
+                "contour_error": st[:, 4],
+                "joint_error": st[:, 5:7],
+                "torque": st[:, 8:10],
+                "fault_active": flags[2],
+                "reward_terms": dict(zip(DEFAULT_REWARD_WEIGHTS, terms_arr, strict=True)),
+                "termination_reason": _REASON_NAMES[code],
+            }
+
         metrics: list[dict[str, float] | None] = [None] * m
         if n_done:
             res = c.sim.result().metrics

@@ -123,6 +123,7 @@ class FastStep:
         self.applied = np.zeros((n, 2))
         self.r = np.zeros((n, 2))
         self.noisy = bool(sen._noisy)
+        self._args: list | None = None  # _post_step's, built at the first step
         self.deadzone = cfg.residual_deadzone
         self.residual_scale = cfg.residual_fraction * self.scale
         self.kernel_mode = {"torque": 2, "gains": 0}.get(
@@ -168,15 +169,36 @@ class FastStep:
         out = np.empty((21, m))  # reward, the 6 terms, then st's 14 columns
         code = np.empty(m, dtype=np.int64)
         flags = np.empty((3, m), dtype=np.bool_)
-        n_done = _post_step(
-            self.iv, self.fv, self.feats, rows, slots, k, sen._w, sen._pos if self.noisy else 0,
-            n_t, sim._X, sim._LAST, sums, self.scale, sim._lim, sim.diverged, sen._ring,
-            sim._delay, self.noise, self.std, sim._quant, sen._qprev, sen._v, sim._valpha,
-            core._fast_ref, core._corner, core._preview_ticks, sim._LN, sim._JN, sim._AR,
-            self.onset, act, core.prev_action, self.applied, core._draw_q, core._draw_k,
-            core._draw_fault, obs, out, code, flags,
-        )  # fmt: skip
+        a = self._args
+        if a is None:
+            a = self._args = self._post_args()
+        a[3], a[4], a[5], a[6], a[7], a[8] = (
+            rows,
+            slots,
+            k,
+            sen._w,
+            sen._pos if self.noisy else 0,
+            n_t,
+        )
+        a[30], a[36], a[37], a[38], a[39] = act, obs, out, code, flags
+        n_done = _post_step(*a)
         return obs, out, code, flags, k * core.dt, n_done
+
+    def _post_args(self) -> list:
+        """:func:`_post_step`'s arguments: the arrays of this episode batch (updated in place
+        by the kernels and by :func:`_post_step`) and None where :meth:`step_raw` puts this
+        step's (rows, slots, k, w, pos, n_t; act; obs, out, code, flags)."""
+        core, sim, sen = self.core, self.sim, self.sim.sensor
+        a = [
+            self.iv, self.fv, self.feats, None, None, None, None, None, None, sim._X,
+            sim._LAST, self.sums, self.scale, sim._lim, sim.diverged, sen._ring, sim._delay,
+            self.noise, self.std, sim._quant, sen._qprev, sen._v, sim._valpha, core._fast_ref,
+            core._corner, core._preview_ticks, sim._LN, sim._JN, sim._AR, self.onset, None,
+            core.prev_action, self.applied, core._draw_q, core._draw_k, core._draw_fault,
+            None, None, None, None,
+        ]  # fmt: skip
+        assert len(a) == 40 and a[29] is self.onset and a[31] is core.prev_action
+        return a
 
 
 def _fault_onset(sim) -> np.ndarray:

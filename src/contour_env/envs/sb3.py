@@ -102,9 +102,10 @@ class ContourTrackingSB3VecEnv(VecEnv):
         a = check_actions(self._actions, (n, *self.action_space.shape))
         self._actions = None
         out = self._core.step(self._slots, a)
-        obs = out.obs.copy()
+        obs = out.obs  # a fresh array of this step's
         dones = out.terminated | out.truncated
-        done_idx = np.flatnonzero(dones)
+        ended = bool(dones.any())
+        done_idx = np.flatnonzero(dones) if ended else ()
         if self._all_infos:
             infos = [_info_row(out, i) for i in range(n)]
             for i in range(n):
@@ -114,7 +115,7 @@ class ContourTrackingSB3VecEnv(VecEnv):
             for i in done_idx:
                 infos[i] = _info_row(out, i)
                 infos[i]["TimeLimit.truncated"] = bool(out.truncated[i] and not out.terminated[i])
-        if done_idx.size:
+        if ended:
             for i in done_idx:
                 infos[i]["terminal_observation"] = obs[i].copy()
             res = self._core.reset(done_idx, self._slot_seeds.episode_seeds(done_idx, None))
