@@ -308,3 +308,4 @@ exported:
   timesteps: 200000
   val_score: 0.12963678330597495
   run_name: ppo_gains_tuned_v2_seed0
+selection: 'one seed (374k steps, 25 min); v2 validation (10 seeds): 0.207, CCCANTSMC-tuned 0.210'

@@ -86,11 +86,11 @@ action_space:
   high: 1.0
 weights:
   file: policy.safetensors
-  sha256: fd0c39152b8858a5575b12d1af19e9ae4b1ad1f8c29d8145761a4d0e39c4c988
+  sha256: 8164de1e35db84ac59a833d57b24369f5b6fa2ae770c80af476db08526231e44
 normalize: null
 converted_from:
   file: model.zip
-  sha256: 3ab501a699b2eee637b07aa2be3c397dbf42f1d47ce90abbaf449a5b8815439e
+  sha256: 1c4fea1f43e4a3d6895197ca1559c3d68fd668d8e34855b51af637d2110c1960
 suite:
   version: 2
   hash: 1534b14ec2b76fb4

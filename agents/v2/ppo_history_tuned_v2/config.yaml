@@ -1,7 +1,7 @@
 name: ppo_history_tuned_v2
 algo: ppo
 mode: residual
-seed: 1
+seed: 2
 env_kwargs:
   action_mode: residual
   controller: CCCANTSMC
@@ -66,7 +66,7 @@ reward_scale_base_contour_rms_m:
   circle_bias_v2: 0.00018052799469431976
 q0_spread_rad: null
 status: done
-started: '2026-12-16T17:50:42+00:00'
+started: '2026-12-16T18:11:23+00:00'
 timesteps_requested: 1000000
 n_envs: 8
 hyperparams_file: agents/hyperparams/v2/ppo_residual.yml
@@ -217,7 +217,7 @@ cli:
   scenarios: null
   val_scenarios: null
   timesteps: 1000000
-  seed: 1
+  seed: 2
   seeds: null
   n_envs: null
   out: /work/main/runs/h17
@@ -249,7 +249,7 @@ cli:
   init_log_std: -1.0
   torch_threads: 1
   device: cpu
-  max_minutes: 25.0
+  max_minutes: 24.0
   verbose: 0
   progress_bar: null
   force: false
@@ -280,7 +280,7 @@ cli:
   - --timesteps
   - '1000000'
   - --max-minutes
-  - '25'
+  - '24'
   - --eval-freq
   - '50000'
   - --out
@@ -288,7 +288,7 @@ cli:
   - --name
   - ppo_history_tuned_v2
   - --seed
-  - '1'
+  - '2'
 versions:
   python: 3.11.7
   numpy: 2.4.6
@@ -302,22 +302,25 @@ versions:
 git:
   commit: null
   dirty: null
-finished: '2026-12-16T18:15:49+00:00'
-wall_time_s: 1507.1
-num_timesteps: 627256
-train_steps: 627256
-train_time_s: 1358.6
-env_steps_per_s: 461.7
-validation_time_s: 138.9
+finished: '2026-12-16T18:35:31+00:00'
+wall_time_s: 1447.5
+num_timesteps: 832608
+train_steps: 832608
+train_time_s: 1318.0
+env_steps_per_s: 631.7
+validation_time_s: 123.3
 best:
-  val_score: 0.11536322910223172
-  timesteps: 627256
-final_val_score: 0.11536322910223172
+  val_score: 0.10970230789356854
+  timesteps: 700000
+final_val_score: 0.11237117532196499
 notes:
 - stopped at the --max-minutes limit
 exported:
-  from: /work/main/runs/h17/ppo_history_tuned_v2_seed1
+  from: /work/main/runs/h17/ppo_history_tuned_v2_seed2
   model: best_model.zip
-  timesteps: 627256
-  val_score: 0.11536322910223172
-  run_name: ppo_history_tuned_v2_seed1
+  timesteps: 700000
+  val_score: 0.10970230789356854
+  run_name: ppo_history_tuned_v2_seed2
+selection: 'best of 3 seeds on the v2 validation split (leaderboard --split validation, 10 seeds; contour
+  RMS / CCCANTSMC): seed 0 (pilot_hist4_feats, 173k steps, 14 min) 0.202, seed 1 (627k steps, 25 min)
+  0.186, seed 2 (833k steps, 24 min; shipped) 0.171; CCCANTSMC-tuned 0.210'

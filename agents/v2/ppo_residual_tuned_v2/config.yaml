@@ -309,3 +309,5 @@ exported:
   timesteps: 200000
   val_score: 0.13121004617108384
   run_name: pilot_default_seed0
+selection: 'one seed (pilot_default, 300k steps, 14 min); v2 validation (10 seeds): 0.209, CCCANTSMC-tuned
+  0.210'
