@@ -46,6 +46,7 @@ DOCS = (
     "docs/benchmark.md",
     "docs/speed.md",
     "docs/results.md",
+    "docs/results_v2.md",
     "docs/cluster.md",
 )
 #: The seed-resolution check of each suite version, as ``contour_env.bench.resolution --out``
