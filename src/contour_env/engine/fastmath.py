@@ -2,9 +2,9 @@
 
 The C library's ``sin``, ``cos``, ``tanh``, ``expm1`` and ``pow`` are opaque calls: a loop
 that calls them cannot be vectorised, and they took about two thirds of the scalar kernel's
-time (docs/speed.md, "Where the time goes"). These versions are straight-line floating-point code (no
-calls, no branches: selects only), which numba inlines and LLVM vectorises across a loop over
-episodes:
+time (docs/speed.md, "Where the time goes"). These versions are straight-line floating-point
+code (no calls, no branches: selects only), which numba inlines and LLVM vectorises across a
+loop over episodes:
 
 * :func:`sincos`: FreeBSD msun's (fdlibm) Cody-Waite reduction by pi/2 (first and second
   round, ~118 bits) and its ``__kernel_sin`` / ``__kernel_cos`` minimax polynomials; the
