@@ -572,3 +572,26 @@ def test_history_agent_trains_exports_and_evaluates_with_its_stacked_observation
     trusted = run_agent(str(run / "model.zip"), sc, [0, 1], trust_agent_code=True, engine="numpy")
     for k, v in trusted.metrics.items():
         np.testing.assert_array_equal(safe.metrics[k], v, err_msg=k)
+
+
+@pytest.mark.slow
+def test_gains_agent_trains_on_v2_with_the_fused_step(tmp_path):
+    """The v2 gains path as shipped (agents/hyperparams/v2/ppo_gains.yml, the v2 tuned base) on
+    the compiled engine, whose env step is the fused one: a smoke run that writes a run folder
+    recording suite v2, gains mode and the tuned base's gains."""
+    from contour_env.learn.agents import named_controllers
+
+    r = cli(
+        "--algo", "ppo", "--mode", "gains", "--suite", "v2",
+        "--conf-file", str(ROOT / "agents" / "hyperparams" / "v2" / "ppo_gains.yml"),
+        "--controller", "CCCANTSMC-tuned", "--timesteps", "64", "--n-envs", "2",
+        "--scenarios", "tri_nominal_v2", "circle_bias_v2", "--val-scenarios", "tri_slow_drive_v2",
+        "--eval-seeds", "1", "--checkpoint-freq", "0", "--no-progress-bar", "--out", tmp_path,
+        "--name", "gains", "--engine", "fast", "--eval-engine", "fast", "--hyperparams", *TINY_PPO,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    cfg = yaml.safe_load((tmp_path / "gains_seed0" / "config.yaml").read_text())
+    assert cfg["suite"]["version"] == 2
+    assert cfg["env_kwargs"]["action_mode"] == "gains"
+    assert cfg["env_kwargs"]["controller_kwargs"] == named_controllers(2)["CCCANTSMC-tuned"][1]
+    assert (tmp_path / "gains_seed0" / "model.zip").exists()
