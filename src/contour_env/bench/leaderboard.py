@@ -518,11 +518,17 @@ def agent_file_hashes(methods) -> dict[str, dict[str, str]]:
 
 
 def _write_atomic(path: Path, text: str) -> None:
+    """``text`` into ``path`` through a temporary file beside it and a rename, with the user's
+    normal permissions (0644, not mkstemp's 0600); no temporary file is left on failure."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 # ---------------------------------------------------------------- command line

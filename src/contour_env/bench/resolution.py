@@ -25,15 +25,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from contour_env.bench.leaderboard import (
+    _write_atomic,
     classical_methods,
     evaluate,
     is_deterministic,
@@ -227,28 +226,19 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _write_json(path: Path, rows: list[dict], args: argparse.Namespace) -> None:
-    """The rows and how they were made, written to a temporary file and renamed into place."""
+    """The rows and how they were made, written atomically (the leaderboard's writer)."""
     doc = {
         "method": args.method,
         "reference": args.reference,
         "tol": RESOLUTION_TOL,
-        "suite": args.suite or "v2",
+        "suite": f"v{get_suite(args.suite).version}",
         "split": args.split,
         "seeds": args.seeds,
         "command": _command(args, path),
         "rows": rows,
     }
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(doc, fh, indent=1)
-            fh.write("\n")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
+    _write_atomic(path, json.dumps(doc, indent=1) + "\n")
 
 
 def _command(args: argparse.Namespace, path: Path) -> str:
