@@ -595,3 +595,88 @@ def test_gains_agent_trains_on_v2_with_the_fused_step(tmp_path):
     assert cfg["env_kwargs"]["action_mode"] == "gains"
     assert cfg["env_kwargs"]["controller_kwargs"] == named_controllers(2)["CCCANTSMC-tuned"][1]
     assert (tmp_path / "gains_seed0" / "model.zip").exists()
+
+
+# ---------------------------------------------------------------- --select no-harm
+class _FakeModel:
+    """What Run._validate needs of a model: num_timesteps and save()."""
+
+    def __init__(self):
+        self.num_timesteps = 0
+        self.saved: list[int] = []
+
+    def save(self, path):
+        self.saved.append(self.num_timesteps)
+
+
+class _ScriptedValidator:
+    """Returns the given (score, harm) pairs, one per evaluation."""
+
+    seeds = [0]
+    seconds = 0.0
+
+    def __init__(self, pairs):
+        self.pairs = list(pairs)
+
+    def evaluate(self, model, vecnorm=None):
+        score, harm = self.pairs.pop(0)
+        return {"score": score, "contour_rms_mean": 1e-3, "scenarios": {"a": {}}, "eval_s": 0.0,
+                "harm": harm, "harm_scenario": "a"}  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("select", "picked"),
+    [
+        ("score", [0, 2]),  # every new lowest score, harm or not
+        ("no-harm", [0, 1, 3]),  # step 2 scores best but is 8 % worse than the base somewhere
+    ],
+)
+def test_select_no_harm_skips_models_worse_than_the_base_on_a_scenario(tmp_path, select, picked):
+    from contour_env.learn.runs import Run
+
+    # (score, worst-scenario ratio to the base): an ineligible model first (while none is
+    # eligible, the smallest ratio wins), an eligible one (beats any ineligible one), a better
+    # but ineligible one, a better eligible one (at the 5 % limit) and a worse eligible one.
+    pairs = [(0.20, 1.10), (0.21, 1.04), (0.15, 1.08), (0.19, 1.05), (0.25, 1.01)]
+    run = Run(tmp_path, _ScriptedValidator(pairs), 0.0, select=select)
+    model = _FakeModel()
+    for step in range(len(pairs)):
+        model.num_timesteps = step
+        run.evaluate(model)
+    assert model.saved == picked
+    assert run.best_step == picked[-1]
+    rows = list(csv.DictReader((tmp_path / "learning_curve.csv").open()))
+    assert [float(r["val_harm"]) for r in rows] == [p[1] for p in pairs]
+
+
+def test_select_no_harm_measures_the_untrained_residual_as_the_base_exactly(tmp_path):
+    """Zero-init: the untrained policy is the base, so its worst ratio to the base is 1."""
+    rc = training.main(
+        ["--algo", "ppo", "--mode", "residual", "--suite", "v2", "--controller", "CCCANTSMC-tuned",
+         "--scenarios", "tri_nominal_v2", "--val-scenarios", "tri_loe_v2", "circle_nominal_v2",
+         "--timesteps", "0", "--n-envs", "1", "--eval-seeds", "2", "--select", "no-harm",
+         "--checkpoint-freq", "0", "--out", str(tmp_path), "--name", "nh",
+         "--hyperparams", "n_steps=64", "batch_size=64"]
+    )  # fmt: skip
+    assert rc == 0
+    cfg = yaml.safe_load((tmp_path / "nh_seed0" / "config.yaml").read_text())
+    assert cfg["best"]["select"] == "no-harm"
+    assert cfg["best"]["harm"] == 1.0
+    evals = json.loads((tmp_path / "nh_seed0" / "evaluations.json").read_text())
+    for name, per in evals[0]["scenarios"].items():
+        assert per["contour_rms"] == per["base_contour_rms"], name
+        assert evals[0]["harm_per_scenario"][name] == 1.0
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--select", "best"], "--select 'best' is unknown; valid: score, no-harm"),
+        (["--select", "no-harm", "--mode", "torque"], "--select no-harm needs a base controller"),
+        (["--harm-tol", "-0.1"], "--harm-tol must be a number >= 0, got -0.1"),
+    ],
+)
+def test_bad_selection_options_fail_in_one_line(tmp_path, argv, needle):
+    line = _one_line_error(cli("--algo", "ppo", *argv, "--out", tmp_path))
+    assert needle in line
+    assert not list(tmp_path.iterdir())

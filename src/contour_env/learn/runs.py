@@ -183,14 +183,31 @@ class Run:
 
     ``validator``: a :class:`contour_env.learn.validation.Validator` or None (this module does
     not import it, so that exporting a run needs no agent-loading code).
+
+    ``select``: which validated model becomes ``best_model.zip``. ``"score"``: the lowest
+    validation score. ``"no-harm"`` (the validator needs a ``base``): the lowest score among
+    the models that are at most ``harm_tol`` worse than the base controller on every
+    validation scenario (the leaderboard's do-no-harm rule, 5 %); while none is, the one with
+    the smallest worst-scenario ratio.
     """
 
-    def __init__(self, folder: Path, validator: Any, t0: float):
+    def __init__(
+        self,
+        folder: Path,
+        validator: Any,
+        t0: float,
+        select: str = "score",
+        harm_tol: float = 0.05,
+    ):
         self.folder = folder
         self.validator = validator
         self.t0 = t0
+        self.select = select
+        self.harm_tol = float(harm_tol)
         self.best = math.inf
+        self.best_key: tuple[int, float] = (2, math.inf)
         self.best_step: int | None = None
+        self.best_harm: float | None = None
         self.curve: list[dict[str, Any]] = []
         self.evals: list[dict[str, Any]] = []
         self.notes: list[str] = []
@@ -227,12 +244,18 @@ class Run:
         self.evals.append(ev)
         row["val_score"] = ev["score"]
         row["val_contour_rms_mm"] = ev["contour_rms_mean"] * 1e3
-        if ev["score"] < self.best:
+        key = self._key(ev)
+        if key < self.best_key:
+            self.best_key = key
             self.best, self.best_step = ev["score"], int(model.num_timesteps)
+            self.best_harm = ev.get("harm")
             model.save(self.folder / "best_model.zip")
             if self.vecnorm is not None:
                 self.vecnorm.save(str(self.folder / "best_vecnormalize.pkl"))
         row["best_val_score"] = self.best
+        if "harm" in ev:
+            row["val_harm"] = ev["harm"]
+            row["val_harm_scenario"] = ev["harm_scenario"]
         if logger is not None:
             logger.record("eval/val_score", ev["score"])
             logger.record("eval/contour_rms_mm", row["val_contour_rms_mm"])
@@ -240,15 +263,29 @@ class Run:
             f"[{self.folder.name}] {row['timesteps']} steps: validation score "
             f"{ev['score']:.4f} (contour RMS / CCCANTSMC, geometric mean over "
             f"{len(ev['scenarios'])} scenarios; best {self.best:.4f}), mean contour RMS "
-            f"{row['val_contour_rms_mm']:.4f} mm, training episode reward {row['ep_rew_mean']:.1f} "
-            f"[{ev['eval_s']:.1f} s]",
+            f"{row['val_contour_rms_mm']:.4f} mm, training episode reward {row['ep_rew_mean']:.1f}"
+            + (
+                f", worst scenario / base {ev['harm']:.3f} ({ev['harm_scenario']})"
+                if "harm" in ev
+                else ""
+            )
+            + f" [{ev['eval_s']:.1f} s]",
             flush=True,
         )
         return ev
 
+    def _key(self, ev: Mapping[str, Any]) -> tuple[int, float]:
+        """The selection order of one evaluation (smaller is better; see the class doc)."""
+        if self.select != "no-harm" or "harm" not in ev:
+            return (0, ev["score"])
+        if ev["harm"] <= 1.0 + self.harm_tol:
+            return (0, ev["score"])
+        return (1, ev["harm"])
+
     def _write_curve(self) -> None:
         text = io.StringIO(newline="")
-        w = csv.DictWriter(text, fieldnames=list(self.curve[0]))
+        fields = list(dict.fromkeys(k for row in self.curve for k in row))
+        w = csv.DictWriter(text, fieldnames=fields)
         w.writeheader()
         w.writerows(self.curve)
         write_text_atomic(self.folder / "learning_curve.csv", text.getvalue())

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import difflib
+import math
 import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -86,6 +87,19 @@ def _machinery_options(a) -> None:
     a("--eval-seeds", type=int, default=3, help="episode seeds per validation scenario")
     a("--eval-first-seed", type=int, default=10_000, help="first validation episode seed")
     a("--eval-engine", default="fast", help="validation engine: fast (where supported) or numpy")
+    a(
+        "--select",
+        default="score",
+        help="which validated model is best_model.zip: score (the lowest validation score) or "
+        "no-harm (the lowest score among those at most --harm-tol worse than the base "
+        "controller on every validation scenario; residual and gains modes)",
+    )
+    a(
+        "--harm-tol",
+        type=float,
+        default=0.05,
+        help="--select no-harm: the tolerated excess over the base, per scenario (default 0.05)",
+    )
     a("--checkpoint-freq", type=int, default=50_000, help="env steps between checkpoints")
     a(
         "--engine",
@@ -169,6 +183,7 @@ def _check_options(args: argparse.Namespace) -> tuple[str, type, str]:
         ("--engine", args.engine, ("fast", "auto", "numpy")),
         ("--eval-engine", args.eval_engine, ("fast", "auto", "numpy")),
         ("--zero-init", args.zero_init, ("auto", "on", "off")),
+        ("--select", args.select, ("score", "no-harm")),
     ):
         if value not in valid:
             raise UsageError(f"{opt} {value!r} is unknown; valid: {', '.join(valid)}")
@@ -181,6 +196,10 @@ def _check_options(args: argparse.Namespace) -> tuple[str, type, str]:
     ):
         if value < lo:
             raise UsageError(f"{opt} must be >= {lo}, got {value}")
+    if args.select == "no-harm" and args.mode == "torque":
+        raise UsageError("--select no-harm needs a base controller: --mode residual or gains")
+    if not (math.isfinite(args.harm_tol) and args.harm_tol >= 0):
+        raise UsageError(f"--harm-tol must be a number >= 0, got {args.harm_tol}")
     if args.timesteps is not None and args.timesteps < 0:
         raise UsageError(f"--timesteps must be >= 0, got {args.timesteps}")
     if args.warmup_steps and algo not in OFF_POLICY:

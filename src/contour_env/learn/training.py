@@ -394,7 +394,8 @@ def _summary(model, steps: int, wall: float, train_s: float, validator, run: Run
         "train_time_s": round(train_s, 1),
         "env_steps_per_s": round(steps / train_s, 1) if train_s > 0 else None,
         "validation_time_s": round(validator.seconds, 1) if validator else 0.0,
-        "best": {"val_score": run.best, "timesteps": run.best_step},
+        "best": {"val_score": run.best, "timesteps": run.best_step}
+        | ({"harm": run.best_harm, "select": run.select} if run.best_harm is not None else {}),
         "final_val_score": run.curve[-1]["val_score"] if run.curve else None,
         "notes": run.notes,
     }
@@ -421,7 +422,12 @@ def _setup(args, s: dict[str, Any], seed: int, folder: Path):
     validator = None
     if args.eval_seeds > 0 and s["val"]:
         seeds = range(args.eval_first_seed, args.eval_first_seed + args.eval_seeds)
-        validator = Validator(s["val"], list(seeds), s["env_kwargs"], env.eval_engines)
+        base = None
+        if args.select == "no-harm":
+            kw = s["env_kwargs"]
+            base = {"controller": kw.get("controller", "CCCANTSMC")}
+            base["controller_kwargs"] = kw.get("controller_kwargs") or {}
+        validator = Validator(s["val"], list(seeds), s["env_kwargs"], env.eval_engines, base=base)
     return env, model, venv, vecnorm, resumed, validator
 
 
@@ -437,7 +443,7 @@ def train_one(
     t0 = time.time()
     started = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
     env, model, venv, vecnorm, resumed, validator = _setup(args, s, seed, folder)
-    run = Run(folder, validator, t0)
+    run = Run(folder, validator, t0, select=args.select, harm_tol=args.harm_tol)
     run.vecnorm = vecnorm
     for msg in s["notes"]:
         run.note(msg)

@@ -59,6 +59,11 @@ class Validator:
     ``score = exp(mean_s log(mean(agent_s) / mean(ref_s)))`` over the scenarios s, with the
     contour RMS of each episode seed, the reference CCCANTSMC (paper gains) run through
     :func:`contour_env.learn.agents.run_agent` with the same seeds and engine.
+
+    ``base``: the agent's base controller (``{"controller": name, "controller_kwargs": {...}}``,
+    as in the env kwargs) or None. With it, each evaluation also gives the do-no-harm figures
+    of the leaderboard: ``harm`` = the largest ``mean(agent_s) / mean(base_s)`` over the
+    scenarios (same seeds), and ``harm_scenario``, the scenario where it is.
     """
 
     def __init__(
@@ -68,6 +73,7 @@ class Validator:
         env_kwargs: Mapping[str, Any],
         engines: Mapping[str, str],
         reference: str = "CCCANTSMC",
+        base: Mapping[str, Any] | None = None,
     ):
         from contour_env.learn.agents import ControllerPolicy
         from contour_env.model.scenarios import get_scenario
@@ -82,6 +88,12 @@ class Validator:
         for name, sc in self.scenarios.items():
             res, _ = _run_agent(ControllerPolicy(reference), sc, self.seeds, self.engines[name])
             self.reference[name] = np.asarray(res.metrics["contour_rms"], dtype=float)
+        self.base: dict[str, np.ndarray] = {}
+        if base is not None:
+            law = ControllerPolicy(base["controller"], **dict(base.get("controller_kwargs") or {}))
+            for name, sc in self.scenarios.items():
+                res, _ = _run_agent(law, sc, self.seeds, self.engines[name])
+                self.base[name] = np.asarray(res.metrics["contour_rms"], dtype=float)
         self.seconds += time.perf_counter() - t0
 
     def evaluate(self, model, vecnorm=None) -> dict[str, Any]:
@@ -102,11 +114,25 @@ class Validator:
         score = float(math.exp(np.mean(logs))) if logs else float("nan")
         if not math.isfinite(score):
             score = float("inf")
-        dt = time.perf_counter() - t0
-        self.seconds += dt
-        return {
+        out = {
             "score": score,
             "contour_rms_mean": float(np.mean([np.mean(v["contour_rms"]) for v in per.values()])),
             "scenarios": per,
-            "eval_s": dt,
         }
+        if self.base:
+            out.update(self._harm(per))
+        dt = time.perf_counter() - t0
+        self.seconds += dt
+        out["eval_s"] = dt
+        return out
+
+    def _harm(self, per: dict[str, dict[str, list[float]]]) -> dict[str, Any]:
+        """The do-no-harm figures of one evaluation (``per``: its per-scenario results)."""
+        ratios = {}
+        for name, v in per.items():
+            base = self.base[name]
+            v["base_contour_rms"] = base.tolist()
+            r = float(np.mean(v["contour_rms"])) / float(np.mean(base))
+            ratios[name] = r if math.isfinite(r) else math.inf
+        worst = max(ratios, key=ratios.get)
+        return {"harm": ratios[worst], "harm_scenario": worst, "harm_per_scenario": ratios}
