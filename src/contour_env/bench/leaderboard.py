@@ -53,6 +53,7 @@ from contour_env.bench.stats import (
 from contour_env.control.laws import CONTROLLERS, make_controller
 from contour_env.engine import simulate
 from contour_env.learn.agents import AGENTS_DIR, REPO_ROOT
+from contour_env.learn.atomic import write_atomic
 from contour_env.learn.safe_agent import sha256_file
 from contour_env.model.plant import TwoLinkArm
 from contour_env.model.scenarios import (
@@ -517,18 +518,9 @@ def agent_file_hashes(methods) -> dict[str, dict[str, str]]:
     }
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    """``text`` into ``path`` through a temporary file beside it and a rename, with the user's
-    normal permissions (0644, not mkstemp's 0600); no temporary file is left on failure."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+#: ``text`` into a path atomically, with plain ``open``'s permissions (one writer for the
+#: package: :func:`contour_env.learn.atomic.write_atomic`).
+_write_atomic = write_atomic
 
 
 # ---------------------------------------------------------------- command line

@@ -8,15 +8,14 @@ from __future__ import annotations
 
 import argparse
 import logging
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from contour_env.control.laws import CONTROLLERS, make_controller
 from contour_env.engine import SimResult, simulate
+from contour_env.learn.atomic import write_atomic
 from contour_env.model.plant import TwoLinkArm
 from contour_env.model.scenarios import Scenario, get_scenario
 
@@ -126,15 +125,7 @@ def print_table(results: dict[str, SimResult], title: str = "paper scenario vs T
 
 def _save_atomic(fig, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".png")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=110, format="png")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    write_atomic(path, lambda p: fig.savefig(p, dpi=110, format="png"))
 
 
 def plot_figures(results: dict[str, SimResult], scenario: Scenario, out_dir: Path) -> list[Path]:

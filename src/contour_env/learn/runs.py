@@ -15,12 +15,10 @@ import importlib
 import io
 import json
 import math
-import os
 import platform
 import re
 import shutil
 import subprocess
-import tempfile
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -30,6 +28,7 @@ import numpy as np
 import yaml
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
 
+from contour_env.learn.atomic import write_atomic
 from contour_env.learn.errors import UsageError
 from contour_env.learn.hyperparams import REPO_ROOT
 
@@ -47,16 +46,8 @@ __all__ = [
 
 
 def write_text_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """Write ``text`` to ``path`` atomically (:func:`contour_env.learn.atomic.write_atomic`)."""
+    write_atomic(path, text)
 
 
 def _schedule_text(x: Any) -> str | None:

@@ -36,15 +36,15 @@ import argparse
 import hashlib
 import inspect
 import math
-import os
 import sys
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
+
+from contour_env.learn.atomic import write_atomic
 
 __all__ = [
     "ACTIVATIONS",
@@ -580,15 +580,7 @@ def _yaml_problem(exc: Exception) -> str:
 
 # ---------------------------------------------------------------- writing
 def _write_atomic(path: Path, write) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    os.close(fd)
-    try:
-        write(tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    write_atomic(path, write)
 
 
 def export_policy(

@@ -38,7 +38,6 @@ import platform
 import re
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -48,6 +47,7 @@ import yaml
 from contour_env.control.laws import make_controller
 from contour_env.control.named import TUNABLE, tuned_file
 from contour_env.engine import simulate
+from contour_env.learn.atomic import write_atomic
 from contour_env.model.plant import TwoLinkArm
 from contour_env.model.scenarios import DEFAULT_SUITE_VERSION, get_scenario, get_suite
 
@@ -212,11 +212,7 @@ def _redact(url: str) -> str:
 
 def _write_atomic(path: Path, text: str) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
+    write_atomic(path, text)
 
 
 def _sqlite_parent(storage: str) -> None:

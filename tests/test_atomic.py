@@ -1,0 +1,63 @@
+"""The package's one atomic writer (contour_env.learn.atomic) and the files written through it."""
+
+from __future__ import annotations
+
+import os
+import stat
+
+import pytest
+
+from contour_env.learn.atomic import write_atomic
+
+
+def _mode(path) -> int:
+    return stat.S_IMODE(os.stat(path).st_mode)
+
+
+@pytest.mark.parametrize("data", ["text ⚠\r\n", b"\x00\x01bytes", "callable"])
+def test_written_file_has_the_permissions_of_a_plain_open(tmp_path, data):
+    plain = tmp_path / "plain"
+    plain.write_text("x")
+    target = tmp_path / "target"
+    if data == "callable":
+        write_atomic(target, lambda p: open(p, "w").write("from a writer"))
+        assert target.read_text() == "from a writer"
+    else:
+        write_atomic(target, data)
+        got = target.read_bytes()
+        assert got == (data if isinstance(data, bytes) else data.encode("utf-8"))  # no newline
+    assert _mode(target) == _mode(plain)  # 0o644 under the usual umask, not mkstemp's 0o600
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plain", "target"]
+
+
+def test_the_permissions_follow_the_umask(tmp_path):
+    old = os.umask(0o077)
+    try:
+        write_atomic(tmp_path / "private", "x")
+    finally:
+        os.umask(old)
+    assert _mode(tmp_path / "private") == 0o600
+
+
+def test_a_failed_write_keeps_the_old_file_and_leaves_no_temporary_file(tmp_path):
+    target = tmp_path / "config.yaml"
+    target.write_text("old")
+
+    def broken(path):
+        open(path, "w").write("half")
+        raise RuntimeError("disk full")
+
+    with pytest.raises(RuntimeError, match="disk full"):
+        write_atomic(target, broken)
+    assert target.read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["config.yaml"]
+
+
+def test_run_files_are_readable_like_any_other_file(tmp_path):
+    """Run folders' config.yaml used to be written 0o600 (mkstemp's mode)."""
+    from contour_env.learn.runs import write_config
+
+    write_config(tmp_path, {"a": 1})
+    plain = tmp_path / "plain"
+    plain.write_text("x")
+    assert _mode(tmp_path / "config.yaml") == _mode(plain)
