@@ -28,11 +28,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import re
 import shlex
 import sys
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -632,12 +630,10 @@ def render_document(text: str, src: Sources, name: str = "document") -> str:
 
 
 def _write_atomic(path: Path, text: str) -> None:
+    from contour_env.learn.atomic import write_atomic
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
+    write_atomic(path, text)
 
 
 def render_all(root: Path) -> dict[str, tuple[str, str]]:
