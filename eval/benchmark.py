@@ -21,6 +21,10 @@ Figures (each also as a ratio to Acrobot-v1's steps per second measured first, i
   chain, i.e. torque limit, drive lag, 1-2 ticks of delay, a 17-19 bit encoder and its filtered
   finite-difference velocity, with a loss-of-effectiveness fault), numpy path and the two
   kernels across the cores, beside ``paper``;
+* the lane kernel alone in env steps per second (``FastBatchSim.advance_sums`` of one agent
+  step, no env around it), on N = ``--vec-n`` episodes over the v2 train split's scenarios (one
+  simulator each, as the training env runs them) and on the v2 scenario: the ceiling of the
+  envs below;
 * the batched envs in env steps per second (random actions, autoreset): the SB3 VecEnv of the
   training, :class:`contour_env.learn.vec.ScenarioMixVecEnv`, at N = ``--vec-n`` (default 64)
   over the v2 train split's scenarios (infos at episode ends only, as training uses it), and
@@ -42,7 +46,6 @@ import json
 import os
 import platform
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -212,6 +215,32 @@ def _vec_rate(venv, n: int, steps: int, repeat: int, sb3: bool) -> float:
     return n * steps / _best(go, repeat)
 
 
+def _kernel_rate(names: list[str], n: int, steps: int, repeat: int, period: int = 5) -> float:
+    """Env steps per second of the lane kernel alone: ``FastBatchSim.advance_sums`` of
+    ``period`` ticks (one agent step, the base controller, the reward's sums), on ``n``
+    episodes spread round-robin over the scenarios ``names``, one simulator each, as the
+    training env spreads them; no observation, reward, info or Python env around it."""
+    from contour_env.engine.compiled import FastBatchSim
+
+    sims = []
+    for j, name in enumerate(names):
+        sc, make = _sim_parts(name)
+        k = len(range(j, n, len(names)))
+        sim = FastBatchSim(sc, make())
+        sim.reset(list(range(k)))
+        sims.append((sim, k, np.zeros((k, 2)), np.zeros((k, 4))))
+
+    def go():
+        for _ in range(steps):
+            for sim, k, r, sums in sims:
+                if sim.done:
+                    sim.reset(list(range(k)))
+                sim.advance_sums(period, 0, r, sums)
+
+    go()  # warm up (compiles or loads the kernel)
+    return n * steps / _best(go, repeat)
+
+
 def bench_vec(args) -> tuple[list[dict], list[str]]:
     """The batched envs' env steps per second (see the module docstring)."""
     rows: list[dict] = []
@@ -225,6 +254,12 @@ def bench_vec(args) -> tuple[list[dict], list[str]]:
     except ImportError as exc:  # SB3 is optional here: say why the rows are missing
         return rows, [f"vector envs skipped: {type(exc).__name__}: {exc}"]
     train = scenarios_in_split("train")
+    rows.append(
+        dict(figure=f"lane kernel alone, v2 train mix ({len(train)} simulators)",
+             path="FastBatchSim.advance_sums", n=n,
+             rate=_kernel_rate(train, n, steps, args.repeat), unit="env steps/s",
+             scenario="train split")
+    )  # fmt: skip
     mix = ScenarioMixVecEnv(train, n, {}, engines_for(train, {}, "auto"))
     rate = _vec_rate(mix, n, steps, args.repeat, sb3=True)
     rows.append(
@@ -233,6 +268,11 @@ def bench_vec(args) -> tuple[list[dict], list[str]]:
     )  # fmt: skip
     if args.v2 is not None:
         name = args.v2[0].name
+        rows.append(
+            dict(figure="lane kernel alone, one simulator", path="FastBatchSim.advance_sums",
+                 n=n, rate=_kernel_rate([name], n, steps, args.repeat), unit="env steps/s",
+                 scenario=name)
+        )  # fmt: skip
         for infos in ("step", "episode"):
             try:
                 venv = ContourTrackingSB3VecEnv(n, scenario=name, infos=infos)
@@ -375,16 +415,11 @@ def _print(rows, targets, first_calls, t_import, notes) -> None:
 
 
 def _write_json(path: Path, out: dict) -> None:
-    """Atomically: a temporary file in the same folder, then renamed."""
+    """Atomically (the package's writer)."""
+    from contour_env.learn.atomic import write_atomic
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(out, fh, indent=2)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    write_atomic(path, json.dumps(out, indent=2))
 
 
 def main(argv: list[str] | None = None) -> int:
