@@ -680,3 +680,42 @@ def test_bad_selection_options_fail_in_one_line(tmp_path, argv, needle):
     line = _one_line_error(cli("--algo", "ppo", *argv, "--out", tmp_path))
     assert needle in line
     assert not list(tmp_path.iterdir())
+
+
+# ---------------------------------------------------------------- --env-weights
+def test_env_weights_give_a_scenario_k_envs_per_round_with_the_same_episodes():
+    """A weighted mix: each env runs what an env of the same scenario and seed runs alone."""
+    s = training.prepare(
+        _args("--algo", "ppo", "--suite", "v2", "--scenarios", "tri_nominal_v2",
+              "circle_bias_v2", "--env-weights", "circle_bias_v2=2", "--n-envs", "6")
+    )  # fmt: skip
+    ring = ["tri_nominal_v2", "circle_bias_v2", "circle_bias_v2"]
+    assert s["env_scenarios"] == ring * 2 and s["env_weights"] == {"circle_bias_v2": 2}
+    engines = {"tri_nominal_v2": "fast", "circle_bias_v2": "fast"}
+    venv = training.make_train_env(
+        ["tri_nominal_v2", "circle_bias_v2"], 6, {}, engines, seed=3,
+        env_scenarios=s["env_scenarios"],
+    )  # fmt: skip
+    assert venv.get_attr("scenario_name") == ring * 2
+    obs = venv.reset()
+    from contour_env.envs.env import ContourTrackingEnv
+
+    for i, name in enumerate(ring * 2):  # env i: its scenario, seed 3 + i
+        alone = ContourTrackingEnv(scenario=name, engine="fast")
+        np.testing.assert_array_equal(obs[i], alone.reset(seed=3 + i)[0], err_msg=str(i))
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--env-weights", "circle_bias_v2=0"], "SCENARIO=K with K an integer >= 1, got"),
+        (["--env-weights", "circle_nominal_v2=2"], "'circle_nominal_v2' is not a training"),
+        (["--env-weights", "circle_bias_v2=2", "circle_bias_v2=3"], "gives 'circle_bias_v2' twice"),
+        (["--env-weights", "circle_bias_v2=2", "--n-envs", "8"],
+         "--n-envs 8 is not a multiple of the 9 envs of one round"),
+    ],
+)  # fmt: skip
+def test_bad_env_weights_fail_in_one_line(tmp_path, argv, needle):
+    line = _one_line_error(cli("--algo", "ppo", "--suite", "v2", *argv, "--out", tmp_path))
+    assert needle in line
+    assert not list(tmp_path.iterdir())

@@ -58,6 +58,14 @@ def _training_options(a) -> None:
     a("--seed", type=int, default=0)
     a("--seeds", type=int, nargs="+", help="several seeds, one run folder each")
     a("--n-envs", type=int, help="parallel envs (default: n_envs of the file, else 1 per scenario)")
+    a(
+        "--env-weights",
+        nargs="+",
+        default=[],
+        metavar="SCENARIO=K",
+        help="give a training scenario K envs per round of the round-robin (default 1 each); "
+        "--n-envs must then be a multiple of the round's length",
+    )
     a("--out", default="runs", help="folder of the run folders (default runs/)")
     a("--name", help="run name (default <algo>_<mode>); folders are <name>_seed<k>")
     a("--conf-file", help="hyperparameter file (default agents/hyperparams/<algo>_<mode>.yml)")
@@ -380,6 +388,33 @@ def _sizes(args, hp: Mapping[str, Any], train: list[str]) -> tuple[int, int]:
     return int(timesteps), int(n_envs)
 
 
+def _env_scenarios(args, train: list[str], n_envs: int) -> tuple[list[str], dict[str, int]]:
+    """The scenario of each env (``--env-weights``: K envs per round for a scenario) and the
+    weights (empty without the option)."""
+    weights: dict[str, int] = {}
+    for item in args.env_weights:
+        name, sep, text = item.partition("=")
+        if not sep or not text.strip().isdigit() or int(text) < 1:
+            raise UsageError(
+                f"--env-weights expects SCENARIO=K with K an integer >= 1, got {item!r}"
+            )
+        if name not in train:
+            raise UsageError(
+                f"--env-weights: {name!r} is not a training scenario; they are: {', '.join(train)}"
+            )
+        if name in weights:
+            raise UsageError(f"--env-weights gives {name!r} twice")
+        weights[name] = int(text)
+    k = {n: weights.get(n, 1) for n in train}
+    cycle = [n for r in range(max(k.values())) for n in train if k[n] > r]
+    if weights and n_envs % len(cycle):
+        raise UsageError(
+            f"--n-envs {n_envs} is not a multiple of the {len(cycle)} envs of one round of "
+            "--env-weights (one env per scenario and round, K for a weighted one)"
+        )
+    return [cycle[i % len(cycle)] for i in range(n_envs)], weights
+
+
 def _run_folders(args, algo: str, mode: str) -> tuple[list[int], str, list[Path], Path | None]:
     """(seeds, run name, one folder per seed, the checkpoint to resume or None)."""
     seeds = list(args.seeds) if args.seeds else [args.seed]
@@ -424,6 +459,7 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
     act_dim = 2 if mode != "gains" else len(cfg.gains)
     hp = resolve_hyperparams(algo, cls, hp_raw, act_dim)
     timesteps, n_envs = _sizes(args, hp, train)
+    env_scenarios, env_weights = _env_scenarios(args, train, n_envs)
     seeds, name, folders, resume = _run_folders(args, algo, mode)
     q0_spread = args.q0_spread
     if q0_spread is not None and not (0 <= q0_spread <= 1.0):
@@ -441,6 +477,8 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
         "env_kwargs": agent_kwargs,
         "timesteps": timesteps,
         "n_envs": n_envs,
+        "env_scenarios": env_scenarios,
+        "env_weights": env_weights,
         "seeds": seeds,
         "name": name,
         "folders": folders,

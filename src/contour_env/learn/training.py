@@ -249,6 +249,7 @@ def _train_env(args, s: dict[str, Any], seed: int, folder: Path) -> _TrainEnv:
         seed,
         str(folder / "monitor.csv"),
         per_scenario,
+        s["env_scenarios"],
     )
     return _TrainEnv(venv, train_objs, engines, eval_engines, base_rms)
 
@@ -303,7 +304,8 @@ def _run_config(args, s, seed: int, started: str, env: _TrainEnv, model, validat
         "train_scenarios": [
             {"name": n, "hash": env.scenarios[n].hash, "engine": env.engines[n]} for n in s["train"]
         ],
-        "env_scenarios": [s["train"][i % len(s["train"])] for i in range(s["n_envs"])],
+        "env_scenarios": s["env_scenarios"],
+        "env_weights": s["env_weights"],
         "validation_scenarios": [
             {"name": n, "hash": get_scenario(n).hash, "engine": env.eval_engines[n]}
             for n in s["val"]

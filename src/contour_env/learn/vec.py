@@ -60,8 +60,9 @@ def engines_for(
 class ScenarioMixVecEnv(VecEnv):
     """Several scenarios as one SB3 ``VecEnv``: one batched env per scenario, concatenated.
 
-    Env ``i`` runs ``scenarios[i % len(scenarios)]`` (a suite name or a Scenario); the envs of
-    one scenario share one :class:`~contour_env.envs.sb3.ContourTrackingSB3VecEnv` (one batched
+    Env ``i`` runs ``scenarios[i % len(scenarios)]`` (a suite name or a Scenario), or the
+    scenario named ``env_scenarios[i]`` when that is given (a weighted mix); the envs of one
+    scenario share one :class:`~contour_env.envs.sb3.ContourTrackingSB3VecEnv` (one batched
     simulation). ``seed(s)`` gives env i the seed ``s + i``. ``infos``: the sub-envs' (default
     ``"episode"``: an env's info only at its episode's end, all that SB3 and VecMonitor read).
     """
@@ -74,6 +75,7 @@ class ScenarioMixVecEnv(VecEnv):
         engines: Mapping[str, str],
         per_scenario: Mapping[str, Mapping[str, Any]] | None = None,
         infos: str = "episode",
+        env_scenarios: Sequence[str] | None = None,
     ):
         if n_envs < len(scenarios):
             raise UsageError(
@@ -81,7 +83,14 @@ class ScenarioMixVecEnv(VecEnv):
                 "(each env runs one scenario): raise --n-envs or pass fewer --scenarios"
             )
         self.scenarios = [_scenario_name(sc) for sc in scenarios]
-        groups = [list(range(j, n_envs, len(scenarios))) for j in range(len(scenarios))]
+        if env_scenarios is None:
+            env_scenarios = [self.scenarios[i % len(scenarios)] for i in range(n_envs)]
+        if len(env_scenarios) != n_envs or set(env_scenarios) != set(self.scenarios):
+            raise UsageError(
+                f"env_scenarios must name one of the {len(scenarios)} scenarios for each of the "
+                f"{n_envs} envs, each scenario at least once; got {list(env_scenarios)!r}"
+            )
+        groups = [[i for i, n in enumerate(env_scenarios) if n == name] for name in self.scenarios]
         self.subs = [
             ContourTrackingSB3VecEnv(
                 num_envs=len(g),
@@ -93,7 +102,8 @@ class ScenarioMixVecEnv(VecEnv):
             for sc, name, g in zip(scenarios, self.scenarios, groups, strict=True)
         ]
         self.groups = [np.asarray(g, dtype=np.int64) for g in groups]
-        self.env_scenario = [self.scenarios[i % len(scenarios)] for i in range(n_envs)]
+        self.env_scenario = list(env_scenarios)
+        self._owner = {i: (j, k) for j, g in enumerate(groups) for k, i in enumerate(g)}
         first = self.subs[0]
         super().__init__(n_envs, first.observation_space, first.action_space)
         self.metadata = first.metadata
@@ -138,8 +148,8 @@ class ScenarioMixVecEnv(VecEnv):
 
     def _owners(self, indices):
         for i in self._get_indices(indices):
-            j = i % len(self.scenarios)
-            yield self.subs[j], int(np.flatnonzero(self.groups[j] == i)[0])
+            j, k = self._owner[int(i)]
+            yield self.subs[j], k
 
     def get_attr(self, attr_name, indices=None):
         if attr_name == "scenario_name":
@@ -173,13 +183,17 @@ def make_train_env(
     seed: int,
     monitor_file: str | None = None,
     per_scenario: Mapping[str, Mapping[str, Any]] | None = None,
+    env_scenarios: Sequence[str] | None = None,
 ):
-    """The training VecEnv: the scenarios round-robin over ``n_envs`` envs, with VecMonitor.
+    """The training VecEnv: the scenarios round-robin over ``n_envs`` envs (or env i on
+    ``env_scenarios[i]``), with VecMonitor.
 
     ``scenarios``: suite names or :class:`Scenario` objects (e.g. a suite scenario with a wider
     initial-state spread, ``--q0-spread``), keyed by name in ``engines`` and ``per_scenario``;
     ``per_scenario[name]`` overrides env kwargs for that scenario's envs (reward weights)."""
-    venv = ScenarioMixVecEnv(scenarios, n_envs, env_kwargs, engines, per_scenario)
+    venv = ScenarioMixVecEnv(
+        scenarios, n_envs, env_kwargs, engines, per_scenario, env_scenarios=env_scenarios
+    )
     venv.seed(seed)
     return VecMonitor(venv, filename=monitor_file)
 
