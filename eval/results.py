@@ -34,6 +34,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -52,6 +53,10 @@ DOCS = (
 RESOLUTIONS = "docs/data/resolution_v{version}.json"
 #: The trimmed leaderboard copy of each suite version (``leaderboard_v1.json``, ...).
 LEADERBOARDS = "docs/data/leaderboard_v{version}.json"
+#: The trimmed copy of a leaderboard of every training seed of the shipped configurations
+#: (agents named ``<configuration>_seed<k>``), per suite version.
+SEED_BOARDS = "docs/data/seeds_v{version}.json"
+SEED_NAME = re.compile(r"(.+)_seed(\d+)")
 #: The suite file of each version, relative to the repository root.
 SUITE_FILES = {1: "src/contour_env/data/suite.yaml", 2: "src/contour_env/data/suite_v2.yaml"}
 #: The suite version of a table whose marker names none (``headline``; ``headline-v2`` names
@@ -83,31 +88,41 @@ class Sources:
     """The files the tables are made from, read once, relative to ``root``; ``version`` is the
     suite version of the leaderboard and suite tables (``at`` gives a view at another)."""
 
-    def __init__(self, root: Path, version: int = DEFAULT_VERSION, _cache: dict | None = None):
+    def __init__(
+        self,
+        root: Path,
+        version: int = DEFAULT_VERSION,
+        _cache: dict | None = None,
+        board: str = LEADERBOARDS,
+    ):
         self.root = root
         self.version = version
+        self.board = board
         self._cache = {} if _cache is None else _cache
         self._agents: list[dict] | None = None
 
-    def at(self, version: int) -> Sources:
-        view = Sources(self.root, version, self._cache)
+    def at(self, version: int, board: str | None = None) -> Sources:
+        """A view at another suite version (and, with ``board``, of another leaderboard copy:
+        ``SEED_BOARDS``)."""
+        view = Sources(self.root, version, self._cache, board or self.board)
         view._agents = self._agents
         return view
 
     @property
     def leaderboard_file(self) -> str:
-        return LEADERBOARDS.format(version=self.version)
+        return self.board.format(version=self.version)
 
     @property
     def leaderboard(self) -> dict:
-        key = ("leaderboard", self.version)
+        key = ("leaderboard", self.board, self.version)
         if key not in self._cache:
+            option = "--seeds-leaderboard" if self.board == SEED_BOARDS else "--leaderboard"
             try:
                 self._cache[key] = json.loads((self.root / self.leaderboard_file).read_text())
             except FileNotFoundError:
                 raise ResultsError(
                     f"{self.leaderboard_file} does not exist; run eval/leaderboard.py --suite "
-                    f"v{self.version} and pass its leaderboard.json with --leaderboard"
+                    f"v{self.version} and pass its leaderboard.json with {option}"
                 ) from None
         return self._cache[key]
 
@@ -578,6 +593,52 @@ def table_resolution(src: Sources) -> str:
     )
 
 
+def table_seeds(src: Sources) -> str:
+    """Every training seed of each shipped configuration, and their mean, from the seeds
+    leaderboard (``SEED_BOARDS``: agents named ``<configuration>_seed<k>``)."""
+    view = src.at(src.version, SEED_BOARDS)
+    agg = {(r["method"], r["group"]): r for r in view.leaderboard["summary"]["aggregate"]}
+    groups = [g for g in ("validation", "test", "all") if any(k[1] == g for k in agg)]
+    methods = list(dict.fromkeys(m for m, _ in agg))
+    configs: dict[str, list[tuple[int, str]]] = {}
+    for m in methods:
+        hit = SEED_NAME.fullmatch(m)
+        if hit:
+            configs.setdefault(hit.group(1), []).append((int(hit.group(2)), m))
+    if not configs:
+        raise ResultsError(f"{view.leaderboard_file}: no agent named <configuration>_seed<k>")
+    ref = next(iter(agg.values()))["reference"]
+    header = ["configuration", "seed", *groups, "chattering (test)", "do-no-harm (test)"]
+    rows = []
+
+    def cells(m: str) -> list[str]:
+        t = agg.get((m, "test"), {})
+        return [*(_f(agg[m, g]["rel_contour"]) for g in groups), _f(t.get("rel_chattering")),
+                _harm(t)]  # fmt: skip
+
+    for name, seeds in configs.items():
+        seeds.sort()
+        best = min(seeds, key=lambda s: agg[s[1], "validation"]["rel_contour"])[0]
+        for k, m in seeds:
+            rows.append([f"`{name}`", f"{k}" + (" (best on validation)" if k == best else ""),
+                         *cells(m)])  # fmt: skip
+        mean = [_f(float(np.mean([agg[m, g]["rel_contour"] for _, m in seeds]))) for g in groups]
+        chat = [agg.get((m, "test"), {}).get("rel_chattering") for _, m in seeds]
+        chat_mean = _f(float(np.mean(chat))) if None not in chat else "-"
+        rows.append([f"`{name}`", f"**mean of {len(seeds)}**", *mean, chat_mean, ""])
+    for m in methods:
+        if not SEED_NAME.fullmatch(m) and m != ref:
+            rows.append([f"`{m}`", "", *cells(m)])
+    return (
+        f"Contour RMS / {ref} (geometric mean over each split's scenarios), each training seed "
+        "scored on every split; the shipped agent of a configuration is its best seed on "
+        "validation, the seeds' mean is the arithmetic mean of their scores.\n\n"
+        + _table(header, rows)
+        + "\n\n"
+        + _source_line(view)
+    )
+
+
 TABLES: dict[str, Callable[[Sources], str]] = {
     "headline": table_headline,
     **{f"aggregate-{g}": _table_group(g) for g in ("all", "train", "validation", "test")},
@@ -591,6 +652,7 @@ TABLES: dict[str, Callable[[Sources], str]] = {
     "splits": table_splits,
     "suite-comparison": table_suite_comparison,
     "resolution": table_resolution,
+    "seeds": table_seeds,
 }
 
 
@@ -661,6 +723,12 @@ def build_parser() -> argparse.ArgumentParser:
         f"{LEADERBOARDS.format(version='<N>')} of its suite version N first",
     )
     ap.add_argument(
+        "--seeds-leaderboard",
+        metavar="JSON",
+        help="a leaderboard.json of every training seed (agents named <configuration>_seed<k>): "
+        f"its trimmed copy replaces {SEED_BOARDS.format(version='<N>')} first",
+    )
+    ap.add_argument(
         "--check",
         action="store_true",
         help="write nothing; exit 1 if a generated table differs from what its sources give",
@@ -671,26 +739,35 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _copy_leaderboard(root: Path, option: str, given: str, pattern: str, check: bool) -> None:
+    """The trimmed copy of the leaderboard.json ``given`` into ``pattern`` at its version."""
+    if check:
+        raise ResultsError(f"--check compares with the committed data; drop {option}")
+    try:
+        doc = json.loads(Path(given).read_text())
+        if not isinstance(doc, dict):
+            raise ResultsError("expected a JSON object")
+        trimmed = trim_leaderboard(doc)
+        version = trimmed["provenance"].get("suite_version")
+        if not isinstance(version, int):
+            raise ResultsError(f"provenance.suite_version is {version!r}, not a number")
+    except (OSError, json.JSONDecodeError, ResultsError) as exc:
+        raise ResultsError(f"{option} {given!r}: {exc}") from None
+    dest = root / pattern.format(version=version)
+    _write_atomic(dest, json.dumps(trimmed, indent=1) + "\n")
+    print(f"wrote {dest.relative_to(root)}")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     root = Path(args.root)
     try:
-        if args.leaderboard:
-            if args.check:
-                raise ResultsError("--check compares with the committed data; drop --leaderboard")
-            try:
-                doc = json.loads(Path(args.leaderboard).read_text())
-                if not isinstance(doc, dict):
-                    raise ResultsError("expected a JSON object")
-                trimmed = trim_leaderboard(doc)
-                version = trimmed["provenance"].get("suite_version")
-                if not isinstance(version, int):
-                    raise ResultsError(f"provenance.suite_version is {version!r}, not a number")
-            except (OSError, json.JSONDecodeError, ResultsError) as exc:
-                raise ResultsError(f"--leaderboard {args.leaderboard!r}: {exc}") from None
-            dest = root / LEADERBOARDS.format(version=version)
-            _write_atomic(dest, json.dumps(trimmed, indent=1) + "\n")
-            print(f"wrote {dest.relative_to(root)}")
+        for option, given, pattern in (
+            ("--leaderboard", args.leaderboard, LEADERBOARDS),
+            ("--seeds-leaderboard", args.seeds_leaderboard, SEED_BOARDS),
+        ):
+            if given:
+                _copy_leaderboard(root, option, given, pattern, args.check)
         docs = render_all(root)
     except ResultsError as exc:
         print(f"error: {exc}", file=sys.stderr)

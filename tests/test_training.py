@@ -649,23 +649,30 @@ def test_select_no_harm_skips_models_worse_than_the_base_on_a_scenario(tmp_path,
     assert [float(r["val_harm"]) for r in rows] == [p[1] for p in pairs]
 
 
-def test_select_no_harm_measures_the_untrained_residual_as_the_base_exactly(tmp_path):
-    """Zero-init: the untrained policy is the base, so its worst ratio to the base is 1."""
+def test_select_no_harm_and_env_weights_smoke_run(tmp_path):
+    """A short run with both options; zero-init makes the untrained policy the base, so its
+    worst ratio to the base is exactly 1."""
     rc = training.main(
         ["--algo", "ppo", "--mode", "residual", "--suite", "v2", "--controller", "CCCANTSMC-tuned",
-         "--scenarios", "tri_nominal_v2", "--val-scenarios", "tri_loe_v2", "circle_nominal_v2",
-         "--timesteps", "0", "--n-envs", "1", "--eval-seeds", "2", "--select", "no-harm",
-         "--checkpoint-freq", "0", "--out", str(tmp_path), "--name", "nh",
-         "--hyperparams", "n_steps=64", "batch_size=64"]
+         "--scenarios", "tri_nominal_v2", "circle_bias_v2", "--env-weights", "circle_bias_v2=2",
+         "--val-scenarios", "tri_loe_v2", "circle_nominal_v2", "--timesteps", "128",
+         "--n-envs", "3", "--eval-seeds", "2", "--select", "no-harm", "--checkpoint-freq", "0",
+         "--out", str(tmp_path), "--name", "nh", "--hyperparams", "n_steps=64", "batch_size=64"]
     )  # fmt: skip
     assert rc == 0
     cfg = yaml.safe_load((tmp_path / "nh_seed0" / "config.yaml").read_text())
+    assert cfg["status"] == "done" and cfg["num_timesteps"] == 192  # one rollout of 3 x 64
+    assert cfg["env_scenarios"] == ["tri_nominal_v2", "circle_bias_v2", "circle_bias_v2"]
+    assert cfg["env_weights"] == {"circle_bias_v2": 2}
     assert cfg["best"]["select"] == "no-harm"
-    assert cfg["best"]["harm"] == 1.0
     evals = json.loads((tmp_path / "nh_seed0" / "evaluations.json").read_text())
+    assert evals[0]["timesteps"] == 0 and evals[0]["harm"] == 1.0
     for name, per in evals[0]["scenarios"].items():
         assert per["contour_rms"] == per["base_contour_rms"], name
         assert evals[0]["harm_per_scenario"][name] == 1.0
+    rows = list(csv.DictReader((tmp_path / "nh_seed0" / "learning_curve.csv").open()))
+    assert [int(r["timesteps"]) for r in rows] == [0, 192]
+    assert all(float(r["val_harm"]) > 0 for r in rows)
 
 
 @pytest.mark.parametrize(
