@@ -51,6 +51,8 @@ DOCS = (
 #: The seed-resolution check of each suite version, as ``contour_env.bench.resolution --out``
 #: writes it.
 RESOLUTIONS = "docs/data/resolution_v{version}.json"
+#: The same check on the probe scenarios of ``docs/data/resolution_probe_v<N>.yaml``.
+RESOLUTION_PROBES = "docs/data/resolution_probe_v{version}.json"
 #: The trimmed leaderboard copy of each suite version (``leaderboard_v1.json``, ...).
 LEADERBOARDS = "docs/data/leaderboard_v{version}.json"
 #: The trimmed copy of a leaderboard of every training seed of the shipped configurations
@@ -163,9 +165,16 @@ class Sources:
 
     @property
     def resolution(self) -> dict:
-        key = ("resolution", self.version)
+        return self._resolution(RESOLUTIONS)
+
+    @property
+    def resolution_probe(self) -> dict:
+        return self._resolution(RESOLUTION_PROBES)
+
+    def _resolution(self, pattern: str) -> dict:
+        key = (pattern, self.version)
         if key not in self._cache:
-            rel = RESOLUTIONS.format(version=self.version)
+            rel = pattern.format(version=self.version)
             try:
                 self._cache[key] = json.loads((self.root / rel).read_text())
             except FileNotFoundError:
@@ -593,6 +602,39 @@ def table_resolution(src: Sources) -> str:
     )
 
 
+def table_resolution_probe(src: Sources) -> str:
+    """The seed rule on the probe scenarios (``docs/data/resolution_probe_v<N>.json``): what a
+    scenario has to stop drawing before 50 seeds resolve it."""
+    from contour_env.model.scenarios import load_suite
+
+    doc = src.resolution_probe
+    described = {}
+    for f in doc.get("scenario_files", []):
+        described.update(
+            {n: sc.description for n, sc in load_suite(src.root / f).scenarios.items()}
+        )
+    rows = [
+        [
+            f"`{r['scenario']}`",
+            described.get(r["scenario"], ""),
+            str(r["n_seeds"]),
+            _f(r["ratio"]),
+            f"[{_f(r['lo'])}, {_f(r['hi'])}]",
+            f"{100 * r['half_width']:.1f} %",
+            "yes" if r["ok"] else "no",
+            str(r["seeds_needed"]),
+        ]
+        for r in doc["rows"]
+    ]
+    header = ["probe", "what is fixed", "seeds", f"{doc['method']} / {doc['reference']}"]
+    header += ["95 % CI", "half width", f"within +-{100 * doc['tol']:.0f} %", "seeds needed"]
+    return (
+        _table(header, rows)
+        + f"\n\n*From `{RESOLUTION_PROBES.format(version=src.version)}`, made by "
+        f"`{doc['command']}`.*"
+    )
+
+
 def table_seeds(src: Sources) -> str:
     """Every training seed of each shipped configuration, and their mean, from the seeds
     leaderboard (``SEED_BOARDS``: agents named ``<configuration>_seed<k>``)."""
@@ -653,6 +695,7 @@ TABLES: dict[str, Callable[[Sources], str]] = {
     "suite-comparison": table_suite_comparison,
     "resolution": table_resolution,
     "seeds": table_seeds,
+    "resolution-probe": table_resolution_probe,
 }
 
 

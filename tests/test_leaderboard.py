@@ -416,6 +416,36 @@ def test_drive_r2_sees_a_spread_made_by_the_draws():
     assert drive_r2(1.0 + 0.3 * f[:, 0], r, f) > 0.99
     assert abs(drive_r2(1.0 + 0.3 * rng.uniform(size=200), r, f)) < 0.05
     assert drive_r2(np.ones(3), np.ones(3), f[:3]) is None  # too few seeds for two features
+    assert drive_r2(1.0 + 0.3 * f[:, 0], r, f[:, :0]) is None  # nothing drawn, nothing to fit
+
+
+def test_resolution_of_a_scenario_file_equals_the_suites_scenario(tmp_path):
+    """--scenario-file: a file's copy of tri_nominal_v2 checks exactly as the suite's does."""
+    import json
+    import subprocess
+    import sys
+
+    import yaml
+
+    from contour_env.bench.resolution import seed_resolution
+
+    probe = yaml.safe_load((ROOT / "docs/data/resolution_probe_v2.yaml").read_text())
+    probe["scenarios"] = {"copy": probe["scenarios"]["probe_as_v2"]}
+    f = tmp_path / "copy.yaml"
+    f.write_text(yaml.safe_dump(probe))
+    out = tmp_path / "res.json"
+    r = subprocess.run(
+        [sys.executable, "-m", "contour_env.bench.resolution", "--scenario-file", str(f),
+         "--seeds", "6", "--out", str(out)],
+        capture_output=True, text=True, timeout=600, cwd=tmp_path,
+    )  # fmt: skip
+    assert r.returncode == 1, r.stderr  # 6 seeds do not resolve it
+    (row,) = json.loads(out.read_text())["rows"]
+    (ref,) = seed_resolution(["tri_nominal_v2"], n_seeds=6, suite="v2")
+    assert row["scenario"] == "copy"
+    for k in ("ratio", "lo", "hi", "half_width", "seeds_needed", "drive_r2"):
+        assert row[k] == ref[k], k
+    assert "--scenario-file copy.yaml" in json.loads(out.read_text())["command"]
 
 
 def test_drive_features_are_the_drawn_drive_chain():

@@ -39,7 +39,7 @@ from contour_env.bench.leaderboard import (
     seeds_per_scenario,
 )
 from contour_env.bench.stats import REFERENCE, RESOLUTION_TOL, interval_within, relative_ci
-from contour_env.model.scenarios import Scenario, get_scenario, get_suite
+from contour_env.model.scenarios import Scenario, get_scenario, get_suite, load_suite
 
 __all__ = ["seed_resolution", "main"]
 
@@ -81,13 +81,13 @@ def drive_features(sc: Scenario, seeds: Sequence[int]) -> np.ndarray:
 
 def drive_r2(x: np.ndarray, r: np.ndarray, features: np.ndarray) -> float | None:
     """Adjusted R^2 of the linear fit of each seed's influence on mean(x) / mean(r) on
-    ``features`` (None with fewer than two more seeds than features, or no spread to
-    explain)."""
+    ``features`` (None with fewer than two more seeds than features, no spread to explain, or
+    no feature: a scenario whose drive chain is not drawn)."""
     x, r = np.asarray(x, dtype=float), np.asarray(r, dtype=float)
     y = x / x.mean() - r / r.mean()
     n = y.size
     a = np.column_stack([np.ones(n), features])
-    if n < a.shape[1] + 2 or not np.all(np.isfinite(y)) or y.var() == 0:
+    if a.shape[1] == 1 or n < a.shape[1] + 2 or not np.all(np.isfinite(y)) or y.var() == 0:
         return None
     beta, *_ = np.linalg.lstsq(a, y, rcond=None)
     r2 = 1.0 - np.var(y - a @ beta) / np.var(y)
@@ -172,6 +172,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--suite", default=None, help="suite version, v1 or v2 (default: v2)")
     ap.add_argument("--scenarios", help="comma-separated scenario names (default: all)")
+    ap.add_argument(
+        "--scenario-file",
+        action="append",
+        default=[],
+        help="a YAML file of your own scenario(s) to check instead of the suite's (repeatable; "
+        "the --suite's tuned gains)",
+    )
     ap.add_argument("--split", default="all", choices=["all", "train", "validation", "test"])
     ap.add_argument("--seeds", type=int, help="seeds per scenario (default: the suite's)")
     ap.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
@@ -185,6 +192,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.seeds is not None and args.seeds < 1:
             raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
         names = None if args.scenarios is None else [s.strip() for s in args.scenarios.split(",")]
+        if args.scenario_file:
+            if names is not None:
+                raise ValueError("give --scenarios or --scenario-file, not both")
+            names = _file_scenarios(args.scenario_file)
         rows = seed_resolution(
             names,
             method=args.method,
@@ -225,6 +236,17 @@ def main(argv: list[str] | None = None) -> int:
     return 0 if all(r["ok"] is not False for r in rows) else 1
 
 
+def _file_scenarios(files: Sequence[str]) -> list[Scenario]:
+    """The scenarios of ``--scenario-file`` files, each marked with its file so that worker
+    processes load it from there (as the leaderboard's ``--scenario-file``)."""
+    out = []
+    for f in files:
+        for n, sc in load_suite(f).scenarios.items():
+            object.__setattr__(sc, "_ref", (n, str(Path(f).resolve())))
+            out.append(sc)
+    return out
+
+
 def _write_json(path: Path, rows: list[dict], args: argparse.Namespace) -> None:
     """The rows and how they were made, written atomically (the leaderboard's writer)."""
     doc = {
@@ -234,11 +256,18 @@ def _write_json(path: Path, rows: list[dict], args: argparse.Namespace) -> None:
         "suite": f"v{get_suite(args.suite).version}",
         "split": args.split,
         "seeds": args.seeds,
+        "scenario_files": [_display(f) for f in args.scenario_file],
         "command": _command(args, path),
         "rows": rows,
     }
     path.parent.mkdir(parents=True, exist_ok=True)
     _write_atomic(path, json.dumps(doc, indent=1) + "\n")
+
+
+def _display(path: str) -> str:
+    """A path relative to the working folder where it lies below it (the command's form)."""
+    p = Path(path).resolve()
+    return str(p.relative_to(Path.cwd())) if p.is_relative_to(Path.cwd()) else str(p)
 
 
 def _command(args: argparse.Namespace, path: Path) -> str:
@@ -249,6 +278,8 @@ def _command(args: argparse.Namespace, path: Path) -> str:
         value = getattr(args, flag)
         if value is not None and value != defaults.get(flag):
             parts.append(f"--{flag} {value}")
+    for f in args.scenario_file:
+        parts.append(f"--scenario-file {_display(f)}")
     if args.split != "all":
         parts.append(f"--split {args.split}")
     parts.append(f"--out {path}")
