@@ -27,6 +27,9 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
+from contour_env.engine.notice import engine_sources as _engine_sources
+from contour_env.engine.notice import refresh_cache as _refresh_cache
+
 __all__ = ["sincos", "expm1", "tanh", "log", "exp", "powpos", "fma"]
 
 # pi/2 in parts (fdlibm e_rem_pio2.c): 33-bit heads, so fn * part is exact for |fn| < 2**20.
@@ -253,3 +256,7 @@ def powpos(a, p):
     y = (0.0 if p < 0.0 else _INF) if a == _INF else y
     y = a if a != a else y
     return 1.0 if p == 0.0 else y
+
+
+# A change in this file or a file its kernels call drops their numba cache (engine.notice).
+_refresh_cache(globals(), _engine_sources("fastmath.py"))

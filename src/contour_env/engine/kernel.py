@@ -40,6 +40,8 @@ from contour_env.engine.lanes import (
     controller_constants,
 )
 from contour_env.engine.lissajous import scalar_distance
+from contour_env.engine.notice import engine_sources as _engine_sources
+from contour_env.engine.notice import refresh_cache as _refresh_cache
 
 #: Columns of LAST (N, 12): e(2) eps tau(2) tau_base(2) p(2) s_or_e(2) ctrl_eps.
 LAST_COLS = 12
@@ -706,3 +708,7 @@ def _run_parallel(n_steps, k0, count0, w0, pos0, dt, substeps, X, LT, PP, cfl, c
                  off, W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha,
                  has_lag, REF, LN, JN, AR, CV, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2,
                  TV, SAT, DIV, LAST, rec, RQ, RE, RT, RP, RF)  # fmt: skip
+
+
+# A change in this file or a file its kernels call drops their numba cache (engine.notice).
+_refresh_cache(globals(), _engine_sources("kernel.py"))

@@ -44,6 +44,8 @@ from numba import get_num_threads, njit, prange
 from contour_env.engine.fastmath import expm1 as _expm1
 from contour_env.engine.fastmath import fma, powpos, sincos, tanh
 from contour_env.engine.lissajous import CW_ROWS, lane_distance
+from contour_env.engine.notice import engine_sources as _engine_sources
+from contour_env.engine.notice import refresh_cache as _refresh_cache
 
 __all__ = ["BLOCK", "run_lanes"]
 
@@ -846,3 +848,7 @@ def run_lanes(*args, parallel: bool = True, block: int | None = None) -> None:
     if not 1 <= block <= BLOCK:
         raise ValueError(f"block must be in [1, {BLOCK}], got {block}")
     (_run_blocks if parallel else _run_blocks_serial)(*args, block)
+
+
+# A change in this file or a file its kernels call drops their numba cache (engine.notice).
+_refresh_cache(globals(), _engine_sources("lanes.py"))

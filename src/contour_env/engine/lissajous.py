@@ -55,6 +55,8 @@ import numpy as np
 from numba import njit
 
 from contour_env.engine.fastmath import sincos
+from contour_env.engine.notice import engine_sources as _engine_sources
+from contour_env.engine.notice import refresh_cache as _refresh_cache
 
 __all__ = ["CV_CHUNK", "CV_HEAD", "CW_ROWS", "lane_distance", "scalar_distance"]
 
@@ -405,3 +407,7 @@ def scalar_distance(px, py, CV):
         d0, d1 = 0.0, 0.0
     side = -d1 * o0 + d0 * o1
     return -dist if side < 0.0 else dist
+
+
+# A change in this file or a file its kernels call drops their numba cache (engine.notice).
+_refresh_cache(globals(), _engine_sources("lissajous.py"))

@@ -33,6 +33,8 @@ import numpy as np
 from numba import njit
 
 from contour_env.engine.kernel import _signed_distance
+from contour_env.engine.notice import engine_sources as _engine_sources
+from contour_env.engine.notice import refresh_cache as _refresh_cache
 from contour_env.envs.config import (
     OBS_CLIP,
     OBS_FEATURES,
@@ -469,3 +471,7 @@ def _clipo(x):
     if x != x:
         return 0.0
     return -_CLIP if x < -_CLIP else (_CLIP if x > _CLIP else x)
+
+
+# A change in this file or an engine kernel file drops _post_step's numba cache.
+_refresh_cache(globals(), [*_engine_sources("kernel.py"), __file__])
