@@ -568,6 +568,18 @@ def table_splits(src: Sources) -> str:
     return _table(["split", "n", "scenarios"], rows)
 
 
+def _interval_cells(r: dict) -> list[str]:
+    """Seeds, ratio, interval, half width, within the rule, seeds needed: one resolution row."""
+    return [
+        str(r["n_seeds"]),
+        _f(r["ratio"]),
+        f"[{_f(r['lo'])}, {_f(r['hi'])}]",
+        f"{100 * r['half_width']:.1f} %",
+        "yes" if r["ok"] else "no",
+        str(r["seeds_needed"]),
+    ]
+
+
 def table_resolution(src: Sources) -> str:
     """Can seeds resolve the suite? Per scenario, the paired interval of CCCANTSMC-tuned over
     CCCANTSMC, the seeds a +-5 % interval would need and how much of the spread the drawn
@@ -581,19 +593,8 @@ def table_resolution(src: Sources) -> str:
             rows.append([f"`{r['scenario']}`", split, "1", _f(r["ratio"]), "deterministic"])
             rows[-1] += ["-"] * 4
             continue
-        rows.append(
-            [
-                f"`{r['scenario']}`",
-                split,
-                str(r["n_seeds"]),
-                _f(r["ratio"]),
-                f"[{_f(r['lo'])}, {_f(r['hi'])}]",
-                f"{100 * r['half_width']:.1f} %",
-                "yes" if r["ok"] else "no",
-                str(r["seeds_needed"]),
-                "-" if r["drive_r2"] is None else f"{r['drive_r2']:.2f}",
-            ]
-        )
+        r2 = "-" if r["drive_r2"] is None else f"{r['drive_r2']:.2f}"
+        rows.append([f"`{r['scenario']}`", split, *_interval_cells(r), r2])
     header = ["scenario", "split", "seeds", f"{doc['method']} / {doc['reference']}", "95 % CI"]
     header += ["half width", f"within +-{100 * doc['tol']:.0f} %", "seeds needed", "drive R^2"]
     return (
@@ -614,16 +615,7 @@ def table_resolution_probe(src: Sources) -> str:
             {n: sc.description for n, sc in load_suite(src.root / f).scenarios.items()}
         )
     rows = [
-        [
-            f"`{r['scenario']}`",
-            described.get(r["scenario"], ""),
-            str(r["n_seeds"]),
-            _f(r["ratio"]),
-            f"[{_f(r['lo'])}, {_f(r['hi'])}]",
-            f"{100 * r['half_width']:.1f} %",
-            "yes" if r["ok"] else "no",
-            str(r["seeds_needed"]),
-        ]
+        [f"`{r['scenario']}`", described.get(r["scenario"], ""), *_interval_cells(r)]
         for r in doc["rows"]
     ]
     header = ["probe", "what is fixed", "seeds", f"{doc['method']} / {doc['reference']}"]
