@@ -236,7 +236,12 @@ def _copy_tree(tmp_path: Path) -> Path:
         (tmp_path / doc).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy(ROOT / doc, tmp_path / doc)
     (tmp_path / "docs" / "data").mkdir(parents=True, exist_ok=True)
-    for pattern in ("leaderboard_v*.json", "resolution_v*.json"):
+    for pattern in (
+        "leaderboard_v*.json",
+        "resolution_v*.json",
+        "resolution_probe_v*.*",
+        "seeds_v*.json",
+    ):
         for data in (ROOT / "docs" / "data").glob(pattern):
             shutil.copy(data, tmp_path / "docs" / "data" / data.name)
     for cfg in (ROOT / "agents").glob("*/config.yaml"):
