@@ -627,6 +627,13 @@ def table_resolution_probe(src: Sources) -> str:
     )
 
 
+def selected_seed(validation: dict[int, dict]) -> int:
+    """The seed a configuration ships: the best validation score among its seeds with no
+    validation scenario more than 5 % worse than the base (all seeds if none has)."""
+    ok = [k for k, r in validation.items() if not r.get("harm_scenarios")] or list(validation)
+    return min(ok, key=lambda k: validation[k]["rel_contour"])
+
+
 def table_seeds(src: Sources) -> str:
     """Every training seed of each shipped configuration, and their mean, from the seeds
     leaderboard (``SEED_BOARDS``: agents named ``<configuration>_seed<k>``)."""
@@ -642,31 +649,32 @@ def table_seeds(src: Sources) -> str:
     if not configs:
         raise ResultsError(f"{view.leaderboard_file}: no agent named <configuration>_seed<k>")
     ref = next(iter(agg.values()))["reference"]
-    header = ["configuration", "seed", *groups, "chattering (test)", "do-no-harm (test)"]
+    header = ["configuration", "seed", *groups, "do-no-harm (validation)", "chattering (test)"]
+    header.append("do-no-harm (test)")
     rows = []
 
     def cells(m: str) -> list[str]:
-        t = agg.get((m, "test"), {})
-        return [*(_f(agg[m, g]["rel_contour"]) for g in groups), _f(t.get("rel_chattering")),
-                _harm(t)]  # fmt: skip
+        t, v = agg.get((m, "test"), {}), agg.get((m, "validation"), {})
+        scores = [_f(agg[m, g]["rel_contour"]) for g in groups]
+        return [*scores, _harm(v), _f(t.get("rel_chattering")), _harm(t)]
 
     for name, seeds in configs.items():
         seeds.sort()
-        best = min(seeds, key=lambda s: agg[s[1], "validation"]["rel_contour"])[0]
+        k_best = selected_seed({k: agg[m, "validation"] for k, m in seeds})
         for k, m in seeds:
-            rows.append([f"`{name}`", f"{k}" + (" (best on validation)" if k == best else ""),
-                         *cells(m)])  # fmt: skip
+            rows.append([f"`{name}`", f"{k}" + (" (selected)" if k == k_best else ""), *cells(m)])
         mean = [_f(float(np.mean([agg[m, g]["rel_contour"] for _, m in seeds]))) for g in groups]
         chat = [agg.get((m, "test"), {}).get("rel_chattering") for _, m in seeds]
         chat_mean = _f(float(np.mean(chat))) if None not in chat else "-"
-        rows.append([f"`{name}`", f"**mean of {len(seeds)}**", *mean, chat_mean, ""])
+        rows.append([f"`{name}`", f"**mean of {len(seeds)}**", *mean, "", chat_mean, ""])
     for m in methods:
         if not SEED_NAME.fullmatch(m) and m != ref:
             rows.append([f"`{m}`", "", *cells(m)])
     return (
         f"Contour RMS / {ref} (geometric mean over each split's scenarios), each training seed "
-        "scored on every split; the shipped agent of a configuration is its best seed on "
-        "validation, the seeds' mean is the arithmetic mean of their scores.\n\n"
+        "scored on every split. A configuration selects its best seed on validation among those "
+        "that do no harm there (no validation scenario more than 5 % worse than the base); the "
+        "seeds' mean is the arithmetic mean of their scores.\n\n"
         + _table(header, rows)
         + "\n\n"
         + _source_line(view)

@@ -88,11 +88,11 @@ action_space:
   high: 1.0
 weights:
   file: policy.safetensors
-  sha256: 36881bfca94a5a5fe53e649f94071647c9c42b3bbd62f18698cb89ca7d7c3f8b
+  sha256: 1cbe3f959fc8cc5f658a770e83554b47d43e92b62b4b0172c61c7763d92bd054
 normalize: null
 converted_from:
   file: model.zip
-  sha256: 4d6e2eb17d9d144d1ab2421231af5f126587a78db37638d6df52e8df22a71186
+  sha256: 7e075d50fcef55a424e0fa3db3d3fbfe4e56e90c841b31f72564c19893f50d1f
 suite:
   version: 2
   hash: 1534b14ec2b76fb4

@@ -1,7 +1,7 @@
 name: ppo_gains_tuned_v2
 algo: ppo
 mode: gains
-seed: 0
+seed: 1
 env_kwargs:
   action_mode: gains
   controller: CCCANTSMC
@@ -68,7 +68,7 @@ reward_scale_base_contour_rms_m:
   circle_bias_v2: 0.00018052799469431976
 q0_spread_rad: null
 status: done
-started: '2026-12-16T17:41:58+00:00'
+started: '2026-12-16T20:19:23+00:00'
 timesteps_requested: 1000000
 n_envs: 8
 hyperparams_file: agents/hyperparams/v2/ppo_gains.yml
@@ -220,9 +220,11 @@ cli:
   val_scenarios: null
   timesteps: 1000000
   seed: 0
-  seeds: null
+  seeds:
+  - 1
+  - 2
   n_envs: null
-  out: /work/main/runs/h17
+  out: runs/s7
   name: ppo_gains_tuned_v2
   conf_file: agents/hyperparams/v2/ppo_gains.yml
   hyperparams: []
@@ -237,6 +239,8 @@ cli:
   eval_seeds: 3
   eval_first_seed: 10000
   eval_engine: fast
+  select: score
+  harm_tol: 0.05
   checkpoint_freq: 50000
   engine: fast
   warmup_steps: 0
@@ -271,11 +275,12 @@ cli:
   - --eval-freq
   - '50000'
   - --out
-  - /work/main/runs/h17
+  - runs/s7
   - --name
   - ppo_gains_tuned_v2
-  - --seed
-  - '0'
+  - --seeds
+  - '1'
+  - '2'
 versions:
   python: 3.11.7
   numpy: 2.4.6
@@ -287,25 +292,27 @@ versions:
   numba: 0.68.1
   contour_env: 0.1.0
 git:
-  commit: null
-  dirty: null
-finished: '2026-12-16T18:07:10+00:00'
-wall_time_s: 1511.8
-num_timesteps: 373960
-train_steps: 373960
-train_time_s: 1344.4
-env_steps_per_s: 278.2
-validation_time_s: 156.8
+  commit: dd5a3b191b4c088ee834cb579b8ffce1be46abdd
+  dirty: true
+finished: '2026-12-16T20:25:31+00:00'
+wall_time_s: 367.5
+num_timesteps: 1003200
+train_steps: 1003200
+train_time_s: 338.7
+env_steps_per_s: 2961.8
+validation_time_s: 27.4
 best:
-  val_score: 0.12963678330597495
-  timesteps: 200000
-final_val_score: 0.13330850969363106
-notes:
-- stopped at the --max-minutes limit
+  val_score: 0.12973567522477683
+  timesteps: 800000
+final_val_score: 0.13385934972176314
+notes: []
 exported:
-  from: /work/main/runs/h17/ppo_gains_tuned_v2_seed0
+  from: runs/s7/ppo_gains_tuned_v2_seed1
   model: best_model.zip
-  timesteps: 200000
-  val_score: 0.12963678330597495
-  run_name: ppo_gains_tuned_v2_seed0
-selection: 'one seed (374k steps, 25 min); v2 validation (10 seeds): 0.207, CCCANTSMC-tuned 0.210'
+  timesteps: 800000
+  val_score: 0.12973567522477683
+  run_name: ppo_gains_tuned_v2_seed1
+selection: 'best of 3 seeds on the v2 validation split among those doing no harm there (leaderboard --split
+  validation, 10 seeds; contour RMS / CCCANTSMC): seed 0 (374k steps, 25 min) 0.207 (harm: tri_saturation_v2),
+  seed 1 (1M steps, 6 min; shipped) 0.207, seed 2 (1M steps) 0.207 (harm: tri_paperfault_v2); CCCANTSMC-tuned
+  0.210'

@@ -28,6 +28,7 @@ env_kwargs:
   - preview
   - corner
   - joint_state
+  obs_history: 1
   preview_s:
   - 0.01
   - 0.025
@@ -81,11 +82,11 @@ action_space:
   high: 1.0
 weights:
   file: policy.safetensors
-  sha256: 5fd1c7019aedc607b9d1e261e742b462f6d8f7807e82e5c8465117cbdfdb7977
+  sha256: e1edc11365de44432f0e82e29be2ca7f6dd4230cd7c9ca03ec4c62989b47217a
 normalize: null
 converted_from:
   file: model.zip
-  sha256: 8d143202a7d0c3aca571bbedeeb34127a343a25545a3a44c34e97825918e140d
+  sha256: 5120e39fe39ddd22b835a341a9cb79513931a2955f3d5620ffc14ece27bee4eb
 suite:
   version: 2
   hash: 1534b14ec2b76fb4

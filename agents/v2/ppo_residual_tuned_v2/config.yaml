@@ -1,7 +1,7 @@
 name: ppo_residual_tuned_v2
 algo: ppo
 mode: residual
-seed: 0
+seed: 1
 env_kwargs:
   action_mode: residual
   controller: CCCANTSMC
@@ -28,6 +28,7 @@ env_kwargs:
   - preview
   - corner
   - joint_state
+  obs_history: 1
   preview_s:
   - 0.01
   - 0.025
@@ -61,12 +62,12 @@ reward_scale_base_contour_rms_m:
   circle_bias_v2: 0.00018052799469431976
 q0_spread_rad: null
 status: done
-started: '2026-12-16T17:19:28+00:00'
+started: '2026-12-16T20:16:47+00:00'
 timesteps_requested: 300000
 n_envs: 8
-hyperparams_file: /work/main/agents/hyperparams/ppo_residual.yml
+hyperparams_file: agents/hyperparams/v2/ppo_residual.yml
 hyperparams_given:
-  n_envs: 9
+  n_envs: 8
   n_timesteps: 500000.0
   policy: MlpPolicy
   learning_rate: 0.0003
@@ -175,20 +176,51 @@ validation_seeds:
 - 10002
 validation_reference: CCCANTSMC
 suite_version: 2
+suite:
+  version: 2
+  hash: 1534b14ec2b76fb4
+  file: src/contour_env/data/suite_v2.yaml
+  scenario_hashes:
+    paper: f2485b6ebaad264c
+    paper_nofault: 013413d451430c4b
+    tri_nominal_v2: 27447cf1771d445a
+    tri_loe_v2: 1d58cc90cff73e2a
+    tri_bias_v2: a566f31ff7fd4348
+    tri_mismatch_v2: e2eed014ff28f4ba
+    tri_payload_v2: 47cf7ee5c12ea46c
+    tri_noise_v2: 1147eca30d22fe2f
+    square_loe_v2: 3a5a318a0fb18be5
+    circle_bias_v2: d8b280330fdac91c
+    tri_slow_drive_v2: 3fdd0aab8331093f
+    tri_saturation_v2: 6578bfd42caf0b1e
+    tri_paperfault_v2: 3dd3517a16451825
+    square_mismatch_v2: 8a9eab56ca3748e7
+    circle_nominal_v2: 6ac0d0ace026ca94
+    tri_stuck_v2: eb241056d9b5e200
+    tri_limit_drop_v2: 90c503198543c1ea
+    tri_dropout_v2: d806c42124f0c5e9
+    tri_fast_v2: 385bd88a31d5b1d0
+    ellipse_paperfault_v2: df932417154224e0
+    pentagon_loe_v2: a72bf1b810be564b
+    star_loe_v2: 5a94c1c308b69915
+    slot_compound_v2: c5368e82f48e22b7
 resumed: null
 cli:
   algo: ppo
   mode: residual
   split: train
+  suite: v2
   scenarios: null
   val_scenarios: null
   timesteps: 300000
   seed: 0
-  seeds: null
+  seeds:
+  - 1
+  - 2
   n_envs: 8
-  out: runs/h17
-  name: pilot_default
-  conf_file: null
+  out: runs/s7
+  name: ppo_residual_tuned_v2
+  conf_file: agents/hyperparams/v2/ppo_residual.yml
   hyperparams: []
   env_kwargs:
   - residual_after_limit=true
@@ -223,6 +255,10 @@ cli:
   - ppo
   - --mode
   - residual
+  - --suite
+  - v2
+  - --conf-file
+  - agents/hyperparams/v2/ppo_residual.yml
   - --controller
   - CCCANTSMC-tuned
   - --residual-fraction
@@ -242,11 +278,12 @@ cli:
   - --eval-freq
   - '50000'
   - --out
-  - runs/h17
+  - runs/s7
   - --name
-  - pilot_default
-  - --seed
-  - '0'
+  - ppo_residual_tuned_v2
+  - --seeds
+  - '1'
+  - '2'
 versions:
   python: 3.11.7
   numpy: 2.4.6
@@ -258,56 +295,26 @@ versions:
   numba: 0.68.1
   contour_env: 0.1.0
 git:
-  commit: 8b85ca733c23418b28c59401c7c78fee8358033f
+  commit: dd5a3b191b4c088ee834cb579b8ffce1be46abdd
   dirty: false
-finished: '2026-12-16T17:33:30+00:00'
-wall_time_s: 841.8
-num_timesteps: 300000
-train_steps: 300000
-train_time_s: 776.0
-env_steps_per_s: 386.6
-validation_time_s: 64.5
+finished: '2026-12-16T20:18:04+00:00'
+wall_time_s: 76.7
+num_timesteps: 302400
+train_steps: 302400
+train_time_s: 67.9
+env_steps_per_s: 4451.0
+validation_time_s: 7.1
 best:
-  val_score: 0.13121004617108384
+  val_score: 0.13183186916454212
   timesteps: 200000
-final_val_score: 0.1316561534213062
-notes:
-- stopped at the --max-minutes limit
-suite:
-  version: 2
-  hash: 1534b14ec2b76fb4
-  file: src/contour_env/data/suite_v2.yaml
-  scenario_hashes:
-    paper: f2485b6ebaad264c
-    paper_nofault: 013413d451430c4b
-    tri_nominal_v2: 27447cf1771d445a
-    tri_loe_v2: 1d58cc90cff73e2a
-    tri_bias_v2: a566f31ff7fd4348
-    tri_mismatch_v2: e2eed014ff28f4ba
-    tri_payload_v2: 47cf7ee5c12ea46c
-    tri_noise_v2: 1147eca30d22fe2f
-    square_loe_v2: 3a5a318a0fb18be5
-    circle_bias_v2: d8b280330fdac91c
-    tri_slow_drive_v2: 3fdd0aab8331093f
-    tri_saturation_v2: 6578bfd42caf0b1e
-    tri_paperfault_v2: 3dd3517a16451825
-    square_mismatch_v2: 8a9eab56ca3748e7
-    circle_nominal_v2: 6ac0d0ace026ca94
-    tri_stuck_v2: eb241056d9b5e200
-    tri_limit_drop_v2: 90c503198543c1ea
-    tri_dropout_v2: d806c42124f0c5e9
-    tri_fast_v2: 385bd88a31d5b1d0
-    ellipse_paperfault_v2: df932417154224e0
-    pentagon_loe_v2: a72bf1b810be564b
-    star_loe_v2: 5a94c1c308b69915
-    slot_compound_v2: c5368e82f48e22b7
-suite_recorded_after_training: added at export (the run predates train.py's suite record); its train and
-  validation scenario hashes were checked against suite v2's
+final_val_score: 0.13605871974799605
+notes: []
 exported:
-  from: /work/main/runs/h17/pilot_default_seed0
+  from: runs/s7/ppo_residual_tuned_v2_seed1
   model: best_model.zip
   timesteps: 200000
-  val_score: 0.13121004617108384
-  run_name: pilot_default_seed0
-selection: 'one seed (pilot_default, 300k steps, 14 min); v2 validation (10 seeds): 0.209, CCCANTSMC-tuned
-  0.210'
+  val_score: 0.13183186916454212
+  run_name: ppo_residual_tuned_v2_seed1
+selection: 'best of 3 seeds on the v2 validation split among those doing no harm there (leaderboard --split
+  validation, 10 seeds; contour RMS / CCCANTSMC): seed 0 (14 min) 0.209 (harm: paper_nofault), seed 1
+  (300k steps, 77 s; shipped) 0.208, seed 2 0.210; CCCANTSMC-tuned 0.210'
