@@ -113,6 +113,11 @@ def test_outputs_and_provenance(run):
     assert prov["seeds"] == [0, 1]
     assert prov["scenario_hashes"][STOCH] == get_scenario(STOCH).hash
     assert set(prov["scenario_hashes"]) == {STOCH, "paper_nofault", "my_circle"}
+    # Files inside the repository are recorded relative to it, as the committed copies in
+    # docs/data/ must be (no machine's absolute path).
+    assert prov["suite_file"] == "src/contour_env/data/suite_v2.yaml"
+    for m in prov["methods"]:
+        assert m["path"] is None or not Path(m["path"]).is_absolute(), m
     md = (run / "leaderboard.md").read_text()
     assert "my_circle" in md and STOCH in md and "CCCANTSMC" in md
 

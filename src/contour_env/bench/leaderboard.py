@@ -487,14 +487,22 @@ def provenance(methods, scenarios, seeds, suite_path: str, scenario_files=()) ->
         "python": platform.python_version(),
         "packages": versions,
         "suite_version": SUITE_VERSION,
-        "suite_file": suite_path,
+        "suite_file": _display_path(suite_path),
         "scenario_hashes": {sc.name: sc.hash for sc in scenarios},
         "seeds": list(seeds),
-        "methods": [dataclasses.asdict(m) for m in methods],
+        "methods": [_method_record(m) for m in methods],
         "agent_files": agent_file_hashes(methods),
         "scenario_files": {_display_path(f): sha256_file(f) for f in dict.fromkeys(scenario_files)},
         "command": " ".join(sys.argv),
     }
+
+
+def _method_record(m: Method) -> dict:
+    """A method as the provenance records it: an agent file relative to the repository."""
+    d = dataclasses.asdict(m)
+    if m.path and Path(m.path).exists():
+        d["path"] = _display_path(m.path)
+    return d
 
 
 def _display_path(path) -> str:
@@ -735,7 +743,7 @@ def _run_provenance(args, methods, scenarios, seeds, per_seeds, deterministic, c
     prov = provenance(methods, scenarios, seeds, str(load_suite().path), args.scenario_file)
     prov["seeds_per_scenario"] = per_seeds
     prov["deterministic_scenarios"] = deterministic
-    prov["suite_version"], prov["suite_file"] = chosen.version, chosen.path
+    prov["suite_version"], prov["suite_file"] = chosen.version, _display_path(chosen.path)
     prov["suite_hash"] = chosen.hash
     prov["privileged_agents"] = [
         m.name for m in methods if m.kind == "agent" and m.params.get("observe") == "true"
