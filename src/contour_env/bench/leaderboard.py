@@ -526,11 +526,6 @@ def agent_file_hashes(methods) -> dict[str, dict[str, str]]:
     }
 
 
-#: ``text`` into a path atomically, with plain ``open``'s permissions (one writer for the
-#: package: :func:`contour_env.learn.atomic.write_atomic`).
-_write_atomic = write_atomic
-
-
 # ---------------------------------------------------------------- command line
 def _pick(names: str | None, valid: Sequence[str], what: str) -> list[str]:
     import difflib
@@ -796,12 +791,12 @@ def _write_outputs(out: Path, args, run: dict, clock: dict) -> tuple[dict, list]
                 for m, per in scores.items()
             },
         }
-        _write_atomic(tmp / "leaderboard.json", json.dumps(doc, indent=1, allow_nan=True))
-        _write_atomic(
+        write_atomic(tmp / "leaderboard.json", json.dumps(doc, indent=1, allow_nan=True))
+        write_atomic(
             tmp / "leaderboard.md",
             render_markdown(summary, paper_rows, prov, plots, timing) + privileged_note(prov),
         )
-        _write_atomic(tmp / "leaderboard.csv", render_csv(summary))
+        write_atomic(tmp / "leaderboard.csv", render_csv(summary))
         if out.exists():
             shutil.rmtree(out)
         os.replace(tmp, out)

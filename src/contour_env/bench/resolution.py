@@ -32,13 +32,13 @@ from pathlib import Path
 import numpy as np
 
 from contour_env.bench.leaderboard import (
-    _write_atomic,
     classical_methods,
     evaluate,
     is_deterministic,
     seeds_per_scenario,
 )
 from contour_env.bench.stats import REFERENCE, RESOLUTION_TOL, interval_within, relative_ci
+from contour_env.learn.atomic import write_atomic
 from contour_env.model.scenarios import Scenario, get_scenario, get_suite, load_suite
 
 __all__ = ["seed_resolution", "main"]
@@ -248,7 +248,7 @@ def _file_scenarios(files: Sequence[str]) -> list[Scenario]:
 
 
 def _write_json(path: Path, rows: list[dict], args: argparse.Namespace) -> None:
-    """The rows and how they were made, written atomically (the leaderboard's writer)."""
+    """The rows and how they were made, written atomically (the package's writer)."""
     doc = {
         "method": args.method,
         "reference": args.reference,
@@ -261,7 +261,7 @@ def _write_json(path: Path, rows: list[dict], args: argparse.Namespace) -> None:
         "rows": rows,
     }
     path.parent.mkdir(parents=True, exist_ok=True)
-    _write_atomic(path, json.dumps(doc, indent=1) + "\n")
+    write_atomic(path, json.dumps(doc, indent=1) + "\n")
 
 
 def _display(path: str) -> str:

@@ -579,10 +579,6 @@ def _yaml_problem(exc: Exception) -> str:
 
 
 # ---------------------------------------------------------------- writing
-def _write_atomic(path: Path, write) -> None:
-    write_atomic(path, write)
-
-
 def export_policy(
     policy,
     dest: str | Path,
@@ -623,7 +619,7 @@ def export_policy(
     out.mkdir(parents=True, exist_ok=True)
     # Cloned tensors: a state_dict may share storage between names, which safetensors refuses.
     state = {k: v.detach().cpu().clone().contiguous() for k, v in policy.state_dict().items()}
-    _write_atomic(out / WEIGHTS_FILE, lambda p: save_file(state, p, metadata={"format": FORMAT}))
+    write_atomic(out / WEIGHTS_FILE, lambda p: save_file(state, p, metadata={"format": FORMAT}))
     spec["weights"] = {"file": WEIGHTS_FILE, "sha256": sha256_file(out / WEIGHTS_FILE)}
     spec["normalize"] = None
     if vecnormalize is not None and getattr(vecnormalize, "norm_obs", False):
@@ -631,7 +627,7 @@ def export_policy(
         if isinstance(rms, Mapping):
             raise ValueError(f"cannot export {name!r}: dict observations are not supported")
         arrays = {"mean": np.ascontiguousarray(rms.mean), "var": np.ascontiguousarray(rms.var)}
-        _write_atomic(out / NORM_FILE, lambda p: save_numpy(arrays, p))
+        write_atomic(out / NORM_FILE, lambda p: save_numpy(arrays, p))
         spec["normalize"] = {
             "file": NORM_FILE,
             "sha256": sha256_file(out / NORM_FILE),
@@ -644,7 +640,7 @@ def export_policy(
     if suite:  # the suite trained on: version, hash, scenario hashes (learn.settings)
         spec["suite"] = yaml.safe_load(yaml.safe_dump(dict(suite), sort_keys=False))
     text = yaml.safe_dump(spec, sort_keys=False, width=100)
-    _write_atomic(out / AGENT_FILE, lambda p: Path(p).write_text(text))
+    write_atomic(out / AGENT_FILE, text)
     return out / AGENT_FILE
 
 
