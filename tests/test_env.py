@@ -174,7 +174,8 @@ def test_residual_and_torque_actions_set_the_applied_torque():
 
 @pytest.mark.parametrize("engine", ["numpy", "fast"])
 def test_residual_after_limit_acts_on_the_saturated_base_torque(engine):
-    pytest.importorskip("numba") if engine == "fast" else None
+    if engine == "fast":
+        pytest.importorskip("numba")
     # At the paper's start (q0 = [0.3, 0.3], far off the contour) CCCANTSMC commands tens of
     # thousands of N m on both joints: the base torque is saturated.
     kw = dict(action_mode="residual", residual_fraction=0.3, engine=engine)
@@ -226,7 +227,8 @@ def test_residual_after_limit_must_be_a_bool():
 
 @pytest.mark.parametrize("engine", ["numpy", "fast"])
 def test_residual_deadzone_applies_nothing_inside_and_the_rescaled_residual_outside(engine):
-    pytest.importorskip("numba") if engine == "fast" else None
+    if engine == "fast":
+        pytest.importorskip("numba")
     kw = dict(action_mode="residual", residual_fraction=0.3, residual_after_limit=True)
     env = ContourTrackingEnv(short(), residual_deadzone=0.2, engine=engine, **kw)
     env.reset(seed=0)
@@ -453,7 +455,7 @@ def test_full_torque_terminates_with_a_reason_and_finite_values():
 
 # ---------------------------------------------------------------------------- reward
 def test_reward_is_minus_the_weighted_sum_of_the_terms():
-    weights = {"contour": 2.0, "joint": 0.3, "effort": 0.5, "action_rate": 0.7}
+    weights = {"contour": 2.0, "joint": 0.3, "effort": 0.5, "action_rate": 0.7, "chattering": 0.9}
     env = ContourTrackingEnv(short(), reward_weights=weights)
     w = {**DEFAULT_REWARD_WEIGHTS, **weights}
     rng = np.random.default_rng(0)
@@ -471,6 +473,23 @@ def test_reward_is_minus_the_weighted_sum_of_the_terms():
         assert info["reward_terms"]["action_rate"] == pytest.approx(np.sum(da * da), rel=1e-12)
 
 
+@pytest.mark.parametrize("engine", ["fast", "numpy"])
+def test_chattering_term_sums_to_the_episode_chattering_metric(engine):
+    """Over an episode the chattering term, times the ticks per step and the torque limit,
+    adds up to the leaderboard's chattering metric (total variation per second) times the
+    duration: the term prices exactly what the board scores."""
+    if engine == "fast":
+        pytest.importorskip("numba")
+    sc = short()
+    env = ContourTrackingEnv(sc, engine=engine, reward_weights={"chattering": 1.0})
+    rng = np.random.default_rng(2)
+    ep = run_episode(env, lambda i: rng.uniform(-1, 1, 2))
+    total = sum(i["reward_terms"]["chattering"] for i in ep["info"][1:]) * 5 * 1000.0
+    met = ep["info"][-1]["episode_metrics"]["chattering"]
+    assert total == pytest.approx(met * sc.n_ticks * sc.dt, rel=1e-9)
+    assert total > 0
+
+
 def test_reward_terms_match_the_recorded_trajectory(base_run):
     env = ContourTrackingEnv()
     env.reset(seed=0)
@@ -485,6 +504,10 @@ def test_reward_terms_match_the_recorded_trajectory(base_run):
         assert terms["contour"] == pytest.approx(np.mean(np.abs(eps)) / 1e-3, rel=1e-10)
         assert terms["joint"] == pytest.approx(np.mean(np.abs(e).sum(1)) / 1e-2, rel=1e-10)
         assert terms["effort"] == pytest.approx(np.mean(((tau / 1000.0) ** 2).sum(1)), rel=1e-10)
+        # chattering: the torque's total variation over the step's ticks (from the last tick
+        # of the step before; the episode's first tick has none before it), per tick.
+        tv = np.abs(np.diff(tr["tau"][0, max(5 * i - 1, 0) : 5 * i + 5], axis=0)).sum()
+        assert terms["chattering"] == pytest.approx(tv / 1000.0 / 5, rel=1e-10)
         assert info["contour_error"] == pytest.approx(tr["eps"][0, 5 * i + 5], abs=1e-15)
 
 

@@ -38,7 +38,11 @@ def _features(mode):
 
 
 def _kwargs(mode, observe, **extra):
-    return dict(action_mode=mode, observe=observe, obs_features=_features(mode), **extra)
+    # Every reward term weighted, the chattering term included.
+    w = {"residual": 0.3, "chattering": 0.7}
+    return dict(
+        action_mode=mode, observe=observe, obs_features=_features(mode), reward_weights=w, **extra
+    )
 
 
 def _episode(env, seed, act_seed, scale=1.0):

@@ -310,7 +310,7 @@ class BatchCore:
             "joint_error": col[12:14],
             "torque": col[15:17],
             "fault_active": row[14] != 0.0,
-            "reward_terms": dict(zip(DEFAULT_REWARD_WEIGHTS, row[1:7], strict=True)),
+            "reward_terms": dict(zip(DEFAULT_REWARD_WEIGHTS, [*row[1:7], row[21]], strict=True)),
             "termination_reason": REASONS[int(code[0])],
         }
         if self.track_path:
@@ -368,6 +368,7 @@ class BatchCore:
         abs_eps = np.zeros(sim.n)
         abs_e = np.zeros(sim.n)
         effort = np.zeros(sim.n)
+        tv0 = sim.metrics.tv.copy()  # the torque's total variation so far, (N, 2)
         with np.errstate(over="ignore", invalid="ignore"):
             for j in range(n_t):
                 last = sim.tick(
@@ -403,12 +404,15 @@ class BatchCore:
             t_arr[5] = np.sum(u * u, axis=1)
         else:
             t_arr[5] = 0.0
+        with np.errstate(over="ignore", invalid="ignore"):
+            dtv = (sim.metrics.tv[rows] - tv0[rows]) / c.scale[rows]
+        t_arr[6] = (dtv[:, 0] + dtv[:, 1]) / n_t
         if not np.all(np.isfinite(t_arr)):
             t_arr = np.nan_to_num(t_arr, nan=_BIG, posinf=_BIG)
         np.clip(t_arr, 0.0, _BIG, out=t_arr)
         w = self.weights
         reward = -(w[0] * t_arr[0] + w[1] * t_arr[1] + w[2] * t_arr[2] + w[3] * t_arr[3])
-        reward -= w[4] * t_arr[4] + w[5] * t_arr[5]
+        reward -= w[4] * t_arr[4] + w[5] * t_arr[5] + w[6] * t_arr[6]
         terms = dict(zip(DEFAULT_REWARD_WEIGHTS, t_arr, strict=True))
         truncated = (sim.k >= sim.n_ticks) & ~terminated
         info = self._info(c, rows, sig, terms, reason)

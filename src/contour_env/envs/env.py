@@ -179,16 +179,24 @@ class ContourTrackingEnv(gym.Env):
     ## Reward
 
     ``r = -(w_contour C + w_joint J + w_effort E + w_action_rate R + w_termination F
-    + w_residual Q)``, with the terms averaged over the ``n`` ticks of the step (states after
-    each tick, so every one follows the action): ``C = mean |eps| / 1 mm`` (eps: exact contour
-    error), ``J = mean (|e1| + |e2|) / 0.01 rad``, ``E = mean sum_j (tau_j / limit_j)^2``
-    (applied torque), ``R = sum_i (a_i - a_prev,i)^2`` (a_prev = 0 after reset), ``F`` = the
-    number of agent steps left when the episode fails (0 otherwise), ``Q = sum_i u_i^2`` with
-    ``u`` the applied residual action after the dead zone (residual mode; 0 otherwise). Defaults
-    :data:`DEFAULT_REWARD_WEIGHTS`: contour 1, joint 0.1, effort 0.01, action_rate 0.05,
-    termination 10 (a failure costs as much as a 10 mm error for the rest of the episode),
-    residual 0. ``info["reward_terms"]`` holds C, J, E, R, F, Q (unweighted), keyed by the
-    weights' names.
+    + w_residual Q + w_chattering V)``, with the terms averaged over the ``n`` ticks of the
+    step (states after each tick, so every one follows the action):
+
+    * ``C = mean |eps| / 1 mm`` (eps: exact contour error);
+    * ``J = mean (|e1| + |e2|) / 0.01 rad``;
+    * ``E = mean sum_j (tau_j / limit_j)^2`` (applied torque);
+    * ``R = sum_i (a_i - a_prev,i)^2`` (a_prev = 0 after reset);
+    * ``F`` = the number of agent steps left when the episode fails (0 otherwise);
+    * ``Q = sum_i u_i^2``, ``u`` the applied residual action after the dead zone (residual
+      mode; 0 otherwise);
+    * ``V = mean sum_j |tau_j(k) - tau_j(k-1)| / limit_j`` over the step's ticks k: the applied
+      torque's total variation, the leaderboard's chattering metric per tick over the limit
+      (the episode's first tick adds none).
+
+    Defaults :data:`DEFAULT_REWARD_WEIGHTS`: contour 1, joint 0.1, effort 0.01, action_rate
+    0.05, termination 10 (a failure costs as much as a 10 mm error for the rest of the
+    episode), residual 0, chattering 0. ``info["reward_terms"]`` holds C, J, E, R, F, Q, V
+    (unweighted), keyed by the weights' names.
 
     ## Episode end
 

@@ -66,8 +66,11 @@ _MODES = {"residual": 0, "torque": 1, "gains": 2}
 _I_PERIOD, _I_NTICKS, _I_MEASURED, _I_NOISY, _I_QUANT, _I_FD, _I_NLINES, _I_MODE = range(8)
 _N_I = 8
 _F_DT, _F_L1, _F_L2, _F_MAXEPS, _F_MAXE, _F_MAXDQ, _F_ELBOW = range(7)
-_F_W = 7  # 6 reward weights
-_N_F = 13
+_F_W = 7  # 7 reward weights
+_N_F = 14
+#: Rows of :meth:`FastStep.step_raw`'s ``out`` holding the reward terms, in
+#: DEFAULT_REWARD_WEIGHTS' order (the chattering term, added later, follows the info columns).
+TERM_ROWS = np.array([1, 2, 3, 4, 5, 6, 21])
 
 
 def fast_step_supported(cfg, sim) -> bool:
@@ -99,6 +102,7 @@ class FastStep:
         self.feats = np.array([_CODE[f] for f in cfg.obs_features], dtype=np.int64)
         self.frame_dim = len(obs_layout(cfg)[1])
         self.sums = np.zeros((n, 4))
+        self.tv0 = np.zeros((n, 2))  # the torque's total variation before the step
         self.iv = np.zeros(_N_I, dtype=np.int64)
         self.fv = np.zeros(_N_F)
         sen = sim.sensor
@@ -118,7 +122,7 @@ class FastStep:
         fv[_F_MAXE] = cfg.max_joint_error_rad
         fv[_F_MAXDQ] = cfg.max_joint_speed_rad_s
         fv[_F_ELBOW] = float(core._elbow)
-        fv[_F_W : _F_W + 6] = core.weights
+        fv[_F_W : _F_W + 7] = core.weights
         self.onset = _fault_onset(sim)
         self.noise = sen._noise if sen._noisy else np.zeros((1, n, 4))
         self.std = np.ascontiguousarray(sen._std) if sen._noisy else np.zeros((n, 4))
@@ -136,15 +140,15 @@ class FastStep:
         """One agent step with actions ``act`` (N, A) of every row; ``rows`` (M,): the live
         ones, in slots ``slots`` of the core. Updates the core's previous actions and drawing
         state of those slots; returns obs (M, D), reward (M,), termination codes (M,), reward
-        terms (6, M), the info columns ``st`` (M, 14: q, dq, eps, e, fault, torque, p,
+        terms (7, M), the info columns ``st`` (M, 14: q, dq, eps, e, fault, torque, p,
         truncated, finite), flags (3, M) bool (terminated, truncated, fault), the time and
         the number of episodes that ended."""
         obs, out, code, flags, t, n_done = self.step_raw(act, rows, slots)
-        return obs, out[0], code, out[1:7], out[7:].T, flags, t, n_done
+        return obs, out[0], code, out[TERM_ROWS], out[7:21].T, flags, t, n_done
 
     def step_raw(self, act: np.ndarray, rows: np.ndarray, slots: np.ndarray):
-        """:meth:`step` with its reward, terms and info columns as one array ``out`` (21, M):
-        reward, the 6 terms, then the 14 info columns."""
+        """:meth:`step` with its reward, terms and info columns as one array ``out`` (22, M):
+        reward, the first 6 terms, the 14 info columns, then the chattering term."""
         core, cfg, sim = self.core, self.cfg, self.sim
         n_t = min(cfg.agent_period, sim.n_ticks - sim.k)
         mode = self.kernel_mode
@@ -161,6 +165,8 @@ class FastStep:
             )
         sums = self.sums
         sums[:] = 0.0
+        tv = sim.metrics.tv
+        self.tv0[:] = tv
         sim.advance_sums(n_t, mode, self.r, sums)
         sen = sim.sensor
         if self.noisy and sen._pos >= sen.noise_chunk:
@@ -168,7 +174,7 @@ class FastStep:
         k = sim.k
         m = len(rows)
         obs = np.empty((m, self.frame_dim), dtype=np.float32)
-        out = np.empty((21, m))  # reward, the 6 terms, then st's 14 columns
+        out = np.empty((22, m))  # reward, 6 terms, st's 14 columns, the chattering term
         code = np.empty(m, dtype=np.int64)
         flags = np.empty((3, m), dtype=np.bool_)
         a = self._args
@@ -182,7 +188,7 @@ class FastStep:
             sen._pos if self.noisy else 0,
             n_t,
         )
-        a[30], a[36], a[37], a[38], a[39] = act, obs, out, code, flags
+        a[30], a[36], a[37], a[38], a[39], a[40] = act, obs, out, code, flags, tv
         n_done = _post_step(*a)
         return obs, out, code, flags, k * core.dt, n_done
 
@@ -197,9 +203,9 @@ class FastStep:
             self.noise, self.std, sim._quant, sen._qprev, sen._v, sim._valpha, core._fast_ref,
             core._corner, core._preview_ticks, sim._LN, sim._JN, sim._AR, self.onset, None,
             core.prev_action, self.applied, core._draw_q, core._draw_k, core._draw_fault,
-            None, None, None, None,
+            None, None, None, None, sim.metrics.tv, self.tv0,
         ]  # fmt: skip
-        assert len(a) == 40 and a[29] is self.onset and a[31] is core.prev_action
+        assert len(a) == 42 and a[29] is self.onset and a[31] is core.prev_action
         return a
 
 
@@ -251,7 +257,7 @@ def _term(x):
 def _post_step(iv, fv, feats, rows, slots, k, w, pos, n_t, X, LAST, SUMS, scale, lim,  # noqa: C901
                diverged, ring, delay, noise, std, quant, qprev, vest, valpha, REF, corner,
                preview, LN, JN, AR, onset, act, prev, applied, draw_q, draw_k, draw_fault, obs,
-               out, code, flags):  # fmt: skip
+               out, code, flags, tv, tv0):  # fmt: skip
     n_ticks = iv[_I_NTICKS]
     kk = k if k < n_ticks else n_ticks
     remaining = -((-(n_ticks - k)) // iv[_I_PERIOD])
@@ -439,12 +445,15 @@ def _post_step(iv, fv, feats, rows, slots, k, w, pos, n_t, X, LAST, SUMS, scale,
         t5 = 0.0
         if amode == 0:
             t5 = applied[i, 0] * applied[i, 0] + applied[i, 1] * applied[i, 1]
+        t6 = ((tv[i, 0] - tv0[i, 0]) / scale[i, 0] + (tv[i, 1] - tv0[i, 1]) / scale[i, 1]) / n_t
         t0, t1, t2, t3, t4, t5 = _term(t0), _term(t1), _term(t2), _term(t3), _term(t4), _term(t5)
+        t6 = _term(t6)
         out[1, j], out[2, j], out[3, j] = t0, t1, t2
         out[4, j], out[5, j], out[6, j] = t3, t4, t5
-        wr = fv[_F_W : _F_W + 6]
+        out[21, j] = t6
+        wr = fv[_F_W : _F_W + 7]
         rw = -(wr[0] * t0 + wr[1] * t1 + wr[2] * t2 + wr[3] * t3)
-        out[0, j] = rw - (wr[4] * t4 + wr[5] * t5)
+        out[0, j] = rw - (wr[4] * t4 + wr[5] * t5 + wr[6] * t6)
         # Info columns: q dq eps e fault torque p truncated finite; flags; drawing state.
         fault = onset[i] <= t
         out[7, j], out[8, j], out[9, j], out[10, j] = q0, q1, v0, v1
