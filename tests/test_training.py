@@ -610,7 +610,7 @@ class _FakeModel:
 
 
 class _ScriptedValidator:
-    """Returns the given (score, harm) pairs, one per evaluation."""
+    """Returns the given (score, harm[, chattering]) tuples, one per evaluation."""
 
     seeds = [0]
     seconds = 0.0
@@ -619,9 +619,10 @@ class _ScriptedValidator:
         self.pairs = list(pairs)
 
     def evaluate(self, model, vecnorm=None):
-        score, harm = self.pairs.pop(0)
-        return {"score": score, "contour_rms_mean": 1e-3, "scenarios": {"a": {}}, "eval_s": 0.0,
-                "harm": harm, "harm_scenario": "a"}  # fmt: skip
+        score, harm, *chat = self.pairs.pop(0)
+        ev = {"score": score, "contour_rms_mean": 1e-3, "scenarios": {"a": {}}, "eval_s": 0.0,
+              "harm": harm, "harm_scenario": "a"}  # fmt: skip
+        return ev | ({"chattering": chat[0]} if chat else {})
 
 
 @pytest.mark.parametrize(
@@ -649,6 +650,33 @@ def test_select_no_harm_skips_models_worse_than_the_base_on_a_scenario(tmp_path,
     assert [float(r["val_harm"]) for r in rows] == [p[1] for p in pairs]
 
 
+@pytest.mark.parametrize(
+    ("tol", "picked"),
+    [
+        (None, [0, 2, 3]),  # chattering not required: every new lowest score
+        (0.0, [0, 1, 3]),  # step 2 scores better but chatters 4 % more than the base
+        (0.05, [0, 1, 2, 3]),
+    ],
+)
+def test_chattering_tol_also_requires_the_base_s_chattering(tmp_path, tol, picked):
+    from contour_env.learn.runs import Run
+
+    # (score, worst ratio, chattering / base): an ineligible one (chattering 1.3; while none
+    # is eligible, the least excess over either bound wins), an eligible one, a better one
+    # that chatters 4 % more than the base, a better one at the bound, a worse one.
+    trips = [(0.20, 1.00, 1.30), (0.21, 1.00, 0.99), (0.15, 1.01, 1.04), (0.14, 1.05, 1.00),
+             (0.25, 1.0, 0.9)]  # fmt: skip
+    run = Run(tmp_path, _ScriptedValidator(trips), 0.0, select="no-harm", chattering_tol=tol)
+    model = _FakeModel()
+    for step in range(len(trips)):
+        model.num_timesteps = step
+        run.evaluate(model)
+    assert model.saved == picked
+    assert run.best_chattering == trips[picked[-1]][2]
+    rows = list(csv.DictReader((tmp_path / "learning_curve.csv").open()))
+    assert [float(r["val_chattering"]) for r in rows] == [t[2] for t in trips]
+
+
 def test_select_no_harm_and_env_weights_smoke_run(tmp_path):
     """A short run with both options; zero-init makes the untrained policy the base, so its
     worst ratio to the base is exactly 1."""
@@ -657,19 +685,27 @@ def test_select_no_harm_and_env_weights_smoke_run(tmp_path):
          "--scenarios", "tri_nominal_v2", "circle_bias_v2", "--env-weights", "circle_bias_v2=2",
          "--val-scenarios", "tri_loe_v2", "circle_nominal_v2", "--timesteps", "128",
          "--n-envs", "3", "--eval-seeds", "2", "--select", "no-harm", "--checkpoint-freq", "0",
-         "--out", str(tmp_path), "--name", "nh", "--hyperparams", "n_steps=64", "batch_size=64"]
+         "--chattering-tol", "0", "--out", str(tmp_path), "--name", "nh", "--hyperparams",
+         "n_steps=64", "batch_size=64"]
     )  # fmt: skip
     assert rc == 0
     cfg = yaml.safe_load((tmp_path / "nh_seed0" / "config.yaml").read_text())
     assert cfg["status"] == "done" and cfg["num_timesteps"] == 192  # one rollout of 3 x 64
     assert cfg["env_scenarios"] == ["tri_nominal_v2", "circle_bias_v2", "circle_bias_v2"]
     assert cfg["env_weights"] == {"circle_bias_v2": 2}
-    assert cfg["best"]["select"] == "no-harm"
+    assert cfg["best"]["select"] == "no-harm" and cfg["best"]["chattering_tol"] == 0.0
     evals = json.loads((tmp_path / "nh_seed0" / "evaluations.json").read_text())
     assert evals[0]["timesteps"] == 0 and evals[0]["harm"] == 1.0
+    assert evals[0]["chattering"] == 1.0  # the untrained policy is the base
     for name, per in evals[0]["scenarios"].items():
         assert per["contour_rms"] == per["base_contour_rms"], name
+        assert per["chattering"] == per["base_chattering"], name
         assert evals[0]["harm_per_scenario"][name] == 1.0
+    # The chattering figure is the leaderboard's scale: the geometric mean of the ratios.
+    last = evals[-1]
+    ratios = [np.mean(p["chattering"]) / np.mean(p["base_chattering"])
+              for p in last["scenarios"].values()]  # fmt: skip
+    assert last["chattering"] == pytest.approx(float(np.exp(np.mean(np.log(ratios)))), rel=1e-12)
     rows = list(csv.DictReader((tmp_path / "nh_seed0" / "learning_curve.csv").open()))
     assert [int(r["timesteps"]) for r in rows] == [0, 192]
     assert all(float(r["val_harm"]) > 0 for r in rows)
@@ -681,6 +717,11 @@ def test_select_no_harm_and_env_weights_smoke_run(tmp_path):
         (["--select", "best"], "--select 'best' is unknown; valid: score, no-harm"),
         (["--select", "no-harm", "--mode", "torque"], "--select no-harm needs a base controller"),
         (["--harm-tol", "-0.1"], "--harm-tol must be a number >= 0, got -0.1"),
+        (["--chattering-tol", "0.1"], "--chattering-tol needs --select no-harm"),
+        (
+            ["--select", "no-harm", "--mode", "residual", "--chattering-tol", "-1"],
+            "--chattering-tol must be a number >= 0, got -1.0",
+        ),  # fmt: skip
     ],
 )
 def test_bad_selection_options_fail_in_one_line(tmp_path, argv, needle):

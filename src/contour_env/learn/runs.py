@@ -178,8 +178,10 @@ class Run:
     ``select``: which validated model becomes ``best_model.zip``. ``"score"``: the lowest
     validation score. ``"no-harm"`` (the validator needs a ``base``): the lowest score among
     the models that are at most ``harm_tol`` worse than the base controller on every
-    validation scenario (the leaderboard's do-no-harm rule, 5 %); while none is, the one with
-    the smallest worst-scenario ratio.
+    validation scenario (the leaderboard's do-no-harm rule, 5 %) and, when ``chattering_tol``
+    is given, whose validation chattering is at most ``1 + chattering_tol`` times the base's
+    (the validator's ``chattering``); while none is, the one that misses these bounds by the
+    least (the largest relative excess over either).
     """
 
     def __init__(
@@ -189,16 +191,19 @@ class Run:
         t0: float,
         select: str = "score",
         harm_tol: float = 0.05,
+        chattering_tol: float | None = None,
     ):
         self.folder = folder
         self.validator = validator
         self.t0 = t0
         self.select = select
         self.harm_tol = float(harm_tol)
+        self.chattering_tol = None if chattering_tol is None else float(chattering_tol)
         self.best = math.inf
         self.best_key: tuple[int, float] = (2, math.inf)
         self.best_step: int | None = None
         self.best_harm: float | None = None
+        self.best_chattering: float | None = None
         self.curve: list[dict[str, Any]] = []
         self.evals: list[dict[str, Any]] = []
         self.notes: list[str] = []
@@ -240,6 +245,7 @@ class Run:
             self.best_key = key
             self.best, self.best_step = ev["score"], int(model.num_timesteps)
             self.best_harm = ev.get("harm")
+            self.best_chattering = ev.get("chattering")
             model.save(self.folder / "best_model.zip")
             if self.vecnorm is not None:
                 self.vecnorm.save(str(self.folder / "best_vecnormalize.pkl"))
@@ -247,6 +253,8 @@ class Run:
         if "harm" in ev:
             row["val_harm"] = ev["harm"]
             row["val_harm_scenario"] = ev["harm_scenario"]
+        if "chattering" in ev:
+            row["val_chattering"] = ev["chattering"]
         if logger is not None:
             logger.record("eval/val_score", ev["score"])
             logger.record("eval/contour_rms_mm", row["val_contour_rms_mm"])
@@ -260,6 +268,7 @@ class Run:
                 if "harm" in ev
                 else ""
             )
+            + (f", chattering / base {ev['chattering']:.3f}" if "chattering" in ev else "")
             + f" [{ev['eval_s']:.1f} s]",
             flush=True,
         )
@@ -269,9 +278,12 @@ class Run:
         """The selection order of one evaluation (smaller is better; see the class doc)."""
         if self.select != "no-harm" or "harm" not in ev:
             return (0, ev["score"])
-        if ev["harm"] <= 1.0 + self.harm_tol:
+        excess = ev["harm"] - (1.0 + self.harm_tol)
+        if self.chattering_tol is not None:
+            excess = max(excess, ev["chattering"] - (1.0 + self.chattering_tol))
+        if excess <= 0:
             return (0, ev["score"])
-        return (1, ev["harm"])
+        return (1, excess)
 
     def _write_curve(self) -> None:
         text = io.StringIO(newline="")

@@ -108,6 +108,13 @@ def _machinery_options(a) -> None:
         default=0.05,
         help="--select no-harm: the tolerated excess over the base, per scenario (default 0.05)",
     )
+    a(
+        "--chattering-tol",
+        type=float,
+        default=None,
+        help="--select no-harm: also require the validation chattering (geometric mean over "
+        "the scenarios, against the base's) to be at most 1 + this (default: not required)",
+    )
     a("--checkpoint-freq", type=int, default=50_000, help="env steps between checkpoints")
     a(
         "--engine",
@@ -208,6 +215,11 @@ def _check_options(args: argparse.Namespace) -> tuple[str, type, str]:
         raise UsageError("--select no-harm needs a base controller: --mode residual or gains")
     if not (math.isfinite(args.harm_tol) and args.harm_tol >= 0):
         raise UsageError(f"--harm-tol must be a number >= 0, got {args.harm_tol}")
+    if args.chattering_tol is not None:
+        if args.select != "no-harm":
+            raise UsageError("--chattering-tol needs --select no-harm")
+        if not (math.isfinite(args.chattering_tol) and args.chattering_tol >= 0):
+            raise UsageError(f"--chattering-tol must be a number >= 0, got {args.chattering_tol}")
     if args.timesteps is not None and args.timesteps < 0:
         raise UsageError(f"--timesteps must be >= 0, got {args.timesteps}")
     if args.warmup_steps and algo not in OFF_POLICY:

@@ -397,7 +397,9 @@ def _summary(model, steps: int, wall: float, train_s: float, validator, run: Run
         "env_steps_per_s": round(steps / train_s, 1) if train_s > 0 else None,
         "validation_time_s": round(validator.seconds, 1) if validator else 0.0,
         "best": {"val_score": run.best, "timesteps": run.best_step}
-        | ({"harm": run.best_harm, "select": run.select} if run.best_harm is not None else {}),
+        | ({"harm": run.best_harm, "select": run.select} if run.best_harm is not None else {})
+        | ({"chattering": run.best_chattering} if run.best_chattering is not None else {})
+        | ({"chattering_tol": run.chattering_tol} if run.chattering_tol is not None else {}),
         "final_val_score": run.curve[-1]["val_score"] if run.curve else None,
         "notes": run.notes,
     }
@@ -445,7 +447,14 @@ def train_one(
     t0 = time.time()
     started = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
     env, model, venv, vecnorm, resumed, validator = _setup(args, s, seed, folder)
-    run = Run(folder, validator, t0, select=args.select, harm_tol=args.harm_tol)
+    run = Run(
+        folder,
+        validator,
+        t0,
+        select=args.select,
+        harm_tol=args.harm_tol,
+        chattering_tol=args.chattering_tol,
+    )
     run.vecnorm = vecnorm
     for msg in s["notes"]:
         run.note(msg)

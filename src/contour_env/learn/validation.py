@@ -63,7 +63,9 @@ class Validator:
     ``base``: the agent's base controller (``{"controller": name, "controller_kwargs": {...}}``,
     as in the env kwargs) or None. With it, each evaluation also gives the do-no-harm figures
     of the leaderboard: ``harm`` = the largest ``mean(agent_s) / mean(base_s)`` over the
-    scenarios (same seeds), and ``harm_scenario``, the scenario where it is.
+    scenarios (same seeds), and ``harm_scenario``, the scenario where it is; and the effort
+    figure ``chattering``, the leaderboard's chattering scale against the base:
+    ``exp(mean_s log(mean(chat_agent_s) / mean(chat_base_s)))``.
     """
 
     def __init__(
@@ -89,11 +91,13 @@ class Validator:
             res, _ = _run_agent(ControllerPolicy(reference), sc, self.seeds, self.engines[name])
             self.reference[name] = np.asarray(res.metrics["contour_rms"], dtype=float)
         self.base: dict[str, np.ndarray] = {}
+        self.base_chattering: dict[str, np.ndarray] = {}
         if base is not None:
             law = ControllerPolicy(base["controller"], **dict(base.get("controller_kwargs") or {}))
             for name, sc in self.scenarios.items():
                 res, _ = _run_agent(law, sc, self.seeds, self.engines[name])
                 self.base[name] = np.asarray(res.metrics["contour_rms"], dtype=float)
+                self.base_chattering[name] = np.asarray(res.metrics["chattering"], dtype=float)
         self.seconds += time.perf_counter() - t0
 
     def evaluate(self, model, vecnorm=None) -> dict[str, Any]:
@@ -107,6 +111,7 @@ class Validator:
             per[name] = {
                 "contour_rms": rms.tolist(),
                 "contour_max": np.asarray(res.metrics["contour_max"], float).tolist(),
+                "chattering": np.asarray(res.metrics["chattering"], float).tolist(),
                 "reference_contour_rms": self.reference[name].tolist(),
             }
             with np.errstate(divide="ignore", invalid="ignore"):
@@ -135,4 +140,16 @@ class Validator:
             r = float(np.mean(v["contour_rms"])) / float(np.mean(base))
             ratios[name] = r if math.isfinite(r) else math.inf
         worst = max(ratios, key=ratios.get)
-        return {"harm": ratios[worst], "harm_scenario": worst, "harm_per_scenario": ratios}
+        logs = []
+        for name, v in per.items():
+            base = self.base_chattering[name]
+            v["base_chattering"] = base.tolist()
+            with np.errstate(divide="ignore", invalid="ignore"):
+                logs.append(math.log(float(np.mean(v["chattering"])) / float(np.mean(base))))
+        chat = float(math.exp(np.mean(logs)))
+        return {
+            "harm": ratios[worst],
+            "harm_scenario": worst,
+            "harm_per_scenario": ratios,
+            "chattering": chat if math.isfinite(chat) else math.inf,
+        }
