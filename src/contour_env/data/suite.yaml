@@ -28,6 +28,12 @@
 
 version: 1
 
+# `q0: reference` starts the arm on the reference's first point by inverse kinematics, in
+# numpy (arccos). Its last bit depends on the CPU: numpy's AVX-512 arccos gives
+# 0.8956647938578649 rad for the triangle's start, the C library's (AVX2 machines) the
+# correctly rounded 0.895664793857865. The suite was frozen on an AVX-512 machine, so the
+# triangles write that start out (`q0: *tri_q0`): the same scenarios, and the same hashes,
+# on every machine.
 defaults:
   q0: reference
   q0_spread_rad: 0.02
@@ -74,16 +80,20 @@ scenarios:
     split: train
     description: triangle from the reference, mismatch, friction, disturbance
     contour: {type: paper_triangle}
+    # The start the frozen hash was made with (see the note at `defaults`).
+    q0: &tri_q0 [-0.057562921169951764, 0.8956647938578649]
   tri_loe:
     split: train
     description: triangle, loss of effectiveness 20-60 % on both joints
     contour: {type: paper_triangle}
+    q0: *tri_q0
     world:
       faults: [{type: LossOfEffectivenessSpec, rho: [0.2, 0.6], onset_s: [0.8, 2.2]}]
   tri_bias:
     split: train
     description: triangle, bias torque 5-20 N m on joint 2
     contour: {type: paper_triangle}
+    q0: *tri_q0
     world:
       faults: [{type: BiasTorqueSpec, bias_nm: [5.0, 20.0], joints: [false, true],
                 onset_s: [0.8, 2.2]}]
@@ -91,22 +101,26 @@ scenarios:
     split: train
     description: triangle, masses and inertias 20 % off, centres of mass 10 % off
     contour: {type: paper_triangle}
+    q0: *tri_q0
     uncertainty: {mass_scale: [0.8, 1.2], inertia_scale: [0.8, 1.2], com_scale: [0.9, 1.1]}
   tri_payload:
     split: train
     description: triangle, payload 0-0.5 kg at the tip
     contour: {type: paper_triangle}
+    q0: *tri_q0
     uncertainty: {mass_scale: [0.9, 1.1], inertia_scale: [0.9, 1.1], payload_kg: [0.0, 0.5]}
   tri_noise:
     split: train
     description: triangle, encoder noise and quantisation, velocity noise
     contour: {type: paper_triangle}
+    q0: *tri_q0
     sensor: {q_noise_std_rad: [1.0e-5, 5.0e-5], dq_noise_std_rad_s: [1.0e-3, 1.0e-2],
              q_quantum_rad: 1.2e-5}
   tri_lag:
     split: train
     description: triangle, first-order actuator lag 0.5-3 ms
     contour: {type: paper_triangle}
+    q0: *tri_q0
     actuator: {torque_limit_nm: 1000.0, time_constant_s: [0.0005, 0.003]}
   square_loe:
     split: train
@@ -129,16 +143,19 @@ scenarios:
     split: validation
     description: triangle, measurement delay 1-3 ms
     contour: {type: paper_triangle}
+    q0: *tri_q0
     sensor: {delay_ticks: [1, 3]}
   tri_saturation:
     split: validation
     description: triangle, drives saturating at 60-150 N m
     contour: {type: paper_triangle}
+    q0: *tri_q0
     actuator: {torque_limit_nm: [60.0, 150.0]}
   tri_paperfault:
     split: validation
     description: triangle from the reference, the paper's fault with random onset and size
     contour: {type: paper_triangle}
+    q0: *tri_q0
     world:
       faults: [{type: PaperFaultSpec, onset_s: [0.8, 2.2], scale: [0.5, 1.0]}]
   square_mismatch:
@@ -157,6 +174,7 @@ scenarios:
     split: test
     description: triangle, joint 2's drive freezes at its torque
     contour: {type: paper_triangle}
+    q0: *tri_q0
     world:
       faults: [{type: StuckJointSpec, joints: [false, true], onset_s: [0.8, 2.2],
                 sigma_per_s: 50.0}]
@@ -164,6 +182,7 @@ scenarios:
     split: test
     description: triangle, drive limits drop to 40-60 % of 150 N m
     contour: {type: paper_triangle}
+    q0: *tri_q0
     actuator: {torque_limit_nm: 150.0}
     world:
       faults: [{type: TorqueLimitDropSpec, limit_nm: 150.0, fraction: [0.4, 0.6],
@@ -172,6 +191,7 @@ scenarios:
     split: test
     description: triangle, intermittent dropouts of both drives (10-30 % duty)
     contour: {type: paper_triangle}
+    q0: *tri_q0
     world:
       faults: [{type: DropoutSpec, period_s: [0.1, 0.3], duty: [0.1, 0.3], onset_s: [0.8, 2.2],
                 sigma_per_s: 1000.0}]
@@ -179,6 +199,7 @@ scenarios:
     split: test
     description: the triangle at 1.5 times the feed rate (2 s), the paper's fault
     contour: {type: paper_triangle, time_scale: 0.6666667}
+    q0: *tri_q0
     world:
       faults: [{type: PaperFaultSpec, onset_s: [0.6, 1.4], scale: [0.5, 1.0]}]
   ellipse_paperfault:

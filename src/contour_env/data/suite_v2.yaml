@@ -65,6 +65,12 @@ version: 2
 frozen_hash: 1534b14ec2b76fb4
 seeds: 10
 
+# `q0: reference` starts the arm on the reference's first point by inverse kinematics, in
+# numpy (arccos). Its last bit depends on the CPU: numpy's AVX-512 arccos gives
+# 0.8956647938578649 rad for the triangle's start, the C library's (AVX2 machines) the
+# correctly rounded 0.895664793857865. The suite was frozen on an AVX-512 machine, so the
+# triangles write that start out (`q0: *tri_q0`): the same scenarios, and the same hashes,
+# on every machine.
 defaults:
   q0: reference
   q0_spread_rad: 0.02
@@ -114,16 +120,20 @@ scenarios:
     split: train
     description: triangle on the drive chain, mismatch, friction, disturbance
     contour: {type: paper_triangle}
+    # The start the frozen hash was made with (see the note at `defaults`).
+    q0: &tri_q0 [-0.057562921169951764, 0.8956647938578649]
   tri_loe_v2:
     split: train
     description: triangle, loss of effectiveness 20-60 % on both joints
     contour: {type: paper_triangle}
+    q0: *tri_q0
     world:
       faults: [{type: LossOfEffectivenessSpec, rho: [0.2, 0.6], onset_s: [0.8, 2.2]}]
   tri_bias_v2:
     split: train
     description: triangle, bias torque 5-20 N m on joint 2
     contour: {type: paper_triangle}
+    q0: *tri_q0
     world:
       faults: [{type: BiasTorqueSpec, bias_nm: [5.0, 20.0], joints: [false, true],
                 onset_s: [0.8, 2.2]}]
@@ -131,16 +141,19 @@ scenarios:
     split: train
     description: triangle, masses and inertias 20 % off, centres of mass 10 % off
     contour: {type: paper_triangle}
+    q0: *tri_q0
     uncertainty: {mass_scale: [0.8, 1.2], inertia_scale: [0.8, 1.2], com_scale: [0.9, 1.1]}
   tri_payload_v2:
     split: train
     description: triangle, payload 0-0.5 kg at the tip
     contour: {type: paper_triangle}
+    q0: *tri_q0
     uncertainty: {mass_scale: [0.9, 1.1], inertia_scale: [0.9, 1.1], payload_kg: [0.0, 0.5]}
   tri_noise_v2:
     split: train
     description: triangle, angle noise 1e-5 to 5e-5 rad before the encoder grid
     contour: {type: paper_triangle}
+    q0: *tri_q0
     sensor: {q_noise_std_rad: [1.0e-5, 5.0e-5]}
   square_loe_v2:
     split: train
@@ -163,17 +176,20 @@ scenarios:
     split: validation
     description: triangle, the slow end of the chain (2 ticks delay, 1.5-2 ms lag, 150-200 Hz)
     contour: {type: paper_triangle}
+    q0: *tri_q0
     actuator: {time_constant_s: [0.0015, 0.002]}
     sensor: {delay_ticks: 2, velocity_cutoff_hz: [150.0, 200.0]}
   tri_saturation_v2:
     split: validation
     description: triangle, the weak end of the drives (50-80 N m)
     contour: {type: paper_triangle}
+    q0: *tri_q0
     actuator: {torque_limit_nm: [50.0, 80.0]}
   tri_paperfault_v2:
     split: validation
     description: triangle from the reference, the paper's fault with random onset and size
     contour: {type: paper_triangle}
+    q0: *tri_q0
     world:
       faults: [{type: PaperFaultSpec, onset_s: [0.8, 2.2], scale: [0.5, 1.0]}]
   square_mismatch_v2:
@@ -192,6 +208,7 @@ scenarios:
     split: test
     description: triangle, joint 2's drive freezes at its torque
     contour: {type: paper_triangle}
+    q0: *tri_q0
     world:
       faults: [{type: StuckJointSpec, joints: [false, true], onset_s: [0.8, 2.2],
                 sigma_per_s: 50.0}]
@@ -199,6 +216,7 @@ scenarios:
     split: test
     description: triangle, both drives derate to 30-50 N m (thermal derating)
     contour: {type: paper_triangle}
+    q0: *tri_q0
     world:
       faults: [{type: TorqueLimitDropSpec, limit_nm: 100.0, fraction: [0.3, 0.5],
                 onset_s: [0.8, 2.2]}]
@@ -206,6 +224,7 @@ scenarios:
     split: test
     description: triangle, intermittent dropouts of both drives (10-30 % duty)
     contour: {type: paper_triangle}
+    q0: *tri_q0
     world:
       faults: [{type: DropoutSpec, period_s: [0.1, 0.3], duty: [0.1, 0.3], onset_s: [0.8, 2.2],
                 sigma_per_s: 1000.0}]
@@ -213,6 +232,7 @@ scenarios:
     split: test
     description: the triangle at 1.5 times the feed rate (2 s), the paper's fault
     contour: {type: paper_triangle, time_scale: 0.6666667}
+    q0: *tri_q0
     world:
       faults: [{type: PaperFaultSpec, onset_s: [0.6, 1.4], scale: [0.5, 1.0]}]
   ellipse_paperfault_v2:
