@@ -58,6 +58,10 @@ LEADERBOARDS = "docs/data/leaderboard_v{version}.json"
 #: The trimmed copy of a leaderboard of every training seed of the shipped configurations
 #: (agents named ``<configuration>_seed<k>``), per suite version.
 SEED_BOARDS = "docs/data/seeds_v{version}.json"
+#: Further seed boards of a suite version (``--seeds-name NAME``: later training rounds, scored
+#: apart), whose configurations the seeds table adds after those of ``SEED_BOARDS``.
+MORE_SEED_BOARDS = "docs/data/seeds_v{version}_{name}.json"
+SEEDS_NAME = re.compile(r"[a-z0-9_]+")
 SEED_NAME = re.compile(r"(.+)_seed(\d+)")
 #: The suite file of each version, relative to the repository root.
 SUITE_FILES = {1: "src/contour_env/data/suite.yaml", 2: "src/contour_env/data/suite_v2.yaml"}
@@ -638,16 +642,27 @@ def table_seeds(src: Sources) -> str:
     """Every training seed of each shipped configuration, and their mean, from the seeds
     leaderboard (``SEED_BOARDS``: agents named ``<configuration>_seed<k>``)."""
     view = src.at(src.version, SEED_BOARDS)
-    agg = {(r["method"], r["group"]): r for r in view.leaderboard["summary"]["aggregate"]}
+    pattern = MORE_SEED_BOARDS.format(version=src.version, name="*")
+    more = sorted(src.root.glob(pattern))
+    views = [view] + [src.at(src.version, str(f.relative_to(src.root))) for f in more]
+    agg: dict[tuple[str, str], dict] = {}
+    configs: dict[str, list[tuple[int, str]]] = {}
+    for v in views:
+        rows_v = v.leaderboard["summary"]["aggregate"]
+        board = {(r["method"], r["group"]): r for r in rows_v}
+        found = False
+        for m in dict.fromkeys(m for m, _ in board):
+            hit = SEED_NAME.fullmatch(m)
+            if hit:
+                found = True
+                configs.setdefault(hit.group(1), []).append((int(hit.group(2)), m))
+            elif v is not view:
+                continue  # the base rows: those of the first board
+            agg.update({k: r for k, r in board.items() if k[0] == m})
+        if not found:
+            raise ResultsError(f"{v.leaderboard_file}: no agent named <configuration>_seed<k>")
     groups = [g for g in ("validation", "test", "all") if any(k[1] == g for k in agg)]
     methods = list(dict.fromkeys(m for m, _ in agg))
-    configs: dict[str, list[tuple[int, str]]] = {}
-    for m in methods:
-        hit = SEED_NAME.fullmatch(m)
-        if hit:
-            configs.setdefault(hit.group(1), []).append((int(hit.group(2)), m))
-    if not configs:
-        raise ResultsError(f"{view.leaderboard_file}: no agent named <configuration>_seed<k>")
     ref = next(iter(agg.values()))["reference"]
     header = ["configuration", "seed", *groups, "do-no-harm (validation)", "chattering (test)"]
     header.append("do-no-harm (test)")
@@ -677,7 +692,7 @@ def table_seeds(src: Sources) -> str:
         "seeds' mean is the arithmetic mean of their scores.\n\n"
         + _table(header, rows)
         + "\n\n"
-        + _source_line(view)
+        + "\n".join(_source_line(v) for v in views)
     )
 
 
@@ -772,6 +787,13 @@ def build_parser() -> argparse.ArgumentParser:
         f"its trimmed copy replaces {SEED_BOARDS.format(version='<N>')} first",
     )
     ap.add_argument(
+        "--seeds-name",
+        metavar="NAME",
+        help="with --seeds-leaderboard: write the copy to "
+        f"{MORE_SEED_BOARDS.format(version='<N>', name='<NAME>')} instead (a later training "
+        "round; the seeds table adds its configurations after those of the first board)",
+    )
+    ap.add_argument(
         "--check",
         action="store_true",
         help="write nothing; exit 1 if a generated table differs from what its sources give",
@@ -801,13 +823,27 @@ def _copy_leaderboard(root: Path, option: str, given: str, pattern: str, check: 
     print(f"wrote {dest.relative_to(root)}")
 
 
+def _seed_board(args) -> str:
+    """Where --seeds-leaderboard's copy goes (``SEED_BOARDS``, or with --seeds-name, one of
+    ``MORE_SEED_BOARDS``)."""
+    if args.seeds_name is None:
+        return SEED_BOARDS
+    if not args.seeds_leaderboard:
+        raise ResultsError("--seeds-name needs --seeds-leaderboard")
+    if not SEEDS_NAME.fullmatch(args.seeds_name):
+        raise ResultsError(
+            f"--seeds-name {args.seeds_name!r}: expected lower-case letters, digits and _"
+        )
+    return MORE_SEED_BOARDS.replace("{name}", args.seeds_name)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     root = Path(args.root)
     try:
         for option, given, pattern in (
             ("--leaderboard", args.leaderboard, LEADERBOARDS),
-            ("--seeds-leaderboard", args.seeds_leaderboard, SEED_BOARDS),
+            ("--seeds-leaderboard", args.seeds_leaderboard, _seed_board(args)),
         ):
             if given:
                 _copy_leaderboard(root, option, given, pattern, args.check)

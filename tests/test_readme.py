@@ -344,3 +344,43 @@ def test_the_committed_leaderboard_copy_is_trimmed():
     doc = json.loads((ROOT / results.LEADERBOARD).read_text())
     assert doc == results.trim_leaderboard(doc)
     assert doc["provenance"]["suite_version"] == 1
+
+
+def test_a_later_round_of_seeds_adds_its_configurations_to_the_seeds_table(tmp_path, capsys):
+    """--seeds-name writes a further seeds board; the seeds table lists its configurations
+    after the first board's, with the base rows once and both boards' source lines."""
+    root = _copy_tree(tmp_path)
+    first = json.loads((ROOT / results.SEED_BOARDS.format(version=2)).read_text())
+    later = json.loads(json.dumps(first))
+    for r in later["summary"]["aggregate"]:
+        if results.SEED_NAME.fullmatch(r["method"]):
+            r["method"] = "later_" + r["method"]
+    given = tmp_path / "later.json"
+    given.write_text(json.dumps(later))
+    argv = ["--root", str(root), "--seeds-leaderboard", str(given), "--seeds-name", "round2"]
+    assert results.main(argv) == 0
+    assert (root / "docs" / "data" / "seeds_v2_round2.json").exists()
+    text = (root / "docs" / "results_v2.md").read_text()
+    block = text.split("results.py: seeds-v2 begin -->", 1)[1].split("<!--", 1)[0]
+    rows = [r for r in block.split("\n") if r.startswith("| `")]
+    names = [r.split("`")[1] for r in rows]
+    orig = [n for n in dict.fromkeys(names) if not n.startswith("later_")]
+    configs = [
+        n for n in orig if any(n + "_seed" in m["method"] for m in first["summary"]["aggregate"])
+    ]
+    assert configs and all(names.count("later_" + c) == names.count(c) for c in configs)
+    assert names.count("CCCANTSMC-tuned") == 1  # the base rows: the first board's only
+    for c in configs:  # the same scores under the later names
+        assert [r.split("|")[2:] for r in rows if r.split("`")[1] == c] == [
+            r.split("|")[2:] for r in rows if r.split("`")[1] == "later_" + c
+        ]
+    assert "`docs/data/seeds_v2.json`" in block and "`docs/data/seeds_v2_round2.json`" in block
+    assert results.main(["--root", str(root), "--check"]) == 0
+    # Bad uses: one line each, nothing written.
+    assert results.main(["--root", str(root), "--seeds-name", "round3"]) == 2
+    assert "--seeds-name needs --seeds-leaderboard" in capsys.readouterr().err
+    argv[-1] = "Round 3"
+    assert results.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "--seeds-name 'Round 3': expected lower-case" in err
+    assert not list((root / "docs" / "data").glob("seeds_v2_R*"))
