@@ -422,6 +422,8 @@ def table_agents(src: Sources) -> str:
             extras.append("after the limit")
         if env.get("residual_deadzone"):
             extras.append(f"dead zone {env['residual_deadzone']:g}")
+        if env.get("residual_max_nm"):
+            extras.append(f"at most {env['residual_max_nm']:g} N m")
         if a.get("q0_spread_rad"):
             extras.append(f"q0 spread {a['q0_spread_rad']:g} rad")
         if a.get("reward_scale") not in (None, "none"):

@@ -61,6 +61,19 @@ def test_residual_share_counts_the_residual_after_the_dead_zone():
     np.testing.assert_allclose(share * res.metrics["torque_rms"], 5.0, rtol=1e-9)
 
 
+def test_residual_share_counts_the_capped_bound():
+    """residual_max_nm caps the bound the share is counted in: 0.5 x 1000 N m capped at 10 N m
+    is the 10 N m bound of residual_fraction 0.01."""
+    sc = get_scenario("paper").replace(duration_s=0.3)
+    res, share = run_agent(
+        _Constant([0.5, -0.5], residual_fraction=0.5, residual_max_nm=10.0), sc, [0]
+    )
+    ref, share_ref = run_agent(_Constant([0.5, -0.5], residual_fraction=0.01), sc, [0])
+    np.testing.assert_array_equal(share, share_ref)
+    np.testing.assert_array_equal(res.metrics["contour_rms"], ref.metrics["contour_rms"])
+    np.testing.assert_allclose(share * res.metrics["torque_rms"], 5.0, rtol=1e-9)
+
+
 @pytest.fixture(scope="module")
 def sb3_agent(tmp_path_factory):
     from stable_baselines3 import PPO

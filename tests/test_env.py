@@ -262,6 +262,39 @@ def test_residual_deadzone_actions_inside_reproduce_the_base_run_exactly():
     assert np.max(np.abs(run(0.0, -0.25, 0.25) - base)) > 1e-6
 
 
+@pytest.mark.parametrize("engine", ["numpy", "fast"])
+def test_residual_max_nm_caps_the_bound_of_a_strong_drive(engine):
+    """On the paper's 1000 N m drive, a bound of 0.5 of the limit capped at 75 N m is the
+    bound 0.075 of the limit: the same episode, bit for bit; on a v2 drive of 50-150 N m the
+    same cap never binds (0.5 x 150 = 75), so the episode is the uncapped one."""
+    if engine == "fast":
+        pytest.importorskip("numba")
+
+    def run(sc, **kw):
+        env = ContourTrackingEnv(sc, engine=engine, residual_after_limit=True, **kw)
+        rng = np.random.default_rng(5)
+        ep = run_episode(env, lambda i: rng.uniform(-1, 1, 2), seed=2)
+        return np.array([i["torque"] for i in ep["info"][1:]]), np.array(ep["rew"])
+
+    capped = run(short(), residual_fraction=0.5, residual_max_nm=75.0)
+    for a, b in zip(capped, run(short(), residual_fraction=0.075), strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert np.max(np.abs(capped[0] - run(short(), residual_fraction=0.5)[0])) > 1.0
+    v2 = get_scenario("tri_loe_v2").replace(duration_s=0.2)
+    for a, b in zip(
+        run(v2, residual_fraction=0.5, residual_max_nm=75.0),
+        run(v2, residual_fraction=0.5),
+        strict=True,
+    ):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, "x", float("inf"), float("nan")])
+def test_residual_max_nm_must_be_a_positive_number(bad):
+    with pytest.raises(ValueError, match=r"residual_max_nm must be a (finite )?number > 0"):
+        ContourTrackingEnv(residual_max_nm=bad)
+
+
 @pytest.mark.parametrize("bad", [1.0, -0.1, "x", True, float("nan")])
 def test_residual_deadzone_must_lie_in_0_1(bad):
     with pytest.raises(ValueError, match=r"residual_deadzone must be a number in \[0, 1\), got"):

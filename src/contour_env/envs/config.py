@@ -128,6 +128,7 @@ class EnvConfig:
     residual_fraction: float = 0.05
     residual_after_limit: bool = False
     residual_deadzone: float = 0.0
+    residual_max_nm: float | None = None
     gains: tuple[str, ...] = ()
     gain_bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     torque_limit_nm: float | None = 1000.0
@@ -161,6 +162,7 @@ _KWARGS = (
     "residual_fraction",
     "residual_after_limit",
     "residual_deadzone",
+    "residual_max_nm",
     "gains",
     "gain_bounds",
     "torque_limit_nm",
@@ -315,7 +317,8 @@ def _reward_weights(rw: Any) -> dict[str, float]:
 
 
 def _residual(kw: Mapping[str, Any]) -> dict[str, Any]:
-    """``residual_fraction``, ``residual_after_limit`` and ``residual_deadzone``, validated."""
+    """``residual_fraction``, ``residual_after_limit``, ``residual_deadzone`` and
+    ``residual_max_nm``, validated."""
     frac = _positive("residual_fraction", kw.get("residual_fraction", 0.05))
     if frac > 1:
         raise ValueError(f"residual_fraction must lie in (0, 1], got {frac!r}")
@@ -329,10 +332,16 @@ def _residual(kw: Mapping[str, Any]) -> dict[str, Any]:
         dead_f = math.nan
     if isinstance(dead, (bool, np.bool_)) or not 0.0 <= dead_f < 1.0:
         raise ValueError(f"residual_deadzone must be a number in [0, 1), got {dead!r}")
+    cap = kw.get("residual_max_nm")
+    if cap is not None:
+        cap = _positive("residual_max_nm", cap)
+        if not math.isfinite(cap):
+            raise ValueError(f"residual_max_nm must be a finite number > 0 [N m], got {cap!r}")
     return {
         "residual_fraction": frac,
         "residual_after_limit": bool(after),
         "residual_deadzone": dead_f,
+        "residual_max_nm": cap,
     }
 
 
@@ -496,6 +505,15 @@ def make_config(**kwargs: Any) -> EnvConfig:
         **residual,
         **bounds,
     )
+
+
+def residual_bound(cfg: EnvConfig, scale: np.ndarray) -> np.ndarray:
+    """The residual bound [N m] per episode and joint: ``residual_fraction * scale`` (the
+    torque limit), at most ``residual_max_nm`` where that is set."""
+    bound = cfg.residual_fraction * scale
+    if cfg.residual_max_nm is not None:
+        bound = np.minimum(bound, cfg.residual_max_nm)
+    return bound
 
 
 def residual_action(action: np.ndarray, deadzone: float) -> np.ndarray:

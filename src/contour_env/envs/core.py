@@ -37,6 +37,7 @@ from contour_env.envs.config import (
     action_dim,
     obs_layout,
     residual_action,
+    residual_bound,
 )
 from contour_env.envs.fast_step import REASONS, FastStep, fast_step_supported, reference_table
 from contour_env.envs.history import ObsHistory
@@ -359,7 +360,7 @@ class BatchCore:
             override = act * c.scale
         elif cfg.action_mode == "residual":
             applied = residual_action(act, cfg.residual_deadzone)
-            residual = applied * (cfg.residual_fraction * c.scale)
+            residual = applied * residual_bound(cfg, c.scale)
         else:
             g = self._gain_scale(act)
             sim.controller.set_gain_scale(

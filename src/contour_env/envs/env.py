@@ -35,6 +35,7 @@ from contour_env.envs.config import (
     make_spaces,
 )
 from contour_env.envs.config import residual_action as residual_action  # re-export
+from contour_env.envs.config import residual_bound as residual_bound  # re-export
 from contour_env.envs.core import BatchCore, StepBatch
 from contour_env.model.scenarios import Scenario
 
@@ -80,6 +81,9 @@ class ContourTrackingEnv(gym.Env):
       (the saturated command) instead of to the raw base torque (below).
     * ``residual_deadzone=0.0``: in residual mode, actions with ``|a_i| <= d`` apply no
       residual on that joint (below); ``0 <= d < 1``.
+    * ``residual_max_nm=None``: a ceiling on the residual bound [N m]: the bound is
+      ``min(residual_fraction * limit, residual_max_nm)`` (so a drive of 1000 N m does not give
+      a residual ten times the one of a 100 N m drive).
     * ``gains=None``: the schedulable gains an action scales in gains mode (default: all of
       ``controller.schedulable``, in its order).
     * ``gain_bounds=None``: ``{gain: (lo, hi)}`` replacing the controller's declared bounds
@@ -129,6 +133,8 @@ class ContourTrackingEnv(gym.Env):
       With ``residual_deadzone=d > 0``, ``a`` in these formulas is replaced by
       ``u = sign(a) max(|a| - d, 0) / (1 - d)`` (:func:`residual_action`): any ``|a_i| <= d`` is
       exactly the base controller's torque on joint i, and ``|a_i| = 1`` still gives the bound.
+      With ``residual_max_nm`` set, ``residual_fraction * limit`` in these formulas is
+      ``min(residual_fraction * limit, residual_max_nm)`` (:func:`residual_bound`).
     * ``"gains"`` (A = len(gains)): each gain g of the base controller with declared bounds
       ``(lo, hi)`` (``Controller.schedulable``) is multiplied by ``hi**a`` for ``a >= 0`` and by
       ``lo**(-a)`` for ``a < 0`` (by ``1 + a (1 - lo)`` when ``lo = 0``): ``scale(0) = 1``
@@ -245,6 +251,7 @@ class ContourTrackingEnv(gym.Env):
         residual_fraction: float = 0.05,
         residual_after_limit: bool = False,
         residual_deadzone: float = 0.0,
+        residual_max_nm: float | None = None,
         gains: Sequence[str] | None = None,
         gain_bounds: Mapping[str, Sequence[float]] | None = None,
         torque_limit_nm: float | None = 1000.0,

@@ -42,6 +42,7 @@ from contour_env.envs.config import (
     REWARD_SCALES,
     obs_layout,
     residual_action,
+    residual_bound,
 )
 from contour_env.model.contours import Circle, Polyline
 
@@ -131,7 +132,7 @@ class FastStep:
         self.noisy = bool(sen._noisy)
         self._args: list | None = None  # _post_step's, built at the first step
         self.deadzone = cfg.residual_deadzone
-        self.residual_scale = cfg.residual_fraction * self.scale
+        self.residual_scale = residual_bound(cfg, self.scale)
         self.kernel_mode = {"torque": 2, "gains": 0}.get(
             cfg.action_mode, 3 if cfg.residual_after_limit else 1
         )

@@ -348,6 +348,7 @@ def _drive(policy, norm, core, ecfg, seeds: list[int]):
     """Step the batch with the policy's deterministic actions until every episode ends;
     returns ``(sim, per-episode sum of squared residual torque x ticks, ticks run)``: the
     batch's simulator (taken at reset; the core lets go of it when the episodes end)."""
+    from contour_env.envs.config import residual_bound
     from contour_env.envs.env import residual_action
 
     n = len(seeds)
@@ -359,7 +360,7 @@ def _drive(policy, norm, core, ecfg, seeds: list[int]):
     res_sq = np.zeros(n)
     ticks = 0
     done = np.zeros(n, dtype=bool)
-    bound = ecfg.residual_fraction * core._cohort[0].scale
+    bound = residual_bound(ecfg, core._cohort[0].scale)
     while not done.all():
         # While every episode runs (the usual case: all end together) the whole arrays stand
         # for their live rows: the same values, without a boolean mask's copies each step.
