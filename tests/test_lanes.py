@@ -270,17 +270,26 @@ def test_lanes_match_the_scalar_kernel_and_are_exact_within_themselves():
         sim = FastBatchSim(sc, make_controller("CCCANTSMC", model), **kw)
         sim.run(seeds)
         out[key] = (sim.q, sim.last["tau"], sim.result().metrics)
-    # Over these 259 episodes the lanes and the scalar kernel agree exactly for most and to
-    # 3.6e-12 rad at worst: seed 125, an ill-conditioned episode where the scalar kernel itself
-    # is 2.3e-10 rad from the numpy engine, its torque RMS 8.6e-6 and its chattering 6e-4
-    # (relative) apart, while the lanes are 2e-7 and 2e-5 from the scalar kernel. Hence these
-    # bounds, and 1e-12 on the well-conditioned seeds above.
+    # Over these 259 episodes the lanes and the scalar kernel agree exactly for most. A few are
+    # ill-conditioned: the sliding-mode law amplifies a last-bit difference (the kernels' sin
+    # and cos differ by 1-3 ulp) by ~1e6. On an AVX-512 machine that was seed 125, 3.6e-12 rad
+    # apart (the scalar kernel itself 2.3e-10 rad from the numpy engine); on an AVX2 machine,
+    # where numpy's arccos rounds the reference's joint angles a last bit apart, seeds 143 and
+    # 125 end 1.5e-10 and 9e-11 rad apart, their torque RMS 5e-6 and chattering 1e-3
+    # (relative). Hence loose bounds on at most 3 such episodes, tight ones on the rest.
     q, tau, m = out["lanes"]
     dq = np.max(np.abs(q - out["scalar"][0]), axis=1)
-    assert np.max(dq) < 1e-10 and np.median(dq) < 1e-14
-    assert np.max(np.abs(tau - out["scalar"][1])) < 1e-7 * max(1.0, np.max(np.abs(tau)))
-    for name, rtol in zip(METRIC_NAMES, (1e-10, 1e-10, 1e-10, 1e-10, 1e-6, 1e-4), strict=True):
-        np.testing.assert_allclose(m[name], out["scalar"][2][name], rtol=rtol, err_msg=name)
+    well = dq < 1e-12
+    assert np.sum(~well) <= 3 and np.max(dq) < 1e-9 and np.median(dq) < 1e-14
+    scale = max(1.0, np.max(np.abs(tau)))
+    dtau = np.max(np.abs(tau - out["scalar"][1]), axis=1)
+    assert np.max(dtau) < 1e-5 * scale and np.max(dtau[well]) < 1e-7 * scale
+    tight = (1e-10, 1e-10, 1e-10, 1e-10, 1e-6, 1e-4)
+    loose = (1e-9, 1e-8, 1e-8, 1e-10, 1e-4, 1e-2)
+    for name, rt, rl in zip(METRIC_NAMES, tight, loose, strict=True):
+        a, b = m[name], out["scalar"][2][name]
+        np.testing.assert_allclose(a[well], b[well], rtol=rt, err_msg=name)
+        np.testing.assert_allclose(a, b, rtol=rl, err_msg=name)
     np.testing.assert_array_equal(out["lanes"][0], out["lanes_serial"][0])
     np.testing.assert_array_equal(out["lanes"][1], out["lanes_serial"][1])
     for i in (0, lanes.BLOCK - 1, lanes.BLOCK, n - 1):  # block edges: a batch of one is the same

@@ -6,10 +6,11 @@
 #   python -m contour_env.bench.resolution --scenario-file docs/data/resolution_probe_v2.yaml \
 #       --seeds 50 --out docs/data/resolution_probe_v2.json
 #
-# The defaults are suite_v2.yaml's, unchanged.
+# The defaults are suite_v2.yaml's, with the triangle's start written out as the suite writes it
+# (q0: reference is numpy's arccos, whose last bit depends on the CPU; see suite_v2.yaml).
 version: 2
 defaults:
-  q0: reference
+  q0: [-0.057562921169951764, 0.8956647938578649]
   q0_spread_rad: 0.02
   uncertainty:
     mass_scale: [0.9, 1.1]
