@@ -650,19 +650,16 @@ def table_seeds(src: Sources) -> str:
     agg: dict[tuple[str, str], dict] = {}
     configs: dict[str, list[tuple[int, str]]] = {}
     for v in views:
-        rows_v = v.leaderboard["summary"]["aggregate"]
-        board = {(r["method"], r["group"]): r for r in rows_v}
-        found = False
-        for m in dict.fromkeys(m for m, _ in board):
-            hit = SEED_NAME.fullmatch(m)
-            if hit:
-                found = True
-                configs.setdefault(hit.group(1), []).append((int(hit.group(2)), m))
-            elif v is not view:
-                continue  # the base rows: those of the first board
-            agg.update({k: r for k, r in board.items() if k[0] == m})
-        if not found:
+        board = {(r["method"], r["group"]): r for r in v.leaderboard["summary"]["aggregate"]}
+        names = list(dict.fromkeys(m for m, _ in board))
+        seeds = [m for m in names if SEED_NAME.fullmatch(m)]
+        if not seeds:
             raise ResultsError(f"{v.leaderboard_file}: no agent named <configuration>_seed<k>")
+        for m in seeds:
+            hit = SEED_NAME.fullmatch(m)
+            configs.setdefault(hit.group(1), []).append((int(hit.group(2)), m))
+        keep = set(names) if v is view else set(seeds)  # the base rows: the first board's
+        agg.update({k: r for k, r in board.items() if k[0] in keep})
     groups = [g for g in ("validation", "test", "all") if any(k[1] == g for k in agg)]
     methods = list(dict.fromkeys(m for m, _ in agg))
     ref = next(iter(agg.values()))["reference"]
