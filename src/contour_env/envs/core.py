@@ -39,7 +39,13 @@ from contour_env.envs.config import (
     residual_action,
     residual_bound,
 )
-from contour_env.envs.fast_step import REASONS, FastStep, fast_step_supported, reference_table
+from contour_env.envs.fast_step import (
+    REASONS,
+    TERM_ROWS,
+    FastStep,
+    fast_step_supported,
+    reference_table,
+)
 from contour_env.envs.history import ObsHistory
 from contour_env.model.contours import Polyline
 from contour_env.model.plant import TwoLinkArm
@@ -311,7 +317,9 @@ class BatchCore:
             "joint_error": col[12:14],
             "torque": col[15:17],
             "fault_active": row[14] != 0.0,
-            "reward_terms": dict(zip(DEFAULT_REWARD_WEIGHTS, [*row[1:7], row[21]], strict=True)),
+            "reward_terms": dict(
+                zip(DEFAULT_REWARD_WEIGHTS, [row[i] for i in TERM_ROWS], strict=True)
+            ),
             "termination_reason": REASONS[int(code[0])],
         }
         if self.track_path:
