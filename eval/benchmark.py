@@ -27,7 +27,9 @@ Figures (each also as a ratio to Acrobot-v1's steps per second measured first, i
   envs below;
 * the batched envs in env steps per second (random actions, autoreset): the SB3 VecEnv of the
   training, :class:`contour_env.learn.vec.ScenarioMixVecEnv`, at N = ``--vec-n`` (default 64)
-  over the v2 train split's scenarios (infos at episode ends only, as training uses it), and
+  over the v2 train split's scenarios (infos at episode ends only, as training uses it), with
+  its fused step (:mod:`contour_env.envs.mix_step`, the default) and stepping the scenarios one
+  at a time (``fused=False``, the path before it), and
   one :class:`~contour_env.envs.sb3.ContourTrackingSB3VecEnv` and one
   :class:`~contour_env.envs.vector.ContourTrackingVectorEnv` of N envs on the v2 scenario.
 
@@ -260,12 +262,24 @@ def bench_vec(args) -> tuple[list[dict], list[str]]:
              rate=_kernel_rate(train, n, steps, args.repeat), unit="env steps/s",
              scenario="train split")
     )  # fmt: skip
-    mix = ScenarioMixVecEnv(train, n, {}, engines_for(train, {}, "auto"))
+    engines = engines_for(train, {}, "auto")
+    mix = ScenarioMixVecEnv(train, n, {}, engines)
     rate = _vec_rate(mix, n, steps, args.repeat, sb3=True)
     rows.append(
         dict(figure=f"SB3 VecEnv, v2 train mix ({len(train)} scenarios)", path="ScenarioMixVecEnv",
              n=n, rate=rate, unit="env steps/s", scenario="train split")
     )  # fmt: skip
+    try:  # the scenarios stepped one by one, as before the fused step (envs.mix_step)
+        plain = ScenarioMixVecEnv(train, n, {}, engines, fused=False)
+    except TypeError:  # before the fused step: the row above is this one
+        plain = None
+    if plain is not None:
+        rows.append(
+            dict(figure="SB3 VecEnv, v2 train mix, one scenario at a time",
+                 path="ScenarioMixVecEnv(fused=False)", n=n,
+                 rate=_vec_rate(plain, n, steps, args.repeat, sb3=True), unit="env steps/s",
+                 scenario="train split")
+        )  # fmt: skip
     if args.v2 is not None:
         name = args.v2[0].name
         rows.append(

@@ -66,6 +66,7 @@ class _Cohort:
         self.fast: FastStep | None = None  # the compiled step, where it runs (envs.fast_step)
         self.rows = np.arange(len(slots))
         self.retired = False  # whether a row has been retired
+        self.version = 0  # rows retired so far (envs.mix_step rebuilds its arguments on a change)
         self.seen_slots: np.ndarray | None = None  # a slots array found equal to ``slots``
 
     @property
@@ -247,6 +248,7 @@ class BatchCore:
         if c is not None:
             c.slots[self._row[s]] = -1
             c.retired = True
+            c.version += 1
             if not np.any(c.live):
                 self._release(c)
         self._cohort[s] = None
@@ -349,12 +351,18 @@ class BatchCore:
         """``step`` of one whole cohort: its rows are the slots, in order."""
         act = np.ascontiguousarray(actions, dtype=float)
         o, r, te, tr, info, met = self._advance(c, c.rows, act)
+        if self.history.k > 1:
+            o = self.history.push(slots, o)
+        return self._whole_done(slots, o, r, te, tr, info, met)
+
+    def _whole_done(self, slots, o, r, te, tr, info, met) -> StepBatch:
+        """The end of :meth:`_step_whole` after the step (and the history's push): retire the
+        episodes that ended; the :class:`StepBatch` (``contour_env.envs.mix_step`` calls it
+        after its fused step)."""
         done = te | tr
         if done.any():
             for j in np.flatnonzero(done):
                 self._retire(int(slots[j]))
-        if self.history.k > 1:
-            o = self.history.push(slots, o)
         return StepBatch(o, r, te, tr, info, met)
 
     def _advance(self, c: _Cohort, rows: np.ndarray, act: np.ndarray):
@@ -439,7 +447,13 @@ class BatchCore:
         """``_advance`` on :class:`~contour_env.envs.fast_step.FastStep`: the same results
         (it also updates the previous actions and drawing state of the slots)."""
         slots = c.slots if rows is c.rows else c.slots[rows]
-        obs, reward, code, terms_arr, st, flags, t, n_done = c.fast.step(act, rows, slots)
+        obs, out, code, flags, t, n_done = c.fast.step_raw(act, rows, slots)
+        return self._fast_result(c, rows, slots, obs, out, code, flags, t, n_done)
+
+    def _fast_result(self, c: _Cohort, rows, slots, obs, out, code, flags, t, n_done):
+        """``_advance``'s results from :meth:`FastStep.step_raw`'s arrays (they must be this
+        step's own: the info reads them when built)."""
+        reward, terms_arr, st = out[0], out[TERM_ROWS], out[7:21].T
         m = len(rows)
 
         def info() -> dict[str, Any]:  # built when read (SB3's infos="episode" reads few)

@@ -101,26 +101,34 @@ class ContourTrackingSB3VecEnv(VecEnv):
         n = self.num_envs
         a = check_actions(self._actions, (n, *self.action_space.shape))
         self._actions = None
-        out = self._core.step(self._slots, a)
-        obs = out.obs  # a fresh array of this step's
+        return self._finish(self._core.step(self._slots, a))
+
+    def _finish(self, out, slots: np.ndarray | None = None):
+        """``step_wait``'s results from the core's :class:`StepBatch` (its arrays this step's
+        own) over the sub-envs ``slots`` (default: all, in order): SB3's infos, and the reset
+        of the episodes that ended (``contour_env.envs.mix_step`` calls it after its fused
+        step, on the sub-envs of one cohort)."""
+        obs = out.obs
+        m = len(obs)
         dones = out.terminated | out.truncated
         ended = bool(dones.any())
         done_idx = np.flatnonzero(dones) if ended else ()
         if self._all_infos:
-            infos = [_info_row(out, i) for i in range(n)]
-            for i in range(n):
-                infos[i]["TimeLimit.truncated"] = bool(out.truncated[i] and not out.terminated[i])
+            infos = [_info_row(out, j) for j in range(m)]
+            for j in range(m):
+                infos[j]["TimeLimit.truncated"] = bool(out.truncated[j] and not out.terminated[j])
         else:
-            infos = [{} for _ in range(n)]
-            for i in done_idx:
-                infos[i] = _info_row(out, i)
-                infos[i]["TimeLimit.truncated"] = bool(out.truncated[i] and not out.terminated[i])
+            infos = [{} for _ in range(m)]
+            for j in done_idx:
+                infos[j] = _info_row(out, j)
+                infos[j]["TimeLimit.truncated"] = bool(out.truncated[j] and not out.terminated[j])
         if ended:
-            for i in done_idx:
-                infos[i]["terminal_observation"] = obs[i].copy()
-            res = self._core.reset(done_idx, self._slot_seeds.episode_seeds(done_idx, None))
+            for j in done_idx:
+                infos[j]["terminal_observation"] = obs[j].copy()
+            idx = done_idx if slots is None else slots[done_idx]
+            res = self._core.reset(idx, self._slot_seeds.episode_seeds(idx, None))
             obs[done_idx] = res.obs
-            for j, i in enumerate(done_idx):
+            for j, i in enumerate(idx):
                 self.reset_infos[i] = _info_row(res, j)
         return obs, out.reward.astype(np.float32), dones, infos
 

@@ -16,6 +16,7 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+from contour_env.envs.config import check_actions
 from contour_env.envs.sb3 import ContourTrackingSB3VecEnv
 from contour_env.learn.errors import UsageError
 
@@ -76,6 +77,7 @@ class ScenarioMixVecEnv(VecEnv):
         per_scenario: Mapping[str, Mapping[str, Any]] | None = None,
         infos: str = "episode",
         env_scenarios: Sequence[str] | None = None,
+        fused: bool = True,
     ):
         if n_envs < len(scenarios):
             raise UsageError(
@@ -107,6 +109,12 @@ class ScenarioMixVecEnv(VecEnv):
         first = self.subs[0]
         super().__init__(n_envs, first.observation_space, first.action_space)
         self.metadata = first.metadata
+        self._act_shape = (n_envs, *first.action_space.shape)
+        self.mix_step = None  # the fused step (envs.mix_step), where the compiled engine runs
+        if fused and any(e == "fast" for e in engines.values()):
+            from contour_env.envs.mix_step import MixStep
+
+            self.mix_step = MixStep(self.subs, self.groups, first.action_space.shape[0])
 
     def seed(self, seed=None):
         if seed is None:
@@ -126,16 +134,25 @@ class ScenarioMixVecEnv(VecEnv):
         return obs
 
     def step_async(self, actions):
-        actions = np.asarray(actions)
-        for sub, g in zip(self.subs, self.groups, strict=True):
-            sub.step_async(actions[g])
+        self._actions = actions
 
     def step_wait(self):
+        actions = getattr(self, "_actions", None)
+        if actions is None:
+            raise RuntimeError("step_async() must be called before step_wait()")
+        self._actions = None
         obs = np.zeros((self.num_envs, *self.observation_space.shape), np.float32)
         rew = np.zeros(self.num_envs, np.float32)
         done = np.zeros(self.num_envs, bool)
         infos: list[dict] = [{} for _ in range(self.num_envs)]
-        for sub, g in zip(self.subs, self.groups, strict=True):
+        if self.mix_step is not None:  # one compiled call (envs.mix_step)
+            a = check_actions(actions, self._act_shape)
+            for i, info in self.mix_step.step(a, obs, rew, done).items():
+                infos[i] = info
+            return obs, rew, done, infos
+        actions = np.asarray(actions)
+        for sub, g in zip(self.subs, self.groups, strict=True):  # one scenario at a time
+            sub.step_async(actions[g])
             o, r, d, inf = sub.step_wait()
             obs[g], rew[g], done[g] = o, r, d
             for j, i in enumerate(g):
