@@ -161,7 +161,6 @@ class MixStep:
         sig = _signature((e.kt, e.pt, e.xt))
         if self._sig is None:
             self._sig = sig
-            self._kl, self._pl, self._xl = List(), List(), List()
         e.ok = sig == self._sig  # one typed list holds one type of entry
         self._entries[id(c)] = e
         return e
@@ -170,16 +169,17 @@ class MixStep:
         """Put entry ``e`` at place ``u`` of the typed lists and its constants in row ``u`` of
         the parameters (places appended as needed)."""
         if len(self._at) <= u:
-            self._kl.append(e.kt)
-            self._pl.append(e.pt)
-            self._xl.append(e.xt)
+            if self._kl is None:
+                self._kl, self._pl, self._xl = _new_lists(e.kt, e.pt, e.xt)
+            else:
+                _append(self._kl, self._pl, self._xl, e.kt, e.pt, e.xt)
             self._at.append(e)
             k = len(self._at)
             p, fp = np.zeros((k, _N_P), dtype=np.int64), np.zeros((k, 1))
             p[: k - 1], fp[: k - 1] = self.params, self.fparams
             self.params, self.fparams, self.ndone = p, fp, np.zeros(k, dtype=np.int64)
         elif self._at[u] is not e:
-            self._kl[u], self._pl[u], self._xl[u] = e.kt, e.pt, e.xt
+            _put(self._kl, self._pl, self._xl, u, e.kt, e.pt, e.xt)
             self._at[u] = e
         else:
             return
@@ -368,6 +368,31 @@ def _mix_run(KL, PL, XL, P, FP, acts, obs_env, rew_env, done_env, ndone):  # noq
                     obs_env[i, c] = fobs[j, c]
             rew_env[i] = np.float32(out[0, j])
             done_env[i] = flags[0, j] or flags[1, j]
+
+
+# The typed lists are made and changed by compiled (cached) functions: typed List's own
+# methods compile for each item type in every process (8-9 s for these tuples).
+@njit(cache=True)
+def _new_lists(kt, pt, xt):
+    kl, pl, xl = List(), List(), List()
+    kl.append(kt)
+    pl.append(pt)
+    xl.append(xt)
+    return kl, pl, xl
+
+
+@njit(cache=True)
+def _append(kl, pl, xl, kt, pt, xt):
+    kl.append(kt)
+    pl.append(pt)
+    xl.append(xt)
+
+
+@njit(cache=True)
+def _put(kl, pl, xl, u, kt, pt, xt):
+    kl[u] = kt
+    pl[u] = pt
+    xl[u] = xt
 
 
 def _signature(x) -> tuple:
