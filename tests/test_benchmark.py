@@ -45,12 +45,13 @@ def test_quick_benchmark_writes_every_figure_as_a_ratio(tmp_path):
     }
     assert v2 == {"numpy", "fast scalar prange", "fast lanes prange (default)"}
     # The batched envs in env steps: the lane kernel alone on the training's mix and on the v2
-    # scenario (their ceiling), the training's scenario mix, one SB3 VecEnv per infos option
-    # and the gymnasium vector env, N = --vec-n.
+    # scenario (their ceiling), the training's scenario mix (fused, and one scenario at a time),
+    # one SB3 VecEnv per infos option and the gymnasium vector env, N = --vec-n.
     vec = [row for row in data["rows"] if row["unit"] == "env steps/s"]
     assert sorted(row["path"] for row in vec) == [
         "ContourTrackingSB3VecEnv", "ContourTrackingSB3VecEnv", "ContourTrackingVectorEnv",
         "FastBatchSim.advance_sums", "FastBatchSim.advance_sums", "ScenarioMixVecEnv",
+        "ScenarioMixVecEnv(fused=False)",
     ]  # fmt: skip
     assert all(row["n"] == 8 for row in vec)
     for row in data["rows"]:
