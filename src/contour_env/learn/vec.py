@@ -66,6 +66,9 @@ class ScenarioMixVecEnv(VecEnv):
     scenario share one :class:`~contour_env.envs.sb3.ContourTrackingSB3VecEnv` (one batched
     simulation). ``seed(s)`` gives env i the seed ``s + i``. ``infos``: the sub-envs' (default
     ``"episode"``: an env's info only at its episode's end, all that SB3 and VecMonitor read).
+    ``fused`` (default True): step every scenario in one compiled call where the compiled
+    engine runs it (:class:`contour_env.envs.mix_step.MixStep`; the same steps, bit for bit, as
+    ``fused=False``, which steps the scenarios one at a time).
     """
 
     def __init__(
