@@ -28,8 +28,8 @@ Figures (each also as a ratio to Acrobot-v1's steps per second measured first, i
 * the batched envs in env steps per second (random actions, autoreset): the SB3 VecEnv of the
   training, :class:`contour_env.learn.vec.ScenarioMixVecEnv`, at N = ``--vec-n`` (default 64)
   over the v2 train split's scenarios (infos at episode ends only, as training uses it), with
-  its fused step (:mod:`contour_env.envs.mix_step`, the default) and stepping the scenarios one
-  at a time (``fused=False``, the path before it), and
+  its fused step (:mod:`contour_env.envs.mix_step`, the default: one thread; and on 2 threads)
+  and stepping the scenarios one at a time (``fused=False``, the path before it), and
   one :class:`~contour_env.envs.sb3.ContourTrackingSB3VecEnv` and one
   :class:`~contour_env.envs.vector.ContourTrackingVectorEnv` of N envs on the v2 scenario.
 
@@ -269,11 +269,18 @@ def bench_vec(args) -> tuple[list[dict], list[str]]:
         dict(figure=f"SB3 VecEnv, v2 train mix ({len(train)} scenarios)", path="ScenarioMixVecEnv",
              n=n, rate=rate, unit="env steps/s", scenario="train split")
     )  # fmt: skip
-    try:  # the scenarios stepped one by one, as before the fused step (envs.mix_step)
+    try:  # the fused step on 2 threads; the scenarios one by one, as before it (envs.mix_step)
+        two = ScenarioMixVecEnv(train, n, {}, engines, fused_threads=2)
         plain = ScenarioMixVecEnv(train, n, {}, engines, fused=False)
-    except TypeError:  # before the fused step: the row above is this one
-        plain = None
-    if plain is not None:
+    except TypeError:  # before the fused step: the row above is the one-by-one one
+        two = plain = None
+    if two is not None:
+        rows.append(
+            dict(figure="SB3 VecEnv, v2 train mix, fused step on 2 threads",
+                 path="ScenarioMixVecEnv(fused_threads=2)", n=n,
+                 rate=_vec_rate(two, n, steps, args.repeat, sb3=True), unit="env steps/s",
+                 scenario="train split")
+        )  # fmt: skip
         rows.append(
             dict(figure="SB3 VecEnv, v2 train mix, one scenario at a time",
                  path="ScenarioMixVecEnv(fused=False)", n=n,

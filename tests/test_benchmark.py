@@ -51,7 +51,7 @@ def test_quick_benchmark_writes_every_figure_as_a_ratio(tmp_path):
     assert sorted(row["path"] for row in vec) == [
         "ContourTrackingSB3VecEnv", "ContourTrackingSB3VecEnv", "ContourTrackingVectorEnv",
         "FastBatchSim.advance_sums", "FastBatchSim.advance_sums", "ScenarioMixVecEnv",
-        "ScenarioMixVecEnv(fused=False)",
+        "ScenarioMixVecEnv(fused=False)", "ScenarioMixVecEnv(fused_threads=2)",
     ]  # fmt: skip
     assert all(row["n"] == 8 for row in vec)
     for row in data["rows"]:

@@ -22,12 +22,14 @@ from contour_env.model.scenarios import get_scenario  # noqa: E402
 NAMES = ("tri_loe_v2", "tri_noise_v2", "circle_bias_v2", "square_loe_v2")
 
 
-def _mixes(n_envs, duration_s=0.25, **env_kwargs):
+def _mixes(n_envs, duration_s=0.25, threads=1, **env_kwargs):
     scenarios = [get_scenario(s).replace(duration_s=duration_s) for s in NAMES]
     engines = engines_for(list(NAMES), env_kwargs, "auto")
     out = []
     for fused in (True, False):
-        mix = ScenarioMixVecEnv(scenarios, n_envs, env_kwargs, engines, fused=fused)
+        mix = ScenarioMixVecEnv(
+            scenarios, n_envs, env_kwargs, engines, fused=fused, fused_threads=threads
+        )
         mix.seed(7)
         out.append((mix, mix.reset()))
     return out
@@ -44,9 +46,9 @@ def _same(x, y, where):
         assert x == y or (x != x and y != y), (where, x, y)
 
 
-def _run(n_envs, steps, act_scale=1.3, **env_kwargs):
+def _run(n_envs, steps, act_scale=1.3, threads=1, **env_kwargs):
     """Step both mixes side by side; returns the fused one and the dones seen."""
-    (fused, o1), (plain, o2) = _mixes(n_envs, **env_kwargs)
+    (fused, o1), (plain, o2) = _mixes(n_envs, threads=threads, **env_kwargs)
     assert plain.mix_step is None and fused.mix_step is not None
     assert np.array_equal(o1, o2)
     rng = np.random.default_rng(0)
@@ -86,8 +88,8 @@ def test_fused_mix_equals_the_per_scenario_path_through_ends_splits_and_refills(
     assert m.fused_steps > 4 * 0.8 * 130  # the fused call took most of the work
 
 
-def test_fused_mix_equals_the_per_scenario_path_in_torque_mode():
-    mix, dones, _ = _run(8, 60, action_mode="torque", act_scale=0.3)
+def test_fused_mix_equals_the_per_scenario_path_in_torque_mode_on_two_threads():
+    mix, dones, _ = _run(8, 60, action_mode="torque", act_scale=0.3, threads=2)
     assert dones > 0 and mix.mix_step.fused_steps > 4 * 0.8 * 60
 
 
@@ -103,3 +105,9 @@ def test_bad_actions_fail_in_one_line():
         mix.step_wait()
     with pytest.raises(RuntimeError, match="step_async"):
         mix.step_wait()
+
+
+@pytest.mark.parametrize("threads", [0, -1, 1.5, True, "2"])
+def test_bad_fused_threads_fail_in_one_line(threads):
+    with pytest.raises(ValueError, match=r"fused_threads must be an integer >= 1, got "):
+        _mixes(4, threads=threads)

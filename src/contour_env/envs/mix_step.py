@@ -6,7 +6,8 @@ after the other costs, per scenario, a lane-kernel call, a
 :func:`~contour_env.envs.fast_step._post_step` call and tens of microseconds of Python around
 them (``FastStep.step_raw``, ``BatchCore.step``, SB3's ``step_wait``): on the v2 train mix (8
 scenarios of 8 envs) that Python was two thirds of the step. :class:`MixStep` instead runs one
-compiled call, :func:`_mix_run`, that for every cohort, across the threads (``prange``):
+compiled call, :func:`_mix_run`, that for every cohort (one after the other; across numba's
+threads with ``prange`` in :func:`_mix_run_threads`, ``threads > 1``, see :class:`MixStep`):
 
 1. takes its envs' actions from the mix's action array and makes the kernel's torque command
    (the residual with its dead zone and bound, or the torque override), as ``step_raw`` does;
@@ -78,7 +79,13 @@ class MixStep:
     docstring): the unit of the compiled call is a cohort (the episodes of one scenario that
     started together, one simulator); every other cohort steps the per-scenario way."""
 
-    def __init__(self, subs, groups, act_dim: int):
+    def __init__(self, subs, groups, act_dim: int, threads: int = 1):
+        if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+            raise ValueError(f"fused_threads must be an integer >= 1, got {threads!r}")
+        # numba's threads for the compiled call, at most its pool's size. Default 1, no thread
+        # pool: an OpenMP pool spins after each call, which starves PyTorch and any training
+        # run beside it (two PPO runs side by side on 2 cores ran 4-10x slower).
+        self.threads = min(int(threads), numba.config.NUMBA_NUM_THREADS)
         self.subs = list(subs)
         self.groups = [np.ascontiguousarray(g, dtype=np.int64) for g in groups]
         self.act_dim = int(act_dim)
@@ -241,7 +248,16 @@ class MixStep:
             counters.append((1, k, sim.metrics.count, sen._w, sen._pos if e.noisy else 0, nt))
         p[:m, :_P_NRING] = counters
         p[m:, _P_USE] = 0
-        _mix_run(self._kl, self._pl, self._xl, p, self.fparams, actions, obs, rew, done, self.ndone)
+        args = (self._kl, self._pl, self._xl, p, self.fparams, actions, obs, rew, done, self.ndone)
+        if self.threads == 1:
+            _mix_run(*args)
+        else:
+            before = numba.get_num_threads()
+            numba.set_num_threads(self.threads)
+            try:
+                _mix_run_threads(*args)
+            finally:
+                numba.set_num_threads(before)
         for e, (_, k, count, w, pos, nt) in zip(units, counters, strict=True):
             sim, sen = e.sim, e.sen  # the simulators' counters, as advance_sums leaves them
             sim.k = k + nt
@@ -291,83 +307,96 @@ class MixStep:
                 infos[int(i)] = inf[j]
 
 
+@njit(cache=True, inline="always")  # inlined: one loop body for the serial and the threaded run
+def _mix_one(s, KL, PL, XL, P, FP, acts, obs_env, rew_env, done_env, ndone):  # noqa: C901
+    """One cohort's fused step (place ``s`` of the typed lists; see the module docstring)."""
+    kt, pt, xt = KL[s], PL[s], XL[s]
+    g, rscale, scale, applied, r, frames, tv0 = xt
+    act, rows = pt[_A_ACT], pt[_A_ROWS]
+    n = act.shape[0]  # the simulator's rows (retired ones run on with zero actions)
+    na = act.shape[1]
+    for j in range(n):
+        for a in range(na):
+            act[j, a] = 0.0
+    for j in range(rows.shape[0]):
+        for a in range(na):
+            act[rows[j], a] = acts[g[j], a]
+    kmode = P[s, _P_KMODE]
+    if kmode == 2:  # torque override: act * scale
+        for j in range(n):
+            for a in range(2):
+                r[j, a] = act[j, a] * scale[j, a]
+    elif kmode != 0:  # residual: residual_action(act, deadzone) * bound
+        dz = FP[s, 0]
+        for j in range(n):
+            for a in range(2):
+                x = act[j, a]
+                if dz != 0.0:
+                    x = np.sign(x) * (max(abs(x) - dz, 0.0) / (1.0 - dz))
+                applied[j, a] = x
+                r[j, a] = x * rscale[j, a]
+    sums = kt[47]
+    tv = kt[37]
+    for j in range(n):
+        for c in range(4):
+            sums[j, c] = 0.0
+        tv0[j, 0] = tv[j, 0]
+        tv0[j, 1] = tv[j, 1]
+    nt, k0, cnt0, w0 = P[s, _P_NT], P[s, _P_K], P[s, _P_COUNT], P[s, _P_W]
+    pos0 = P[s, _P_POS]
+    for lo in range(0, n, BLOCK):
+        hi = min(n, lo + BLOCK)
+        _block(lo, hi, nt, k0, cnt0, w0, pos0, kt[0], kt[1], kt[2], kt[3], kt[4], kt[5],
+               kt[6], kt[7], kt[8], kt[9], kt[10], kt[11], kt[12], kt[13], kt[14], kt[15],
+               kt[16], kt[17], kt[18], kt[19], kt[20], kt[21], kt[22], kt[23], kt[24],
+               kt[25], kt[26], kt[27], kt[28], kt[29], kt[30], kt[31], kt[32], kt[33],
+               kt[34], kt[35], kt[36], kt[37], kt[38], kt[39], kt[40], kt[41], kt[42],
+               kt[43], kt[44], kt[45], kt[46], sums, P[s, _P_USE])  # fmt: skip
+    k1 = k0 + nt
+    w1 = (w0 + nt) % P[s, _P_NRING]
+    pos1 = pos0 + nt if P[s, _P_NOISY] != 0 else 0
+    ndone[s] = _post_step(
+        pt[0], pt[1], pt[2], pt[3], pt[4], k1, w1, pos1, nt, pt[9], pt[10], pt[11], pt[12],
+        pt[13], pt[14], pt[15], pt[16], pt[17], pt[18], pt[19], pt[20], pt[21], pt[22],
+        pt[23], pt[24], pt[25], pt[26], pt[27], pt[28], pt[29], act, pt[31], pt[32],
+        pt[33], pt[34], pt[35], pt[36], pt[37], pt[38], pt[39], tv, tv0,
+    )  # fmt: skip
+    fobs, out, flags, slots = pt[_A_OBS], pt[_A_OUT], pt[_A_FLAGS], pt[_A_SLOTS]
+    hk = P[s, _P_HIST]
+    d = fobs.shape[1]
+    for j in range(rows.shape[0]):
+        i = g[j]
+        if hk > 1:  # ObsHistory.push: drop the oldest frame, this one the newest
+            sl = slots[j]
+            for f in range(hk - 1):
+                for c in range(d):
+                    frames[sl, f, c] = frames[sl, f + 1, c]
+            for c in range(d):
+                frames[sl, hk - 1, c] = fobs[j, c]
+            for f in range(hk):
+                for c in range(d):
+                    obs_env[i, f * d + c] = frames[sl, f, c]
+        else:
+            for c in range(d):
+                obs_env[i, c] = fobs[j, c]
+        rew_env[i] = np.float32(out[0, j])
+        done_env[i] = flags[0, j] or flags[1, j]
+
+
+@njit(cache=True)
+def _mix_run(KL, PL, XL, P, FP, acts, obs_env, rew_env, done_env, ndone):
+    """Every cohort's fused step, one after the other."""
+    for s in range(P.shape[0]):
+        if P[s, _P_USE] != 0:
+            _mix_one(s, KL, PL, XL, P, FP, acts, obs_env, rew_env, done_env, ndone)
+
+
 @njit(cache=True, parallel=True)
-def _mix_run(KL, PL, XL, P, FP, acts, obs_env, rew_env, done_env, ndone):  # noqa: C901
+def _mix_run_threads(KL, PL, XL, P, FP, acts, obs_env, rew_env, done_env, ndone):
+    """Every cohort's fused step, across numba's threads."""
     for s in prange(P.shape[0]):
-        if P[s, _P_USE] == 0:
-            continue
-        si = np.int64(s)
-        kt, pt, xt = KL[si], PL[si], XL[si]
-        g, rscale, scale, applied, r, frames, tv0 = xt
-        act, rows = pt[_A_ACT], pt[_A_ROWS]
-        n = act.shape[0]  # the simulator's rows (retired ones run on with zero actions)
-        na = act.shape[1]
-        for j in range(n):
-            for a in range(na):
-                act[j, a] = 0.0
-        for j in range(rows.shape[0]):
-            for a in range(na):
-                act[rows[j], a] = acts[g[j], a]
-        kmode = P[s, _P_KMODE]
-        if kmode == 2:  # torque override: act * scale
-            for j in range(n):
-                for a in range(2):
-                    r[j, a] = act[j, a] * scale[j, a]
-        elif kmode != 0:  # residual: residual_action(act, deadzone) * bound
-            dz = FP[s, 0]
-            for j in range(n):
-                for a in range(2):
-                    x = act[j, a]
-                    if dz != 0.0:
-                        x = np.sign(x) * (max(abs(x) - dz, 0.0) / (1.0 - dz))
-                    applied[j, a] = x
-                    r[j, a] = x * rscale[j, a]
-        sums = kt[47]
-        tv = kt[37]
-        for j in range(n):
-            for c in range(4):
-                sums[j, c] = 0.0
-            tv0[j, 0] = tv[j, 0]
-            tv0[j, 1] = tv[j, 1]
-        nt, k0, cnt0, w0 = P[s, _P_NT], P[s, _P_K], P[s, _P_COUNT], P[s, _P_W]
-        pos0 = P[s, _P_POS]
-        for lo in range(0, n, BLOCK):
-            hi = min(n, lo + BLOCK)
-            _block(lo, hi, nt, k0, cnt0, w0, pos0, kt[0], kt[1], kt[2], kt[3], kt[4], kt[5],
-                   kt[6], kt[7], kt[8], kt[9], kt[10], kt[11], kt[12], kt[13], kt[14], kt[15],
-                   kt[16], kt[17], kt[18], kt[19], kt[20], kt[21], kt[22], kt[23], kt[24],
-                   kt[25], kt[26], kt[27], kt[28], kt[29], kt[30], kt[31], kt[32], kt[33],
-                   kt[34], kt[35], kt[36], kt[37], kt[38], kt[39], kt[40], kt[41], kt[42],
-                   kt[43], kt[44], kt[45], kt[46], sums, 1)  # fmt: skip
-        k1 = k0 + nt
-        w1 = (w0 + nt) % P[s, _P_NRING]
-        pos1 = pos0 + nt if P[s, _P_NOISY] != 0 else 0
-        ndone[s] = _post_step(
-            pt[0], pt[1], pt[2], pt[3], pt[4], k1, w1, pos1, nt, pt[9], pt[10], pt[11], pt[12],
-            pt[13], pt[14], pt[15], pt[16], pt[17], pt[18], pt[19], pt[20], pt[21], pt[22],
-            pt[23], pt[24], pt[25], pt[26], pt[27], pt[28], pt[29], act, pt[31], pt[32],
-            pt[33], pt[34], pt[35], pt[36], pt[37], pt[38], pt[39], tv, tv0,
-        )  # fmt: skip
-        fobs, out, flags, slots = pt[_A_OBS], pt[_A_OUT], pt[_A_FLAGS], pt[_A_SLOTS]
-        hk = P[s, _P_HIST]
-        d = fobs.shape[1]
-        for j in range(rows.shape[0]):
-            i = g[j]
-            if hk > 1:  # ObsHistory.push: drop the oldest frame, this one the newest
-                sl = slots[j]
-                for f in range(hk - 1):
-                    for c in range(d):
-                        frames[sl, f, c] = frames[sl, f + 1, c]
-                for c in range(d):
-                    frames[sl, hk - 1, c] = fobs[j, c]
-                for f in range(hk):
-                    for c in range(d):
-                        obs_env[i, f * d + c] = frames[sl, f, c]
-            else:
-                for c in range(d):
-                    obs_env[i, c] = fobs[j, c]
-            rew_env[i] = np.float32(out[0, j])
-            done_env[i] = flags[0, j] or flags[1, j]
+        if P[s, _P_USE] != 0:
+            _mix_one(np.int64(s), KL, PL, XL, P, FP, acts, obs_env, rew_env, done_env, ndone)
 
 
 # The typed lists are made and changed by compiled (cached) functions: typed List's own

@@ -68,7 +68,9 @@ class ScenarioMixVecEnv(VecEnv):
     ``"episode"``: an env's info only at its episode's end, all that SB3 and VecMonitor read).
     ``fused`` (default True): step every scenario in one compiled call where the compiled
     engine runs it (:class:`contour_env.envs.mix_step.MixStep`; the same steps, bit for bit, as
-    ``fused=False``, which steps the scenarios one at a time).
+    ``fused=False``, which steps the scenarios one at a time). ``fused_threads``: numba threads
+    of that call (default 1; 2 runs it about twice as fast on 2 cores when nothing else runs,
+    but its spinning thread pool slows PyTorch and any training beside it).
     """
 
     def __init__(
@@ -81,6 +83,7 @@ class ScenarioMixVecEnv(VecEnv):
         infos: str = "episode",
         env_scenarios: Sequence[str] | None = None,
         fused: bool = True,
+        fused_threads: int = 1,
     ):
         if n_envs < len(scenarios):
             raise UsageError(
@@ -117,7 +120,9 @@ class ScenarioMixVecEnv(VecEnv):
         if fused and any(e == "fast" for e in engines.values()):
             from contour_env.envs.mix_step import MixStep
 
-            self.mix_step = MixStep(self.subs, self.groups, first.action_space.shape[0])
+            self.mix_step = MixStep(
+                self.subs, self.groups, first.action_space.shape[0], threads=fused_threads
+            )
 
     def seed(self, seed=None):
         if seed is None:
