@@ -263,28 +263,24 @@ def bench_vec(args) -> tuple[list[dict], list[str]]:
              scenario="train split")
     )  # fmt: skip
     engines = engines_for(train, {}, "auto")
-    mix = ScenarioMixVecEnv(train, n, {}, engines)
-    rate = _vec_rate(mix, n, steps, args.repeat, sb3=True)
-    rows.append(
-        dict(figure=f"SB3 VecEnv, v2 train mix ({len(train)} scenarios)", path="ScenarioMixVecEnv",
-             n=n, rate=rate, unit="env steps/s", scenario="train split")
-    )  # fmt: skip
-    try:  # the fused step on 2 threads; the scenarios one by one, as before it (envs.mix_step)
-        two = ScenarioMixVecEnv(train, n, {}, engines, fused_threads=2)
-        plain = ScenarioMixVecEnv(train, n, {}, engines, fused=False)
-    except TypeError:  # before the fused step: the row above is the one-by-one one
-        two = plain = None
-    if two is not None:
+    # The training env as it runs (the fused step, one thread), on 2 threads, and its scenarios
+    # one by one as before the fused step (envs.mix_step; code before it has no such options).
+    variants = [(f"SB3 VecEnv, v2 train mix ({len(train)} scenarios)", "ScenarioMixVecEnv", {})]
+    try:
+        ScenarioMixVecEnv(train, len(train), {}, engines, fused=False, fused_threads=2)
+        variants += [
+            ("SB3 VecEnv, v2 train mix, fused step on 2 threads",
+             "ScenarioMixVecEnv(fused_threads=2)", {"fused_threads": 2}),
+            ("SB3 VecEnv, v2 train mix, one scenario at a time",
+             "ScenarioMixVecEnv(fused=False)", {"fused": False}),
+        ]  # fmt: skip
+    except TypeError:
+        pass
+    for figure, path, kw in variants:
+        mix = ScenarioMixVecEnv(train, n, {}, engines, **kw)
+        rate = _vec_rate(mix, n, steps, args.repeat, sb3=True)
         rows.append(
-            dict(figure="SB3 VecEnv, v2 train mix, fused step on 2 threads",
-                 path="ScenarioMixVecEnv(fused_threads=2)", n=n,
-                 rate=_vec_rate(two, n, steps, args.repeat, sb3=True), unit="env steps/s",
-                 scenario="train split")
-        )  # fmt: skip
-        rows.append(
-            dict(figure="SB3 VecEnv, v2 train mix, one scenario at a time",
-                 path="ScenarioMixVecEnv(fused=False)", n=n,
-                 rate=_vec_rate(plain, n, steps, args.repeat, sb3=True), unit="env steps/s",
+            dict(figure=figure, path=path, n=n, rate=rate, unit="env steps/s",
                  scenario="train split")
         )  # fmt: skip
     if args.v2 is not None:
