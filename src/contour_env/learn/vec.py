@@ -69,8 +69,8 @@ class ScenarioMixVecEnv(VecEnv):
     ``fused`` (default True): step every scenario in one compiled call where the compiled
     engine runs it (:class:`contour_env.envs.mix_step.MixStep`; the same steps, bit for bit, as
     ``fused=False``, which steps the scenarios one at a time). ``fused_threads``: numba threads
-    of that call (default 1; 2 runs it about twice as fast on 2 cores when nothing else runs,
-    but its spinning thread pool slows PyTorch and any training beside it).
+    of that call (default 1; on 2 cores, 2 threads run the call about 1.8x as fast when nothing
+    else runs, but their spinning thread pool slows PyTorch and any training beside it).
     """
 
     def __init__(
