@@ -2,9 +2,10 @@
 the schema documents, run with random actions in all three action modes on both engines; an
 out-of-range value in a scenario file gives one clear line naming it.
 
-The CI sample is small (``N_CI`` scenarios); ``test_fuzz_full`` (slow, ~20 min on 2 cores)
-draws 200 more. Episodes are 0.1 s (100 ticks, 20 agent steps) with the faults' onsets drawn
-inside them, so every component acts.
+The quick sample is small (``N_CI`` scenarios); ``test_fuzz_full`` (slow, about 4 min of one
+core) draws 200 more, split over ``FULL_CHUNKS`` tests (every ``FULL_CHUNKS``-th seed) that
+pytest-xdist's workers share. Episodes are 0.1 s (100 ticks, 20 agent steps) with the faults'
+onsets drawn inside them, so every component acts.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from contour_env.model.plant import TwoLinkArm
 from contour_env.model.scenarios import Scenario, load_suite
 
 N_CI, N_FULL = 30, 200
+FULL_CHUNKS = 10
 
 # The ranges the suites document (suite.yaml's and suite_v2.yaml's comments, the drive chain of
 # issue 14), each as the interval a random scenario draws its own (lo, hi) range from.
@@ -248,8 +250,9 @@ def test_fuzz_random_scenarios(seed):
 
 
 @pytest.mark.slow
-def test_fuzz_full():
-    for seed in range(N_CI, N_CI + N_FULL):
+@pytest.mark.parametrize("chunk", range(FULL_CHUNKS))
+def test_fuzz_full(chunk):
+    for seed in range(N_CI + chunk, N_CI + N_FULL, FULL_CHUNKS):
         _fuzz_one(seed, duration=0.1)
 
 
