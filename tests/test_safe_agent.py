@@ -125,6 +125,82 @@ def test_safe_folder_scores_exactly_as_the_trusted_zip(agents):
     np.testing.assert_array_equal(share_s, share_t)
 
 
+# ---------------------------------------------------------------- recurrent (sb3-contrib)
+@pytest.fixture(scope="module")
+def recurrent(tmp_path_factory):
+    """A tiny RecurrentPPO (sb3-contrib's LSTM policy), saved as a training run saves it."""
+    sb3c = pytest.importorskip("sb3_contrib")
+    root = tmp_path_factory.mktemp("recurrent")
+    model = sb3c.RecurrentPPO(
+        "MlpLstmPolicy", _venv(), n_steps=16, batch_size=16, n_epochs=1, seed=0, device="cpu",
+        policy_kwargs={"net_arch": [16], "lstm_hidden_size": 8},
+    )  # fmt: skip
+    model.learn(32)
+    return _save(model, root / "rppo", "rppo"), model
+
+
+def test_recurrent_safe_agent_carries_its_lstm_state_as_the_model(recurrent):
+    zip_path, model = recurrent
+    dest = zip_path.parent / "safe"
+    convert(zip_path, dest)
+    spec = yaml.safe_load((dest / AGENT_FILE).read_text())
+    assert spec["algo"] == "recurrentppo"
+    assert spec["policy"]["class"] == "RecurrentActorCriticPolicy"
+    kw = spec["policy"]["kwargs"]
+    assert (kw["lstm_hidden_size"], kw["n_lstm_layers"], kw["net_arch"]) == (8, 1, [16])
+    agent = load_safe_agent(dest)
+    steps = 20
+    obs = _recorded_observations(model, steps).reshape(steps, 2, -1)
+    # SB3's own predict, one env at a time, its LSTM state carried from step to step.
+    theirs = np.zeros((steps, 2, *model.action_space.shape), np.float32)
+    for j in range(2):
+        state = None
+        for t in range(steps):
+            start = np.array([t == 0])
+            theirs[t, j], state = model.predict(obs[t, j], state, start, deterministic=True)
+    ours, state = [], None
+    for t in range(steps):
+        a, state = agent.predict(obs[t], state, np.full(2, t == 0))
+        ours.append(a)
+    np.testing.assert_array_equal(np.stack(ours), theirs)
+    assert state[0].shape == (1, 2, 8)
+    # The state matters, and episode_start resets it: the same observation with the carried
+    # state acts otherwise than from a fresh one, and a restart equals the fresh one.
+    fresh = agent.predict(obs[10], None, np.ones(2, bool))[0]
+    assert not np.array_equal(fresh, ours[10])
+    np.testing.assert_array_equal(agent.predict(obs[10], state, np.ones(2, bool))[0], fresh)
+
+
+def test_recurrent_safe_folder_scores_exactly_as_the_trusted_zip(recurrent):
+    zip_path, _ = recurrent
+    dest = zip_path.parent / "scored"
+    convert(zip_path, dest)
+    sc = get_scenario("tri_loe").replace(duration_s=0.3)
+    kw = {"engine": "numpy"}
+    trusted, _ = run_agent(str(zip_path), sc, [0, 1], trust_agent_code=True, **kw)
+    safe, _ = run_agent(str(dest), sc, [0, 1], **kw)
+    for k, v in trusted.metrics.items():
+        np.testing.assert_array_equal(safe.metrics[k], v, err_msg=k)
+
+
+@pytest.mark.parametrize(
+    "key, value, pattern",
+    [
+        ("lstm_hidden_size", 10**6, r"lstm_hidden_size: expected an integer in 1\.\.4096"),
+        ("n_lstm_layers", 0, r"n_lstm_layers: expected an integer in 1\.\.16"),
+        ("shared_lstm", "yes", "shared_lstm: expected true or false"),
+        ("lstm_kwargs", {"dropout": 0.5}, "'lstm_kwargs' cannot be read from a safe agent file"),
+    ],
+)
+def test_hostile_lstm_fields_are_one_line(recurrent, tmp_path, key, value, pattern):
+    folder = tmp_path / "agent"
+    convert(recurrent[0], folder)
+    _edit_spec(folder, lambda s: s["policy"]["kwargs"].update({key: value}))
+    with pytest.raises(ValueError) as exc:
+        load_safe_agent(folder)
+    assert re.search(pattern, _one_line(exc)), str(exc.value)
+
+
 SHIPPED = sorted((ROOT / "agents").glob(f"*/{AGENT_FILE}"))
 
 

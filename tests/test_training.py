@@ -45,6 +45,12 @@ SMOKE = {
     ("td3", "gains"): ["--engine", "numpy", "--hyperparams", *TINY_OFF],
     ("ppo", "torque"): ["--engine", "numpy", "--hyperparams", *TINY_PPO],
     ("ppo", "residual"): ["--engine", "numpy", "--hyperparams", *TINY_PPO],
+    # sb3-contrib's RecurrentPPO (an LSTM policy), on the compiled engine's mix.
+    ("recurrentppo", "residual"): [
+        "--hyperparams",
+        *TINY_PPO[:3],
+        "policy_kwargs=dict(net_arch=[16], lstm_hidden_size=8)",
+    ],  # fmt: skip
 }
 
 
@@ -66,7 +72,7 @@ def cli(*args, cwd=ROOT) -> subprocess.CompletedProcess:
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    """The four smoke runs, started together; {(algo, mode): run folder}."""
+    """The smoke runs, started together; {(algo, mode): run folder}."""
     out = tmp_path_factory.mktemp("runs")
     procs = {}
     for (algo, mode), extra in SMOKE.items():
@@ -178,15 +184,37 @@ def test_existing_run_folder_fails_in_one_line(runs):
     assert "exists" in r.stderr and "--force" in r.stderr and str(folder) in r.stderr
 
 
+@pytest.mark.slow
+def test_recurrent_run_exports_as_a_safe_agent_that_scores_as_its_zip(runs, tmp_path):
+    from contour_env.learn.safe_agent import load_safe_agent
+
+    run = runs["recurrentppo", "residual"]
+    dest = tmp_path / "agents" / "rppo"
+    r = cli("--export", run, dest)
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in dest.iterdir()) == [
+        "agent.yaml", "config.yaml", "model.zip", "policy.safetensors",
+    ]  # fmt: skip
+    assert [p.name for p in dest.parent.iterdir()] == ["rppo"]  # no work folder left behind
+    assert load_safe_agent(dest).spec["policy"]["kwargs"]["lstm_hidden_size"] == 8
+    sc = get_scenario("circle_nominal").replace(duration_s=0.3)
+    a, _ = run_agent(str(run / "best_model.zip"), sc, [3, 4], trust_agent_code=True)
+    b, _ = run_agent(str(dest), sc, [3, 4])
+    for k in a.metrics:
+        np.testing.assert_array_equal(a.metrics[k], b.metrics[k], err_msg=k)
+    again = cli("--export", run, dest)  # an existing folder is kept, in one line
+    assert again.returncode == 2 and "exists; pass --force" in again.stderr
+    assert len(again.stderr.strip().splitlines()) == 1
+
+
 # ---------------------------------------------------------------- the base controller
-@pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
+@pytest.mark.parametrize("algo", ["sac", "td3", "ppo", "recurrentppo"])
 @pytest.mark.parametrize("mode", ["residual", "gains"])
 def test_untrained_deterministic_policy_outputs_exactly_zero(algo, mode):
     cls = _algo(algo)
-    tiny = TINY_PPO if algo == "ppo" else TINY_OFF
-    raw = training.apply_overrides(
-        training.load_hyperparams(training.hyperparams_file(algo, mode)), tiny
-    )
+    tiny = TINY_PPO if "ppo" in algo else TINY_OFF
+    file = training.hyperparams_file(algo, mode)  # none for recurrentppo: SB3's defaults
+    raw = training.apply_overrides(training.load_hyperparams(file) if file.is_file() else {}, tiny)
     venv = training.make_train_env(
         ["tri_nominal"], 1, {"action_mode": mode}, {"tri_nominal": "numpy"}, seed=0
     )

@@ -68,9 +68,7 @@ def _valid(c) -> bool:
         return False
     call = fast.sim._sum_call
     return (
-        call is not None
-        and call[0][call[1]] is fast.r
-        and call[0][call[1] - 1] == (fast.kernel_mode)
+        call is not None and call[0][call[1]] is fast.r and call[0][call[1] - 1] == fast.kernel_mode
     )
 
 

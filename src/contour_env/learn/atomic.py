@@ -4,23 +4,51 @@
 target, so a reader never sees half a file and an interrupted write leaves the old file (or
 none), and no temporary file behind. The file gets the permissions a plain ``open(path, "w")``
 would give it (``0o666`` less the umask), not ``tempfile.mkstemp``'s ``0o600``.
+:func:`atomic_folder` does the same for a whole folder (an exported agent).
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["file_mode", "write_atomic"]
+__all__ = ["atomic_folder", "file_mode", "write_atomic"]
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def file_mode() -> int:
     """The mode ``open(path, "w")`` gives a new file: ``0o666`` less the process's umask."""
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
+    return 0o666 & ~_umask()
+
+
+@contextmanager
+def atomic_folder(dest: str | os.PathLike, replace: bool = False) -> Iterator[Path]:
+    """A new empty folder beside ``dest`` to fill; renamed to ``dest`` when the ``with`` block
+    ends without an error (an existing ``dest`` is replaced only with ``replace``, else
+    ``FileExistsError``), removed when it raises. The folder gets ``mkdir``'s mode (``0o777``
+    less the umask), not ``tempfile.mkdtemp``'s ``0o700``."""
+    dest = Path(dest)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".tmp"))
+    try:
+        yield tmp
+        os.chmod(tmp, 0o777 & ~_umask())
+        if dest.exists():
+            if not replace:
+                raise FileExistsError(f"{str(dest)!r} exists")
+            shutil.rmtree(dest)
+        os.replace(tmp, dest)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)  # gone already when the rename succeeded
 
 
 def write_atomic(path: str | os.PathLike, data: str | bytes | Callable[[str], None]) -> None:

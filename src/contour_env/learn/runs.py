@@ -28,7 +28,7 @@ import numpy as np
 import yaml
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
 
-from contour_env.learn.atomic import write_atomic
+from contour_env.learn.atomic import atomic_folder, write_atomic
 from contour_env.learn.errors import UsageError
 from contour_env.learn.hyperparams import REPO_ROOT
 
@@ -307,6 +307,8 @@ def export_run(run_dir: str | Path, dest: str | Path, which: str = "best", force
 
     ``dest/model.zip``, ``dest/config.yaml`` (the run's, ``name`` set to ``dest``'s folder
     name, ``exported`` recording the source) and ``dest/vecnormalize.pkl`` if the run has one.
+    The folder is written beside ``dest`` and renamed into place when complete, so a failed
+    export leaves nothing behind (and an existing ``dest`` is replaced only with ``force``).
     """
     run, out = Path(run_dir), Path(dest)
     if which not in ("best", "final"):
@@ -320,23 +322,21 @@ def export_run(run_dir: str | Path, dest: str | Path, which: str = "best", force
         raise UsageError(
             f"--export: run {str(run)!r} did not finish (status {cfg.get('status')!r})"
         )
-    if out.exists():
-        if not force:
-            raise UsageError(f"agent folder {str(out)!r} exists; pass --force to replace it")
-        shutil.rmtree(out)
-    out.mkdir(parents=True)
-    shutil.copyfile(src, out / "model.zip")
-    norm = run / ("best_vecnormalize.pkl" if which == "best" else "vecnormalize.pkl")
-    if norm.is_file():
-        shutil.copyfile(norm, out / "vecnormalize.pkl")
-    best = cfg.get("best") or {}
-    cfg["exported"] = {
-        "from": str(run),
-        "model": src.name,
-        "timesteps": best.get("timesteps") if which == "best" else cfg.get("num_timesteps"),
-        "val_score": best.get("val_score") if which == "best" else cfg.get("final_val_score"),
-        "run_name": cfg.get("name"),
-    }
-    cfg["name"] = out.name
-    write_text_atomic(out / "config.yaml", yaml.safe_dump(cfg, sort_keys=False, width=100))
+    if out.exists() and not force:
+        raise UsageError(f"agent folder {str(out)!r} exists; pass --force to replace it")
+    with atomic_folder(out, replace=force) as tmp:
+        shutil.copyfile(src, tmp / "model.zip")
+        norm = run / ("best_vecnormalize.pkl" if which == "best" else "vecnormalize.pkl")
+        if norm.is_file():
+            shutil.copyfile(norm, tmp / "vecnormalize.pkl")
+        best = cfg.get("best") or {}
+        cfg["exported"] = {
+            "from": str(run),
+            "model": src.name,
+            "timesteps": best.get("timesteps") if which == "best" else cfg.get("num_timesteps"),
+            "val_score": best.get("val_score") if which == "best" else cfg.get("final_val_score"),
+            "run_name": cfg.get("name"),
+        }
+        cfg["name"] = out.name
+        write_text_atomic(tmp / "config.yaml", yaml.safe_dump(cfg, sort_keys=False, width=100))
     return out

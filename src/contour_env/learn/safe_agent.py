@@ -8,7 +8,9 @@ agent folder holds data only:
   method its do-no-harm check compares against), ``env_kwargs`` (the env it acts in), ``policy``
   (``class``: one of :data:`POLICY_CLASSES`; ``kwargs``: the policy's constructor arguments as
   plain data: ``net_arch``, ``activation_fn`` named from :data:`ACTIVATIONS`,
-  ``features_extractor_class`` from :data:`FEATURES_EXTRACTORS`, flags and numbers),
+  ``features_extractor_class`` from :data:`FEATURES_EXTRACTORS`, flags and numbers, and for
+  sb3-contrib's RecurrentPPO the LSTM's ``lstm_hidden_size``, ``n_lstm_layers``,
+  ``shared_lstm`` and ``enable_critic_lstm``),
   ``observation_space`` and ``action_space`` (``Box``: ``shape``, ``dtype``, ``low``, ``high``),
   ``weights`` (file name and sha256) and ``normalize`` (``null``, or the VecNormalize
   observation statistics' file and sha256, with ``clip_obs``, ``epsilon`` and ``count``);
@@ -20,8 +22,9 @@ agent folder holds data only:
 against the allowlists and bounds (so a hostile file cannot name a class to construct or ask
 for a huge network), checks the files' hashes, builds the SB3 policy class with the spaces and
 keyword arguments, loads the weights (names, shapes and dtypes checked first) and acts through
-:class:`RowwisePredictor`, exactly as the leaderboard runs an SB3 model: the actions are
-bitwise those of the ``model.zip`` it was converted from (a test checks it).
+:class:`RowwisePredictor` (:class:`RecurrentRowwisePredictor` for an LSTM policy), exactly as
+the leaderboard runs an SB3 model: the actions are bitwise those of the ``model.zip`` it was
+converted from (a test checks it).
 
 :func:`convert` reads a trusted SB3 model file once (it unpickles: run it on files you trust)
 and writes the safe files beside it, then checks the rebuilt policy's actions and normalised
@@ -44,7 +47,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from contour_env.learn.atomic import write_atomic
+from contour_env.learn.atomic import atomic_folder, write_atomic
 
 __all__ = [
     "ACTIVATIONS",
@@ -52,6 +55,7 @@ __all__ = [
     "FORMAT",
     "POLICY_CLASSES",
     "ObsNormalizer",
+    "RecurrentRowwisePredictor",
     "RowwisePredictor",
     "SafeAgent",
     "convert",
@@ -73,6 +77,16 @@ POLICY_CLASSES = {
     "ActorCriticPolicy": ("stable_baselines3.common.policies", ("ppo", "a2c")),
     "SACPolicy": ("stable_baselines3.sac.policies", ("sac",)),
     "TD3Policy": ("stable_baselines3.td3.policies", ("td3", "ddpg")),
+    "RecurrentActorCriticPolicy": ("sb3_contrib.common.recurrent.policies", ("recurrentppo",)),
+}
+#: The algorithms' classes, for reading a trusted model file: (module, class name).
+ALGO_CLASSES = {
+    "ppo": ("stable_baselines3", "PPO"),
+    "a2c": ("stable_baselines3", "A2C"),
+    "sac": ("stable_baselines3", "SAC"),
+    "td3": ("stable_baselines3", "TD3"),
+    "ddpg": ("stable_baselines3", "DDPG"),
+    "recurrentppo": ("sb3_contrib", "RecurrentPPO"),
 }
 #: ``torch.nn`` activation classes a policy may name.
 ACTIVATIONS = ("Tanh", "ReLU", "ELU", "LeakyReLU", "GELU", "SiLU", "Sigmoid", "Softplus")
@@ -92,9 +106,12 @@ _BOOL_KEYS = (
     "squash_output",
     "share_features_extractor",
     "normalize_images",
+    "shared_lstm",
+    "enable_critic_lstm",
 )
 _FLOAT_KEYS = ("log_std_init", "clip_mean")
-_INT_KEYS = ("n_critics",)
+#: Integer keywords and their largest value (the smallest is 1).
+_INT_KEYS = {"n_critics": 10, "lstm_hidden_size": MAX_WIDTH, "n_lstm_layers": MAX_LAYERS}
 #: Constructor arguments not written: rebuilt (spaces, a constant learning-rate schedule) or
 #: irrelevant to acting (the optimizer, trained or not, does not change an action).
 _NOT_WRITTEN = (
@@ -279,8 +296,8 @@ class RowwisePredictor:
     in a batch of 10 seeds and 159.0 mm in a batch of 50. Row by row, an episode is the same
     whatever episodes run beside it, as the classical controllers' episodes are. The actions
     are post-processed as SB3's ``BasePolicy.predict`` does (unscaled when the policy squashes,
-    else clipped to the action space). Recurrent policies keep the model's own (batched)
-    ``predict``: use :func:`rowwise` to choose.
+    else clipped to the action space). Recurrent policies have their own
+    :class:`RecurrentRowwisePredictor`: use :func:`rowwise` to choose.
 
     Deterministic actions of SB3's MlpPolicy for PPO/A2C, SAC and TD3/DDPG (``direct=True``,
     the default) skip SB3's per-row machinery (distribution objects, module hooks, the
@@ -334,20 +351,75 @@ class RowwisePredictor:
         return (actions[0] if single else actions), state
 
 
+def _recurrent(policy) -> bool:
+    """Whether ``policy`` is an LSTM policy (sb3-contrib's RecurrentPPO)."""
+    return hasattr(policy, "lstm_actor") and hasattr(policy, "lstm_hidden_state_shape")
+
+
+class RecurrentRowwisePredictor:
+    """A recurrent SB3 policy's (sb3-contrib's ``RecurrentActorCriticPolicy``) ``predict``, one
+    episode (row) at a time, each row with its own LSTM state.
+
+    As :class:`RowwisePredictor` does for the feed-forward policies: a batched LSTM step rounds
+    a row differently with the size of the batch, so each row goes through the policy's own
+    ``predict`` alone, with its slice of the state ``(h, c)`` (each ``(n_lstm_layers, rows,
+    lstm_hidden_size)``, float32; zeros when ``state`` is None) and its ``episode_start`` flag
+    (True: the state is reset first, as in training). Returns the actions and the new state.
+    """
+
+    def __init__(self, model) -> None:
+        self.model = model
+        self.policy = getattr(model, "policy", model)
+        self.observation_space = self.policy.observation_space
+        self.action_space = self.policy.action_space
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        pol = self.policy
+        obs = np.asarray(observation)
+        single = obs.ndim == len(self.observation_space.shape)
+        if single:
+            obs = obs[None]
+        n = obs.shape[0]
+        layers, _, width = pol.lstm_hidden_state_shape
+        if state is None:
+            state = (np.zeros((layers, n, width), np.float32),) * 2
+        h, c = (np.asarray(x) for x in state)
+        if h.shape != (layers, n, width) or c.shape != h.shape:
+            raise ValueError(
+                f"state must be two arrays of shape {(layers, n, width)}, got "
+                f"{h.shape} and {c.shape}"
+            )
+        start = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start, bool)
+        start = np.broadcast_to(start.reshape(-1), (n,))
+        actions, hs, cs = [], [], []
+        for i in range(n):
+            a, (hi, ci) = pol.predict(
+                obs[i : i + 1],
+                state=(h[:, i : i + 1], c[:, i : i + 1]),
+                episode_start=start[i : i + 1],
+                deterministic=deterministic,
+            )
+            actions.append(a)
+            hs.append(hi)
+            cs.append(ci)
+        out = np.concatenate(actions).reshape((n, *self.action_space.shape))
+        new = (np.concatenate(hs, axis=1), np.concatenate(cs, axis=1))
+        return (out[0] if single else out), new
+
+
 def rowwise(model):
-    """``model`` as a :class:`RowwisePredictor` where that applies (a non-recurrent SB3 model
-    with a Box observation space, as this env's), else ``model`` itself."""
+    """``model`` as a :class:`RowwisePredictor` (a :class:`RecurrentRowwisePredictor` for an
+    LSTM policy) where that applies (an SB3 model with a Box observation space, as this
+    env's), else ``model`` itself."""
     from gymnasium import spaces
     from stable_baselines3.common.policies import BasePolicy
 
     pol = getattr(model, "policy", None)
-    if (
-        not isinstance(pol, BasePolicy)
-        or type(pol).__name__.startswith("Recurrent")
-        or not isinstance(getattr(model, "observation_space", None), spaces.Box)
+    if not isinstance(pol, BasePolicy) or not isinstance(
+        getattr(model, "observation_space", None), spaces.Box
     ):
         return model
-    return RowwisePredictor(model)
+    return RecurrentRowwisePredictor(model) if _recurrent(pol) else RowwisePredictor(model)
 
 
 class ObsNormalizer:
@@ -378,7 +450,9 @@ class SafeAgent:
         self.base = spec.get("base")
         self.env_kwargs = dict(spec["env_kwargs"])
         self.policy = policy
-        self.predictor = RowwisePredictor(policy)
+        self.predictor = (
+            RecurrentRowwisePredictor(policy) if _recurrent(policy) else RowwisePredictor(policy)
+        )
         self.observation_space = policy.observation_space
         self.action_space = policy.action_space
         self.normalizer = normalizer
@@ -464,6 +538,8 @@ def _plain_kwargs(policy) -> dict:
     if hasattr(policy, "share_features_extractor"):
         # Not among SB3's constructor parameters, though the constructor takes it.
         params["share_features_extractor"] = bool(policy.share_features_extractor)
+    if _recurrent(policy):  # RecurrentPPO's LSTM: not among its constructor parameters either
+        params.update(_lstm_kwargs(policy))
     out: dict[str, Any] = {}
     for key, value in params.items():
         if key in _NOT_WRITTEN or value is None:
@@ -494,6 +570,26 @@ def _plain_kwargs(policy) -> dict:
         else:
             raise ValueError(f"cannot export policy argument {key}={value!r}: not known here")
     return out
+
+
+def _lstm_kwargs(policy) -> dict:
+    """A recurrent policy's LSTM arguments, read off its modules; ``lstm_kwargs`` other than
+    torch's defaults (which the format does not write) cannot be exported."""
+    lstm = policy.lstm_actor
+    if (
+        not lstm.bias
+        or lstm.batch_first
+        or lstm.dropout != 0
+        or lstm.bidirectional
+        or getattr(lstm, "proj_size", 0) != 0
+    ):
+        raise ValueError(f"cannot export the LSTM {lstm!r}: only torch's default lstm_kwargs")
+    return {
+        "lstm_hidden_size": int(lstm.hidden_size),
+        "n_lstm_layers": int(lstm.num_layers),
+        "shared_lstm": bool(policy.shared_lstm),
+        "enable_critic_lstm": policy.lstm_critic is not None,
+    }
 
 
 def _check_kwargs(cls, kwargs: Any, what: str) -> dict:
@@ -538,8 +634,11 @@ def _check_kwargs(cls, kwargs: Any, what: str) -> dict:
                 raise ValueError(f"{what}.{key}: expected a number, got {value!r:.40}")
             out[key] = float(value)
         elif key in _INT_KEYS:
-            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 10:
-                raise ValueError(f"{what}.{key}: expected an integer in 1..10, got {value!r:.40}")
+            top = _INT_KEYS[key]
+            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= top:
+                raise ValueError(
+                    f"{what}.{key}: expected an integer in 1..{top}, got {value!r:.40}"
+                )
             out[key] = value
         else:
             raise ValueError(f"{what}: {key!r} cannot be read from a safe agent file")
@@ -819,9 +918,15 @@ def _load_trusted_sb3(path: Path, algo: str):
     """``cls.load`` of a trusted SB3 file; unreadable files are one line."""
     import importlib
 
-    if algo not in {a for _, algos in POLICY_CLASSES.values() for a in algos}:
+    if algo not in ALGO_CLASSES:
         raise ValueError(f"{str(path)!r}: algo {algo!r} has no safe format here")
-    cls = getattr(importlib.import_module("stable_baselines3"), algo.upper())
+    module, name = ALGO_CLASSES[algo]
+    try:
+        cls = getattr(importlib.import_module(module), name)
+    except ImportError:
+        raise ValueError(
+            f"{str(path)!r}: algo {algo!r} needs {module}, which does not import"
+        ) from None
     try:
         return cls.load(str(path), device="cpu")
     except Exception as exc:  # noqa: BLE001 - any unreadable file is one line
@@ -899,8 +1004,19 @@ def _check_same_actions(model, vecnorm, agent: SafeAgent, n: int = 256) -> None:
             raise ValueError("conversion check failed: normalised observations differ")
         obs = a
     obs = obs.astype(np.float32)
-    ours = agent.predict(obs)[0]
-    theirs = RowwisePredictor(model, direct=False).predict(obs)[0]  # SB3's own, row by row
+    if _recurrent(model.policy):  # three steps of the same rows: the LSTM state carried
+        ref = RecurrentRowwisePredictor(model)
+        ours, theirs, s_ours, s_theirs = [], [], None, None
+        for t in range(3):
+            start = np.full(n, t == 0)
+            a, s_ours = agent.predict(obs, s_ours, start)
+            b, s_theirs = ref.predict(obs, s_theirs, start)
+            ours.append(a)
+            theirs.append(b)
+        ours, theirs = np.stack(ours), np.stack(theirs)
+    else:
+        ours = agent.predict(obs)[0]
+        theirs = RowwisePredictor(model, direct=False).predict(obs)[0]  # SB3's own, row by row
     if ours.dtype != theirs.dtype or not np.array_equal(ours, theirs):
         raise ValueError("conversion check failed: the rebuilt policy's actions differ")
 
@@ -949,11 +1065,21 @@ def main(argv: Sequence[str] | None = None) -> int:
             from contour_env.learn.errors import UsageError
             from contour_env.learn.runs import export_run  # not .training: an import cycle
 
-            try:
-                folder = export_run(*args.export, which=args.export_model, force=args.force)
-            except UsageError as exc:
-                raise ValueError(str(exc)) from None
-            written = convert(folder / "model.zip", folder, force=True)
+            run, dest = args.export
+            if Path(dest).exists() and not args.force:
+                raise ValueError(f"agent folder {str(dest)!r} exists; pass --force to replace it")
+            # Exported and converted beside dest, renamed into place when both succeed: a
+            # failed conversion leaves no half agent folder behind.
+            with atomic_folder(dest, replace=args.force) as work:
+                try:
+                    folder = export_run(run, work / Path(dest).name, which=args.export_model)
+                except UsageError as exc:
+                    raise ValueError(str(exc)) from None
+                convert(folder / "model.zip", folder, force=True)
+                for f in folder.iterdir():
+                    f.replace(work / f.name)
+                folder.rmdir()
+            written = Path(dest) / AGENT_FILE
     except ValueError as exc:
         print(f"train.py: error: {exc}", file=sys.stderr)
         return 2
