@@ -7,7 +7,7 @@ import stat
 
 import pytest
 
-from contour_env.learn.atomic import write_atomic
+from contour_env.learn.atomic import atomic_folder, write_atomic
 
 
 def _mode(path) -> int:
@@ -61,3 +61,33 @@ def test_run_files_are_readable_like_any_other_file(tmp_path):
     plain = tmp_path / "plain"
     plain.write_text("x")
     assert _mode(tmp_path / "config.yaml") == _mode(plain)
+
+
+# ---------------------------------------------------------------- whole folders
+def test_a_folder_appears_whole_with_the_mode_of_a_plain_mkdir(tmp_path):
+    (tmp_path / "plain").mkdir()
+    dest = tmp_path / "agents" / "a"  # its parent made too
+    with atomic_folder(dest) as work:
+        (work / "f").write_text("x")
+        assert not dest.exists()  # nothing at the target while the folder is filled
+    assert (dest / "f").read_text() == "x"
+    assert _mode(dest) == _mode(tmp_path / "plain")  # not mkdtemp's 0o700
+    assert [p.name for p in dest.parent.iterdir()] == ["a"]
+
+
+def test_a_failed_folder_leaves_nothing_and_an_existing_one_is_kept(tmp_path):
+    dest = tmp_path / "a"
+    with pytest.raises(RuntimeError, match="conversion failed"):
+        with atomic_folder(dest) as work:
+            (work / "half").write_text("x")
+            raise RuntimeError("conversion failed")
+    assert list(tmp_path.iterdir()) == []
+    dest.mkdir()
+    (dest / "old").write_text("kept")
+    with pytest.raises(FileExistsError, match="exists"):
+        with atomic_folder(dest) as work:
+            (work / "new").write_text("x")
+    assert [p.name for p in dest.iterdir()] == ["old"] and len(list(tmp_path.iterdir())) == 1
+    with atomic_folder(dest, replace=True) as work:
+        (work / "new").write_text("x")
+    assert [p.name for p in dest.iterdir()] == ["new"] and len(list(tmp_path.iterdir())) == 1
