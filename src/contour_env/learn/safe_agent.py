@@ -419,6 +419,12 @@ def rowwise(model):
         getattr(model, "observation_space", None), spaces.Box
     ):
         return model
+    return _rows(model)
+
+
+def _rows(model):
+    """The row-by-row predictor of an SB3 model or policy: recurrent or feed-forward."""
+    pol = getattr(model, "policy", model)
     return RecurrentRowwisePredictor(model) if _recurrent(pol) else RowwisePredictor(model)
 
 
@@ -450,9 +456,7 @@ class SafeAgent:
         self.base = spec.get("base")
         self.env_kwargs = dict(spec["env_kwargs"])
         self.policy = policy
-        self.predictor = (
-            RecurrentRowwisePredictor(policy) if _recurrent(policy) else RowwisePredictor(policy)
-        )
+        self.predictor = _rows(policy)
         self.observation_space = policy.observation_space
         self.action_space = policy.action_space
         self.normalizer = normalizer
