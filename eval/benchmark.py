@@ -44,6 +44,7 @@ flat, and a full 4096-episode run takes minutes); the fast path runs whole episo
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import os
 import platform
@@ -266,16 +267,13 @@ def bench_vec(args) -> tuple[list[dict], list[str]]:
     # The training env as it runs (the fused step, one thread), on 2 threads, and its scenarios
     # one by one as before the fused step (envs.mix_step; code before it has no such options).
     variants = [(f"SB3 VecEnv, v2 train mix ({len(train)} scenarios)", "ScenarioMixVecEnv", {})]
-    try:
-        ScenarioMixVecEnv(train, len(train), {}, engines, fused=False, fused_threads=2)
+    if "fused_threads" in inspect.signature(ScenarioMixVecEnv).parameters:
         variants += [
             ("SB3 VecEnv, v2 train mix, fused step on 2 threads",
              "ScenarioMixVecEnv(fused_threads=2)", {"fused_threads": 2}),
             ("SB3 VecEnv, v2 train mix, one scenario at a time",
              "ScenarioMixVecEnv(fused=False)", {"fused": False}),
         ]  # fmt: skip
-    except TypeError:
-        pass
     for figure, path, kw in variants:
         mix = ScenarioMixVecEnv(train, n, {}, engines, **kw)
         rate = _vec_rate(mix, n, steps, args.repeat, sb3=True)
