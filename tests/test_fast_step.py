@@ -2,7 +2,9 @@
 
 Whole episodes on v2 scenarios with sensing delay, an encoder grid and its filtered velocity
 (tri_loe_v2), sensor noise crossing the noise chunk (tri_noise_v2), a circle with a bias fault
-(circle_bias_v2) and a square with a loss of effectiveness (square_loe_v2), in all three
+(circle_bias_v2), a square with a loss of effectiveness (square_loe_v2) and a Lissajous ellipse
+with the paper's fault (ellipse_paperfault_v2: its distance from the table the kernels search,
+engine.lissajous), in all three
 action modes, observing measured and true states: every observation, reward, termination,
 info entry and the episode metrics agree with ``engine="numpy"`` to the tolerances the engines
 agree to elsewhere (tests/test_env.py: observations 1e-9, rewards 1e-9). The single env, the
@@ -20,7 +22,13 @@ from contour_env.envs.fast_step import KNOWN_FEATURES  # noqa: E402
 from contour_env.envs.vector import ContourTrackingVectorEnv  # noqa: E402
 from contour_env.model.scenarios import get_scenario  # noqa: E402
 
-SCENARIOS = ("tri_loe_v2", "tri_noise_v2", "circle_bias_v2", "square_loe_v2")
+SCENARIOS = (
+    "tri_loe_v2",
+    "tri_noise_v2",
+    "circle_bias_v2",
+    "square_loe_v2",
+    "ellipse_paperfault_v2",
+)
 MODES = ("residual", "torque", "gains")
 _CTRL_FEATURES = ("base_torque", "sliding", "k_hat", "saturation")
 

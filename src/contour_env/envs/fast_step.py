@@ -2,9 +2,9 @@
 
 :class:`contour_env.envs.core.BatchCore` steps a cohort on the compiled engine through
 :class:`FastStep` where it can (:func:`fast_step_supported`: the ``"fast"`` engine on the lane
-kernel, a Polyline or Circle contour, the feature groups of :data:`KNOWN_FEATURES`); everywhere
-else (the numpy engine, the ``"v0.1"`` engine, the scalar kernel, Lissajous contours) it keeps
-its numpy path, which stays the reference. One agent step is then
+kernel, a Polyline, Circle or Lissajous contour, the feature groups of :data:`KNOWN_FEATURES`);
+everywhere else (the numpy engine, the ``"v0.1"`` engine, the scalar kernel, other parametric
+curves) it keeps its numpy path, which stays the reference. One agent step is then
 
 1. one lane-kernel call for the ``agent_period`` ticks
    (:meth:`contour_env.engine.compiled.FastBatchSim.advance_sums`, its argument list built
@@ -13,9 +13,11 @@ its numpy path, which stays the reference. One agent step is then
 2. one call of :func:`_post_step`, which computes from the new state, episode by episode: the
    sensor's measurement (``Sensor.peek``: the delayed, noisy, quantised state and the filtered
    velocity estimate), every observation group of ``obs_features``, the exact contour
-   distance (:func:`contour_env.engine.kernel._signed_distance`) of the true and the measured
-   tip, the reward terms, the failure checks and the info columns, into fresh arrays, and
-   updates the core's previous actions and drawing state in place.
+   distance (:func:`contour_env.engine.kernel._signed_distance`; for a Lissajous curve
+   :func:`contour_env.engine.lissajous.scalar_distance`, whose search differs from numpy's
+   where the module's doc says) of the true and the measured tip, the reward terms, the
+   failure checks and the info columns, into fresh arrays, and updates the core's previous
+   actions and drawing state in place.
 
 Same operations in the same order as the numpy path (``BatchCore._observe``, ``_signals``,
 ``_feature_columns``, ``_failure``, ``_advance``); the results differ in the last bits where
@@ -33,6 +35,7 @@ import numpy as np
 from numba import njit
 
 from contour_env.engine.kernel import _signed_distance
+from contour_env.engine.lissajous import scalar_distance
 from contour_env.engine.notice import engine_sources as _engine_sources
 from contour_env.engine.notice import refresh_cache as _refresh_cache
 from contour_env.envs.config import (
@@ -44,7 +47,7 @@ from contour_env.envs.config import (
     residual_action,
     residual_bound,
 )
-from contour_env.model.contours import Circle, Polyline
+from contour_env.model.contours import Circle, Lissajous, Polyline
 
 __all__ = ["FastStep", "fast_step_supported"]
 
@@ -76,14 +79,14 @@ TERM_ROWS = np.array([1, 2, 3, 4, 5, 6, 21])
 
 def fast_step_supported(cfg, sim) -> bool:
     """Whether :class:`FastStep` runs this cohort's simulator: the ``"fast"`` engine on the
-    lane kernel, a contour the kernels' distance knows (Polyline, Circle)."""
+    lane kernel, a contour the kernels' distance knows (Polyline, Circle, Lissajous)."""
     from contour_env.engine.compiled import FastBatchSim
 
     return (
         cfg.engine == "fast"
         and isinstance(sim, FastBatchSim)
         and sim._use_lanes()
-        and type(cfg.scenario.contour) in (Polyline, Circle)
+        and type(cfg.scenario.contour) in (Polyline, Circle, Lissajous)
         and all(f in KNOWN_FEATURES for f in cfg.obs_features)
     )
 
@@ -204,9 +207,9 @@ class FastStep:
             self.noise, self.std, sim._quant, sen._qprev, sen._v, sim._valpha, core._fast_ref,
             core._corner, core._preview_ticks, sim._LN, sim._JN, sim._AR, self.onset, None,
             core.prev_action, self.applied, core._draw_q, core._draw_k, core._draw_fault,
-            None, None, None, None, sim.metrics.tv, self.tv0,
+            None, None, None, None, sim.metrics.tv, self.tv0, sim._CV,
         ]  # fmt: skip
-        assert len(a) == 42 and a[29] is self.onset and a[31] is core.prev_action
+        assert len(a) == 43 and a[29] is self.onset and a[31] is core.prev_action
         return a
 
 
@@ -254,12 +257,22 @@ def _term(x):
     return 0.0 if x < 0.0 else (_BIG if x > _BIG else x)
 
 
+@njit(cache=True, inline="always")
+def _distance(px, py, LN, JN, AR, n_lines, CV, curve):
+    """The exact signed distance of the tip to the contour, as the kernels take it: from the
+    Lissajous table CV, or from the pieces of a Polyline or Circle."""
+    if curve:
+        return scalar_distance(px, py, CV)
+    return _signed_distance(px, py, LN, JN, AR, n_lines)
+
+
 @njit(cache=True)
 def _post_step(iv, fv, feats, rows, slots, k, w, pos, n_t, X, LAST, SUMS, scale, lim,  # noqa: C901
                diverged, ring, delay, noise, std, quant, qprev, vest, valpha, REF, corner,
                preview, LN, JN, AR, onset, act, prev, applied, draw_q, draw_k, draw_fault, obs,
-               out, code, flags, tv, tv0):  # fmt: skip
+               out, code, flags, tv, tv0, CV):  # fmt: skip
     n_ticks = iv[_I_NTICKS]
+    curve = CV.shape[0] > 0  # a Lissajous contour: its distance from its table CV
     kk = k if k < n_ticks else n_ticks
     remaining = -((-(n_ticks - k)) // iv[_I_PERIOD])
     at_end = k >= n_ticks
@@ -288,7 +301,7 @@ def _post_step(iv, fv, feats, rows, slots, k, w, pos, n_t, X, LAST, SUMS, scale,
         e1 = q1 - qd1
         p0, p1, _, _, _, _ = _fk(q0, q1, L1, L2)
         fin_p = math.isfinite(p0) and math.isfinite(p1)
-        eps = _signed_distance(p0, p1, LN, JN, AR, n_lines) if fin_p else np.inf
+        eps = _distance(p0, p1, LN, JN, AR, n_lines, CV, curve) if fin_p else np.inf
         # What the agent sees: the sensor's measurement now (Sensor.peek), or the true state.
         m0, m1, mv0, mv1 = q0, q1, v0, v1
         if measured:
@@ -318,7 +331,7 @@ def _post_step(iv, fv, feats, rows, slots, k, w, pos, n_t, X, LAST, SUMS, scale,
         if measured and (m0 != q0 or m1 != q1 or mv0 != v0 or mv1 != v1):
             sp0, sp1, sn1, cs1, sn12, cs12 = _fk(m0, m1, L1, L2)
             fin_s = math.isfinite(sp0) and math.isfinite(sp1)
-            seps = _signed_distance(sp0, sp1, LN, JN, AR, n_lines) if fin_s else np.inf
+            seps = _distance(sp0, sp1, LN, JN, AR, n_lines, CV, curve) if fin_s else np.inf
         else:
             sp0, sp1, sn1, cs1, sn12, cs12 = _fk(q0, q1, L1, L2)
             seps = eps

@@ -357,7 +357,7 @@ def _mix_one(s, KL, PL, XL, P, FP, acts, obs_env, rew_env, done_env, ndone):  # 
         pt[0], pt[1], pt[2], pt[3], pt[4], k1, w1, pos1, nt, pt[9], pt[10], pt[11], pt[12],
         pt[13], pt[14], pt[15], pt[16], pt[17], pt[18], pt[19], pt[20], pt[21], pt[22],
         pt[23], pt[24], pt[25], pt[26], pt[27], pt[28], pt[29], act, pt[31], pt[32],
-        pt[33], pt[34], pt[35], pt[36], pt[37], pt[38], pt[39], tv, tv0,
+        pt[33], pt[34], pt[35], pt[36], pt[37], pt[38], pt[39], tv, tv0, pt[42],
     )  # fmt: skip
     fobs, out, flags, slots = pt[_A_OBS], pt[_A_OUT], pt[_A_FLAGS], pt[_A_SLOTS]
     hk = P[s, _P_HIST]
