@@ -49,11 +49,13 @@
 #
 # Seeds. `seeds` (top level: the default; per scenario: its own) is the number of seeds a
 # scenario is scored with (seeds first_seed .. first_seed + seeds - 1), to be set so that the
-# paired 95 % interval of CCCANTSMC-tuned over CCCANTSMC is within +-5 % (issue 14, item 5).
-# At freezing time it is 10 everywhere (the leaderboard's floor): the v1-tuned gains are
-# unstable on this drive chain (paired intervals of +-25 to +-75 % at 10 seeds), and even
-# NTSMC over CCCANTSMC spreads by +-4 to +-26 % on the sharp-cornered contours (20 seeds each,
-# numpy engine), so the counts wait for the v2 tuned baseline.
+# paired 95 % interval of CCCANTSMC-tuned over CCCANTSMC is within +-5 % (issue 14, item 5),
+# at most 50 (the issue's bound; a scenario that would need more is to be redesigned). At
+# freezing time it was 10 everywhere (the leaderboard's floor), waiting for the v2 tuned
+# baseline. With it, no scenario gets within +-5 % at 50 seeds (+-6.5 % to +-25 %; 86 to 1,281
+# seeds would be needed: docs/data/resolution_v2.json, `python -m contour_env.bench.resolution
+# --seeds 50`), so every one is scored at the bound, 50: intervals about 2.2 times narrower than
+# at 10. The counts are outside the frozen hash: raising them changes no scenario.
 # `deterministic: true` marks a scenario with nothing random (`paper`, `paper_nofault`): it is
 # scored once; ten identical seeds with a zero-width interval would say nothing.
 #
@@ -63,7 +65,7 @@
 
 version: 2
 frozen_hash: 1534b14ec2b76fb4
-seeds: 10
+seeds: 50
 
 # `q0: reference` starts the arm on the reference's first point by inverse kinematics, in
 # numpy (arccos). Its last bit depends on the CPU: numpy's AVX-512 arccos gives
