@@ -370,7 +370,7 @@ def evaluate(
                 trajs[mname][sname] = tr
     elif workers > 1 and len(jobs) > 1:
         _warm_parent(methods)
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        with ProcessPoolExecutor(max_workers=workers, initializer=_one_torch_thread) as pool:
             # Longest jobs first (agents, then numpy fallbacks), so no worker idles at the end.
             futures = [pool.submit(_job, j) for j in sorted(jobs, key=_job_cost, reverse=True)]
             for mname, sname, m, tr in consume(f.result() for f in as_completed(futures)):
@@ -383,6 +383,17 @@ def evaluate(
             if tr is not None:
                 trajs[mname][sname] = tr
     return scores, trajs
+
+
+def _one_torch_thread() -> None:
+    """A worker's initializer: one torch thread per worker process. The policies' row-by-row
+    calls are far too small to share out, and two threads per worker on a core each only add
+    their synchronisation (same actions, bit for bit: a row's matrix product is one thread's)."""
+    import sys
+
+    torch = sys.modules.get("torch")  # imported by _warm_parent when agents are scored
+    if torch is not None:
+        torch.set_num_threads(1)
 
 
 def _job_cost(job) -> float:

@@ -17,6 +17,7 @@ rows carry ``deterministic: True`` and no interval (None), rather than a zero-wi
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import lru_cache
 
 import numpy as np
 
@@ -48,13 +49,25 @@ SCORES = (*METRIC_NAMES, "saturation_share", "residual_share")
 RESOLUTION_TOL = 0.05
 
 
+@lru_cache(maxsize=64)
+def _resamples(seed: int, n_boot: int, sizes: tuple[int, ...]) -> tuple[np.ndarray, ...]:
+    """The bootstrap's resampled seed indices, one ``(n_boot, size)`` array per size, drawn in
+    turn from ``default_rng(seed)``: what each interval function draws, drawn once. A run asks
+    for the same ones hundreds of times (every score of every method of a scenario resamples
+    its seeds alike), so they are cached (read-only)."""
+    rng = np.random.default_rng(seed)
+    out = tuple(rng.integers(0, n, size=(n_boot, n)) for n in sizes)
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
 def bootstrap_ci(x: np.ndarray, n_boot: int = N_BOOT, seed: int = 0) -> tuple[float, float]:
     """95 % percentile bootstrap interval of the mean of ``x`` (over seeds)."""
     x = np.asarray(x, dtype=float)
     if x.size == 0 or np.all(np.isnan(x)):
         return (float("nan"), float("nan"))
-    rng = np.random.default_rng(seed)
-    idx = rng.integers(0, x.size, size=(n_boot, x.size))
+    (idx,) = _resamples(seed, n_boot, (x.size,))
     means = np.mean(x[idx], axis=1)
     lo, hi = np.percentile(means, [2.5, 97.5])
     return float(lo), float(hi)
@@ -62,10 +75,10 @@ def bootstrap_ci(x: np.ndarray, n_boot: int = N_BOOT, seed: int = 0) -> tuple[fl
 
 def aggregate_ci(per_scenario: list[np.ndarray], n_boot: int = N_BOOT, seed: int = 0):
     """Mean over scenarios of per-scenario means, with seeds resampled in every scenario."""
-    rng = np.random.default_rng(seed)
     boots = np.zeros(n_boot)
-    for x in per_scenario:
-        idx = rng.integers(0, x.size, size=(n_boot, x.size))
+    for x, idx in zip(
+        per_scenario, _resamples(seed, n_boot, tuple(x.size for x in per_scenario)), strict=True
+    ):
         boots += np.mean(x[idx], axis=1)
     boots /= len(per_scenario)
     mean = float(np.mean([np.mean(x) for x in per_scenario]))
@@ -76,17 +89,18 @@ def aggregate_ci(per_scenario: list[np.ndarray], n_boot: int = N_BOOT, seed: int
 def relative_ci(xs: list[np.ndarray], refs: list[np.ndarray], n_boot: int = N_BOOT, seed: int = 0):
     """Geometric mean over scenarios of mean(method) / mean(reference), with the seeds
     (paired: the same seed is the same episode for both) resampled in every scenario."""
-    rng = np.random.default_rng(seed)
+    xs = [np.asarray(x, dtype=float) for x in xs]
+    refs = [np.asarray(r, dtype=float) for r in refs]
     logs = np.zeros(n_boot)
     point = 0.0
+    for x, r in zip(xs, refs, strict=True):
+        if x.shape != r.shape:
+            raise ValueError(
+                f"relative_ci pairs seeds: got {x.size} scores against {r.size} reference ones"
+            )
     with np.errstate(divide="ignore", invalid="ignore"):
-        for x, r in zip(xs, refs, strict=True):
-            x, r = np.asarray(x, dtype=float), np.asarray(r, dtype=float)
-            if x.shape != r.shape:
-                raise ValueError(
-                    f"relative_ci pairs seeds: got {x.size} scores against {r.size} reference ones"
-                )
-            idx = rng.integers(0, x.size, size=(n_boot, x.size))
+        sizes = tuple(x.size for x in xs)
+        for x, r, idx in zip(xs, refs, _resamples(seed, n_boot, sizes), strict=True):
             logs += np.log(np.mean(x[idx], axis=1) / np.mean(r[idx], axis=1))
             point += np.log(np.mean(x) / np.mean(r))
         n = len(xs)

@@ -249,40 +249,54 @@ def _plan_of(pol) -> _Plan | None:
 
 def _direct_rows(plan: _Plan, obs_t):
     """The deterministic actions of ``obs_t`` (``(n, d)``), each row computed alone with the
-    same torch calls on the same ``(1, d)`` shapes as SB3's modules make (``F.linear`` is what
-    ``nn.Linear.forward`` calls; an activation module's own ``forward``), hence the same bits;
+    same torch kernels on the same ``(1, d)`` shapes as SB3's modules use, hence the same bits;
     None where SB3's distribution would refuse its parameters (a NaN mean or log-std, a
     non-positive standard deviation): the caller then runs SB3's own path, which raises as it
-    always did (or, with torch's distribution checks off, gives what it gives)."""
-    import torch as th
-    from torch.nn import functional as F
+    always did (or, with torch's distribution checks off, gives what it gives).
 
-    # nn.Linear.forward is F.linear(x, weight, bias), nn.Tanh.forward is th.tanh(x).
+    ``nn.Linear.forward`` is ``F.linear(x, weight, bias)``, which for a 2-D input with a bias is
+    ``addmm(bias, x, weight.t())``; here that ``addmm`` writes into one buffer per layer (no
+    allocation per row: about a third faster). ``nn.Tanh.forward`` is ``tanh(x)``; any other
+    activation module is called as it is."""
+    import torch as th
+
+    def lin(m):  # the layer's addmm arguments and its output buffer (1, out)
+        return (m.bias[None], m.weight.t(), th.empty((1, m.weight.shape[0])))
+
     trunk = [
-        (F.linear, (m.weight, m.bias))
-        if type(m) is th.nn.Linear
-        else (th.tanh if type(m) is th.nn.Tanh else m.forward, ())
+        (0, lin(m)) if type(m) is th.nn.Linear else (1, None) if type(m) is th.nn.Tanh else (2, m)
         for m in plan.trunk
     ]
-    head = None if plan.head is None else (plan.head.weight, plan.head.bias)
-    side = None if plan.side is None else (plan.side.weight, plan.side.bias)
-    tanh = th.tanh if plan.squash else None
+    head = None if plan.head is None else lin(plan.head)
+    side = None if plan.side is None else lin(plan.side)
+    addmm, tanh = th.addmm, th.tanh
     x_all = obs_t.float()  # preprocess_obs of a Box observation; the flatten is a no-op
-    rows, sides = [], []
+    n = len(x_all)
     with th.inference_mode():
         if not plan.std_ok():
             return None
-        for i in range(len(x_all)):
-            x = x_all[i : i + 1]
-            for fn, args in trunk:
-                x = fn(x, *args)
+        actions = sides = None
+        for i, x in enumerate(x_all.split(1)):
+            for kind, arg in trunk:
+                if kind == 0:
+                    x = addmm(arg[0], x, arg[1], out=arg[2])
+                else:
+                    x = tanh(x) if kind == 1 else arg(x)
             if side is not None:
-                sides.append(F.linear(x, *side))
+                y = addmm(side[0], x, side[1], out=side[2])
+                if sides is None:
+                    sides = np.empty((n, y.shape[1]), np.float32)
+                sides[i] = y.numpy()[0]
             if head is not None:
-                x = F.linear(x, *head)
-            rows.append(x if tanh is None else tanh(x))
-        actions = th.cat(rows).numpy()
-        if np.isnan(actions).any() or (sides and th.cat(sides).isnan().any()):
+                x = addmm(head[0], x, head[1], out=head[2])
+            if plan.squash:
+                x = tanh(x)
+            if actions is None:
+                actions = np.empty((n, x.shape[1]), np.float32)
+            actions[i] = x.numpy()[0]
+        if actions is None:  # no rows: SB3's path, as before
+            return None
+        if np.isnan(actions).any() or (sides is not None and np.isnan(sides).any()):
             return None
     return actions
 
