@@ -190,6 +190,33 @@ def test_bootstrap_intervals():
     assert mean == pytest.approx(2.5) and lo < mean < hi
 
 
+def test_bootstrap_intervals_are_the_resamples_drawn_in_turn():
+    """The intervals, whose resample indices are drawn once and cached, are the percentile
+    bootstrap written out: fresh draws from default_rng(seed), one (n_boot, n) array per
+    scenario in turn, whatever was asked before (mixed sizes, repeated calls)."""
+    rng = np.random.default_rng(7)
+    xs = [rng.lognormal(size=n) for n in (5, 3, 5)]
+    refs = [rng.lognormal(size=x.size) for x in xs]
+
+    def draws(seed, sizes, n_boot=400):
+        g = np.random.default_rng(seed)
+        return [g.integers(0, n, size=(n_boot, n)) for n in sizes]
+
+    for _ in range(2):  # the second round reads the cache
+        (idx,) = draws(3, (5,))
+        expect = tuple(np.percentile(np.mean(xs[0][idx], axis=1), [2.5, 97.5]))
+        assert bootstrap_ci(xs[0], n_boot=400, seed=3) == expect
+        boots = sum(np.mean(x[i], axis=1) for x, i in zip(xs, draws(1, (5, 3, 5)), strict=True))
+        lo, hi = np.percentile(boots / 3, [2.5, 97.5])
+        assert aggregate_ci(xs, n_boot=400, seed=1)[1:] == (lo, hi)
+        logs = sum(
+            np.log(np.mean(x[i], axis=1) / np.mean(r[i], axis=1))
+            for x, r, i in zip(xs, refs, draws(2, (5, 3, 5)), strict=True)
+        )
+        lo, hi = np.exp(np.percentile(logs / 3, [2.5, 97.5]))
+        assert relative_ci(xs, refs, n_boot=400, seed=2)[1:] == (lo, hi)
+
+
 def test_suite_splits_and_hashes():
     train, test = set(scenarios_in_split("train")), set(scenarios_in_split("test"))
     assert train and test and not (train & test)
