@@ -22,9 +22,9 @@ from contour_env.model.scenarios import get_scenario  # noqa: E402
 NAMES = ("tri_loe_v2", "tri_noise_v2", "circle_bias_v2", "square_loe_v2")
 
 
-def _mixes(n_envs, duration_s=0.25, threads=1, **env_kwargs):
-    scenarios = [get_scenario(s).replace(duration_s=duration_s) for s in NAMES]
-    engines = engines_for(list(NAMES), env_kwargs, "auto")
+def _mixes(n_envs, duration_s=0.25, threads=1, names=NAMES, **env_kwargs):
+    scenarios = [get_scenario(s).replace(duration_s=duration_s) for s in names]
+    engines = engines_for(list(names), env_kwargs, "auto")
     out = []
     for fused in (True, False):
         mix = ScenarioMixVecEnv(
@@ -46,9 +46,9 @@ def _same(x, y, where):
         assert x == y or (x != x and y != y), (where, x, y)
 
 
-def _run(n_envs, steps, act_scale=1.3, threads=1, **env_kwargs):
+def _run(n_envs, steps, act_scale=1.3, threads=1, names=NAMES, **env_kwargs):
     """Step both mixes side by side; returns the fused one and the dones seen."""
-    (fused, o1), (plain, o2) = _mixes(n_envs, threads=threads, **env_kwargs)
+    (fused, o1), (plain, o2) = _mixes(n_envs, threads=threads, names=names, **env_kwargs)
     assert plain.mix_step is None and fused.mix_step is not None
     assert np.array_equal(o1, o2)
     rng = np.random.default_rng(0)
@@ -91,6 +91,13 @@ def test_fused_mix_equals_the_per_scenario_path_through_ends_splits_and_refills(
 def test_fused_mix_equals_the_per_scenario_path_in_torque_mode_on_two_threads():
     mix, dones, _ = _run(8, 60, action_mode="torque", act_scale=0.3, threads=2)
     assert dones > 0 and mix.mix_step.fused_steps > 4 * 0.8 * 60
+
+
+def test_fused_mix_takes_a_lissajous_contour():
+    """The ellipse's distance (the kernels' table search) in the fused call, beside a polyline:
+    the same steps as the per-scenario path, through the episodes' ends."""
+    mix, dones, _ = _run(4, 60, names=("tri_loe_v2", "ellipse_paperfault_v2"))
+    assert dones > 0 and mix.mix_step.fused_steps >= 0.8 * 2 * 60
 
 
 def test_gains_mode_takes_the_per_scenario_path():
