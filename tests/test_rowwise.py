@@ -152,6 +152,22 @@ def test_unrecognised_policies_run_sb3s_path(venv):
     assert np.array_equal(a, b) and not np.array_equal(a, _same(model, obs))
 
 
+def test_a_layer_without_bias_runs_sb3s_path(venv):
+    """The direct path's addmm needs a bias: a linear layer without one (F.linear is then a
+    plain product, rounded otherwise) gives SB3's actions through SB3's own path."""
+    from stable_baselines3 import PPO
+
+    from contour_env.learn.safe_agent import _direct_rows
+
+    model = PPO("MlpPolicy", venv, seed=0, device="cpu", policy_kwargs={"net_arch": [16]})
+    first = model.policy.mlp_extractor.policy_net[0]
+    first.register_parameter("bias", None)
+    plan = _plan_of(model.policy)
+    obs = _observations(venv.observation_space.shape[0], n=50)
+    assert plan is not None and _direct_rows(plan, th.as_tensor(obs)) is None
+    _same(model, obs)
+
+
 @pytest.mark.parametrize("algo", ["PPO", "SAC"])
 def test_nan_observation_fails_as_sb3s_path_does(algo, venv):
     """SB3's Gaussian refuses a NaN mean (torch's argument checks): the direct path gives the

@@ -257,8 +257,12 @@ def _direct_rows(plan: _Plan, obs_t):
     ``nn.Linear.forward`` is ``F.linear(x, weight, bias)``, which for a 2-D input with a bias is
     ``addmm(bias, x, weight.t())``; here that ``addmm`` writes into one buffer per layer (no
     allocation per row: about a third faster). ``nn.Tanh.forward`` is ``tanh(x)``; any other
-    activation module is called as it is."""
+    activation module is called as it is. A layer without a bias takes SB3's path (None)."""
     import torch as th
+
+    linears = [m for m in (*plan.trunk, plan.head, plan.side) if type(m) is th.nn.Linear]
+    if any(m.bias is None for m in linears):
+        return None  # F.linear without a bias is not that addmm: SB3's own path
 
     def lin(m):  # the layer's addmm arguments and its output buffer (1, out)
         return (m.bias[None], m.weight.t(), th.empty((1, m.weight.shape[0])))
