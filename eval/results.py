@@ -640,13 +640,41 @@ def selected_seed(validation: dict[int, dict]) -> int:
     return min(ok, key=lambda k: validation[k]["rel_contour"])
 
 
+def _board_seeds(v: Sources) -> int:
+    """Seeds per stochastic scenario of a leaderboard copy (the length of its ``seeds``)."""
+    return len(v.leaderboard["provenance"].get("seeds", []))
+
+
 def table_seeds(src: Sources) -> str:
     """Every training seed of each shipped configuration, and their mean, from the seeds
-    leaderboard (``SEED_BOARDS``: agents named ``<configuration>_seed<k>``)."""
+    leaderboards (``SEED_BOARDS`` and ``MORE_SEED_BOARDS``: agents named
+    ``<configuration>_seed<k>``): one table per seed count, so that no row or mean mixes
+    scores from boards of different seed counts; each table's base rows are from its first
+    board."""
     view = src.at(src.version, SEED_BOARDS)
     pattern = MORE_SEED_BOARDS.format(version=src.version, name="*")
     more = sorted(src.root.glob(pattern))
     views = [view] + [src.at(src.version, str(f.relative_to(src.root))) for f in more]
+    by_count: dict[int, list[Sources]] = {}
+    for v in views:
+        by_count.setdefault(_board_seeds(v), []).append(v)
+    ref = view.leaderboard["summary"]["aggregate"][0]["reference"]
+    intro = (
+        f"Contour RMS / {ref} (geometric mean over each split's scenarios), each training "
+        "seed scored on every split. A configuration selects its best seed on validation among "
+        "those that do no harm there (no validation scenario more than 5 % worse than the "
+        "base); the seeds' mean is the arithmetic mean of their scores."
+    )
+    parts = [intro]
+    for n, group in by_count.items():
+        if len(by_count) > 1:
+            parts.append(f"At {n} seeds per scenario:")
+        parts.append(_seeds_table(group))
+    return "\n\n".join(parts)
+
+
+def _seeds_table(views: list[Sources]) -> str:
+    """:func:`table_seeds`'s table of boards of one seed count, with its source lines."""
     agg: dict[tuple[str, str], dict] = {}
     configs: dict[str, list[tuple[int, str]]] = {}
     for v in views:
@@ -658,7 +686,7 @@ def table_seeds(src: Sources) -> str:
         for m in seeds:
             hit = SEED_NAME.fullmatch(m)
             configs.setdefault(hit.group(1), []).append((int(hit.group(2)), m))
-        keep = set(names) if v is view else set(seeds)  # the base rows: the first board's
+        keep = set(names) if v is views[0] else set(seeds)  # the base rows: the first board's
         agg.update({k: r for k, r in board.items() if k[0] in keep})
     groups = [g for g in ("validation", "test", "all") if any(k[1] == g for k in agg)]
     methods = list(dict.fromkeys(m for m, _ in agg))
@@ -684,15 +712,7 @@ def table_seeds(src: Sources) -> str:
     for m in methods:
         if not SEED_NAME.fullmatch(m) and m != ref:
             rows.append([f"`{m}`", "", *cells(m)])
-    return (
-        f"Contour RMS / {ref} (geometric mean over each split's scenarios), each training seed "
-        "scored on every split. A configuration selects its best seed on validation among those "
-        "that do no harm there (no validation scenario more than 5 % worse than the base); the "
-        "seeds' mean is the arithmetic mean of their scores.\n\n"
-        + _table(header, rows)
-        + "\n\n"
-        + "\n".join(_source_line(v) for v in views)
-    )
+    return _table(header, rows) + "\n\n" + "\n".join(_source_line(v) for v in views)
 
 
 TABLES: dict[str, Callable[[Sources], str]] = {
