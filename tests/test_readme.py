@@ -346,6 +346,33 @@ def test_the_committed_leaderboard_copy_is_trimmed():
     assert doc["provenance"]["suite_version"] == 1
 
 
+def test_seeds_boards_of_another_seed_count_get_their_own_table(tmp_path):
+    """A later board scored at another seed count, even of the same configurations, is a table
+    of its own (with its own base rows), after a line naming its count: the first table's rows
+    and means are unchanged."""
+    root = _copy_tree(tmp_path)
+    for f in (root / "docs" / "data").glob("seeds_v2_*.json"):
+        f.unlink()  # only the first board
+    before = results.table_seeds(results.Sources(root, version=2))
+    first = json.loads((ROOT / results.SEED_BOARDS.format(version=2)).read_text())
+    later = json.loads(json.dumps(first))
+    later["provenance"]["seeds"] = list(range(50))
+    for r in later["summary"]["aggregate"]:
+        r["rel_contour"] *= 0.5
+    given = tmp_path / "later.json"
+    given.write_text(json.dumps(later))
+    argv = ["--root", str(root), "--seeds-leaderboard", str(given), "--seeds-name", "more"]
+    assert results.main(argv) == 0
+    after = results.table_seeds(results.Sources(root, version=2))
+    head, tail = after.split("At 50 seeds per scenario:")
+    assert "At 10 seeds per scenario:" in head
+    table = [line for line in before.split("\n") if line.startswith("|")]
+    assert [line for line in head.split("\n") if line.startswith("|")] == table
+    halves = [line for line in tail.split("\n") if line.startswith("| `")]
+    assert len(halves) == len([line for line in table if line.startswith("| `")])
+    assert "`docs/data/seeds_v2_more.json`" in tail and "seeds_v2_more" not in head
+
+
 def test_a_later_round_of_seeds_adds_its_configurations_to_the_seeds_table(tmp_path, capsys):
     """--seeds-name writes a further seeds board; the seeds table lists its configurations
     after the first board's, with the base rows once and both boards' source lines."""
@@ -369,7 +396,12 @@ def test_a_later_round_of_seeds_adds_its_configurations_to_the_seeds_table(tmp_p
         n for n in orig if any(n + "_seed" in m["method"] for m in first["summary"]["aggregate"])
     ]
     assert configs and all(names.count("later_" + c) == names.count(c) for c in configs)
-    assert names.count("CCCANTSMC-tuned") == 1  # the base rows: the first board's only
+    counts = {
+        len(json.loads(f.read_text())["provenance"]["seeds"])
+        for f in (root / "docs" / "data").glob("seeds_v2*.json")
+    }
+    # The base rows: once per seed count (each table's first board's).
+    assert names.count("CCCANTSMC-tuned") == len(counts)
     for c in configs:  # the same scores under the later names
         assert [r.split("|")[2:] for r in rows if r.split("`")[1] == c] == [
             r.split("|")[2:] for r in rows if r.split("`")[1] == "later_" + c
