@@ -238,13 +238,18 @@ def _table(header: list[str], rows: list[list[str]]) -> str:
     return "\n".join(lines)
 
 
+def _board_seeds(v: Sources) -> int:
+    """Seeds per stochastic scenario of a leaderboard copy (the length of its ``seeds``)."""
+    return len(v.leaderboard["provenance"].get("seeds", []))
+
+
 def _source_line(src: Sources, seeds: bool = True) -> str:
     p = src.leaderboard["provenance"]
     dirty = " (dirty tree)" if p.get("git_dirty") else ""
     commit = (p.get("git_commit") or "unknown")[:10]
     det = p.get("deterministic_scenarios") or []
     once = f" (deterministic, scored once: {', '.join(det)})" if det else ""
-    what = f"{len(p.get('seeds', []))} seeds per scenario{once}" if seeds else "paper_table2"
+    what = f"{_board_seeds(src)} seeds per scenario{once}" if seeds else "paper_table2"
     return (
         f"*From `{src.leaderboard_file}`: suite version {p.get('suite_version')}, {what}, "
         f"commit `{commit}`{dirty}, {p.get('date')}.*"
@@ -638,11 +643,6 @@ def selected_seed(validation: dict[int, dict]) -> int:
     validation scenario more than 5 % worse than the base (all seeds if none has)."""
     ok = [k for k, r in validation.items() if not r.get("harm_scenarios")] or list(validation)
     return min(ok, key=lambda k: validation[k]["rel_contour"])
-
-
-def _board_seeds(v: Sources) -> int:
-    """Seeds per stochastic scenario of a leaderboard copy (the length of its ``seeds``)."""
-    return len(v.leaderboard["provenance"].get("seeds", []))
 
 
 def table_seeds(src: Sources) -> str:
