@@ -11,7 +11,7 @@ import yaml
 
 from contour_env.bench.leaderboard import agent_suite_version, shipped_agents
 from contour_env.learn.agents import run_agent
-from contour_env.model.scenarios import get_scenario, get_suite, scenarios_in_split
+from contour_env.model.scenarios import Scenario, get_scenario, get_suite, scenarios_in_split
 
 ROOT = Path(__file__).resolve().parents[1]
 V1_AGENTS = sorted((ROOT / "agents").glob("*/agent.yaml"))
@@ -47,8 +47,16 @@ def test_shipped_v2_agent_records_its_suite_and_runs(spec):
     run = yaml.safe_load((spec.parent / "config.yaml").read_text())  # the run's record
     assert run["status"] == "done" and run["suite"] == rec and run["name"] == doc["name"]
     assert run["env_kwargs"] == doc["env_kwargs"]
+    train = set(scenarios_in_split("train", suite=2))
     names = [s["name"] for s in run["train_scenarios"]]
-    assert names and set(names) <= set(scenarios_in_split("train", suite=2))  # never test
+    shapes = {
+        d["name"]: Scenario.from_dict(d) for d in (run.get("shapes") or {}).get("scenarios", [])
+    }
+    assert names and set(names) - set(shapes) <= train  # never test
+    for entry in run["train_scenarios"]:  # a generated shape: a train scenario's world, recorded
+        if entry["name"] in shapes:
+            base = entry["name"].rsplit("_shape", 1)[0]
+            assert base in train and shapes[entry["name"]].hash == entry["hash"]
     assert {s["name"] for s in run["validation_scenarios"]} <= set(
         scenarios_in_split("validation", suite=2)
     )

@@ -86,6 +86,15 @@ def _training_options(a) -> None:
         help="train from initial joint angles drawn uniformly within +-RAD of each training "
         "scenario's start (default: the scenario's own spread, 0.02 rad in the suite)",
     )
+    a(
+        "--shapes",
+        type=int,
+        default=0,
+        metavar="N",
+        help="add N generated training scenarios: the train scenarios' worlds, round-robin, on "
+        "random polygons and ellipses (contour_env.learn.shapes; one env each at least)",
+    )
+    a("--shape-seed", type=int, default=0, help="seed of the --shapes draws (default 0)")
     a("--agent-period", type=int, help="control ticks per agent step (default 5)")
     a("--resume", metavar="CHECKPOINT.zip", help="continue training a saved model")
 
@@ -280,6 +289,20 @@ def _scenarios(
     return train, val
 
 
+def _shapes(args: argparse.Namespace, train: list[str]) -> dict[str, Any]:
+    """``--shapes``: the generated training scenarios (name -> Scenario), on ``train``'s worlds."""
+    from contour_env.learn.shapes import shape_scenarios
+    from contour_env.model.scenarios import get_scenario
+
+    n = getattr(args, "shapes", 0) or 0
+    try:
+        return shape_scenarios(
+            [get_scenario(t) for t in train], n, int(getattr(args, "shape_seed", 0))
+        )
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
 def _run_suite(chosen, names: Sequence[str]):
     """The suite a run belongs to: ``chosen`` (``--suite``), else the default suite if it holds
     every scenario named, else the one suite that does (None: the names span suites)."""
@@ -370,8 +393,9 @@ def _env_kwargs(args, hp_raw: Mapping[str, Any], conf: Path, mode: str) -> dict[
     return env_kwargs
 
 
-def _env_config(env_kwargs: Mapping[str, Any], train: list[str], val: list[str]):
-    """The env configuration of the first training scenario (every scenario checked)."""
+def _env_config(env_kwargs: Mapping[str, Any], train: list[Any], val: list[str]):
+    """The env configuration of the first training scenario (names or Scenario objects; every
+    scenario checked)."""
     from contour_env.envs.env import make_config
 
     for bad in ("scenario", "engine", "render_mode"):
@@ -393,9 +417,12 @@ def _sizes(args, hp: Mapping[str, Any], train: list[str]) -> tuple[int, int]:
         raise UsageError("--timesteps is required (the hyperparameters give no n_timesteps)")
     n_envs = args.n_envs or hp["n_envs"] or len(train)
     if n_envs < len(train):
+        shapes = getattr(args, "shapes", 0) or 0
+        of = f", {shapes} of them --shapes" if shapes else ""
         raise UsageError(
-            f"--n-envs {n_envs} is fewer than the {len(train)} training scenarios "
+            f"--n-envs {n_envs} is fewer than the {len(train)} training scenarios{of} "
             "(each env runs one scenario): raise --n-envs or pass fewer --scenarios"
+            + (" or --shapes" if shapes else "")
         )
     return int(timesteps), int(n_envs)
 
@@ -461,12 +488,14 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
     chosen = _chosen_suite(args)
     train, val = _scenarios(args, notes, chosen)
     suite = _run_suite(chosen, train + val)
+    shapes = _shapes(args, train)
+    train = train + list(shapes)
     conf, hp_raw, conf_read = _hyperparams(args, algo, mode, notes)
     env_kwargs = _env_kwargs(args, hp_raw, conf, mode)
     base = _named_base(env_kwargs, suite.version if suite is not None else None)
     if args.reward_scale not in ("none", "base"):
         raise UsageError(f"--reward-scale {args.reward_scale!r} is unknown; valid: none, base")
-    cfg = _env_config(env_kwargs, train, val)
+    cfg = _env_config(env_kwargs, [shapes.get(n, n) for n in train], val)
     agent_kwargs = _agent_env_kwargs(cfg)
     act_dim = 2 if mode != "gains" else len(cfg.gains)
     hp = resolve_hyperparams(algo, cls, hp_raw, act_dim)
@@ -482,6 +511,8 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
         "cls": cls,
         "mode": mode,
         "train": train,
+        "shapes": shapes,
+        "shape_seed": args.shape_seed,
         "val": val,
         "hp_raw": hp_raw,
         "hp": hp,

@@ -226,10 +226,12 @@ def _train_env(args, s: dict[str, Any], seed: int, folder: Path) -> _TrainEnv:
     env_kwargs = s["env_kwargs"]
     # --q0-spread: the training scenarios with a wider initial-state spread (validation keeps
     # the suite's own scenarios).
-    train_objs = {n: get_scenario(n) for n in s["train"]}
+    # --shapes: the generated scenarios (learn.shapes) beside the split's.
+    shapes = s.get("shapes") or {}
+    train_objs = {n: shapes[n] if n in shapes else get_scenario(n) for n in s["train"]}
     if s["q0_spread"] is not None:
         train_objs = {n: sc.replace(q0_spread_rad=s["q0_spread"]) for n, sc in train_objs.items()}
-    engines = engines_for(s["train"], env_kwargs, args.engine)
+    engines = engines_for(list(train_objs.values()), env_kwargs, args.engine)
     eval_engines = engines_for(s["val"], env_kwargs, args.eval_engine)
     per_scenario: dict[str, dict[str, Any]] = {}
     base_rms: dict[str, float] = {}
@@ -306,6 +308,14 @@ def _run_config(args, s, seed: int, started: str, env: _TrainEnv, model, validat
         ],
         "env_scenarios": s["env_scenarios"],
         "env_weights": s["env_weights"],
+        # --shapes: the generated scenarios whole (learn.shapes), to rebuild them without it.
+        "shapes": {
+            "count": len(s.get("shapes") or {}),
+            "seed": s.get("shape_seed", 0),
+            "scenarios": [sc.to_dict() for sc in (s.get("shapes") or {}).values()],
+        }
+        if s.get("shapes")
+        else None,
         "validation_scenarios": [
             {"name": n, "hash": get_scenario(n).hash, "engine": env.eval_engines[n]}
             for n in s["val"]

@@ -50,12 +50,17 @@ def _fast_supported(env_kwargs: Mapping[str, Any], scenario: str) -> str | None:
 
 
 def engines_for(
-    scenarios: Sequence[str], env_kwargs: Mapping[str, Any], engine: str
+    scenarios: Sequence[Any], env_kwargs: Mapping[str, Any], engine: str
 ) -> dict[str, str]:
-    """The engine of each scenario: ``fast`` where ``contour_env.engine.compiled`` supports it."""
+    """The engine of each scenario (names or Scenario objects), keyed by name: ``fast`` where
+    ``contour_env.engine.compiled`` supports it."""
+    names = [_scenario_name(s) for s in scenarios]
     if engine == "numpy":  # "fast" and "auto": fast where supported
-        return {s: "numpy" for s in scenarios}
-    return {s: "fast" if _fast_supported(env_kwargs, s) is None else "numpy" for s in scenarios}
+        return {n: "numpy" for n in names}
+    return {
+        n: "fast" if _fast_supported(env_kwargs, s) is None else "numpy"
+        for n, s in zip(names, scenarios, strict=True)
+    }
 
 
 class ScenarioMixVecEnv(VecEnv):

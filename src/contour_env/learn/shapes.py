@@ -1,0 +1,116 @@
+"""Generated training scenarios: each train scenario's world on a random contour (``--shapes``).
+
+Six of suite v2's eight train scenarios are the paper's triangle, so an agent trained on the
+split learns that triangle's three corners; on validation it gains far less on the square and
+nothing on the circle (docs/results_v2.md). ``train.py --shapes N`` adds N scenarios to the
+training mix, each a copy of one train scenario (round-robin: its faults, drive chain, sensing,
+mismatch and initial-state spread) on a contour drawn by :func:`random_contour`. They are
+drawn once per run from ``--shape-seed`` (default 0, so the seeds of one configuration train
+on the same shapes), recorded whole in the run's ``config.yaml`` and never scored: validation
+and every leaderboard stay on the suite's own scenarios.
+
+The family, fixed before any agent was trained on it (the box and sizes span the train and
+validation contours: the triangle's 0.2-0.28 m edges, the 15 cm square, the 6 cm circle):
+
+* with probability 3/4 a polygon of K = 3..8 corners, star-shaped about its centre (so it
+  never crosses itself): corner k at angle ``2 pi k / K`` plus a common offset and a jitter of
+  up to 0.3 of the even spacing, at radius ``R * U(0.55, 1)`` with ``R ~ U(0.05, 0.09)`` m;
+  traversed at a constant speed, one lap in ``T ~ U(2.5, 3.5)`` s (to 10 ms), either way
+  round; no edge shorter than 15 mm;
+* else an axis-aligned ellipse (a Lissajous curve with fx = fy = 1/T), semi-axes
+  ``U(0.03, 0.08)`` m, one lap in T, either way round;
+* centre uniform in [0.15, 0.25] x [0.10, 0.20] m; a draw the arm cannot follow (the
+  scenario's own reachability check) is drawn again.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = ["MAX_SHAPES", "random_contour", "shape_name", "shape_scenarios"]
+
+#: The most generated scenarios one run may add (each takes at least one env).
+MAX_SHAPES = 256
+
+_CENTER_LO = (0.15, 0.10)
+_CENTER_HI = (0.25, 0.20)
+_MIN_EDGE_M = 0.015
+
+
+def random_contour(rng: np.random.Generator) -> dict[str, Any]:
+    """One contour of the family above, as the plain data of a suite entry's ``contour``."""
+    center = rng.uniform(_CENTER_LO, _CENTER_HI)
+    lap_s = round(float(rng.uniform(2.5, 3.5)), 2)  # whole 10 ms: whole agent steps
+    forward = bool(rng.random() < 0.5)
+    if rng.random() < 0.75:
+        while True:
+            k = int(rng.integers(3, 9))
+            spacing = 2 * math.pi / k
+            angles = rng.uniform(0, 2 * math.pi) + spacing * (
+                np.arange(k) + rng.uniform(-0.3, 0.3, size=k)
+            )
+            radius = rng.uniform(0.05, 0.09) * rng.uniform(0.55, 1.0, size=k)
+            pts = center + radius[:, None] * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+            pts = np.round(pts[::-1] if not forward else pts, 5)
+            edges = np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1)
+            if edges.min() >= _MIN_EDGE_M:
+                break
+        vertices = [[float(x), float(y)] for x, y in pts]
+        vertices.append(list(vertices[0]))
+        perimeter = float(np.sum(edges))
+        return {
+            "type": "polyline",
+            "vertices": vertices,
+            "speed": perimeter / lap_s,
+            "closed": True,
+        }
+    axes = rng.uniform(0.03, 0.08, size=2)
+    return {
+        "type": "lissajous",
+        "center": [round(float(c), 5) for c in center],
+        "amplitude": [round(float(a), 5) for a in axes],
+        "freq": [1.0 / lap_s, 1.0 / lap_s],
+        "phase": [math.pi / 2 if forward else -math.pi / 2, 0.0],
+        "duration_s": lap_s,
+    }
+
+
+def shape_name(base: str, i: int) -> str:
+    """The name of generated scenario ``i``, on ``base``'s world."""
+    return f"{base}_shape{i}"
+
+
+def shape_scenarios(bases: Sequence[Any], n: int, seed: int = 0) -> dict[str, Any]:
+    """``n`` generated scenarios: scenario i is ``bases[i % len(bases)]`` (Scenario objects)
+    on a contour drawn by :func:`random_contour` from ``numpy.random.default_rng(seed)``, its
+    arm starting on the contour's first point (the ``q0: reference`` of a suite entry).
+    Keyed by :func:`shape_name`, in order."""
+    from contour_env.model.scenarios import Scenario
+
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or not 0 <= n <= MAX_SHAPES:
+        raise ValueError(f"--shapes must be an integer in [0, {MAX_SHAPES}], got {n!r}")
+    if n and not bases:
+        raise ValueError("--shapes needs at least one training scenario to copy")
+    rng = np.random.default_rng(seed)
+    out: dict[str, Any] = {}
+    for i in range(n):
+        base = bases[i % len(bases)]
+        d = base.to_dict()
+        d.pop("name")
+        d["description"] = f"{base.name}'s world on generated contour {i} (seed {seed})"
+        d["q0"] = "reference"
+        for _ in range(1000):
+            d["contour"] = random_contour(rng)
+            try:
+                sc = Scenario.from_dict(d, name=shape_name(base.name, i))
+            except ValueError:  # not reachable: draw again
+                continue
+            break
+        else:  # pragma: no cover - the box lies well inside the reach
+            raise RuntimeError(f"no reachable contour in 1000 draws for {base.name!r}")
+        out[sc.name] = sc
+    return out

@@ -1,0 +1,154 @@
+"""Generated training scenarios (``train.py --shapes``, contour_env.learn.shapes)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from contour_env.learn import training
+from contour_env.learn.shapes import MAX_SHAPES, random_contour, shape_scenarios
+from contour_env.model.plant import TwoLinkArm
+from contour_env.model.scenarios import Scenario, contour_from_dict, get_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+TRAIN_V2 = [
+    "tri_nominal_v2", "tri_loe_v2", "tri_bias_v2", "tri_mismatch_v2",
+    "tri_payload_v2", "tri_noise_v2", "square_loe_v2", "circle_bias_v2",
+]  # fmt: skip
+
+
+def _bases():
+    return [get_scenario(n) for n in TRAIN_V2]
+
+
+def _world(sc: Scenario) -> dict:
+    d = sc.to_dict()
+    for key in ("name", "description", "contour", "q0"):
+        d.pop(key)
+    return d
+
+
+def test_shapes_copy_each_bases_world_round_robin_and_start_on_the_contour():
+    shapes = shape_scenarios(_bases(), 11, seed=3)
+    assert list(shapes) == [f"{TRAIN_V2[i % 8]}_shape{i}" for i in range(11)]
+    for i, sc in enumerate(shapes.values()):
+        base = get_scenario(TRAIN_V2[i % 8])
+        assert _world(sc) == _world(base)  # faults, drives, sensing, mismatch, q0 spread
+        p0 = sc.contour.reference(0.0)[0]
+        tip = TwoLinkArm(sc.params).forward_kinematics(np.asarray(sc.q0))
+        np.testing.assert_allclose(np.ravel(tip)[:2], p0, atol=1e-12)
+        # A closed lap of 2.5-3.5 s: the reference ends where it starts.
+        assert 2.5 - 1e-9 <= sc.horizon_s <= 3.5 + 1e-9
+        np.testing.assert_allclose(sc.contour.reference(sc.horizon_s)[0], p0, atol=1e-9)
+
+
+def test_shapes_are_seeded_and_each_seed_draws_its_own():
+    a = shape_scenarios(_bases(), 6, seed=0)
+    b = shape_scenarios(_bases(), 6, seed=0)
+    c = shape_scenarios(_bases(), 6, seed=1)
+    assert [s.hash for s in a.values()] == [s.hash for s in b.values()]
+    assert all(x.hash != y.hash for x, y in zip(a.values(), c.values(), strict=True))
+
+
+def test_polygons_are_simple_with_edges_of_15_mm_and_ellipses_lie_in_their_box():
+    rng = np.random.default_rng(0)
+    kinds = {"polyline": 0, "lissajous": 0}
+    for _ in range(400):
+        d = random_contour(rng)
+        kinds[d["type"]] += 1
+        if d["type"] == "polyline":
+            v = np.asarray(d["vertices"][:-1])
+            assert 3 <= len(v) <= 8 and d["vertices"][-1] == d["vertices"][0]
+            assert np.linalg.norm(np.roll(v, -1, 0) - v, axis=1).min() >= 0.015
+            assert not _crosses(v)  # a simple polygon
+            c = contour_from_dict(d)  # one lap at the constant speed
+            per = float(np.sum(np.linalg.norm(np.roll(v, -1, 0) - v, axis=1)))
+            assert d["speed"] * c.duration_s == pytest.approx(per, rel=1e-9)
+        else:
+            assert d["freq"][0] == d["freq"][1] == pytest.approx(1 / d["duration_s"])
+            assert all(0.03 <= a <= 0.08 for a in d["amplitude"])
+            assert 0.15 <= d["center"][0] <= 0.25 and 0.10 <= d["center"][1] <= 0.20
+    assert 0.65 < kinds["polyline"] / 400 < 0.85  # three in four
+    # The crossing test itself: a bow tie crosses, a square does not.
+    assert _crosses(np.array([[0, 0], [1, 1], [1, 0], [0, 1]], float))
+    assert not _crosses(np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float))
+
+
+def _crosses(v: np.ndarray) -> bool:
+    """Whether two edges of the closed polygon ``v`` that share no corner intersect."""
+
+    def orient(a, b, c):
+        return np.sign((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+
+    k = len(v)
+    for i in range(k):
+        for j in range(i + 2, k):
+            if i == 0 and j == k - 1:
+                continue  # adjacent through the closing edge
+            a, b, c, d = v[i], v[(i + 1) % k], v[j], v[(j + 1) % k]
+            if orient(a, b, c) * orient(a, b, d) < 0 and orient(c, d, a) * orient(c, d, b) < 0:
+                return True
+    return False
+
+
+def _args(*argv):
+    return training.build_parser().parse_args(["--algo", "ppo", *map(str, argv)])
+
+
+def test_prepare_adds_the_shapes_to_the_mix_and_needs_an_env_for_each(tmp_path):
+    v2 = ("--suite", "v2", "--conf-file", ROOT / "agents/hyperparams/v2/ppo_residual.yml")
+    s = training.prepare(_args(*v2, "--shapes", "4", "--n-envs", "12", "--out", tmp_path))
+    assert s["train"] == TRAIN_V2 + [f"{TRAIN_V2[i]}_shape{i}" for i in range(4)]
+    assert list(s["shapes"]) == s["train"][8:]
+    assert s["n_envs"] == 12 and sorted(s["env_scenarios"]) == sorted(s["train"])
+    assert training.prepare(_args(*v2, "--out", tmp_path))["shapes"] == {}
+    # The file's 8 envs are too few for 12 scenarios: one line that names the shapes.
+    with pytest.raises(training.UsageError) as err:
+        training.prepare(_args(*v2, "--shapes", "4", "--out", tmp_path))
+    assert str(err.value) == (
+        "--n-envs 8 is fewer than the 12 training scenarios, 4 of them --shapes (each env "
+        "runs one scenario): raise --n-envs or pass fewer --scenarios or --shapes"
+    )
+
+
+@pytest.mark.parametrize("value", ["-1", str(MAX_SHAPES + 1)])
+def test_bad_shapes_count_fails_in_one_line(tmp_path, value):
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "train" / "train.py"), "--algo", "ppo", "--shapes", value,
+         "--out", str(tmp_path)],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert r.returncode == 2
+    last = r.stderr.strip().splitlines()[-1]
+    assert last.endswith(f"--shapes must be an integer in [0, {MAX_SHAPES}], got {int(value)}")
+
+
+@pytest.mark.slow
+def test_a_run_with_shapes_records_them_whole_and_they_rebuild_to_the_same_hashes(tmp_path):
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "train" / "train.py"), "--algo", "ppo", "--suite", "v2",
+         "--scenarios", "tri_loe_v2", "--val-scenarios", "circle_nominal_v2",
+         "--shapes", "2", "--n-envs", "3", "--reward-scale", "base", "--timesteps", "150",
+         "--eval-seeds", "1", "--checkpoint-freq", "100", "--no-progress-bar",
+         "--hyperparams", "n_steps=50", "batch_size=50", "n_epochs=1",
+         "policy_kwargs=dict(net_arch=[16])", "--out", str(tmp_path)],
+        capture_output=True, text=True, timeout=300, cwd=ROOT,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    cfg = yaml.safe_load((tmp_path / "ppo_residual_seed0" / "config.yaml").read_text())
+    names = ["tri_loe_v2", "tri_loe_v2_shape0", "tri_loe_v2_shape1"]
+    assert [t["name"] for t in cfg["train_scenarios"]] == names
+    assert cfg["shapes"]["count"] == 2 and cfg["shapes"]["seed"] == 0
+    rebuilt = [Scenario.from_dict(d) for d in cfg["shapes"]["scenarios"]]
+    assert [sc.hash for sc in rebuilt] == [t["hash"] for t in cfg["train_scenarios"][1:]]
+    assert [sc.hash for sc in rebuilt] == [
+        sc.hash for sc in shape_scenarios([get_scenario("tri_loe_v2")], 2, 0).values()
+    ]
+    # Each shape has its own reward scale, the base controller's contour RMS on it.
+    assert set(cfg["reward_scale_base_contour_rms_m"]) == set(names)
+    assert cfg["suite_version"] == 2  # the suite's scenarios, the shapes beside them
