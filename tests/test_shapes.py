@@ -152,3 +152,25 @@ def test_a_run_with_shapes_records_them_whole_and_they_rebuild_to_the_same_hashe
     # Each shape has its own reward scale, the base controller's contour RMS on it.
     assert set(cfg["reward_scale_base_contour_rms_m"]) == set(names)
     assert cfg["suite_version"] == 2  # the suite's scenarios, the shapes beside them
+
+
+def test_plot_shapes_draws_a_png_and_refuses_a_bad_count(tmp_path):
+    script = str(ROOT / "eval" / "plot_shapes.py")
+    out = tmp_path / "shapes.png"
+    r = subprocess.run(
+        [sys.executable, script, "--shapes", "3", "--out", str(out)],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not list(tmp_path.glob(".*.tmp"))  # written atomically, nothing left behind
+    r = subprocess.run(
+        [sys.executable, script, "--shapes", "0", "--out", str(out)],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert r.returncode == 2
+    assert (
+        r.stderr.strip()
+        .splitlines()[-1]
+        .endswith(f"--shapes must be an integer in [1, {MAX_SHAPES}], got 0")
+    )

@@ -1,0 +1,79 @@
+"""Draw the generated training contours of ``train.py --shapes N`` beside the train split's.
+
+    python eval/plot_shapes.py --shapes 8 --shape-seed 0 --out docs/img/shapes.png
+
+The shapes are the ones a run with the same ``--shapes``/``--shape-seed`` trains on (on suite
+v2's train split, the default), drawn from the same seed; the train split's own contours are
+drawn in grey underneath. Needs matplotlib (the ``plot`` extra).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+
+from contour_env.learn.atomic import write_atomic  # noqa: E402
+from contour_env.learn.shapes import MAX_SHAPES, shape_scenarios  # noqa: E402
+from contour_env.model.scenarios import get_scenario, scenarios_in_split  # noqa: E402
+
+
+def _count(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = -1
+    if not 1 <= n <= MAX_SHAPES:
+        raise argparse.ArgumentTypeError(
+            f"--shapes must be an integer in [1, {MAX_SHAPES}], got {text}"
+        )
+    return n
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--shapes", type=_count, default=8, help="how many shapes (default 8)")
+    p.add_argument("--shape-seed", type=int, default=0, help="their seed (default 0)")
+    p.add_argument("--out", type=Path, default=Path("docs/img/shapes.png"), help="the PNG")
+    args = p.parse_args(argv)
+    if not args.out.parent.is_dir():
+        p.error(f"--out {args.out}: folder {args.out.parent} does not exist")
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    train = [get_scenario(n, suite=2) for n in scenarios_in_split("train", suite=2)]
+    shapes = shape_scenarios(train, args.shapes, args.shape_seed)
+    fig, ax = plt.subplots(figsize=(6.4, 5.2), constrained_layout=True)
+    seen = set()
+    for sc in train:
+        xy = sc.contour.sample(600)
+        key = xy.round(6).tobytes()
+        if key in seen:  # six train scenarios share the paper's triangle
+            continue
+        seen.add(key)
+        ax.plot(xy[:, 0], xy[:, 1], color="0.6", lw=2.5, zorder=1)
+    ax.plot([], [], color="0.6", lw=2.5, label="train split's contours")
+    colors = plt.get_cmap("tab10")
+    for i, (name, sc) in enumerate(shapes.items()):
+        xy = sc.contour.sample(600)
+        (line,) = ax.plot(xy[:, 0], xy[:, 1], lw=1.3, color=colors(i % 10), zorder=2)
+        start, _, _ = sc.contour.reference(0.0)
+        ax.plot(*start, "o", ms=4, color=line.get_color(), zorder=3)
+        ax.plot([], [], lw=1.3, color=line.get_color(), label=name.replace("_v2_shape", " #"))
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"--shapes {args.shapes} --shape-seed {args.shape_seed} (dot: start)")
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5), frameon=False)
+    write_atomic(args.out, lambda path: fig.savefig(path, dpi=110, format="png"))
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
