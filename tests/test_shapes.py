@@ -47,6 +47,11 @@ def test_shapes_copy_each_bases_world_round_robin_and_start_on_the_contour():
         np.testing.assert_allclose(sc.contour.reference(sc.horizon_s)[0], p0, atol=1e-9)
 
 
+def test_redrawing_the_unreachable_keeps_three_polygons_in_four():
+    kinds = [type(sc.contour).__name__ for sc in shape_scenarios(_bases(), 256, 0).values()]
+    assert 0.65 < kinds.count("Polyline") / 256 < 0.85  # a redraw keeps the draw's kind
+
+
 def test_shapes_are_seeded_and_each_seed_draws_its_own():
     a = shape_scenarios(_bases(), 6, seed=0)
     b = shape_scenarios(_bases(), 6, seed=0)
@@ -69,6 +74,8 @@ def test_polygons_are_simple_with_edges_of_15_mm_and_ellipses_lie_in_their_box()
             c = contour_from_dict(d)  # one lap at the constant speed
             per = float(np.sum(np.linalg.norm(np.roll(v, -1, 0) - v, axis=1)))
             assert d["speed"] * c.duration_s == pytest.approx(per, rel=1e-9)
+            # The train split's polygon speeds (0.2-0.28 m/s), up to the 10 um rounding.
+            assert 0.2 - 1e-4 <= d["speed"] <= 0.28 + 1e-4
         else:
             assert d["freq"][0] == d["freq"][1] == pytest.approx(1 / d["duration_s"])
             assert all(0.03 <= a <= 0.08 for a in d["amplitude"])

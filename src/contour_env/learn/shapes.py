@@ -9,18 +9,25 @@ drawn once per run from ``--shape-seed`` (default 0, so the seeds of one configu
 on the same shapes), recorded whole in the run's ``config.yaml`` and never scored: validation
 and every leaderboard stay on the suite's own scenarios.
 
-The family, fixed before any agent was trained on it (the box and sizes span the train and
-validation contours: the triangle's 0.2-0.28 m edges, the 15 cm square, the 6 cm circle):
+The family (the box, sizes and speeds span the train and validation contours: the
+triangle's 0.2-0.28 m edges, the 15 cm square, the 6 cm circle):
 
 * with probability 3/4 a polygon of K = 3..8 corners, star-shaped about its centre (so it
   never crosses itself): corner k at angle ``2 pi k / K`` plus a common offset and a jitter of
-  up to 0.3 of the even spacing, at radius ``R * U(0.55, 1)`` with ``R ~ U(0.05, 0.09)`` m;
-  traversed at a constant speed, one lap in ``T ~ U(2.5, 3.5)`` s (to 10 ms), either way
-  round; no edge shorter than 15 mm;
+  up to 0.3 of the even spacing, at a radius of ``U(0.55, 1)`` times a common scale; one lap
+  in ``T ~ U(2.5, 3.5)`` s (to 10 ms), either way round, at a constant speed
+  ``v ~ U(0.2, 0.28)`` m/s, the train split's polygons' (the scale makes the perimeter
+  ``v T``, 0.5-0.98 m, where the triangle's is 0.68 m and the square's 0.6 m); no edge
+  shorter than 15 mm;
 * else an axis-aligned ellipse (a Lissajous curve with fx = fy = 1/T), semi-axes
   ``U(0.03, 0.08)`` m, one lap in T, either way round;
 * centre uniform in [0.15, 0.25] x [0.10, 0.20] m; a draw the arm cannot follow (the
-  scenario's own reachability check) is drawn again.
+  scenario's own reachability check) is drawn again, of the same kind.
+
+The polygons' speed was set after a first round (commit ff5ed95: radius ``R * U(0.55, 1)``
+with ``R ~ U(0.05, 0.09)`` m, so about half the train split's speed, where the base tracks them
+to 0.16-0.38 mm against the triangles' 0.95 mm); three seeds trained on 8 of those gained at
+most 2 % on validation (docs/results_v2.md).
 """
 
 from __future__ import annotations
@@ -41,20 +48,27 @@ _CENTER_HI = (0.25, 0.20)
 _MIN_EDGE_M = 0.015
 
 
-def random_contour(rng: np.random.Generator) -> dict[str, Any]:
-    """One contour of the family above, as the plain data of a suite entry's ``contour``."""
+def random_contour(rng: np.random.Generator, polygon: bool | None = None) -> dict[str, Any]:
+    """One contour of the family above, as the plain data of a suite entry's ``contour``:
+    a polygon or an ellipse as ``polygon`` says, else drawn (3 in 4 a polygon)."""
+    if polygon is None:
+        polygon = bool(rng.random() < 0.75)
     center = rng.uniform(_CENTER_LO, _CENTER_HI)
     lap_s = round(float(rng.uniform(2.5, 3.5)), 2)  # whole 10 ms: whole agent steps
     forward = bool(rng.random() < 0.5)
-    if rng.random() < 0.75:
+    if polygon:
         while True:
             k = int(rng.integers(3, 9))
             spacing = 2 * math.pi / k
             angles = rng.uniform(0, 2 * math.pi) + spacing * (
                 np.arange(k) + rng.uniform(-0.3, 0.3, size=k)
             )
-            radius = rng.uniform(0.05, 0.09) * rng.uniform(0.55, 1.0, size=k)
-            pts = center + radius[:, None] * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+            unit = rng.uniform(0.55, 1.0, size=k)[:, None] * np.stack(
+                [np.cos(angles), np.sin(angles)], axis=1
+            )
+            unit_perimeter = np.sum(np.linalg.norm(np.roll(unit, -1, axis=0) - unit, axis=1))
+            speed = rng.uniform(0.2, 0.28)
+            pts = center + unit * (speed * lap_s / unit_perimeter)
             pts = np.round(pts[::-1] if not forward else pts, 5)
             edges = np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1)
             if edges.min() >= _MIN_EDGE_M:
@@ -103,8 +117,9 @@ def shape_scenarios(bases: Sequence[Any], n: int, seed: int = 0) -> dict[str, An
         d.pop("name")
         d["description"] = f"{base.name}'s world on generated contour {i} (seed {seed})"
         d["q0"] = "reference"
+        polygon = bool(rng.random() < 0.75)  # kept through the redraws: they keep the odds
         for _ in range(1000):
-            d["contour"] = random_contour(rng)
+            d["contour"] = random_contour(rng, polygon)
             try:
                 sc = Scenario.from_dict(d, name=shape_name(base.name, i))
             except ValueError:  # not reachable: draw again
