@@ -123,16 +123,29 @@ def test_prepare_adds_the_shapes_to_the_mix_and_needs_an_env_for_each(tmp_path):
     )
 
 
-@pytest.mark.parametrize("value", ["-1", str(MAX_SHAPES + 1)])
-def test_bad_shapes_count_fails_in_one_line(tmp_path, value):
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--shapes", "-1"], f"--shapes must be an integer in [0, {MAX_SHAPES}], got -1"),
+        (
+            ["--shapes", str(MAX_SHAPES + 1)],
+            f"--shapes must be an integer in [0, {MAX_SHAPES}], got {MAX_SHAPES + 1}",
+        ),
+        (
+            ["--shapes", "2", "--shape-seed", "-3"],
+            "--shape-seed must be a non-negative integer, got -3",
+        ),
+    ],
+)
+def test_bad_shapes_count_or_seed_fails_in_one_line(tmp_path, flags, message):
     r = subprocess.run(
-        [sys.executable, str(ROOT / "train" / "train.py"), "--algo", "ppo", "--shapes", value,
+        [sys.executable, str(ROOT / "train" / "train.py"), "--algo", "ppo", *flags,
          "--out", str(tmp_path)],
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip
     assert r.returncode == 2
-    last = r.stderr.strip().splitlines()[-1]
-    assert last.endswith(f"--shapes must be an integer in [0, {MAX_SHAPES}], got {int(value)}")
+    assert r.stderr.strip().splitlines()[-1] == f"train.py: error: {message}"
+    assert not any(tmp_path.iterdir())  # nothing written
 
 
 @pytest.mark.slow

@@ -107,6 +107,8 @@ def shape_scenarios(bases: Sequence[Any], n: int, seed: int = 0) -> dict[str, An
 
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or not 0 <= n <= MAX_SHAPES:
         raise ValueError(f"--shapes must be an integer in [0, {MAX_SHAPES}], got {n!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise ValueError(f"--shape-seed must be a non-negative integer, got {seed!r}")
     if n and not bases:
         raise ValueError("--shapes needs at least one training scenario to copy")
     rng = np.random.default_rng(seed)
