@@ -42,8 +42,8 @@ def test_shapes_copy_each_bases_world_round_robin_and_start_on_the_contour():
         p0 = sc.contour.reference(0.0)[0]
         tip = TwoLinkArm(sc.params).forward_kinematics(np.asarray(sc.q0))
         np.testing.assert_allclose(np.ravel(tip)[:2], p0, atol=1e-12)
-        # A closed lap of 2.5-3.5 s: the reference ends where it starts.
-        assert 2.5 - 1e-9 <= sc.horizon_s <= 3.5 + 1e-9
+        # A closed lap (polygons 1.79-3.5 s, ellipses 2.5-3.5 s): it ends where it starts.
+        assert 1.79 - 1e-9 <= sc.horizon_s <= 3.5 + 1e-9
         np.testing.assert_allclose(sc.contour.reference(sc.horizon_s)[0], p0, atol=1e-9)
 
 
@@ -74,8 +74,10 @@ def test_polygons_are_simple_with_edges_of_15_mm_and_ellipses_lie_in_their_box()
             c = contour_from_dict(d)  # one lap at the constant speed
             per = float(np.sum(np.linalg.norm(np.roll(v, -1, 0) - v, axis=1)))
             assert d["speed"] * c.duration_s == pytest.approx(per, rel=1e-9)
-            # The train split's polygon speeds (0.2-0.28 m/s), up to the 10 um rounding.
-            assert 0.2 - 1e-4 <= d["speed"] <= 0.28 + 1e-4
+            # The train split's polygon speeds (0.2-0.28 m/s) and sizes (perimeter 0.5-0.7 m),
+            # up to the rounding of the lap to 10 ms and of the corners to 10 um.
+            assert 0.2 * 0.99 <= d["speed"] <= 0.28 * 1.01
+            assert 0.5 - 1e-3 <= per <= 0.7 + 1e-3
         else:
             assert d["freq"][0] == d["freq"][1] == pytest.approx(1 / d["duration_s"])
             assert all(0.03 <= a <= 0.08 for a in d["amplitude"])

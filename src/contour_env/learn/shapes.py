@@ -14,20 +14,21 @@ triangle's 0.2-0.28 m edges, the 15 cm square, the 6 cm circle):
 
 * with probability 3/4 a polygon of K = 3..8 corners, star-shaped about its centre (so it
   never crosses itself): corner k at angle ``2 pi k / K`` plus a common offset and a jitter of
-  up to 0.3 of the even spacing, at a radius of ``U(0.55, 1)`` times a common scale; one lap
-  in ``T ~ U(2.5, 3.5)`` s (to 10 ms), either way round, at a constant speed
-  ``v ~ U(0.2, 0.28)`` m/s, the train split's polygons' (the scale makes the perimeter
-  ``v T``, 0.5-0.98 m, where the triangle's is 0.68 m and the square's 0.6 m); no edge
-  shorter than 15 mm;
+  up to 0.3 of the even spacing, at a radius of ``U(0.55, 1)`` times a common scale that
+  makes the perimeter ``P ~ U(0.5, 0.7)`` m (the train square's is 0.6 m, the triangle's
+  0.68 m); at a constant speed ``v ~ U(0.2, 0.28)`` m/s, the train split's polygons', so one
+  lap in ``P / v``, 1.79-3.5 s (to 10 ms), either way round; no edge shorter than 15 mm;
 * else an axis-aligned ellipse (a Lissajous curve with fx = fy = 1/T), semi-axes
-  ``U(0.03, 0.08)`` m, one lap in T, either way round;
+  ``U(0.03, 0.08)`` m, one lap in ``T ~ U(2.5, 3.5)`` s (to 10 ms), either way round;
 * centre uniform in [0.15, 0.25] x [0.10, 0.20] m; a draw the arm cannot follow (the
   scenario's own reachability check) is drawn again, of the same kind.
 
-The polygons' speed was set after a first round (commit ff5ed95: radius ``R * U(0.55, 1)``
-with ``R ~ U(0.05, 0.09)`` m, so about half the train split's speed, where the base tracks them
-to 0.16-0.38 mm against the triangles' 0.95 mm); three seeds trained on 8 of those gained at
-most 2 % on validation (docs/results_v2.md).
+The polygons' speed and size were set after two rounds, each three seeds on 8 shapes that gained
+less on validation than the split alone (docs/results_v2.md): commit ff5ed95 drew them at radius
+``R * U(0.55, 1)`` with ``R ~ U(0.05, 0.09)`` m and a lap of ``T ~ U(2.5, 3.5)`` s, about half
+the train split's speed, where the base tracks them to 0.16-0.38 mm against the triangles'
+0.95 mm; commit 192119a at the train speed with that lap, so perimeters of 0.5-0.98 m, one of
+them beyond the faulted drives of its world (the base at 93 mm).
 """
 
 from __future__ import annotations
@@ -68,7 +69,9 @@ def random_contour(rng: np.random.Generator, polygon: bool | None = None) -> dic
             )
             unit_perimeter = np.sum(np.linalg.norm(np.roll(unit, -1, axis=0) - unit, axis=1))
             speed = rng.uniform(0.2, 0.28)
-            pts = center + unit * (speed * lap_s / unit_perimeter)
+            target = rng.uniform(0.5, 0.7)  # the perimeter: the train square's and triangle's
+            lap_s = round(float(target / speed), 2)
+            pts = center + unit * (target / unit_perimeter)
             pts = np.round(pts[::-1] if not forward else pts, 5)
             edges = np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1)
             if edges.min() >= _MIN_EDGE_M:
