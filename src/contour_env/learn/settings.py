@@ -294,11 +294,8 @@ def _shapes(args: argparse.Namespace, train: list[str]) -> dict[str, Any]:
     from contour_env.learn.shapes import shape_scenarios
     from contour_env.model.scenarios import get_scenario
 
-    n = getattr(args, "shapes", 0) or 0
     try:
-        return shape_scenarios(
-            [get_scenario(t) for t in train], n, int(getattr(args, "shape_seed", 0))
-        )
+        return shape_scenarios([get_scenario(t) for t in train], args.shapes, args.shape_seed)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
 
@@ -417,7 +414,7 @@ def _sizes(args, hp: Mapping[str, Any], train: list[str]) -> tuple[int, int]:
         raise UsageError("--timesteps is required (the hyperparameters give no n_timesteps)")
     n_envs = args.n_envs or hp["n_envs"] or len(train)
     if n_envs < len(train):
-        shapes = getattr(args, "shapes", 0) or 0
+        shapes = args.shapes
         of = f", {shapes} of them --shapes" if shapes else ""
         raise UsageError(
             f"--n-envs {n_envs} is fewer than the {len(train)} training scenarios{of} "

@@ -310,9 +310,9 @@ def _run_config(args, s, seed: int, started: str, env: _TrainEnv, model, validat
         "env_weights": s["env_weights"],
         # --shapes: the generated scenarios whole (learn.shapes), to rebuild them without it.
         "shapes": {
-            "count": len(s.get("shapes") or {}),
-            "seed": s.get("shape_seed", 0),
-            "scenarios": [sc.to_dict() for sc in (s.get("shapes") or {}).values()],
+            "count": len(s["shapes"]),
+            "seed": s["shape_seed"],
+            "scenarios": [sc.to_dict() for sc in s["shapes"].values()],
         }
         if s.get("shapes")
         else None,
