@@ -55,7 +55,10 @@ def random_contour(rng: np.random.Generator, polygon: bool | None = None) -> dic
     if polygon is None:
         polygon = bool(rng.random() < 0.75)
     center = rng.uniform(_CENTER_LO, _CENTER_HI)
-    lap_s = round(float(rng.uniform(2.5, 3.5)), 2)  # whole 10 ms: whole agent steps
+    # The ellipses' lap, in whole 10 ms (whole agent steps). A polygon replaces it with P / v
+    # below, but the draw stays: dropping it would change every later draw of a seed, so the
+    # shapes that recorded runs trained on (docs/img/shapes.png) would no longer rebuild.
+    lap_s = round(float(rng.uniform(2.5, 3.5)), 2)
     forward = bool(rng.random() < 0.5)
     if polygon:
         while True:
