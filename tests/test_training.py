@@ -24,7 +24,11 @@ from contour_env.engine import simulate  # noqa: E402
 from contour_env.learn import training  # noqa: E402
 from contour_env.learn.agents import load_agent_config, run_agent  # noqa: E402
 from contour_env.model.plant import TwoLinkArm  # noqa: E402
-from contour_env.model.scenarios import SUITE_VERSION, get_scenario  # noqa: E402
+from contour_env.model.scenarios import (  # noqa: E402
+    SUITE_VERSION,
+    get_scenario,
+    scenarios_in_split,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 TRAIN = ROOT / "train" / "train.py"
@@ -494,6 +498,26 @@ def test_unknown_reward_scale_fails_in_one_line(tmp_path):
     assert r.returncode == 2
     last = r.stderr.strip().splitlines()[-1]
     assert last.endswith("--reward-scale 'mean' is unknown; valid: none, base")
+
+
+def test_a_rollout_shorter_than_an_episode_is_warned_about(tmp_path):
+    # The training envs start together and run in step, so n_steps below the episode's agent
+    # steps gives every rollout the same slice of every episode (PPO learned nothing so).
+    period = training.prepare(_args("--out", tmp_path))["env_kwargs"]["agent_period"]
+    train = scenarios_in_split("train", suite=SUITE_VERSION)
+    length = max(-(-get_scenario(n).n_ticks // period) for n in train)
+    short = training.prepare(_args("--out", tmp_path, "--hyperparams", f"n_steps={length - 1}"))
+    (note,) = [n for n in short["notes"] if n.startswith("warning: n_steps")]
+    assert f"n_steps {length - 1} is shorter than an episode ({length} agent steps" in note
+    assert f"prefer n_steps = {length}" in note
+    for argv in (
+        ("--hyperparams", f"n_steps={length}"),
+        ("--hyperparams", f"n_steps={2 * length}", "--n-envs", "16"),
+    ):
+        assert not [n for n in training.prepare(_args("--out", tmp_path, *argv))["notes"]
+                    if "n_steps" in n]  # fmt: skip
+    sac = training.build_parser().parse_args(["--algo", "sac", "--out", str(tmp_path)])
+    assert not [n for n in training.prepare(sac)["notes"] if "n_steps" in n]  # n-step returns
 
 
 def test_q0_spread_widens_the_training_starts_only(tmp_path):

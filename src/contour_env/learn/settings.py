@@ -424,6 +424,38 @@ def _sizes(args, hp: Mapping[str, Any], train: list[str]) -> tuple[int, int]:
     return int(timesteps), int(n_envs)
 
 
+def _rollout_note(cls: type, hp: Mapping[str, Any], scenarios: list[Any], period: int):
+    """A warning when an on-policy rollout (``n_steps`` per env) is shorter than an episode.
+
+    The training envs run in step: they start together and every episode lasts its scenario's
+    ``ceil(n_ticks / agent_period)`` agent steps, so a rollout shorter than that holds the same
+    slice of every episode, and consecutive updates see consecutive slices. PPO with 64 envs of
+    75 steps learned nothing in 8 minutes where 8 or 16 envs of 600 steps did
+    (docs/results_v2.md, "More envs per update")."""
+    import inspect
+
+    from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+
+    from contour_env.model.scenarios import get_scenario
+
+    if not issubclass(cls, OnPolicyAlgorithm):  # SAC's n_steps is its n-step return
+        return None
+    default = inspect.signature(cls.__init__).parameters["n_steps"].default
+    n_steps = int(hp["algo_kwargs"].get("n_steps", default))
+    objs = [sc if not isinstance(sc, str) else get_scenario(sc) for sc in scenarios]
+    lengths = {sc.name: -(-sc.n_ticks // period) for sc in objs}
+    name = max(lengths, key=lengths.get)
+    length = lengths[name]
+    if n_steps >= length:
+        return None
+    return (
+        f"warning: n_steps {n_steps} is shorter than an episode ({length} agent steps of "
+        f"{name}); the training envs start together and run in step, so every rollout holds "
+        f"the same {n_steps}-step slice of every episode: prefer n_steps = {length} "
+        "(a multiple of the episode) and more envs for a larger rollout"
+    )
+
+
 def _env_scenarios(args, train: list[str], n_envs: int) -> tuple[list[str], dict[str, int]]:
     """The scenario of each env (``--env-weights``: K envs per round for a scenario) and the
     weights (empty without the option)."""
@@ -497,6 +529,9 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
     act_dim = 2 if mode != "gains" else len(cfg.gains)
     hp = resolve_hyperparams(algo, cls, hp_raw, act_dim)
     timesteps, n_envs = _sizes(args, hp, train)
+    note = _rollout_note(cls, hp, [shapes.get(n, n) for n in train], cfg.agent_period)
+    if note is not None:
+        notes.append(note)
     env_scenarios, env_weights = _env_scenarios(args, train, n_envs)
     seeds, name, folders, resume = _run_folders(args, algo, mode)
     q0_spread = args.q0_spread
