@@ -494,7 +494,12 @@ def train_one(
         config.update(_summary(model, steps, wall, train_s, validator, run))
         write_config(folder, config)
         venv.close()
-    rate = f" ({config['env_steps_per_s']} env steps/s while training)" if train_s > 0 else ""
+    rate = (
+        f" ({config['env_steps_per_s']} env steps/s while training,"
+        f" {steps / wall:.0f} over the wall time with validation)"
+        if train_s > 0 and wall > 0
+        else ""
+    )
     best = (
         f"best validation score {run.best:.4f} at {run.best_step} steps"
         if validator is not None
