@@ -518,6 +518,18 @@ def test_a_rollout_shorter_than_an_episode_is_warned_about(tmp_path):
                     if "n_steps" in n]  # fmt: skip
     sac = training.build_parser().parse_args(["--algo", "sac", "--out", str(tmp_path)])
     assert not [n for n in training.prepare(sac)["notes"] if "n_steps" in n]  # n-step returns
+    # --shapes: episodes of several lengths; the note counts the scenarios whose are longer.
+    mixed = training.prepare(_args("--out", tmp_path, "--shapes", "8", "--n-envs", "16"))
+    lengths = [-(-sc.n_ticks // period) for sc in mixed["shapes"].values()]
+    lengths += [-(-get_scenario(n).n_ticks // period) for n in train]
+    assert len(set(lengths)) > 1
+    n_steps = min(lengths)
+    argv = ("--shapes", "8", "--n-envs", "16", "--hyperparams", f"n_steps={n_steps}")
+    (note,) = [n for n in training.prepare(_args("--out", tmp_path, *argv))["notes"]
+               if n.startswith("warning: n_steps")]  # fmt: skip
+    longer = sum(v > n_steps for v in lengths)
+    assert f"({max(lengths)} agent steps of" in note
+    assert f"{longer} of the {len(lengths)} training scenarios have longer episodes" in note
 
 
 def test_q0_spread_widens_the_training_starts_only(tmp_path):

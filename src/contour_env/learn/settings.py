@@ -448,10 +448,19 @@ def _rollout_note(cls: type, hp: Mapping[str, Any], scenarios: list[Any], period
     length = lengths[name]
     if n_steps >= length:
         return None
+    longer = sorted(n for n, v in lengths.items() if v > n_steps)
+    if len(set(lengths.values())) == 1:
+        where = "the training envs start together and run in step, so every rollout holds "
+        where += f"the same {n_steps}-step slice of every episode"
+    else:  # episodes of other lengths (--shapes): each scenario's envs run in step
+        where = (
+            f"{len(longer)} of the {len(lengths)} training scenarios have longer episodes, and "
+            "the envs of one scenario start together and run in step, so a rollout holds the "
+            f"same {n_steps}-step slice of each of their episodes"
+        )
     return (
         f"warning: n_steps {n_steps} is shorter than an episode ({length} agent steps of "
-        f"{name}); the training envs start together and run in step, so every rollout holds "
-        f"the same {n_steps}-step slice of every episode: prefer n_steps = {length} "
+        f"{name}); {where}: prefer n_steps = {length} "
         "(a multiple of the episode) and more envs for a larger rollout"
     )
 
