@@ -448,13 +448,13 @@ def _rollout_note(cls: type, hp: Mapping[str, Any], scenarios: list[Any], period
     length = lengths[name]
     if n_steps >= length:
         return None
-    longer = sorted(n for n, v in lengths.items() if v > n_steps)
     if len(set(lengths.values())) == 1:
         where = "the training envs start together and run in step, so every rollout holds "
         where += f"the same {n_steps}-step slice of every episode"
     else:  # episodes of other lengths (--shapes): each scenario's envs run in step
         where = (
-            f"{len(longer)} of the {len(lengths)} training scenarios have longer episodes, and "
+            f"{sum(v > n_steps for v in lengths.values())} of the {len(lengths)} training "
+            "scenarios have longer episodes, and "
             "the envs of one scenario start together and run in step, so a rollout holds the "
             f"same {n_steps}-step slice of each of their episodes"
         )
