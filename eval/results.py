@@ -53,6 +53,8 @@ DOCS = (
 RESOLUTIONS = "docs/data/resolution_v{version}.json"
 #: The same check on the probe scenarios of ``docs/data/resolution_probe_v<N>.yaml``.
 RESOLUTION_PROBES = "docs/data/resolution_probe_v{version}.json"
+#: The transfer probe of the shipped agents (``python -m contour_env.bench.transfer --out``).
+TRANSFERS = "docs/data/transfer_v{version}.json"
 #: The trimmed leaderboard copy of each suite version (``leaderboard_v1.json``, ...).
 LEADERBOARDS = "docs/data/leaderboard_v{version}.json"
 #: The trimmed copy of a leaderboard of every training seed of the shipped configurations
@@ -185,6 +187,20 @@ class Sources:
                 raise ResultsError(
                     f"{rel} does not exist; run python -m contour_env.bench.resolution "
                     f"--suite v{self.version} --seeds 50 --out {rel}"
+                ) from None
+        return self._cache[key]
+
+    @property
+    def transfer(self) -> dict:
+        key = (TRANSFERS, self.version)
+        if key not in self._cache:
+            rel = TRANSFERS.format(version=self.version)
+            try:
+                self._cache[key] = json.loads((self.root / rel).read_text())
+            except FileNotFoundError:
+                raise ResultsError(
+                    f"{rel} does not exist; run python -m contour_env.bench.transfer --agent "
+                    f"AGENT --out {rel}"
                 ) from None
         return self._cache[key]
 
@@ -638,6 +654,38 @@ def table_resolution_probe(src: Sources) -> str:
     )
 
 
+def table_transfer(src: Sources) -> str:
+    """The transfer probe (``docs/data/transfer_v<N>.json``): each agent's contour RMS over its
+    base's on contours built from one training world, with the paired 95 % interval."""
+    doc = src.transfer
+    agents = doc["agents"]
+    if not agents:
+        raise ResultsError(f"{TRANSFERS.format(version=src.version)}: no agents")
+    first = agents[0]["rows"]
+    for a in agents[1:]:
+        if [r["probe"] for r in a["rows"]] != [r["probe"] for r in first]:
+            raise ResultsError(
+                f"{TRANSFERS.format(version=src.version)}: agent {a['agent']!r} has other probes"
+            )
+    header = ["group", "probe", "base RMS / peak [mm]"]
+    header += [f"`{a['agent']}` / base: RMS [95 % CI], peak" for a in agents]
+    rows = []
+    for i, r in enumerate(first):
+        base = f"{_f(r['base_contour_rms_m'], scale=1e3)} / {_f(r['base_contour_max_m'], 2, 1e3)}"
+        cells = [r["group"], r["probe"], base]
+        for a in agents:
+            q = a["rows"][i]
+            mark = " ⚠" if q["ratio"] > 1.05 else ""
+            peak = q["agent_contour_max_m"] / q["base_contour_max_m"]
+            cells.append(f"{q['ratio']:.3f} [{q['lo']:.3f}, {q['hi']:.3f}]{mark}, {peak:.2f}")
+        rows.append(cells)
+    return (
+        _table(header, rows)
+        + f"\n\n*From `{TRANSFERS.format(version=src.version)}`: `{doc['world']}`'s world, "
+        f"{doc['seeds']} seeds from {doc['first_seed']}, made by `{doc['command']}`.*"
+    )
+
+
 def selected_seed(validation: dict[int, dict]) -> int:
     """The seed a configuration ships: the best validation score among its seeds with no
     validation scenario more than 5 % worse than the base (all seeds if none has)."""
@@ -730,6 +778,7 @@ TABLES: dict[str, Callable[[Sources], str]] = {
     "resolution": table_resolution,
     "seeds": table_seeds,
     "resolution-probe": table_resolution_probe,
+    "transfer": table_transfer,
 }
 
 
