@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from contour_env.bench.runtime import Progress
 from contour_env.bench.stats import relative_ci
 from contour_env.learn.atomic import write_atomic
 
@@ -185,7 +186,7 @@ def transfer_rows(
     seeds = list(range(first_seed, first_seed + n_seeds))
     probes = probe_scenarios(world, duration_s)
     rows = []
-    track = _tracker(progress, len(probes))
+    bar = Progress(len(probes), "transfer probes", enabled=progress).start()
     for group, probe, sc in probes:
         ma = run_agent(agent, sc, seeds).result.metrics
         mb = run_agent(base, sc, seeds).result.metrics
@@ -206,28 +207,9 @@ def transfer_rows(
                 "hi": hi,
             }
         )
-        track()
-    track(done=True)
+        bar.advance()
+    bar.stop()
     return rows
-
-
-def _tracker(progress: bool, total: int):
-    """A rich progress bar's advance (a no-op without ``progress``)."""
-    if not progress:
-        return lambda done=False: None
-    from rich.progress import Progress
-
-    bar = Progress(transient=True)
-    task = bar.add_task("probes", total=total)
-    bar.start()
-
-    def advance(done: bool = False) -> None:
-        if done:
-            bar.stop()
-        else:
-            bar.advance(task)
-
-    return advance
 
 
 def main(argv: Sequence[str] | None = None) -> int:
