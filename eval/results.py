@@ -55,6 +55,9 @@ RESOLUTIONS = "docs/data/resolution_v{version}.json"
 RESOLUTION_PROBES = "docs/data/resolution_probe_v{version}.json"
 #: The transfer probe of the shipped agents (``python -m contour_env.bench.transfer --out``).
 TRANSFERS = "docs/data/transfer_v{version}.json"
+#: Runs' checkpoints validated again (``contour_env.learn.revalidate``): their choices beside
+#: the training's, copied by ``--revalidations RUN_DIR ...``.
+REVALIDATIONS = "docs/data/revalidation_v{version}.json"
 #: The trimmed leaderboard copy of each suite version (``leaderboard_v1.json``, ...).
 LEADERBOARDS = "docs/data/leaderboard_v{version}.json"
 #: The trimmed copy of a leaderboard of every training seed of the shipped configurations
@@ -201,6 +204,20 @@ class Sources:
                 raise ResultsError(
                     f"{rel} does not exist; run python -m contour_env.bench.transfer --agent "
                     f"AGENT --out {rel}"
+                ) from None
+        return self._cache[key]
+
+    @property
+    def revalidation(self) -> dict:
+        key = (REVALIDATIONS, self.version)
+        if key not in self._cache:
+            rel = REVALIDATIONS.format(version=self.version)
+            try:
+                self._cache[key] = json.loads((self.root / rel).read_text())
+            except FileNotFoundError:
+                raise ResultsError(
+                    f"{rel} does not exist; run python -m contour_env.learn.revalidate RUN_DIR "
+                    "and pass the run folders with --revalidations"
                 ) from None
         return self._cache[key]
 
@@ -686,6 +703,36 @@ def table_transfer(src: Sources) -> str:
     )
 
 
+def table_revalidation(src: Sources) -> str:
+    """Each run's checkpoints validated again (``docs/data/revalidation_v<N>.json``): the
+    training's choice and the revalidated one, both scored on the revalidation's seeds."""
+    doc = src.revalidation
+    rows = []
+    for r in doc["runs"]:
+        t, c = r["training_choice"], r["choice"]
+        steps = lambda x: "-" if x["timesteps"] is None else f"{x['timesteps'] / 1e6:.2f}M"  # noqa: E731
+        rows.append(
+            [
+                f"`{r['run']}`",
+                str(r["models"]),
+                f"{steps(t)}: {t['score']:.4f}",
+                f"{steps(c)}: {c['score']:.4f}",
+                f"{c['score'] / t['score']:.3f}",
+                f"{c['harm']:.3f} ({c['harm_scenario']}), {c['chattering']:.3f}",
+            ]
+        )
+    seeds = sorted({(r["seeds"], r["first_seed"]) for r in doc["runs"]})
+    header = ["run", "models", "training's choice: steps, score", "revalidated choice"]
+    header += ["choice / training's", "its worst scenario / base, chattering / base"]
+    said = ", ".join(f"{n} seeds from {f}" for n, f in seeds)
+    return (
+        _table(header, rows)
+        + f"\n\n*From `{REVALIDATIONS.format(version=src.version)}` ({said} per validation "
+        "scenario; `python -m contour_env.learn.revalidate RUN_DIR`, then `python "
+        "eval/results.py --revalidations RUN_DIR ...`).*"
+    )
+
+
 def selected_seed(validation: dict[int, dict]) -> int:
     """The seed a configuration ships: the best validation score among its seeds with no
     validation scenario more than 5 % worse than the base (all seeds if none has)."""
@@ -779,6 +826,7 @@ TABLES: dict[str, Callable[[Sources], str]] = {
     "seeds": table_seeds,
     "resolution-probe": table_resolution_probe,
     "transfer": table_transfer,
+    "revalidation": table_revalidation,
 }
 
 
@@ -862,6 +910,13 @@ def build_parser() -> argparse.ArgumentParser:
         "round; the seeds table adds its configurations after those of the first board)",
     )
     ap.add_argument(
+        "--revalidations",
+        nargs="+",
+        metavar="RUN_DIR",
+        help="run folders holding a revalidation.json (python -m contour_env.learn.revalidate): "
+        f"their summaries replace {REVALIDATIONS.format(version='<N>')} of their suite version",
+    )
+    ap.add_argument(
         "--check",
         action="store_true",
         help="write nothing; exit 1 if a generated table differs from what its sources give",
@@ -891,6 +946,40 @@ def _copy_leaderboard(root: Path, option: str, given: str, pattern: str, check: 
     print(f"wrote {dest.relative_to(root)}")
 
 
+def _copy_revalidations(root: Path, runs: list[str], check: bool) -> None:
+    """The choices of the runs' revalidation.json files, in ``REVALIDATIONS`` of their suite
+    version (one version for all)."""
+    if check:
+        raise ResultsError("--check compares with the committed data; drop --revalidations")
+    keep = ("model", "timesteps", "score", "harm", "harm_scenario", "chattering")
+    out, versions = [], set()
+    for run in runs:
+        try:
+            doc = json.loads((Path(run) / "revalidation.json").read_text())
+            cfg = yaml.safe_load((Path(run) / "config.yaml").read_text()) or {}
+            row = {
+                "run": str(cfg.get("name", Path(run).name)),
+                "models": len(doc["models"]) - (doc["training_choice"] is not None),
+                "seeds": doc["seeds"],
+                "first_seed": doc["first_seed"],
+                "select": doc["select"],
+                "chattering_tol": doc["chattering_tol"],
+                "training_choice": {k: doc["training_choice"][k] for k in keep},
+                "choice": {k: doc["choice"][k] for k in keep},
+            }
+        except (OSError, ValueError, KeyError, TypeError, yaml.YAMLError) as exc:
+            raise ResultsError(f"--revalidations {run!r}: {type(exc).__name__}: {exc}") from None
+        versions.add(cfg.get("suite_version"))
+        out.append(row)
+    if len(versions) != 1 or not isinstance(next(iter(versions)), int):
+        raise ResultsError(
+            f"--revalidations: the runs' suite versions are {sorted(versions, key=str)}"
+        )
+    dest = root / REVALIDATIONS.format(version=versions.pop())
+    _write_atomic(dest, json.dumps({"runs": out}, indent=1) + "\n")
+    print(f"wrote {dest.relative_to(root)}")
+
+
 def _seed_board(args) -> str:
     """Where --seeds-leaderboard's copy goes (``SEED_BOARDS``, or with --seeds-name, one of
     ``MORE_SEED_BOARDS``)."""
@@ -915,6 +1004,8 @@ def main(argv: list[str] | None = None) -> int:
         ):
             if given:
                 _copy_leaderboard(root, option, given, pattern, args.check)
+        if args.revalidations:
+            _copy_revalidations(root, args.revalidations, args.check)
         docs = render_all(root)
     except ResultsError as exc:
         print(f"error: {exc}", file=sys.stderr)

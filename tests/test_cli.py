@@ -20,6 +20,8 @@ MODULES = [
     "contour_env.bench.leaderboard",
     "contour_env.bench.paper",
     "contour_env.bench.resolution",
+    "contour_env.bench.transfer",
+    "contour_env.learn.revalidate",
 ]
 
 

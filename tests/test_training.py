@@ -211,6 +211,90 @@ def test_recurrent_run_exports_as_a_safe_agent_that_scores_as_its_zip(runs, tmp_
     assert len(again.stderr.strip().splitlines()) == 1
 
 
+# ---------------------------------------------------------------- revalidation
+@pytest.mark.slow
+def test_revalidation_scores_every_checkpoint_and_ships_its_choice(runs, tmp_path):
+    """contour_env.learn.revalidate: every checkpoint and best_model.zip on new seeds, the
+    run's rule applied, the choice copied and exported; the scores are the validator's."""
+    import shutil
+
+    from contour_env.learn import revalidate as rv
+    from contour_env.learn.validation import Validator
+    from contour_env.learn.vec import engines_for
+
+    run = tmp_path / "run"
+    shutil.copytree(runs["ppo", "residual"], run)  # the module's run stays as it was
+    assert rv.main([str(run), "--seeds", "2", "--first-seed", "30", "--write-model"]) == 0
+    doc = json.loads((run / rv.OUT_FILE).read_text())
+    names = [m["model"] for m in doc["models"]]
+    assert names == [
+        "checkpoints/model_100_steps.zip", "checkpoints/model_200_steps.zip", "best_model.zip",
+    ]  # fmt: skip
+    assert doc["seeds"] == 2 and doc["first_seed"] == 30 and doc["select"] == "score"
+    # The same validator, run here on the final model (the 200-step checkpoint's weights).
+    cfg = yaml.safe_load((run / "config.yaml").read_text())
+    kw = cfg["env_kwargs"]
+    base = {"controller": kw["controller"], "controller_kwargs": kw.get("controller_kwargs")}
+    val = Validator(["circle_nominal"], [30, 31], kw, engines_for(["circle_nominal"], kw, "fast"),
+                    base=base)  # fmt: skip
+    direct = val.evaluate(_algo("ppo").load(run / "model.zip", device="cpu"))
+    assert doc["models"][1]["score"] == direct["score"]
+    assert doc["models"][1]["chattering"] == direct["chattering"]
+    # --select score: the lowest score of all, best_model.zip (the training's choice) included.
+    low = min(doc["models"], key=lambda m: m["score"])
+    assert doc["choice"] == low and doc["training_choice"]["model"] == "best_model.zip"
+    assert doc["choice"]["score"] <= doc["training_choice"]["score"]
+    assert (run / rv.MODEL_FILE).read_bytes() == (run / low["model"]).read_bytes()
+    dest = tmp_path / "agent"
+    r = cli("--export", run, dest, "--export-model", "revalidated")
+    assert r.returncode == 0, r.stderr
+    exported = yaml.safe_load((dest / "config.yaml").read_text())["exported"]
+    assert exported["model"] == rv.MODEL_FILE and exported["timesteps"] == low["timesteps"]
+    assert exported["revalidation"]["seeds"] == 2 and exported["val_score"] == low["score"]
+    # Again without --force: one line, the file kept.
+    before = (run / rv.OUT_FILE).read_text()
+    again = subprocess.run(
+        [sys.executable, "-m", "contour_env.learn.revalidate", str(run)],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert again.returncode == 2 and len(again.stderr.strip().splitlines()) == 1
+    assert "exists; give --force" in again.stderr and (run / rv.OUT_FILE).read_text() == before
+
+
+def test_revalidation_rule_is_the_runs_own():
+    from contour_env.learn.revalidate import choose
+
+    rows = [
+        {"model": "a", "score": 0.10, "harm": 1.20, "chattering": 0.9},  # harms
+        {"model": "b", "score": 0.12, "harm": 1.01, "chattering": 1.02},  # chatters
+        {"model": "c", "score": 0.13, "harm": 1.02, "chattering": 0.95},
+    ]
+    assert choose(rows, "score", 0.05, None)["model"] == "a"
+    assert choose(rows, "no-harm", 0.05, None)["model"] == "b"
+    assert choose(rows, "no-harm", 0.05, 0.0)["model"] == "c"
+    # None within the bounds: the one that misses them by the least.
+    assert choose(rows[:2], "no-harm", 0.05, 0.0)["model"] == "b"
+
+
+def test_revalidation_refuses_what_it_cannot_do_in_one_line(tmp_path):
+    from contour_env.learn import revalidate as rv
+
+    with pytest.raises(rv.UsageError, match="no config.yaml"):
+        rv.revalidate(tmp_path)
+    (tmp_path / "config.yaml").write_text(
+        yaml.safe_dump({"algo": "ppo", "env_kwargs": {}, "validation_scenarios": [{"name": "x"}]})
+    )
+    with pytest.raises(rv.UsageError, match="saved no checkpoints.*--checkpoint-freq"):
+        rv.revalidate(tmp_path)
+    with pytest.raises(rv.UsageError, match="--seeds must be an integer >= 1, got 0"):
+        rv.revalidate(tmp_path, n_seeds=0)
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump({"normalize": True}))
+    with pytest.raises(rv.UsageError, match="normalises its observations"):
+        rv.revalidate(tmp_path)
+    r = cli("--export", tmp_path, tmp_path / "agent", "--export-model", "revalidated")
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+
+
 # ---------------------------------------------------------------- the base controller
 @pytest.mark.parametrize("algo", ["sac", "td3", "ppo", "recurrentppo"])
 @pytest.mark.parametrize("mode", ["residual", "gains"])

@@ -311,9 +311,15 @@ def export_run(run_dir: str | Path, dest: str | Path, which: str = "best", force
     export leaves nothing behind (and an existing ``dest`` is replaced only with ``force``).
     """
     run, out = Path(run_dir), Path(dest)
-    if which not in ("best", "final"):
-        raise UsageError(f"--export-model {which!r} is unknown; valid: best, final")
-    src = run / ("best_model.zip" if which == "best" else "model.zip")
+    files = {"best": "best_model.zip", "final": "model.zip", "revalidated": "revalidated_model.zip"}
+    if which not in files:
+        raise UsageError(f"--export-model {which!r} is unknown; valid: {', '.join(files)}")
+    src = run / files[which]
+    if which == "revalidated" and not src.is_file():
+        raise UsageError(
+            f"--export-model revalidated: {str(run)!r} has no {src.name}; run python -m "
+            f"contour_env.learn.revalidate {run} --write-model first"
+        )
     cfg_file = run / "config.yaml"
     if not src.is_file() or not cfg_file.is_file():
         raise UsageError(f"--export: {str(run)!r} has no {src.name} and config.yaml")
@@ -337,6 +343,30 @@ def export_run(run_dir: str | Path, dest: str | Path, which: str = "best", force
             "val_score": best.get("val_score") if which == "best" else cfg.get("final_val_score"),
             "run_name": cfg.get("name"),
         }
+        if which == "revalidated":
+            cfg["exported"].update(_revalidated(run))
         cfg["name"] = out.name
         write_text_atomic(tmp / "config.yaml", yaml.safe_dump(cfg, sort_keys=False, width=100))
     return out
+
+
+def _revalidated(run: Path) -> dict[str, Any]:
+    """What an export of ``revalidated_model.zip`` records: the choice of the run's
+    revalidation.json (``contour_env.learn.revalidate``), on its seeds."""
+    try:
+        doc = json.loads((run / "revalidation.json").read_text())
+        choice = doc["choice"]
+    except (OSError, ValueError, KeyError) as exc:
+        raise UsageError(
+            f"--export-model revalidated: {str(run)!r} has no readable revalidation.json ({exc})"
+        ) from None
+    return {
+        "timesteps": choice["timesteps"],
+        "val_score": choice["score"],
+        "revalidation": {
+            "checkpoint": choice["model"],
+            "seeds": doc["seeds"],
+            "first_seed": doc["first_seed"],
+            "command": doc.get("command"),
+        },
+    }

@@ -1069,7 +1069,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="copy a finished run's model as an agent folder, in the safe format too",
     )
     ap.add_argument("--out", help="--convert: folder to write into (default: the model's)")
-    ap.add_argument("--export-model", default="best", help="best (default) or final")
+    ap.add_argument("--export-model", default="best", help="best (default), final or revalidated")
     ap.add_argument("--force", action="store_true", help="replace existing files")
     return ap
 

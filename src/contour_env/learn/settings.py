@@ -146,7 +146,12 @@ def _machinery_options(a) -> None:
         metavar=("RUN_DIR", "AGENT_DIR"),
         help="instead of training: copy a run's model as a shippable agent (agents/<name>/)",
     )
-    a("--export-model", default="best", help="best (best_model.zip, default) or final")
+    a(
+        "--export-model",
+        default="best",
+        help="best (best_model.zip, default), final, or revalidated (revalidated_model.zip: "
+        "python -m contour_env.learn.revalidate RUN --write-model)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:

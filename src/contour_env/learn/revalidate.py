@@ -1,0 +1,234 @@
+"""Validate a finished run's checkpoints again, on more episode seeds.
+
+During training the validator scores a model on a few seeds per validation scenario (3 in the
+shipped commands, from 10000), every ``--eval-freq`` steps, and ``best_model.zip`` is the best
+of those evaluations under the run's ``--select`` rule. Both are noisy: three seeds of a
+scenario whose contour RMS varies twofold from seed to seed, and only the models that happened
+to be evaluated. This scores every checkpoint the run saved (``--checkpoint-freq``; or every
+``--every``-th) and the run's own ``best_model.zip`` with the same validator, on ``--seeds``
+other seeds (default 30, from 20000: apart from the training validator's and the leaderboard's
+0..49), and applies the run's own selection rule (its ``--select``, ``--harm-tol`` and
+``--chattering-tol``) to them, the training's choice among the candidates. Validation
+scenarios only: nothing of the test split is run.
+
+    python -m contour_env.learn.revalidate RUN_DIR [--seeds 30] [--every 1] [--write-model]
+
+prints the choice beside the training's, and writes ``RUN_DIR/revalidation.json``
+(atomically; every model's score, worst scenario over the base and chattering over the base).
+``--write-model`` also copies the chosen checkpoint to ``RUN_DIR/revalidated_model.zip``,
+which ``train.py --export RUN_DIR AGENT_DIR --export-model revalidated`` ships.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import shutil
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from contour_env.learn.atomic import write_atomic
+from contour_env.learn.errors import UsageError
+
+__all__ = ["OUT_FILE", "MODEL_FILE", "revalidate", "choose", "main"]
+
+#: What a revalidation writes in the run folder.
+OUT_FILE = "revalidation.json"
+MODEL_FILE = "revalidated_model.zip"
+FIRST_SEED = 20000
+_STEPS = re.compile(r"model_(\d+)_steps\.zip")
+
+
+def _config(run: Path) -> dict[str, Any]:
+    cfg_file = run / "config.yaml"
+    if not cfg_file.is_file():
+        raise UsageError(f"{str(run)!r} is not a run folder: it has no config.yaml")
+    cfg = yaml.safe_load(cfg_file.read_text()) or {}
+    if cfg.get("normalize"):
+        raise UsageError(
+            f"{str(run)!r} normalises its observations; its checkpoints keep no statistics of "
+            "their own, so they cannot be validated apart"
+        )
+    if not cfg.get("validation_scenarios"):
+        raise UsageError(f"{str(run)!r}: its config.yaml names no validation scenarios")
+    return cfg
+
+
+def _models(run: Path, every: int) -> list[tuple[str, int | None]]:
+    """(file name relative to the run, timesteps) of the checkpoints, every ``every``-th, the
+    last always, then best_model.zip (timesteps from the config, None if unknown)."""
+    found = []
+    for p in (run / "checkpoints").glob("model_*_steps.zip"):
+        m = _STEPS.fullmatch(p.name)
+        if m:
+            found.append((f"checkpoints/{p.name}", int(m.group(1))))
+    if not found:
+        raise UsageError(
+            f"{str(run)!r} saved no checkpoints (checkpoints/model_<steps>_steps.zip); train "
+            "with --checkpoint-freq > 0"
+        )
+    found.sort(key=lambda x: x[1])
+    picked = found[::every]
+    if picked[-1] != found[-1]:
+        picked.append(found[-1])
+    return picked
+
+
+def choose(rows: Sequence[dict[str, Any]], select: str, harm_tol: float, chattering_tol):
+    """The row the run's rule picks (``learn.runs.RunRecorder``'s order): the lowest score;
+    with ``select == "no-harm"``, among the rows within ``harm_tol`` (and ``chattering_tol``,
+    if given) of the base, else the one that misses by the least."""
+
+    def key(r):
+        if select != "no-harm":
+            return (0, r["score"])
+        excess = r["harm"] - (1.0 + harm_tol)
+        if chattering_tol is not None:
+            excess = max(excess, r["chattering"] - (1.0 + chattering_tol))
+        return (0, r["score"]) if excess <= 0 else (1, excess)
+
+    return min(rows, key=key)
+
+
+def revalidate(
+    run_dir: str | Path,
+    n_seeds: int = 30,
+    first_seed: int = FIRST_SEED,
+    every: int = 1,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """Score the run's checkpoints and its best_model.zip on ``n_seeds`` validation seeds from
+    ``first_seed``; return the document ``revalidation.json`` holds (see the module doc)."""
+    from contour_env.bench.runtime import Progress
+    from contour_env.learn.algos import algo_class
+    from contour_env.learn.validation import Validator
+    from contour_env.learn.vec import engines_for
+
+    run = Path(run_dir)
+    for name, v, low in (("--seeds", n_seeds, 1), ("--every", every, 1)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < low:
+            raise UsageError(f"{name} must be an integer >= {low}, got {v!r}")
+    cfg = _config(run)
+    models = _models(run, every)
+    cli = cfg.get("cli") or {}
+    kw = cfg["env_kwargs"]
+    val = [v["name"] for v in cfg["validation_scenarios"]]
+    engines = engines_for(val, kw, cli.get("eval_engine", "fast"))
+    base = {"controller": kw.get("controller", "CCCANTSMC")}
+    base["controller_kwargs"] = kw.get("controller_kwargs") or {}
+    cls = algo_class(cfg["algo"])
+    if (run / "best_model.zip").is_file():
+        models.append(("best_model.zip", (cfg.get("best") or {}).get("timesteps")))
+    seeds = list(range(first_seed, first_seed + n_seeds))
+    t0 = time.perf_counter()
+    validator = Validator(val, seeds, kw, engines, base=base)
+    rows = []
+    bar = Progress(len(models), "revalidating", enabled=progress).start()
+    for rel, steps in models:
+        ev = validator.evaluate(cls.load(run / rel, device="cpu"))
+        rows.append(
+            {
+                "model": rel,
+                "timesteps": steps,
+                "score": ev["score"],
+                "harm": ev["harm"],
+                "harm_scenario": ev["harm_scenario"],
+                "chattering": ev["chattering"],
+            }
+        )
+        bar.advance()
+    bar.stop()
+    select = cli.get("select", "score")
+    harm_tol = float(cli.get("harm_tol", 0.05))
+    chat_tol = cli.get("chattering_tol")
+    chat_tol = None if chat_tol is None else float(chat_tol)
+    chosen = choose(rows, select, harm_tol, chat_tol)  # the training's choice a candidate too
+    training = next((r for r in rows if r["model"] == "best_model.zip"), None)
+    return {
+        "run": str(run),
+        "seeds": n_seeds,
+        "first_seed": first_seed,
+        "every": every,
+        "validation_scenarios": val,
+        "select": select,
+        "harm_tol": harm_tol,
+        "chattering_tol": chat_tol,
+        "seconds": round(time.perf_counter() - t0, 1),
+        "choice": chosen,
+        "training_choice": training,
+        "models": rows,
+    }
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(
+        prog="python -m contour_env.learn.revalidate",
+        description="Validate a run's checkpoints again on more seeds and apply its selection "
+        "rule (validation scenarios only).",
+    )
+    ap.add_argument("run_dir", help="a run folder of train/train.py")
+    ap.add_argument("--seeds", type=int, default=30, help="seeds per scenario (default 30)")
+    ap.add_argument(
+        "--first-seed", type=int, default=FIRST_SEED, help=f"first seed (default {FIRST_SEED})"
+    )
+    ap.add_argument("--every", type=int, default=1, help="every k-th checkpoint (default 1)")
+    ap.add_argument(
+        "--write-model", action="store_true", help=f"copy the choice to RUN_DIR/{MODEL_FILE}"
+    )
+    ap.add_argument("--force", action="store_true", help=f"replace an existing {OUT_FILE}")
+    args = ap.parse_args(argv)
+    run = Path(args.run_dir)
+    try:
+        if (run / OUT_FILE).exists() and not args.force:
+            raise UsageError(f"{str(run / OUT_FILE)!r} exists; give --force to replace it")
+        doc = revalidate(run, args.seeds, args.first_seed, args.every, progress=True)
+    except (UsageError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    parts = [f"python -m contour_env.learn.revalidate {args.run_dir}"]
+    for flag, default in (("seeds", 30), ("first_seed", FIRST_SEED), ("every", 1)):
+        if getattr(args, flag) != default:
+            parts.append(f"--{flag.replace('_', '-')} {getattr(args, flag)}")
+    doc["command"] = " ".join(parts + (["--write-model"] if args.write_model else []))
+    write_atomic(run / OUT_FILE, json.dumps(doc, indent=1) + "\n")
+    if args.write_model:
+        tmp = run / f".{MODEL_FILE}.tmp"
+        shutil.copyfile(run / doc["choice"]["model"], tmp)
+        tmp.replace(run / MODEL_FILE)
+    _print(doc)
+    return 0
+
+
+def _fmt(r: dict[str, Any] | None) -> str:
+    if r is None:
+        return "none"
+    steps = "?" if r["timesteps"] is None else f"{r['timesteps']:,}"
+    harm = f"worst scenario / base {r['harm']:.3f} ({r['harm_scenario']})"
+    chat = f"chattering / base {r['chattering']:.3f}"
+    return f"{r['model']} at {steps} steps: score {r['score']:.4f}, {harm}, {chat}"
+
+
+def _print(doc: dict[str, Any]) -> None:
+    n = len(doc["models"])
+    print(
+        f"{n} models on {len(doc['validation_scenarios'])} validation scenarios x "
+        f"{doc['seeds']} seeds from {doc['first_seed']} ({doc['seconds']} s), rule "
+        f"--select {doc['select']}"
+    )
+    print(f"  choice:   {_fmt(doc['choice'])}")
+    print(f"  training: {_fmt(doc['training_choice'])}")
+    best, train = doc["choice"], doc["training_choice"]
+    if train is not None and math.isfinite(train["score"]) and train["score"] > 0:
+        print(f"  choice / training's choice: {best['score'] / train['score']:.4f}")
+    print(f"wrote {Path(doc['run']) / OUT_FILE}")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
