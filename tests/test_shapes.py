@@ -105,6 +105,41 @@ def _crosses(v: np.ndarray) -> bool:
     return False
 
 
+def test_edge_timing_keeps_the_corners_and_the_lap_and_gives_each_edge_its_share():
+    """--shape-timing edge: the same draws (corners, lap) as the constant speed, each edge the
+    same time, so each edge's speed is its length over lap / k and changes at the corners."""
+    by_speed = shape_scenarios(_bases(), 12, seed=3)
+    by_edge = shape_scenarios(_bases(), 12, seed=3, timing="edge")
+    assert list(by_speed) == list(by_edge)
+    polygons = 0
+    for name, sc in by_speed.items():
+        a, b = sc.to_dict()["contour"], by_edge[name].to_dict()["contour"]
+        assert a["type"] == b["type"]
+        if a["type"] != "polyline":
+            assert a == b  # ellipses have no edges to time
+            continue
+        polygons += 1
+        assert a["vertices"] == b["vertices"]
+        v = np.asarray(a["vertices"])
+        lengths = np.linalg.norm(np.diff(v, axis=0), axis=1)
+        lap = lengths.sum() / a["speed"]
+        k = len(lengths)
+        np.testing.assert_allclose(b["durations"], lap / k, rtol=1e-12)
+        c = contour_from_dict(b)
+        assert c.duration_s == pytest.approx(lap, rel=1e-9)
+        assert sc.contour.duration_s == pytest.approx(lap, rel=1e-9)
+        speeds = lengths / (lap / k)
+        assert speeds.max() / speeds.min() > 1.01  # the speed changes at a corner
+    assert polygons >= 6
+
+
+def test_shape_timing_is_checked():
+    with pytest.raises(ValueError, match="--shape-timing must be one of speed, edge, got 'x'"):
+        shape_scenarios(_bases(), 0, timing="x")
+    with pytest.raises(training.UsageError, match="--shape-timing edge needs --shapes N"):
+        training.prepare(_args("--shape-timing", "edge"))
+
+
 def _args(*argv):
     return training.build_parser().parse_args(["--algo", "ppo", *map(str, argv)])
 

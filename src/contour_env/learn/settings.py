@@ -95,6 +95,13 @@ def _training_options(a) -> None:
         "random polygons and ellipses (contour_env.learn.shapes; one env each at least)",
     )
     a("--shape-seed", type=int, default=0, help="seed of the --shapes draws (default 0)")
+    a(
+        "--shape-timing",
+        default="speed",
+        help="timing of the --shapes polygons: speed (one constant speed, default) or edge (the "
+        "same lap, every edge the same time, so the speed changes at each corner as on the "
+        "paper triangle)",
+    )
     a("--agent-period", type=int, help="control ticks per agent step (default 5)")
     a("--resume", metavar="CHECKPOINT.zip", help="continue training a saved model")
 
@@ -299,8 +306,12 @@ def _shapes(args: argparse.Namespace, train: list[str]) -> dict[str, Any]:
     from contour_env.learn.shapes import shape_scenarios
     from contour_env.model.scenarios import get_scenario
 
+    if args.shape_timing != "speed" and not args.shapes:
+        raise UsageError(f"--shape-timing {args.shape_timing} needs --shapes N")
     try:
-        return shape_scenarios([get_scenario(t) for t in train], args.shapes, args.shape_seed)
+        return shape_scenarios(
+            [get_scenario(t) for t in train], args.shapes, args.shape_seed, args.shape_timing
+        )
     except ValueError as exc:
         raise UsageError(str(exc)) from None
 
@@ -559,6 +570,7 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
         "train": train,
         "shapes": shapes,
         "shape_seed": args.shape_seed,
+        "shape_timing": args.shape_timing,
         "val": val,
         "hp_raw": hp_raw,
         "hp": hp,

@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["MAX_SHAPES", "random_contour", "shape_name", "shape_scenarios"]
+__all__ = ["MAX_SHAPES", "TIMINGS", "random_contour", "shape_name", "shape_scenarios"]
 
 #: The most generated scenarios one run may add (each takes at least one env).
 MAX_SHAPES = 256
@@ -49,9 +49,20 @@ _CENTER_HI = (0.25, 0.20)
 _MIN_EDGE_M = 0.015
 
 
-def random_contour(rng: np.random.Generator, polygon: bool | None = None) -> dict[str, Any]:
+#: The polygons' timing laws: ``speed`` (the family above: one constant speed) or ``edge``
+#: (the same corners and lap, every edge the same time, so the speed changes at each corner
+#: as on the paper triangle, whose hypotenuse is 1.41x faster than its legs).
+TIMINGS = ("speed", "edge")
+
+
+def random_contour(
+    rng: np.random.Generator, polygon: bool | None = None, timing: str = "speed"
+) -> dict[str, Any]:
     """One contour of the family above, as the plain data of a suite entry's ``contour``:
-    a polygon or an ellipse as ``polygon`` says, else drawn (3 in 4 a polygon)."""
+    a polygon or an ellipse as ``polygon`` says, else drawn (3 in 4 a polygon); a polygon
+    timed by ``timing`` (:data:`TIMINGS`; the draws are the same either way)."""
+    if timing not in TIMINGS:
+        raise ValueError(f"--shape-timing must be one of {', '.join(TIMINGS)}, got {timing!r}")
     if polygon is None:
         polygon = bool(rng.random() < 0.75)
     center = rng.uniform(_CENTER_LO, _CENTER_HI)
@@ -82,6 +93,14 @@ def random_contour(rng: np.random.Generator, polygon: bool | None = None) -> dic
         vertices = [[float(x), float(y)] for x, y in pts]
         vertices.append(list(vertices[0]))
         perimeter = float(np.sum(edges))
+        if timing == "edge":
+            # The same lap (P / v, to 10 ms): each of the k edges a k-th of it.
+            return {
+                "type": "polyline",
+                "vertices": vertices,
+                "durations": [lap_s / k] * k,
+                "closed": True,
+            }
         return {
             "type": "polyline",
             "vertices": vertices,
@@ -104,17 +123,21 @@ def shape_name(base: str, i: int) -> str:
     return f"{base}_shape{i}"
 
 
-def shape_scenarios(bases: Sequence[Any], n: int, seed: int = 0) -> dict[str, Any]:
+def shape_scenarios(
+    bases: Sequence[Any], n: int, seed: int = 0, timing: str = "speed"
+) -> dict[str, Any]:
     """``n`` generated scenarios: scenario i is ``bases[i % len(bases)]`` (Scenario objects)
     on a contour drawn by :func:`random_contour` from ``numpy.random.default_rng(seed)``, its
-    arm starting on the contour's first point (the ``q0: reference`` of a suite entry).
-    Keyed by :func:`shape_name`, in order."""
+    arm starting on the contour's first point (the ``q0: reference`` of a suite entry), its
+    polygons timed by ``timing`` (:data:`TIMINGS`). Keyed by :func:`shape_name`, in order."""
     from contour_env.model.scenarios import Scenario
 
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or not 0 <= n <= MAX_SHAPES:
         raise ValueError(f"--shapes must be an integer in [0, {MAX_SHAPES}], got {n!r}")
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ValueError(f"--shape-seed must be a non-negative integer, got {seed!r}")
+    if timing not in TIMINGS:
+        raise ValueError(f"--shape-timing must be one of {', '.join(TIMINGS)}, got {timing!r}")
     if n and not bases:
         raise ValueError("--shapes needs at least one training scenario to copy")
     rng = np.random.default_rng(seed)
@@ -127,7 +150,7 @@ def shape_scenarios(bases: Sequence[Any], n: int, seed: int = 0) -> dict[str, An
         d["q0"] = "reference"
         polygon = bool(rng.random() < 0.75)  # kept through the redraws: they keep the odds
         for _ in range(1000):
-            d["contour"] = random_contour(rng, polygon)
+            d["contour"] = random_contour(rng, polygon, timing)
             try:
                 sc = Scenario.from_dict(d, name=shape_name(base.name, i))
             except ValueError:  # not reachable: draw again

@@ -312,6 +312,7 @@ def _run_config(args, s, seed: int, started: str, env: _TrainEnv, model, validat
         "shapes": {
             "count": len(s["shapes"]),
             "seed": s["shape_seed"],
+            "timing": s.get("shape_timing", "speed"),
             "scenarios": [sc.to_dict() for sc in s["shapes"].values()],
         }
         if s.get("shapes")
