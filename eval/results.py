@@ -174,13 +174,34 @@ class Sources:
 
     @property
     def resolution(self) -> dict:
-        return self._resolution(RESOLUTIONS)
+        return self._data(
+            RESOLUTIONS, "run python -m contour_env.bench.resolution --suite v{v} --seeds 50 "
+            "--out {rel}"
+        )  # fmt: skip
 
     @property
     def resolution_probe(self) -> dict:
-        return self._resolution(RESOLUTION_PROBES)
+        return self._data(
+            RESOLUTION_PROBES, "run python -m contour_env.bench.resolution --suite v{v} "
+            "--seeds 50 --out {rel}"
+        )  # fmt: skip
 
-    def _resolution(self, pattern: str) -> dict:
+    @property
+    def transfer(self) -> dict:
+        return self._data(
+            TRANSFERS, "run python -m contour_env.bench.transfer --agent AGENT --out {rel}"
+        )
+
+    @property
+    def revalidation(self) -> dict:
+        return self._data(
+            REVALIDATIONS, "run python -m contour_env.learn.revalidate RUN_DIR and pass the run "
+            "folders with --revalidations"
+        )  # fmt: skip
+
+    def _data(self, pattern: str, how: str) -> dict:
+        """The JSON file ``pattern`` at this version, read once; missing, one line saying
+        ``how`` to make it (``{v}``: the version, ``{rel}``: the file)."""
         key = (pattern, self.version)
         if key not in self._cache:
             rel = pattern.format(version=self.version)
@@ -188,36 +209,7 @@ class Sources:
                 self._cache[key] = json.loads((self.root / rel).read_text())
             except FileNotFoundError:
                 raise ResultsError(
-                    f"{rel} does not exist; run python -m contour_env.bench.resolution "
-                    f"--suite v{self.version} --seeds 50 --out {rel}"
-                ) from None
-        return self._cache[key]
-
-    @property
-    def transfer(self) -> dict:
-        key = (TRANSFERS, self.version)
-        if key not in self._cache:
-            rel = TRANSFERS.format(version=self.version)
-            try:
-                self._cache[key] = json.loads((self.root / rel).read_text())
-            except FileNotFoundError:
-                raise ResultsError(
-                    f"{rel} does not exist; run python -m contour_env.bench.transfer --agent "
-                    f"AGENT --out {rel}"
-                ) from None
-        return self._cache[key]
-
-    @property
-    def revalidation(self) -> dict:
-        key = (REVALIDATIONS, self.version)
-        if key not in self._cache:
-            rel = REVALIDATIONS.format(version=self.version)
-            try:
-                self._cache[key] = json.loads((self.root / rel).read_text())
-            except FileNotFoundError:
-                raise ResultsError(
-                    f"{rel} does not exist; run python -m contour_env.learn.revalidate RUN_DIR "
-                    "and pass the run folders with --revalidations"
+                    f"{rel} does not exist; " + how.format(v=self.version, rel=rel)
                 ) from None
         return self._cache[key]
 
