@@ -106,7 +106,6 @@ def revalidate(
 ) -> dict[str, Any]:
     """Score the run's checkpoints and its best_model.zip on ``n_seeds`` validation seeds from
     ``first_seed``; return the document ``revalidation.json`` holds (see the module doc)."""
-    from contour_env.bench.runtime import Progress
     from contour_env.learn.algos import algo_class
     from contour_env.learn.validation import Validator
     from contour_env.learn.vec import engines_for
@@ -130,7 +129,6 @@ def revalidate(
     t0 = time.perf_counter()
     validator = Validator(val, seeds, kw, engines, base=base)
     rows = []
-    bar = Progress(len(models), "revalidating", enabled=progress).start()
     for rel, steps in models:
         ev = validator.evaluate(cls.load(run / rel, device="cpu"))
         rows.append(
@@ -143,8 +141,13 @@ def revalidate(
                 "chattering": ev["chattering"],
             }
         )
-        bar.advance()
-    bar.stop()
+        if progress:  # one plain line a model (bench.runtime.Progress is a room above)
+            done = len(rows)
+            print(
+                f"revalidating: {done}/{len(models)} models, {time.perf_counter() - t0:.0f} s",
+                file=sys.stderr,
+                flush=True,
+            )
     select = cli.get("select", "score")
     harm_tol = float(cli.get("harm_tol", 0.05))
     chat_tol = cli.get("chattering_tol")
