@@ -36,6 +36,7 @@ import yaml
 
 from contour_env.learn.atomic import write_atomic
 from contour_env.learn.errors import UsageError
+from contour_env.learn.runs import selection_key
 
 __all__ = ["OUT_FILE", "MODEL_FILE", "revalidate", "choose", "main"]
 
@@ -82,19 +83,10 @@ def _models(run: Path, every: int) -> list[tuple[str, int | None]]:
 
 
 def choose(rows: Sequence[dict[str, Any]], select: str, harm_tol: float, chattering_tol):
-    """The row the run's rule picks (``learn.runs.RunRecorder``'s order): the lowest score;
-    with ``select == "no-harm"``, among the rows within ``harm_tol`` (and ``chattering_tol``,
-    if given) of the base, else the one that misses by the least."""
-
-    def key(r):
-        if select != "no-harm":
-            return (0, r["score"])
-        excess = r["harm"] - (1.0 + harm_tol)
-        if chattering_tol is not None:
-            excess = max(excess, r["chattering"] - (1.0 + chattering_tol))
-        return (0, r["score"]) if excess <= 0 else (1, excess)
-
-    return min(rows, key=key)
+    """The row the run's rule picks, in training's order (:func:`learn.runs.selection_key`):
+    the lowest score; with ``select == "no-harm"``, among the rows within ``harm_tol`` (and
+    ``chattering_tol``, if given) of the base, else the one that misses by the least."""
+    return min(rows, key=lambda r: selection_key(r, select, harm_tol, chattering_tol))
 
 
 def revalidate(
@@ -107,7 +99,7 @@ def revalidate(
     """Score the run's checkpoints and its best_model.zip on ``n_seeds`` validation seeds from
     ``first_seed``; return the document ``revalidation.json`` holds (see the module doc)."""
     from contour_env.learn.algos import algo_class
-    from contour_env.learn.validation import Validator
+    from contour_env.learn.validation import Validator, base_law
     from contour_env.learn.vec import engines_for
 
     run = Path(run_dir)
@@ -120,14 +112,12 @@ def revalidate(
     kw = cfg["env_kwargs"]
     val = [v["name"] for v in cfg["validation_scenarios"]]
     engines = engines_for(val, kw, cli.get("eval_engine", "fast"))
-    base = {"controller": kw.get("controller", "CCCANTSMC")}
-    base["controller_kwargs"] = kw.get("controller_kwargs") or {}
     cls = algo_class(cfg["algo"])
     if (run / "best_model.zip").is_file():
         models.append(("best_model.zip", (cfg.get("best") or {}).get("timesteps")))
     seeds = list(range(first_seed, first_seed + n_seeds))
     t0 = time.perf_counter()
-    validator = Validator(val, seeds, kw, engines, base=base)
+    validator = Validator(val, seeds, kw, engines, base=base_law(kw))
     rows = []
     for rel, steps in models:
         ev = validator.evaluate(cls.load(run / rel, device="cpu"))
@@ -202,9 +192,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     doc["command"] = " ".join(parts + (["--write-model"] if args.write_model else []))
     write_atomic(run / OUT_FILE, json.dumps(doc, indent=1) + "\n")
     if args.write_model:
-        tmp = run / f".{MODEL_FILE}.tmp"
-        shutil.copyfile(run / doc["choice"]["model"], tmp)
-        tmp.replace(run / MODEL_FILE)
+        chosen = run / doc["choice"]["model"]
+        write_atomic(run / MODEL_FILE, lambda tmp: shutil.copyfile(chosen, tmp))
     _print(doc)
     return 0
 

@@ -169,6 +169,22 @@ class TrainingMonitor(BaseCallback):
 
 
 # ====================================================================== the run
+def selection_key(
+    ev: Mapping[str, Any], select: str, harm_tol: float, chattering_tol: float | None
+) -> tuple[int, float]:
+    """The order in which ``select`` ranks one validation ``ev`` (smaller is better; see
+    :class:`Run`): ``(0, score)`` for a model within the bounds (every model with ``"score"``,
+    or one without the validator's ``harm``), else ``(1, its largest excess over them)``."""
+    if select != "no-harm" or "harm" not in ev:
+        return (0, ev["score"])
+    excess = ev["harm"] - (1.0 + harm_tol)
+    if chattering_tol is not None:
+        excess = max(excess, ev["chattering"] - (1.0 + chattering_tol))
+    if excess <= 0:
+        return (0, ev["score"])
+    return (1, excess)
+
+
 class Run:
     """One training run (one seed): the folder, the validation and the learning curve.
 
@@ -276,14 +292,7 @@ class Run:
 
     def _key(self, ev: Mapping[str, Any]) -> tuple[int, float]:
         """The selection order of one evaluation (smaller is better; see the class doc)."""
-        if self.select != "no-harm" or "harm" not in ev:
-            return (0, ev["score"])
-        excess = ev["harm"] - (1.0 + self.harm_tol)
-        if self.chattering_tol is not None:
-            excess = max(excess, ev["chattering"] - (1.0 + self.chattering_tol))
-        if excess <= 0:
-            return (0, ev["score"])
-        return (1, excess)
+        return selection_key(ev, self.select, self.harm_tol, self.chattering_tol)
 
     def _write_curve(self) -> None:
         text = io.StringIO(newline="")

@@ -55,14 +55,18 @@ _MIN_EDGE_M = 0.015
 TIMINGS = ("speed", "edge")
 
 
+def _check_timing(timing: str) -> None:
+    if timing not in TIMINGS:
+        raise ValueError(f"--shape-timing must be one of {', '.join(TIMINGS)}, got {timing!r}")
+
+
 def random_contour(
     rng: np.random.Generator, polygon: bool | None = None, timing: str = "speed"
 ) -> dict[str, Any]:
     """One contour of the family above, as the plain data of a suite entry's ``contour``:
     a polygon or an ellipse as ``polygon`` says, else drawn (3 in 4 a polygon); a polygon
     timed by ``timing`` (:data:`TIMINGS`; the draws are the same either way)."""
-    if timing not in TIMINGS:
-        raise ValueError(f"--shape-timing must be one of {', '.join(TIMINGS)}, got {timing!r}")
+    _check_timing(timing)
     if polygon is None:
         polygon = bool(rng.random() < 0.75)
     center = rng.uniform(_CENTER_LO, _CENTER_HI)
@@ -136,8 +140,7 @@ def shape_scenarios(
         raise ValueError(f"--shapes must be an integer in [0, {MAX_SHAPES}], got {n!r}")
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ValueError(f"--shape-seed must be a non-negative integer, got {seed!r}")
-    if timing not in TIMINGS:
-        raise ValueError(f"--shape-timing must be one of {', '.join(TIMINGS)}, got {timing!r}")
+    _check_timing(timing)
     if n and not bases:
         raise ValueError("--shapes needs at least one training scenario to copy")
     rng = np.random.default_rng(seed)

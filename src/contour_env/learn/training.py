@@ -91,7 +91,7 @@ from contour_env.learn.runs import (
     write_config,
 )
 from contour_env.learn.settings import build_parser, prepare
-from contour_env.learn.validation import Validator
+from contour_env.learn.validation import Validator, base_law
 from contour_env.learn.vec import (
     REWARD_SCALE_SEEDS,
     ScenarioMixVecEnv,
@@ -437,11 +437,7 @@ def _setup(args, s: dict[str, Any], seed: int, folder: Path):
     validator = None
     if args.eval_seeds > 0 and s["val"]:
         seeds = range(args.eval_first_seed, args.eval_first_seed + args.eval_seeds)
-        base = None
-        if args.select == "no-harm":
-            kw = s["env_kwargs"]
-            base = {"controller": kw.get("controller", "CCCANTSMC")}
-            base["controller_kwargs"] = kw.get("controller_kwargs") or {}
+        base = base_law(s["env_kwargs"]) if args.select == "no-harm" else None
         validator = Validator(s["val"], list(seeds), s["env_kwargs"], env.eval_engines, base=base)
     return env, model, venv, vecnorm, resumed, validator
 

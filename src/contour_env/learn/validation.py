@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Validator"]
+__all__ = ["Validator", "base_law"]
 
 
 class _EvalPolicy:
@@ -51,6 +51,15 @@ def _run_agent(policy, scenario, seeds, engine: str):
         return run_agent(policy, scenario, seeds, engine=engine)
     policy.env_kwargs = {**policy.env_kwargs, "engine": engine}
     return run_agent(policy, scenario, seeds)
+
+
+def base_law(env_kwargs: Mapping[str, Any]) -> dict[str, Any]:
+    """The base controller of an env (its ``controller`` and ``controller_kwargs``), in the
+    form :class:`Validator`'s ``base`` takes."""
+    return {
+        "controller": env_kwargs.get("controller", "CCCANTSMC"),
+        "controller_kwargs": env_kwargs.get("controller_kwargs") or {},
+    }
 
 
 class Validator:
