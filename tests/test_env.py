@@ -488,7 +488,14 @@ def test_full_torque_terminates_with_a_reason_and_finite_values():
 
 # ---------------------------------------------------------------------------- reward
 def test_reward_is_minus_the_weighted_sum_of_the_terms():
-    weights = {"contour": 2.0, "joint": 0.3, "effort": 0.5, "action_rate": 0.7, "chattering": 0.9}
+    weights = {
+        "contour": 2.0,
+        "joint": 0.3,
+        "effort": 0.5,
+        "action_rate": 0.7,
+        "chattering": 0.9,
+        "contour_sq": 0.4,
+    }
     env = ContourTrackingEnv(short(), reward_weights=weights)
     w = {**DEFAULT_REWARD_WEIGHTS, **weights}
     rng = np.random.default_rng(0)
@@ -541,6 +548,10 @@ def test_reward_terms_match_the_recorded_trajectory(base_run):
         # of the step before; the episode's first tick has none before it), per tick.
         tv = np.abs(np.diff(tr["tau"][0, max(5 * i - 1, 0) : 5 * i + 5], axis=0)).sum()
         assert terms["chattering"] == pytest.approx(tv / 1000.0 / 5, rel=1e-10)
+        # contour_sq: the step's mean |eps| in mm, squared (not the mean of the squares,
+        # which is larger unless |eps| is constant over the step).
+        assert terms["contour_sq"] == pytest.approx((np.mean(np.abs(eps)) / 1e-3) ** 2, rel=1e-10)
+        assert terms["contour_sq"] <= np.mean((eps / 1e-3) ** 2) * (1 + 1e-12)
         assert info["contour_error"] == pytest.approx(tr["eps"][0, 5 * i + 5], abs=1e-15)
 
 

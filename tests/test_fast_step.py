@@ -46,8 +46,8 @@ def _features(mode):
 
 
 def _kwargs(mode, observe, **extra):
-    # Every reward term weighted, the chattering term included.
-    w = {"residual": 0.3, "chattering": 0.7}
+    # Every reward term weighted, the chattering and squared contour terms included.
+    w = {"residual": 0.3, "chattering": 0.7, "contour_sq": 0.2}
     return dict(
         action_mode=mode, observe=observe, obs_features=_features(mode), reward_weights=w, **extra
     )

@@ -575,6 +575,22 @@ def test_reward_scale_base_divides_each_scenarios_reward_by_the_base_rms():
     f = np.array([1.0 / (rms[n] * 1e3) for n in names])
     np.testing.assert_allclose(r1, r0 * f, rtol=3e-7)  # SB3 VecEnv rewards are float32
     assert abs(f[0] - f[1]) > 0.1 * f[0]  # the two scenarios really are scaled differently
+    # The squared contour term (mm^2) is scaled by the square: a reward of S alone comes out
+    # as (C / the base's RMS in mm)^2.
+    sq = {k: 0.0 for k in DEFAULT_REWARD_WEIGHTS}
+    sq["contour_sq"] = 1.0
+    kw = {"reward_weights": sq}
+    per = {n: {"reward_weights": training.base_scaled_weights(sq, rms[n])} for n in names}
+    plain = training.make_train_env(names, 2, kw, engines, seed=3)
+    scaled = training.make_train_env(names, 2, kw, engines, seed=3, per_scenario=per)
+    plain.reset(), scaled.reset()
+    for _ in range(4):
+        r0 = plain.step(act)[1]
+        r1 = scaled.step(act)[1]
+    assert np.all(r0 < 0)
+    np.testing.assert_allclose(r1, r0 * f * f, rtol=3e-7)
+    w = training.base_scaled_weights({"contour": 1.0, "joint": 0.1, "contour_sq": 1.0}, 2e-3)
+    assert w == pytest.approx({"contour": 0.5, "joint": 0.05, "contour_sq": 0.25}, rel=1e-15)
 
 
 def test_unknown_reward_scale_fails_in_one_line(tmp_path):

@@ -101,6 +101,7 @@ DEFAULT_REWARD_WEIGHTS = {
     "termination": 10.0,
     "residual": 0.0,
     "chattering": 0.0,
+    "contour_sq": 0.0,
 }
 #: Scales of the reward terms.
 REWARD_SCALES = {"contour_m": 1e-3, "joint_rad": 1e-2}

@@ -408,7 +408,7 @@ class BatchCore:
         reason = self._failure(c, rows, sig)
         terminated = np.array([r is not None for r in reason], dtype=bool)
         remaining = -(-(sim.n_ticks - sim.k) // cfg.agent_period)
-        t_arr = np.empty((len(DEFAULT_REWARD_WEIGHTS), len(rows)))  # rows: contour .. residual
+        t_arr = np.empty((len(DEFAULT_REWARD_WEIGHTS), len(rows)))  # rows: contour .. contour_sq
         t_arr[0] = abs_eps / (n_t * REWARD_SCALES["contour_m"])
         t_arr[1] = abs_e / (n_t * REWARD_SCALES["joint_rad"])
         t_arr[2] = effort[rows] / n_t
@@ -424,12 +424,13 @@ class BatchCore:
         with np.errstate(over="ignore", invalid="ignore"):
             dtv = (sim.metrics.tv[rows] - tv0[rows]) / c.scale[rows]
         t_arr[6] = (dtv[:, 0] + dtv[:, 1]) / n_t
+        t_arr[7] = t_arr[0] * t_arr[0]
         if not np.all(np.isfinite(t_arr)):
             t_arr = np.nan_to_num(t_arr, nan=_BIG, posinf=_BIG)
         np.clip(t_arr, 0.0, _BIG, out=t_arr)
         w = self.weights
         reward = -(w[0] * t_arr[0] + w[1] * t_arr[1] + w[2] * t_arr[2] + w[3] * t_arr[3])
-        reward -= w[4] * t_arr[4] + w[5] * t_arr[5] + w[6] * t_arr[6]
+        reward -= w[4] * t_arr[4] + w[5] * t_arr[5] + w[6] * t_arr[6] + w[7] * t_arr[7]
         terms = dict(zip(DEFAULT_REWARD_WEIGHTS, t_arr, strict=True))
         truncated = (sim.k >= sim.n_ticks) & ~terminated
         info = self._info(c, rows, sig, terms, reason)

@@ -185,8 +185,8 @@ class ContourTrackingEnv(gym.Env):
     ## Reward
 
     ``r = -(w_contour C + w_joint J + w_effort E + w_action_rate R + w_termination F
-    + w_residual Q + w_chattering V)``, with the terms averaged over the ``n`` ticks of the
-    step (states after each tick, so every one follows the action):
+    + w_residual Q + w_chattering V + w_contour_sq S)``, with the terms averaged over the ``n``
+    ticks of the step (states after each tick, so every one follows the action):
 
     * ``C = mean |eps| / 1 mm`` (eps: exact contour error);
     * ``J = mean (|e1| + |e2|) / 0.01 rad``;
@@ -197,12 +197,14 @@ class ContourTrackingEnv(gym.Env):
       mode; 0 otherwise);
     * ``V = mean sum_j |tau_j(k) - tau_j(k-1)| / limit_j`` over the step's ticks k: the applied
       torque's total variation, the leaderboard's chattering metric per tick over the limit
-      (the episode's first tick adds none).
+      (the episode's first tick adds none);
+    * ``S = C^2``: the step's contour term squared, so that the reward weighs large errors as
+      the leaderboard's contour RMS does (a 5-tick step's mean |eps| stands for its RMS).
 
     Defaults :data:`DEFAULT_REWARD_WEIGHTS`: contour 1, joint 0.1, effort 0.01, action_rate
     0.05, termination 10 (a failure costs as much as a 10 mm error for the rest of the
-    episode), residual 0, chattering 0. ``info["reward_terms"]`` holds C, J, E, R, F, Q, V
-    (unweighted), keyed by the weights' names.
+    episode), residual 0, chattering 0, contour_sq 0. ``info["reward_terms"]`` holds C, J, E,
+    R, F, Q, V, S (unweighted), keyed by the weights' names.
 
     ## Episode end
 

@@ -70,11 +70,14 @@ _MODES = {"residual": 0, "torque": 1, "gains": 2}
 _I_PERIOD, _I_NTICKS, _I_MEASURED, _I_NOISY, _I_QUANT, _I_FD, _I_NLINES, _I_MODE = range(8)
 _N_I = 8
 _F_DT, _F_L1, _F_L2, _F_MAXEPS, _F_MAXE, _F_MAXDQ, _F_ELBOW = range(7)
-_F_W = 7  # 7 reward weights
-_N_F = 14
+_F_W = 7  # 8 reward weights
+_N_F = 15
 #: Rows of :meth:`FastStep.step_raw`'s ``out`` holding the reward terms, in
-#: DEFAULT_REWARD_WEIGHTS' order (the chattering term, added later, follows the info columns).
-TERM_ROWS = np.array([1, 2, 3, 4, 5, 6, 21])
+#: DEFAULT_REWARD_WEIGHTS' order (the chattering and squared contour terms, added later, follow
+#: the info columns).
+TERM_ROWS = np.array([1, 2, 3, 4, 5, 6, 21, 22])
+#: Rows of ``out``: the reward, 6 terms, 14 info columns, the chattering and squared contour terms.
+OUT_ROWS = 23
 
 
 def fast_step_supported(cfg, sim) -> bool:
@@ -126,7 +129,7 @@ class FastStep:
         fv[_F_MAXE] = cfg.max_joint_error_rad
         fv[_F_MAXDQ] = cfg.max_joint_speed_rad_s
         fv[_F_ELBOW] = float(core._elbow)
-        fv[_F_W : _F_W + 7] = core.weights
+        fv[_F_W : _F_W + 8] = core.weights
         self.onset = _fault_onset(sim)
         self.noise = sen._noise if sen._noisy else np.zeros((1, n, 4))
         self.std = np.ascontiguousarray(sen._std) if sen._noisy else np.zeros((n, 4))
@@ -151,7 +154,7 @@ class FastStep:
         return obs, out[0], code, out[TERM_ROWS], out[7:21].T, flags, t, n_done
 
     def step_raw(self, act: np.ndarray, rows: np.ndarray, slots: np.ndarray):
-        """:meth:`step` with its reward, terms and info columns as one array ``out`` (22, M):
+        """:meth:`step` with its reward, terms and info columns as one array ``out`` (23, M):
         reward, the first 6 terms, the 14 info columns, then the chattering term."""
         core, cfg, sim = self.core, self.cfg, self.sim
         n_t = min(cfg.agent_period, sim.n_ticks - sim.k)
@@ -178,7 +181,7 @@ class FastStep:
         k = sim.k
         m = len(rows)
         obs = np.empty((m, self.frame_dim), dtype=np.float32)
-        out = np.empty((22, m))  # reward, 6 terms, st's 14 columns, the chattering term
+        out = np.empty((OUT_ROWS, m))  # reward, 6 terms, st's 14 columns, the last 2 terms
         code = np.empty(m, dtype=np.int64)
         flags = np.empty((3, m), dtype=np.bool_)
         a = self._args
@@ -462,12 +465,13 @@ def _post_step(iv, fv, feats, rows, slots, k, w, pos, n_t, X, LAST, SUMS, scale,
         t6 = ((tv[i, 0] - tv0[i, 0]) / scale[i, 0] + (tv[i, 1] - tv0[i, 1]) / scale[i, 1]) / n_t
         t0, t1, t2, t3, t4, t5 = _term(t0), _term(t1), _term(t2), _term(t3), _term(t4), _term(t5)
         t6 = _term(t6)
+        t7 = _term(t0 * t0)  # as BatchCore._advance: the clipped contour term, squared, clipped
         out[1, j], out[2, j], out[3, j] = t0, t1, t2
         out[4, j], out[5, j], out[6, j] = t3, t4, t5
-        out[21, j] = t6
-        wr = fv[_F_W : _F_W + 7]
+        out[21, j], out[22, j] = t6, t7
+        wr = fv[_F_W : _F_W + 8]
         rw = -(wr[0] * t0 + wr[1] * t1 + wr[2] * t2 + wr[3] * t3)
-        out[0, j] = rw - (wr[4] * t4 + wr[5] * t5 + wr[6] * t6)
+        out[0, j] = rw - (wr[4] * t4 + wr[5] * t5 + wr[6] * t6 + wr[7] * t7)
         # Info columns: q dq eps e fault torque p truncated finite; flags; drawing state.
         fault = onset[i] <= t
         out[7, j], out[8, j], out[9, j], out[10, j] = q0, q1, v0, v1

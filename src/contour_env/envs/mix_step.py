@@ -41,7 +41,7 @@ from numba.typed import List
 from contour_env.engine.lanes import BLOCK, _block
 from contour_env.engine.notice import engine_sources as _engine_sources
 from contour_env.engine.notice import refresh_cache as _refresh_cache
-from contour_env.envs.fast_step import _post_step
+from contour_env.envs.fast_step import OUT_ROWS, _post_step
 
 __all__ = ["MixStep"]
 
@@ -146,7 +146,7 @@ class MixStep:
         pt[5] = pt[6] = pt[7] = pt[8] = 0  # k, w, pos, n_t: from the parameters
         pt[_A_ACT] = np.zeros((n, self.act_dim))
         pt[_A_OBS] = np.zeros((m, fast.frame_dim), dtype=np.float32)
-        pt[_A_OUT] = np.zeros((22, m))
+        pt[_A_OUT] = np.zeros((OUT_ROWS, m))
         pt[_A_CODE] = np.zeros(m, dtype=np.int64)
         pt[_A_FLAGS] = np.zeros((3, m), dtype=np.bool_)
         pt[_A_TV] = sim.metrics.tv

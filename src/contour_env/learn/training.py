@@ -96,6 +96,7 @@ from contour_env.learn.vec import (
     REWARD_SCALE_SEEDS,
     ScenarioMixVecEnv,
     base_contour_rms,
+    base_scaled_weights,
     engines_for,
     make_train_env,
 )
@@ -120,6 +121,7 @@ __all__ = [
     "algorithms",
     "apply_overrides",
     "base_contour_rms",
+    "base_scaled_weights",
     "build_model",
     "build_parser",
     "checkpoint_companions",
@@ -241,8 +243,7 @@ def _train_env(args, s: dict[str, Any], seed: int, folder: Path) -> _TrainEnv:
         base_rms = base_contour_rms(list(train_objs.values()), env_kwargs, engines)
         weights = {**DEFAULT_REWARD_WEIGHTS, **dict(env_kwargs.get("reward_weights") or {})}
         for n, rms in base_rms.items():
-            f = 1.0 / max(rms * 1e3, 1e-6)  # reward in units of the base's contour RMS [mm]
-            per_scenario[n] = {"reward_weights": {k: v * f for k, v in weights.items()}}
+            per_scenario[n] = {"reward_weights": base_scaled_weights(weights, rms)}
     venv = make_train_env(
         list(train_objs.values()),
         s["n_envs"],

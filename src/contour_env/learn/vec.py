@@ -249,3 +249,12 @@ def base_contour_rms(
         res = simulate(cfg.scenario, cfg.make_controller(), REWARD_SCALE_SEEDS, engine=engines[n])
         out[n] = float(np.mean(res.metrics["contour_rms"]))
     return out
+
+
+def base_scaled_weights(weights: Mapping[str, float], rms_m: float) -> dict[str, float]:
+    """``--reward-scale base``: the reward ``weights`` of a scenario whose base controller
+    scores a contour RMS of ``rms_m`` [m], so that its reward comes in units of that RMS in mm:
+    every weight over it, and the squared contour term's (``contour_sq``, in mm^2) over its
+    square, so that ``S`` averages about 1 on every scenario as ``C`` does."""
+    f = 1.0 / max(rms_m * 1e3, 1e-6)
+    return {k: v * (f * f if k == "contour_sq" else f) for k, v in weights.items()}
