@@ -70,7 +70,7 @@ _MODES = {"residual": 0, "torque": 1, "gains": 2}
 _I_PERIOD, _I_NTICKS, _I_MEASURED, _I_NOISY, _I_QUANT, _I_FD, _I_NLINES, _I_MODE = range(8)
 _N_I = 8
 _F_DT, _F_L1, _F_L2, _F_MAXEPS, _F_MAXE, _F_MAXDQ, _F_ELBOW = range(7)
-_F_W = 7  # 8 reward weights
+_F_W = 7  # the 8 reward weights start here
 _N_F = 15
 #: Rows of :meth:`FastStep.step_raw`'s ``out`` holding the reward terms, in
 #: DEFAULT_REWARD_WEIGHTS' order (the chattering and squared contour terms, added later, follow
@@ -155,7 +155,8 @@ class FastStep:
 
     def step_raw(self, act: np.ndarray, rows: np.ndarray, slots: np.ndarray):
         """:meth:`step` with its reward, terms and info columns as one array ``out`` (23, M):
-        reward, the first 6 terms, the 14 info columns, then the chattering term."""
+        reward, the first 6 terms, the 14 info columns, then the chattering and squared contour
+        terms."""
         core, cfg, sim = self.core, self.cfg, self.sim
         n_t = min(cfg.agent_period, sim.n_ticks - sim.k)
         mode = self.kernel_mode
