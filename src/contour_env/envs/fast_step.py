@@ -39,6 +39,7 @@ from contour_env.engine.lissajous import scalar_distance
 from contour_env.engine.notice import engine_sources as _engine_sources
 from contour_env.engine.notice import refresh_cache as _refresh_cache
 from contour_env.envs.config import (
+    DEFAULT_REWARD_WEIGHTS,
     OBS_CLIP,
     OBS_FEATURES,
     OBS_SCALES,
@@ -70,8 +71,9 @@ _MODES = {"residual": 0, "torque": 1, "gains": 2}
 _I_PERIOD, _I_NTICKS, _I_MEASURED, _I_NOISY, _I_QUANT, _I_FD, _I_NLINES, _I_MODE = range(8)
 _N_I = 8
 _F_DT, _F_L1, _F_L2, _F_MAXEPS, _F_MAXE, _F_MAXDQ, _F_ELBOW = range(7)
-_F_W = 7  # the 8 reward weights start here
-_N_F = 15
+_F_W = 7  # the reward weights, in DEFAULT_REWARD_WEIGHTS' order, start here
+_N_W = len(DEFAULT_REWARD_WEIGHTS)
+_N_F = _F_W + _N_W
 #: Rows of :meth:`FastStep.step_raw`'s ``out`` holding the reward terms, in
 #: DEFAULT_REWARD_WEIGHTS' order (the chattering and squared contour terms, added later, follow
 #: the info columns).
@@ -129,7 +131,7 @@ class FastStep:
         fv[_F_MAXE] = cfg.max_joint_error_rad
         fv[_F_MAXDQ] = cfg.max_joint_speed_rad_s
         fv[_F_ELBOW] = float(core._elbow)
-        fv[_F_W : _F_W + 8] = core.weights
+        fv[_F_W:_N_F] = core.weights
         self.onset = _fault_onset(sim)
         self.noise = sen._noise if sen._noisy else np.zeros((1, n, 4))
         self.std = np.ascontiguousarray(sen._std) if sen._noisy else np.zeros((n, 4))
@@ -470,7 +472,7 @@ def _post_step(iv, fv, feats, rows, slots, k, w, pos, n_t, X, LAST, SUMS, scale,
         out[1, j], out[2, j], out[3, j] = t0, t1, t2
         out[4, j], out[5, j], out[6, j] = t3, t4, t5
         out[21, j], out[22, j] = t6, t7
-        wr = fv[_F_W : _F_W + 8]
+        wr = fv[_F_W:_N_F]
         rw = -(wr[0] * t0 + wr[1] * t1 + wr[2] * t2 + wr[3] * t3)
         out[0, j] = rw - (wr[4] * t4 + wr[5] * t5 + wr[6] * t6 + wr[7] * t7)
         # Info columns: q dq eps e fault torque p truncated finite; flags; drawing state.
