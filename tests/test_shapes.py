@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import subprocess
 import sys
 from pathlib import Path
@@ -11,7 +12,12 @@ import pytest
 import yaml
 
 from contour_env.learn import training
-from contour_env.learn.shapes import MAX_SHAPES, random_contour, shape_scenarios
+from contour_env.learn.shapes import (
+    MAX_SHAPES,
+    guard_scenarios,
+    random_contour,
+    shape_scenarios,
+)
 from contour_env.model.plant import TwoLinkArm
 from contour_env.model.scenarios import Scenario, contour_from_dict, get_scenario
 
@@ -209,6 +215,93 @@ def test_a_run_with_shapes_records_them_whole_and_they_rebuild_to_the_same_hashe
     # Each shape has its own reward scale, the base controller's contour RMS on it.
     assert set(cfg["reward_scale_base_contour_rms_m"]) == set(names)
     assert cfg["suite_version"] == 2  # the suite's scenarios, the shapes beside them
+
+
+# ---------------------------------------------------------------- the validator's guard
+def test_guard_scenarios_are_the_shapes_under_their_own_names():
+    guard = guard_scenarios(_bases(), 10, seed=1)
+    same = shape_scenarios(_bases(), 10, seed=1)
+    assert list(guard) == [f"{TRAIN_V2[i % 8]}_guard{i}" for i in range(10)]
+    assert [sc.hash for sc in guard.values()] == [sc.hash for sc in same.values()]
+    assert all(sc.name == n and "guard contour" in sc.description for n, sc in guard.items())
+    with pytest.raises(
+        ValueError, match=r"--guard-shapes must be an integer in \[0, 256\], got -1"
+    ):
+        guard_scenarios(_bases(), -1)
+
+
+def test_prepare_builds_the_guard_apart_from_the_mix(tmp_path):
+    v2 = ("--suite", "v2", "--conf-file", ROOT / "agents/hyperparams/v2/ppo_residual.yml",
+          "--out", tmp_path, "--select", "no-harm")  # fmt: skip
+    s = training.prepare(_args(*v2, "--guard-shapes", "3"))
+    assert list(s["guard"]) == [f"{TRAIN_V2[i]}_guard{i}" for i in range(3)]
+    assert s["train"] == TRAIN_V2 and s["guard_seeds"] == 3  # --eval-seeds' default
+    assert (
+        training.prepare(_args(*v2, "--guard-shapes", "3", "--guard-seeds", "5"))["guard_seeds"]
+        == 5
+    )
+    mixed = training.prepare(_args(*v2, "--guard-shapes", "2", "--shapes", "2", "--n-envs", "10"))
+    assert set(mixed["guard"]).isdisjoint(mixed["train"])
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--guard-shapes", "2"], "--guard-shapes guards --select no-harm's rule: give --select "
+         "no-harm"),
+        (["--select", "no-harm", "--guard-shapes", "2", "--guard-seeds", "0"],
+         "--guard-seeds must be >= 1, got 0"),
+        (["--select", "no-harm", "--guard-shapes", "-2"],
+         f"--guard-shapes must be an integer in [0, {MAX_SHAPES}], got -2"),
+        (["--select", "no-harm", "--guard-shapes", "2", "--shapes", "2", "--guard-shape-seed",
+          "0"], "--guard-shape-seed 0 is --shape-seed's: the guard would be the shapes trained "
+         "on; give another"),
+    ],
+)  # fmt: skip
+def test_bad_guard_fails_in_one_line(tmp_path, flags, message):
+    with pytest.raises(training.UsageError) as err:
+        training.prepare(_args("--mode", "residual", *flags, "--out", tmp_path))
+    assert str(err.value) == message
+    assert not any(tmp_path.iterdir())  # nothing written
+
+
+@pytest.mark.slow
+def test_a_guarded_run_records_its_guard_and_each_evaluation_its_ratios(tmp_path):
+    import json
+
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "train" / "train.py"), "--algo", "ppo", "--suite", "v2",
+         "--scenarios", "tri_loe_v2", "--val-scenarios", "circle_nominal_v2",
+         "--select", "no-harm", "--guard-shapes", "2", "--guard-seeds", "1",
+         "--n-envs", "1", "--timesteps", "100", "--eval-freq", "50",
+         "--eval-seeds", "1", "--checkpoint-freq", "100", "--no-progress-bar",
+         "--hyperparams", "n_steps=50", "batch_size=50", "n_epochs=1",
+         "policy_kwargs=dict(net_arch=[16])", "--out", str(tmp_path)],
+        capture_output=True, text=True, timeout=300, cwd=ROOT,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    run = tmp_path / "ppo_residual_seed0"
+    cfg = yaml.safe_load((run / "config.yaml").read_text())
+    g = cfg["validation_guard"]
+    names = ["tri_loe_v2_guard0", "tri_loe_v2_guard1"]
+    assert g["count"] == 2 and g["seed"] == 1 and g["seeds"] == [10000]
+    rebuilt = [Scenario.from_dict(d) for d in g["scenarios"]]
+    assert [sc.name for sc in rebuilt] == names
+    assert [sc.hash for sc in rebuilt] == [
+        sc.hash for sc in guard_scenarios([get_scenario("tri_loe_v2")], 2, 1).values()
+    ]
+    assert [t["name"] for t in cfg["train_scenarios"]] == ["tri_loe_v2"]  # not trained on
+    assert [v["name"] for v in cfg["validation_scenarios"]] == ["circle_nominal_v2"]
+    evals = json.loads((run / "evaluations.json").read_text())
+    assert evals
+    for ev in evals:
+        assert sorted(ev["guard_per_scenario"]) == names and list(ev["scenarios"]) == [
+            "circle_nominal_v2"
+        ]
+        assert ev["harm"] == max(ev["guard_harm"], ev["harm_per_scenario"]["circle_nominal_v2"])
+    with open(run / "learning_curve.csv") as f:
+        rows = [r for r in csv.DictReader(f) if r.get("val_guard_harm")]
+    assert [float(r["val_guard_harm"]) for r in rows] == [ev["guard_harm"] for ev in evals]
 
 
 def test_plot_shapes_draws_a_png_and_refuses_a_bad_count(tmp_path):

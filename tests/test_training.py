@@ -261,6 +261,66 @@ def test_revalidation_scores_every_checkpoint_and_ships_its_choice(runs, tmp_pat
     assert "exists; give --force" in again.stderr and (run / rv.OUT_FILE).read_text() == before
 
 
+@pytest.mark.slow
+def test_validator_guard_counts_in_harm_alone(runs, tmp_path):
+    """A Validator's guard scenarios: the score and chattering are the validation scenarios'
+    alone; each guard ratio is the model's mean contour RMS over the base's, run apart; harm
+    is the worst of both; and the revalidation's --guard-shapes is that guard."""
+    import shutil
+
+    from contour_env.learn import revalidate as rv
+    from contour_env.learn.agents import ControllerPolicy
+    from contour_env.learn.shapes import guard_scenarios
+    from contour_env.learn.validation import Validator, _EvalPolicy
+    from contour_env.learn.vec import engines_for
+
+    run = runs["ppo", "residual"]
+    cfg = yaml.safe_load((run / "config.yaml").read_text())
+    kw = cfg["env_kwargs"]
+    base = {"controller": kw["controller"], "controller_kwargs": kw.get("controller_kwargs")}
+    guard = list(guard_scenarios([get_scenario("tri_nominal")], 2, seed=1).values())
+    engines = engines_for(["circle_nominal", *guard], kw, "fast")
+    plain = Validator(["circle_nominal"], [30, 31], kw, engines, base=base)
+    guarded = Validator(["circle_nominal"], [30, 31], kw, engines, base=base, guard=guard,
+                        guard_seeds=[40])  # fmt: skip
+    model = _algo("ppo").load(run / "model.zip", device="cpu")
+    a, b = plain.evaluate(model), guarded.evaluate(model)
+    assert b["score"] == a["score"] and b["chattering"] == a["chattering"]
+    assert "guard_harm" not in a and sorted(b["guard_per_scenario"]) == [g.name for g in guard]
+    law = ControllerPolicy(base["controller"], **(base["controller_kwargs"] or {}))
+    for sc in guard:
+        mine, _ = run_agent(_EvalPolicy(model, kw), sc, [40], engine=engines[sc.name])
+        theirs, _ = run_agent(law, sc, [40], engine=engines[sc.name])
+        ratio = np.mean(mine.metrics["contour_rms"]) / np.mean(theirs.metrics["contour_rms"])
+        assert b["guard_per_scenario"][sc.name] == pytest.approx(ratio, rel=1e-12)
+    assert b["guard_harm"] == max(b["guard_per_scenario"].values())
+    assert b["harm"] == max(a["harm"], b["guard_harm"])
+    worst = b["guard_harm_scenario"] if b["guard_harm"] > a["harm"] else a["harm_scenario"]
+    assert b["harm_scenario"] == worst
+    with pytest.raises(ValueError, match="guard scenarios need its base"):
+        Validator(["circle_nominal"], [30], kw, engines, guard=guard)
+    with pytest.raises(ValueError, match="are validation scenarios too"):
+        Validator(["circle_nominal"], [30], kw, engines, base=base, guard=["circle_nominal"])
+    # The revalidation: the same shapes (the run's train world, seed 1), in every row's harm.
+    copy = tmp_path / "run"
+    shutil.copytree(run, copy)
+    args = [str(copy), "--seeds", "2", "--first-seed", "30", "--every", "2"]
+    assert rv.main([*args, "--guard-shapes", "2", "--guard-seeds", "1"]) == 0
+    doc = json.loads((copy / rv.OUT_FILE).read_text())
+    assert doc["guard"]["shapes"] == 2 and doc["guard"]["seeds"] == 1
+    assert sorted(doc["guard"]["scenarios"]) == sorted(g.name for g in guard)
+    for row in doc["models"]:
+        assert row["harm"] >= row["guard_harm"] and len(row["guard_per_scenario"]) == 2
+    assert "--guard-shapes 2 --guard-seeds 1" in doc["command"]
+    with pytest.raises(rv.UsageError, match="--guard-shapes must be an integer >= 0, got -1"):
+        rv.revalidate(copy, guard_shapes=-1)
+    cfg["shapes"] = {"count": 1, "seed": 3, "scenarios": []}
+    cfg["cli"]["shape_seed"] = 3
+    (copy / "config.yaml").write_text(yaml.safe_dump(cfg))
+    with pytest.raises(rv.UsageError, match="--guard-shape-seed 3 is the seed of the shapes"):
+        rv.revalidate(copy, guard_shapes=2, guard_shape_seed=3)
+
+
 def test_revalidation_rule_is_the_runs_own():
     from contour_env.learn.revalidate import choose
 

@@ -12,6 +12,16 @@ other seeds (default 30, from 20000: apart from the training validator's and the
 scenarios only: nothing of the test split is run.
 
     python -m contour_env.learn.revalidate RUN_DIR [--seeds 30] [--every 1] [--write-model]
+        [--guard-shapes N [--guard-shape-seed 1] [--guard-seeds 10]]
+
+``--guard-shapes N`` adds a harm guard beyond the validation scenarios: N generated contours
+(:func:`contour_env.learn.shapes.guard_scenarios`, round-robin on the run's train scenarios'
+worlds, from ``--guard-shape-seed``, default 1, so apart from ``--shapes``' default 0), each
+run on ``--guard-seeds`` seeds (default 10, from the validation seeds' first) against the base
+alone. They count in the selection's worst scenario over the base, and nowhere else: the
+score stays the validation scenarios'. (Polygons of 3-8 corners and ellipses in the faulted
+train worlds: the validation split has one square and circles, so a model that harms sharp
+corners elsewhere passes its no-harm rule.)
 
 prints the choice beside the training's, and writes ``RUN_DIR/revalidation.json``
 (atomically; every model's score, worst scenario over the base and chattering over the base).
@@ -44,6 +54,10 @@ __all__ = ["OUT_FILE", "MODEL_FILE", "revalidate", "choose", "main"]
 OUT_FILE = "revalidation.json"
 MODEL_FILE = "revalidated_model.zip"
 FIRST_SEED = 20000
+#: ``--guard-shape-seed``'s default: apart from ``train.py --shape-seed``'s default, 0.
+GUARD_SHAPE_SEED = 1
+GUARD_SEEDS = 10
+_GUARD_KEYS = ("guard_harm", "guard_harm_scenario", "guard_per_scenario")
 _STEPS = re.compile(r"model_(\d+)_steps\.zip")
 
 
@@ -82,6 +96,26 @@ def _models(run: Path, every: int) -> list[tuple[str, int | None]]:
     return picked
 
 
+def _guard(cfg: dict[str, Any], run: Path, n: int, seed: int) -> dict[str, Any]:
+    """The run's guard: ``n`` generated contours on its train scenarios' worlds."""
+    from contour_env.learn.shapes import guard_scenarios
+    from contour_env.model.scenarios import get_scenario
+
+    if not n:
+        return {}
+    if (cfg.get("shapes") or {}) and int((cfg.get("cli") or {}).get("shape_seed", 0)) == seed:
+        raise UsageError(
+            f"--guard-shape-seed {seed} is the seed of the shapes {str(run)!r} trained on; "
+            "give another"
+        )
+    made = {d.get("name") for d in (cfg.get("shapes") or {}).get("scenarios") or []}
+    train = [t["name"] for t in cfg.get("train_scenarios") or [] if t["name"] not in made]
+    if not train:
+        raise UsageError(f"{str(run)!r}: its config.yaml names no train scenarios of the suite")
+    bases = [get_scenario(t) for t in train]
+    return guard_scenarios(bases, n, seed)
+
+
 def choose(rows: Sequence[dict[str, Any]], select: str, harm_tol: float, chattering_tol):
     """The row the run's rule picks, in training's order (:func:`learn.runs.selection_key`):
     the lowest score; with ``select == "no-harm"``, among the rows within ``harm_tol`` (and
@@ -95,29 +129,49 @@ def revalidate(
     first_seed: int = FIRST_SEED,
     every: int = 1,
     progress: bool = False,
+    guard_shapes: int = 0,
+    guard_shape_seed: int = GUARD_SHAPE_SEED,
+    guard_seeds: int = GUARD_SEEDS,
 ) -> dict[str, Any]:
     """Score the run's checkpoints and its best_model.zip on ``n_seeds`` validation seeds from
-    ``first_seed``; return the document ``revalidation.json`` holds (see the module doc)."""
+    ``first_seed``, with ``guard_shapes`` generated contours guarding against harm on
+    ``guard_seeds`` seeds; return the document ``revalidation.json`` holds (see the module
+    doc)."""
     from contour_env.learn.algos import algo_class
     from contour_env.learn.validation import Validator, base_law
     from contour_env.learn.vec import engines_for
 
     run = Path(run_dir)
-    for name, v, low in (("--seeds", n_seeds, 1), ("--every", every, 1)):
+    for name, v, low in (
+        ("--seeds", n_seeds, 1),
+        ("--every", every, 1),
+        ("--guard-shapes", guard_shapes, 0),
+        ("--guard-shape-seed", guard_shape_seed, 0),
+        ("--guard-seeds", guard_seeds, 1),
+    ):
         if isinstance(v, bool) or not isinstance(v, int) or v < low:
             raise UsageError(f"{name} must be an integer >= {low}, got {v!r}")
     cfg = _config(run)
+    guard = _guard(cfg, run, guard_shapes, guard_shape_seed)
     models = _models(run, every)
     cli = cfg.get("cli") or {}
     kw = cfg["env_kwargs"]
     val = [v["name"] for v in cfg["validation_scenarios"]]
-    engines = engines_for(val, kw, cli.get("eval_engine", "fast"))
+    engines = engines_for(val + list(guard.values()), kw, cli.get("eval_engine", "fast"))
     cls = algo_class(cfg["algo"])
     if (run / "best_model.zip").is_file():
         models.append(("best_model.zip", (cfg.get("best") or {}).get("timesteps")))
     seeds = list(range(first_seed, first_seed + n_seeds))
     t0 = time.perf_counter()
-    validator = Validator(val, seeds, kw, engines, base=base_law(kw))
+    validator = Validator(
+        val,
+        seeds,
+        kw,
+        engines,
+        base=base_law(kw),
+        guard=list(guard.values()),
+        guard_seeds=list(range(first_seed, first_seed + guard_seeds)),
+    )
     rows = []
     for rel, steps in models:
         ev = validator.evaluate(cls.load(run / rel, device="cpu"))
@@ -129,6 +183,7 @@ def revalidate(
                 "harm": ev["harm"],
                 "harm_scenario": ev["harm_scenario"],
                 "chattering": ev["chattering"],
+                **{k: ev[k] for k in _GUARD_KEYS if k in ev},
             }
         )
         if progress:  # one plain line a model (bench.runtime.Progress is a room above)
@@ -150,6 +205,14 @@ def revalidate(
         "first_seed": first_seed,
         "every": every,
         "validation_scenarios": val,
+        "guard": {
+            "shapes": guard_shapes,
+            "shape_seed": guard_shape_seed,
+            "seeds": guard_seeds,
+            "scenarios": {n: sc.to_dict() for n, sc in guard.items()},
+        }
+        if guard
+        else None,
         "select": select,
         "harm_tol": harm_tol,
         "chattering_tol": chat_tol,
@@ -175,18 +238,48 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument(
         "--write-model", action="store_true", help=f"copy the choice to RUN_DIR/{MODEL_FILE}"
     )
+    ap.add_argument(
+        "--guard-shapes",
+        type=int,
+        default=0,
+        help="generated contours on the train worlds that guard against harm (default 0)",
+    )
+    ap.add_argument(
+        "--guard-shape-seed",
+        type=int,
+        default=GUARD_SHAPE_SEED,
+        help=f"their draw's seed (default {GUARD_SHAPE_SEED})",
+    )
+    ap.add_argument(
+        "--guard-seeds",
+        type=int,
+        default=GUARD_SEEDS,
+        help=f"episode seeds per guard contour (default {GUARD_SEEDS})",
+    )
     ap.add_argument("--force", action="store_true", help=f"replace an existing {OUT_FILE}")
     args = ap.parse_args(argv)
     run = Path(args.run_dir)
     try:
         if (run / OUT_FILE).exists() and not args.force:
             raise UsageError(f"{str(run / OUT_FILE)!r} exists; give --force to replace it")
-        doc = revalidate(run, args.seeds, args.first_seed, args.every, progress=True)
+        doc = revalidate(
+            run,
+            args.seeds,
+            args.first_seed,
+            args.every,
+            progress=True,
+            guard_shapes=args.guard_shapes,
+            guard_shape_seed=args.guard_shape_seed,
+            guard_seeds=args.guard_seeds,
+        )
     except (UsageError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     parts = [f"python -m contour_env.learn.revalidate {args.run_dir}"]
-    for flag, default in (("seeds", 30), ("first_seed", FIRST_SEED), ("every", 1)):
+    defaults = (("seeds", 30), ("first_seed", FIRST_SEED), ("every", 1), ("guard_shapes", 0))
+    if args.guard_shapes:
+        defaults += (("guard_shape_seed", GUARD_SHAPE_SEED), ("guard_seeds", GUARD_SEEDS))
+    for flag, default in defaults:
         if getattr(args, flag) != default:
             parts.append(f"--{flag.replace('_', '-')} {getattr(args, flag)}")
     doc["command"] = " ".join(parts + (["--write-model"] if args.write_model else []))
@@ -204,7 +297,10 @@ def _fmt(r: dict[str, Any] | None) -> str:
     steps = "?" if r["timesteps"] is None else f"{r['timesteps']:,}"
     harm = f"worst scenario / base {r['harm']:.3f} ({r['harm_scenario']})"
     chat = f"chattering / base {r['chattering']:.3f}"
-    return f"{r['model']} at {steps} steps: score {r['score']:.4f}, {harm}, {chat}"
+    guard = ""
+    if "guard_harm" in r:
+        guard = f", guard's worst / base {r['guard_harm']:.3f} ({r['guard_harm_scenario']})"
+    return f"{r['model']} at {steps} steps: score {r['score']:.4f}, {harm}, {chat}{guard}"
 
 
 def _print(doc: dict[str, Any]) -> None:
@@ -214,6 +310,12 @@ def _print(doc: dict[str, Any]) -> None:
         f"{doc['seeds']} seeds from {doc['first_seed']} ({doc['seconds']} s), rule "
         f"--select {doc['select']}"
     )
+    if doc.get("guard"):
+        g = doc["guard"]
+        print(
+            f"  guard: {g['shapes']} generated contours (seed {g['shape_seed']}) x "
+            f"{g['seeds']} seeds, in the worst scenario over the base"
+        )
     print(f"  choice:   {_fmt(doc['choice'])}")
     print(f"  training: {_fmt(doc['training_choice'])}")
     best, train = doc["choice"], doc["training_choice"]

@@ -269,6 +269,8 @@ class Run:
         if "harm" in ev:
             row["val_harm"] = ev["harm"]
             row["val_harm_scenario"] = ev["harm_scenario"]
+        if "guard_harm" in ev:  # --guard-shapes: their worst alone (val_harm counts them too)
+            row["val_guard_harm"] = ev["guard_harm"]
         if "chattering" in ev:
             row["val_chattering"] = ev["chattering"]
         if logger is not None:

@@ -131,6 +131,25 @@ def _machinery_options(a) -> None:
         help="--select no-harm: also require the validation chattering (geometric mean over "
         "the scenarios, against the base's) to be at most 1 + this (default: not required)",
     )
+    a(
+        "--guard-shapes",
+        type=int,
+        default=0,
+        metavar="N",
+        help="--select no-harm: also guard against harm on N generated contours on the train "
+        "scenarios' worlds (learn.shapes), in the validator's worst scenario only (default 0)",
+    )
+    a(
+        "--guard-shape-seed",
+        type=int,
+        default=1,
+        help="seed of the --guard-shapes draws (default 1; --shapes' default is 0)",
+    )
+    a(
+        "--guard-seeds",
+        type=int,
+        help="episode seeds per --guard-shapes contour (default: --eval-seeds)",
+    )
     a("--checkpoint-freq", type=int, default=50_000, help="env steps between checkpoints")
     a(
         "--engine",
@@ -243,6 +262,10 @@ def _check_options(args: argparse.Namespace) -> tuple[str, type, str]:
             raise UsageError(f"--chattering-tol must be a number >= 0, got {args.chattering_tol}")
     if args.timesteps is not None and args.timesteps < 0:
         raise UsageError(f"--timesteps must be >= 0, got {args.timesteps}")
+    if args.guard_shapes and args.select != "no-harm":
+        raise UsageError("--guard-shapes guards --select no-harm's rule: give --select no-harm")
+    if args.guard_seeds is not None and args.guard_seeds < 1:
+        raise UsageError(f"--guard-seeds must be >= 1, got {args.guard_seeds}")
     if args.warmup_steps and algo not in OFF_POLICY:
         raise UsageError(f"--warmup-steps needs an off-policy algorithm ({', '.join(OFF_POLICY)})")
     return algo, cls, args.mode
@@ -311,6 +334,24 @@ def _shapes(args: argparse.Namespace, train: list[str]) -> dict[str, Any]:
     try:
         return shape_scenarios(
             [get_scenario(t) for t in train], args.shapes, args.shape_seed, args.shape_timing
+        )
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _guard_shapes(args: argparse.Namespace, train: list[str]) -> dict[str, Any]:
+    """``--guard-shapes``: the validator's generated guard scenarios, on ``train``'s worlds."""
+    from contour_env.learn.shapes import guard_scenarios
+    from contour_env.model.scenarios import get_scenario
+
+    if args.guard_shapes and args.shapes and args.guard_shape_seed == args.shape_seed:
+        raise UsageError(
+            f"--guard-shape-seed {args.guard_shape_seed} is --shape-seed's: the guard would be "
+            "the shapes trained on; give another"
+        )
+    try:
+        return guard_scenarios(
+            [get_scenario(t) for t in train], args.guard_shapes, args.guard_shape_seed
         )
     except ValueError as exc:
         raise UsageError(str(exc)) from None
@@ -543,6 +584,7 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
     train, val = _scenarios(args, notes, chosen)
     suite = _run_suite(chosen, train + val)
     shapes = _shapes(args, train)
+    guard = _guard_shapes(args, train)
     train = train + list(shapes)
     conf, hp_raw, conf_read = _hyperparams(args, algo, mode, notes)
     env_kwargs = _env_kwargs(args, hp_raw, conf, mode)
@@ -571,6 +613,8 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
         "shapes": shapes,
         "shape_seed": args.shape_seed,
         "shape_timing": args.shape_timing,
+        "guard": guard,
+        "guard_seeds": args.eval_seeds if args.guard_seeds is None else args.guard_seeds,
         "val": val,
         "hp_raw": hp_raw,
         "hp": hp,

@@ -39,7 +39,14 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["MAX_SHAPES", "TIMINGS", "random_contour", "shape_name", "shape_scenarios"]
+__all__ = [
+    "MAX_SHAPES",
+    "TIMINGS",
+    "guard_scenarios",
+    "random_contour",
+    "shape_name",
+    "shape_scenarios",
+]
 
 #: The most generated scenarios one run may add (each takes at least one env).
 MAX_SHAPES = 256
@@ -162,4 +169,22 @@ def shape_scenarios(
         else:  # pragma: no cover - the box lies well inside the reach
             raise RuntimeError(f"no reachable contour in 1000 draws for {base.name!r}")
         out[sc.name] = sc
+    return out
+
+
+def guard_scenarios(bases: Sequence[Any], n: int, seed: int = 1) -> dict[str, Any]:
+    """``n`` generated scenarios that guard a validator against harm (``--guard-shapes``):
+    :func:`shape_scenarios` (``speed`` timing) named ``<base>_guard<i>``, so that they never
+    share a name with the shapes a run trains on."""
+    try:
+        made = shape_scenarios(bases, n, seed)
+    except ValueError as exc:
+        raise ValueError(str(exc).replace("--shape", "--guard-shape")) from None
+    out = {}
+    for i, sc in enumerate(made.values()):
+        base = bases[i % len(bases)].name
+        name = f"{base}_guard{i}"
+        out[name] = sc.replace(
+            name=name, description=f"{base}'s world on guard contour {i} (seed {seed})"
+        )
     return out

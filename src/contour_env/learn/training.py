@@ -234,7 +234,8 @@ def _train_env(args, s: dict[str, Any], seed: int, folder: Path) -> _TrainEnv:
     if s["q0_spread"] is not None:
         train_objs = {n: sc.replace(q0_spread_rad=s["q0_spread"]) for n, sc in train_objs.items()}
     engines = engines_for(list(train_objs.values()), env_kwargs, args.engine)
-    eval_engines = engines_for(s["val"], env_kwargs, args.eval_engine)
+    guard = list((s.get("guard") or {}).values())
+    eval_engines = engines_for(s["val"] + guard, env_kwargs, args.eval_engine)
     per_scenario: dict[str, dict[str, Any]] = {}
     base_rms: dict[str, float] = {}
     if args.reward_scale == "base":
@@ -323,6 +324,15 @@ def _run_config(args, s, seed: int, started: str, env: _TrainEnv, model, validat
             for n in s["val"]
         ],
         "validation_seeds": list(validator.seeds) if validator else [],
+        # --guard-shapes: the validator's guard scenarios whole, to rebuild them without it.
+        "validation_guard": {
+            "count": len(s["guard"]),
+            "seed": args.guard_shape_seed,
+            "seeds": list(validator.guard_seeds) if validator else [],
+            "scenarios": [sc.to_dict() for sc in s["guard"].values()],
+        }
+        if s.get("guard")
+        else None,
         "validation_reference": "CCCANTSMC",
         # The suite of the run's scenarios (settings.suite_record); None if they span suites.
         "suite_version": s["suite"]["version"] if s["suite"] else None,
@@ -439,7 +449,17 @@ def _setup(args, s: dict[str, Any], seed: int, folder: Path):
     if args.eval_seeds > 0 and s["val"]:
         seeds = range(args.eval_first_seed, args.eval_first_seed + args.eval_seeds)
         base = base_law(s["env_kwargs"]) if args.select == "no-harm" else None
-        validator = Validator(s["val"], list(seeds), s["env_kwargs"], env.eval_engines, base=base)
+        guard = list((s.get("guard") or {}).values())
+        gseeds = range(args.eval_first_seed, args.eval_first_seed + s.get("guard_seeds", 0))
+        validator = Validator(
+            s["val"],
+            list(seeds),
+            s["env_kwargs"],
+            env.eval_engines,
+            base=base,
+            guard=guard,
+            guard_seeds=list(gseeds) if guard else None,
+        )
     return env, model, venv, vecnorm, resumed, validator
 
 

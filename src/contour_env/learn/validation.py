@@ -75,6 +75,14 @@ class Validator:
     scenarios (same seeds), and ``harm_scenario``, the scenario where it is; and the effort
     figure ``chattering``, the leaderboard's chattering scale against the base:
     ``exp(mean_s log(mean(chat_agent_s) / mean(chat_base_s)))``.
+
+    ``scenarios`` and ``guard``: suite names or :class:`~contour_env.model.scenarios.Scenario`
+    objects (generated ones, :func:`contour_env.learn.shapes.shape_scenarios`). ``guard``
+    (needs ``base``): scenarios that only guard against harm. They are run on ``guard_seeds``
+    (default ``seeds``) against the base alone, count in ``harm`` (and ``harm_scenario``) and
+    nowhere else: the score and ``chattering`` stay the validation scenarios'. An evaluation
+    with a guard also gives ``guard_harm``, ``guard_harm_scenario`` and
+    ``guard_per_scenario`` (each guard scenario's ratio).
     """
 
     def __init__(
@@ -85,12 +93,21 @@ class Validator:
         engines: Mapping[str, str],
         reference: str = "CCCANTSMC",
         base: Mapping[str, Any] | None = None,
+        guard: Sequence[Any] = (),
+        guard_seeds: Sequence[int] | None = None,
     ):
         from contour_env.learn.agents import ControllerPolicy
         from contour_env.model.scenarios import get_scenario
 
-        self.scenarios = {n: get_scenario(n) for n in scenarios}
+        self.scenarios = {sc.name: sc for sc in map(get_scenario, scenarios)}
+        self.guard = {sc.name: sc for sc in map(get_scenario, guard)}
+        if self.guard and base is None:
+            raise ValueError("a Validator's guard scenarios need its base controller (base=)")
+        both = sorted(set(self.scenarios) & set(self.guard))
+        if both:
+            raise ValueError(f"guard scenarios {both} are validation scenarios too")
         self.seeds = [int(s) for s in seeds]
+        self.guard_seeds = self.seeds if guard_seeds is None else [int(s) for s in guard_seeds]
         self.env_kwargs = dict(env_kwargs)
         self.engines = dict(engines)
         self.seconds = 0.0
@@ -101,12 +118,16 @@ class Validator:
             self.reference[name] = np.asarray(res.metrics["contour_rms"], dtype=float)
         self.base: dict[str, np.ndarray] = {}
         self.base_chattering: dict[str, np.ndarray] = {}
+        self.guard_base: dict[str, np.ndarray] = {}
         if base is not None:
             law = ControllerPolicy(base["controller"], **dict(base.get("controller_kwargs") or {}))
             for name, sc in self.scenarios.items():
                 res, _ = _run_agent(law, sc, self.seeds, self.engines[name])
                 self.base[name] = np.asarray(res.metrics["contour_rms"], dtype=float)
                 self.base_chattering[name] = np.asarray(res.metrics["chattering"], dtype=float)
+            for name, sc in self.guard.items():
+                res, _ = _run_agent(law, sc, self.guard_seeds, self.engines[name])
+                self.guard_base[name] = np.asarray(res.metrics["contour_rms"], dtype=float)
         self.seconds += time.perf_counter() - t0
 
     def evaluate(self, model, vecnorm=None) -> dict[str, Any]:
@@ -135,6 +156,8 @@ class Validator:
         }
         if self.base:
             out.update(self._harm(per))
+        if self.guard:
+            out.update(self._guard(model, vecnorm, out))
         dt = time.perf_counter() - t0
         self.seconds += dt
         out["eval_s"] = dt
@@ -162,3 +185,22 @@ class Validator:
             "harm_per_scenario": ratios,
             "chattering": chat if math.isfinite(chat) else math.inf,
         }
+
+    def _guard(self, model, vecnorm, out: dict[str, Any]) -> dict[str, Any]:
+        """The guard's figures of one evaluation, and ``harm`` over validation and guard."""
+        ratios = {}
+        for name, sc in self.guard.items():
+            pol = _EvalPolicy(model, self.env_kwargs, vecnorm)
+            res, _ = _run_agent(pol, sc, self.guard_seeds, self.engines[name])
+            rms = float(np.mean(np.asarray(res.metrics["contour_rms"], dtype=float)))
+            r = rms / float(np.mean(self.guard_base[name]))
+            ratios[name] = r if math.isfinite(r) else math.inf
+        worst = max(ratios, key=ratios.get)
+        extra = {
+            "guard_harm": ratios[worst],
+            "guard_harm_scenario": worst,
+            "guard_per_scenario": ratios,
+        }
+        if ratios[worst] > out["harm"]:
+            extra.update(harm=ratios[worst], harm_scenario=worst)
+        return extra
