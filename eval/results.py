@@ -58,6 +58,8 @@ TRANSFERS = "docs/data/transfer_v{version}.json"
 #: Runs' checkpoints validated again (``contour_env.learn.revalidate``): their choices beside
 #: the training's, copied by ``--revalidations RUN_DIR ...``.
 REVALIDATIONS = "docs/data/revalidation_v{version}.json"
+#: The same of revalidations with a harm guard (``--guard-shapes``): a rule of their own.
+GUARDED_REVALIDATIONS = "docs/data/revalidation_v{version}_guard.json"
 #: The trimmed leaderboard copy of each suite version (``leaderboard_v1.json``, ...).
 LEADERBOARDS = "docs/data/leaderboard_v{version}.json"
 #: The trimmed copy of a leaderboard of every training seed of the shipped configurations
@@ -197,6 +199,13 @@ class Sources:
         return self._data(
             REVALIDATIONS, "run python -m contour_env.learn.revalidate RUN_DIR and pass the run "
             "folders with --revalidations"
+        )  # fmt: skip
+
+    @property
+    def guarded_revalidation(self) -> dict:
+        return self._data(
+            GUARDED_REVALIDATIONS, "run python -m contour_env.learn.revalidate RUN_DIR "
+            "--guard-shapes N and pass the run folders with --revalidations"
         )  # fmt: skip
 
     def _data(self, pattern: str, how: str) -> dict:
@@ -725,6 +734,48 @@ def table_revalidation(src: Sources) -> str:
     )
 
 
+def table_revalidation_guard(src: Sources) -> str:
+    """The revalidations with a harm guard (``docs/data/revalidation_v<N>_guard.json``): the
+    training's choice and the guarded rule's, both on the revalidation's seeds, each with its
+    worst scenario over the base (validation and guard) and the guard's worst alone."""
+    doc = src.guarded_revalidation
+    rows = []
+    steps = lambda x: "-" if x["timesteps"] is None else f"{x['timesteps'] / 1e6:.2f}M"  # noqa: E731
+    worst = lambda x: f"{x['harm']:.3f} ({x['harm_scenario']})"  # noqa: E731
+    for r in doc["runs"]:
+        t, c = r["training_choice"], r["choice"]
+        rows.append(
+            [
+                f"`{r['run']}`",
+                str(r["models"]),
+                f"{steps(t)}: {t['score']:.4f}, {worst(t)}",
+                f"{steps(c)}: {c['score']:.4f}, {worst(c)}",
+                f"{c['score'] / t['score']:.3f}",
+                f"{c['guard_harm']:.3f}, {c['chattering']:.3f}",
+            ]
+        )
+    said = sorted(
+        {
+            (r["seeds"], r["first_seed"], g["shapes"], g["shape_seed"], g["seeds"])
+            for r in doc["runs"]
+            for g in [r["guard"]]
+        }
+    )
+    header = ["run", "models", "training's choice: steps, score, worst scenario / base"]
+    header += ["guarded choice", "choice / training's", "its guard's worst / base, chattering"]
+    said = "; ".join(
+        f"{n} seeds from {f} per validation scenario, {k} generated contours (seed {gs}) x "
+        f"{ks} seeds"
+        for n, f, k, gs, ks in said
+    )
+    return (
+        _table(header, rows)
+        + f"\n\n*From `{GUARDED_REVALIDATIONS.format(version=src.version)}` ({said}; `python -m "
+        "contour_env.learn.revalidate RUN_DIR --guard-shapes N`, then `python eval/results.py "
+        "--revalidations RUN_DIR ...`).*"
+    )
+
+
 def selected_seed(validation: dict[int, dict]) -> int:
     """The seed a configuration ships: the best validation score among its seeds with no
     validation scenario more than 5 % worse than the base (all seeds if none has)."""
@@ -819,6 +870,7 @@ TABLES: dict[str, Callable[[Sources], str]] = {
     "resolution-probe": table_resolution_probe,
     "transfer": table_transfer,
     "revalidation": table_revalidation,
+    "revalidation-guard": table_revalidation_guard,
 }
 
 
@@ -906,7 +958,8 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         metavar="RUN_DIR",
         help="run folders holding a revalidation.json (python -m contour_env.learn.revalidate): "
-        f"their summaries replace {REVALIDATIONS.format(version='<N>')} of their suite version",
+        f"their summaries replace {REVALIDATIONS.format(version='<N>')} of their suite version "
+        f"(with --guard-shapes, {GUARDED_REVALIDATIONS.format(version='<N>')})",
     )
     ap.add_argument(
         "--check",
@@ -944,11 +997,14 @@ def _copy_revalidations(root: Path, runs: list[str], check: bool) -> None:
     if check:
         raise ResultsError("--check compares with the committed data; drop --revalidations")
     keep = ("model", "timesteps", "score", "harm", "harm_scenario", "chattering")
-    out, versions = [], set()
+    guarded = keep + ("guard_harm", "guard_harm_scenario")
+    out, versions, kinds = [], set(), set()
     for run in runs:
         try:
             doc = json.loads((Path(run) / "revalidation.json").read_text())
             cfg = yaml.safe_load((Path(run) / "config.yaml").read_text()) or {}
+            guard = doc.get("guard")
+            keys = guarded if guard else keep
             row = {
                 "run": str(cfg.get("name", Path(run).name)),
                 "models": len(doc["models"]) - (doc["training_choice"] is not None),
@@ -956,18 +1012,27 @@ def _copy_revalidations(root: Path, runs: list[str], check: bool) -> None:
                 "first_seed": doc["first_seed"],
                 "select": doc["select"],
                 "chattering_tol": doc["chattering_tol"],
-                "training_choice": {k: doc["training_choice"][k] for k in keep},
-                "choice": {k: doc["choice"][k] for k in keep},
+                "training_choice": {k: doc["training_choice"][k] for k in keys},
+                "choice": {k: doc["choice"][k] for k in keys},
             }
+            if guard:
+                row["guard"] = {k: guard[k] for k in ("shapes", "shape_seed", "seeds")}
         except (OSError, ValueError, KeyError, TypeError, yaml.YAMLError) as exc:
             raise ResultsError(f"--revalidations {run!r}: {type(exc).__name__}: {exc}") from None
         versions.add(cfg.get("suite_version"))
+        kinds.add(bool(guard))
         out.append(row)
     if len(versions) != 1 or not isinstance(next(iter(versions)), int):
         raise ResultsError(
             f"--revalidations: the runs' suite versions are {sorted(versions, key=str)}"
         )
-    dest = root / REVALIDATIONS.format(version=versions.pop())
+    if len(kinds) != 1:
+        raise ResultsError(
+            "--revalidations: some runs were revalidated with --guard-shapes and some without; "
+            "copy each kind apart (they go to different files)"
+        )
+    pattern = GUARDED_REVALIDATIONS if kinds.pop() else REVALIDATIONS
+    dest = root / pattern.format(version=versions.pop())
     _write_atomic(dest, json.dumps({"runs": out}, indent=1) + "\n")
     print(f"wrote {dest.relative_to(root)}")
 
