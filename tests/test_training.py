@@ -312,6 +312,13 @@ def test_validator_guard_counts_in_harm_alone(runs, tmp_path):
     for row in doc["models"]:
         assert row["harm"] >= row["guard_harm"] and len(row["guard_per_scenario"]) == 2
     assert "--guard-shapes 2 --guard-seeds 1" in doc["command"]
+    r = cli("--export", copy, tmp_path / "agent", "--export-model", "revalidated")
+    assert r.returncode == 0, r.stderr
+    rec = yaml.safe_load((tmp_path / "agent" / "config.yaml").read_text())["exported"]
+    worst = doc["choice"]["guard_harm"], doc["choice"]["guard_harm_scenario"]
+    assert rec["revalidation"]["guard"] == {
+        "shapes": 2, "shape_seed": 1, "seeds": 1, "worst": worst[0], "worst_scenario": worst[1],
+    }  # fmt: skip
     with pytest.raises(rv.UsageError, match="--guard-shapes must be an integer >= 0, got -1"):
         rv.revalidate(copy, guard_shapes=-1)
     cfg["shapes"] = {"count": 1, "seed": 3, "scenarios": []}

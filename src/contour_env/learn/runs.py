@@ -371,7 +371,7 @@ def _revalidated(run: Path) -> dict[str, Any]:
         raise UsageError(
             f"--export-model revalidated: {str(run)!r} has no readable revalidation.json ({exc})"
         ) from None
-    return {
+    out = {
         "timesteps": choice["timesteps"],
         "val_score": choice["score"],
         "revalidation": {
@@ -381,3 +381,11 @@ def _revalidated(run: Path) -> dict[str, Any]:
             "command": doc.get("command"),
         },
     }
+    guard = doc.get("guard")
+    if guard:  # --guard-shapes: what the rule guarded, and the choice's worst there
+        out["revalidation"]["guard"] = {
+            **{k: guard[k] for k in ("shapes", "shape_seed", "seeds")},
+            "worst": choice.get("guard_harm"),
+            "worst_scenario": choice.get("guard_harm_scenario"),
+        }
+    return out
