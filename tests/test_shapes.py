@@ -191,18 +191,24 @@ def test_bad_shapes_count_or_seed_fails_in_one_line(tmp_path, flags, message):
     assert not any(tmp_path.iterdir())  # nothing written
 
 
-@pytest.mark.slow
-def test_a_run_with_shapes_records_them_whole_and_they_rebuild_to_the_same_hashes(tmp_path):
+def _tiny_run(tmp_path, *flags):
+    """A tiny PPO run of train.py on ``tri_loe_v2`` (validated on ``circle_nominal_v2``, one
+    seed) with ``flags``, into ``tmp_path``; it must succeed."""
     r = subprocess.run(
         [sys.executable, str(ROOT / "train" / "train.py"), "--algo", "ppo", "--suite", "v2",
-         "--scenarios", "tri_loe_v2", "--val-scenarios", "circle_nominal_v2",
-         "--shapes", "2", "--n-envs", "3", "--reward-scale", "base", "--timesteps", "150",
+         "--scenarios", "tri_loe_v2", "--val-scenarios", "circle_nominal_v2", *flags,
          "--eval-seeds", "1", "--checkpoint-freq", "100", "--no-progress-bar",
-         "--hyperparams", "n_steps=50", "batch_size=50", "n_epochs=1",
-         "policy_kwargs=dict(net_arch=[16])", "--out", str(tmp_path)],
+         "--out", str(tmp_path), "--hyperparams", "n_steps=50", "batch_size=50", "n_epochs=1",
+         "policy_kwargs=dict(net_arch=[16])"],
         capture_output=True, text=True, timeout=300, cwd=ROOT,
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
+
+
+@pytest.mark.slow
+def test_a_run_with_shapes_records_them_whole_and_they_rebuild_to_the_same_hashes(tmp_path):
+    _tiny_run(tmp_path, "--shapes", "2", "--n-envs", "3", "--reward-scale", "base",
+              "--timesteps", "150")  # fmt: skip
     cfg = yaml.safe_load((tmp_path / "ppo_residual_seed0" / "config.yaml").read_text())
     names = ["tri_loe_v2", "tri_loe_v2_shape0", "tri_loe_v2_shape1"]
     assert [t["name"] for t in cfg["train_scenarios"]] == names
@@ -269,17 +275,8 @@ def test_bad_guard_fails_in_one_line(tmp_path, flags, message):
 def test_a_guarded_run_records_its_guard_and_each_evaluation_its_ratios(tmp_path):
     import json
 
-    r = subprocess.run(
-        [sys.executable, str(ROOT / "train" / "train.py"), "--algo", "ppo", "--suite", "v2",
-         "--scenarios", "tri_loe_v2", "--val-scenarios", "circle_nominal_v2",
-         "--select", "no-harm", "--guard-shapes", "2", "--guard-seeds", "1",
-         "--n-envs", "1", "--timesteps", "100", "--eval-freq", "50",
-         "--eval-seeds", "1", "--checkpoint-freq", "100", "--no-progress-bar",
-         "--hyperparams", "n_steps=50", "batch_size=50", "n_epochs=1",
-         "policy_kwargs=dict(net_arch=[16])", "--out", str(tmp_path)],
-        capture_output=True, text=True, timeout=300, cwd=ROOT,
-    )  # fmt: skip
-    assert r.returncode == 0, r.stderr
+    _tiny_run(tmp_path, "--select", "no-harm", "--guard-shapes", "2", "--guard-seeds", "1",
+              "--n-envs", "1", "--timesteps", "100", "--eval-freq", "50")  # fmt: skip
     run = tmp_path / "ppo_residual_seed0"
     cfg = yaml.safe_load((run / "config.yaml").read_text())
     g = cfg["validation_guard"]
