@@ -266,6 +266,10 @@ def _check_options(args: argparse.Namespace) -> tuple[str, type, str]:
         raise UsageError("--guard-shapes guards --select no-harm's rule: give --select no-harm")
     if args.guard_seeds is not None and args.guard_seeds < 1:
         raise UsageError(f"--guard-seeds must be >= 1, got {args.guard_seeds}")
+    if args.guard_seeds is not None and not args.guard_shapes:
+        raise UsageError("--guard-seeds needs --guard-shapes N")
+    if args.guard_shapes and args.eval_seeds == 0:
+        raise UsageError("--guard-shapes guards the validation: it needs --eval-seeds > 0")
     if args.warmup_steps and algo not in OFF_POLICY:
         raise UsageError(f"--warmup-steps needs an off-policy algorithm ({', '.join(OFF_POLICY)})")
     return algo, cls, args.mode
