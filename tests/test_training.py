@@ -305,7 +305,7 @@ def test_validator_guard_counts_in_harm_alone(runs, tmp_path):
     copy = tmp_path / "run"
     shutil.copytree(run, copy)
     args = [str(copy), "--seeds", "2", "--first-seed", "30", "--every", "2"]
-    assert rv.main([*args, "--guard-shapes", "2", "--guard-seeds", "1"]) == 0
+    assert rv.main([*args, "--guard-shapes", "2", "--guard-seeds", "1", "--write-model"]) == 0
     doc = json.loads((copy / rv.OUT_FILE).read_text())
     assert doc["guard"]["shapes"] == 2 and doc["guard"]["seeds"] == 1
     assert sorted(doc["guard"]["scenarios"]) == sorted(g.name for g in guard)
