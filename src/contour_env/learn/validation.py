@@ -53,6 +53,13 @@ def _run_agent(policy, scenario, seeds, engine: str):
     return run_agent(policy, scenario, seeds)
 
 
+def _ratio(agent, base) -> float:
+    """The do-no-harm ratio of one scenario: the mean of ``agent``'s contour RMS over the
+    mean of ``base``'s, on the same seeds (inf where it is not finite)."""
+    r = float(np.mean(np.asarray(agent, dtype=float))) / float(np.mean(base))
+    return r if math.isfinite(r) else math.inf
+
+
 def base_law(env_kwargs: Mapping[str, Any]) -> dict[str, Any]:
     """The base controller of an env (its ``controller`` and ``controller_kwargs``), in the
     form :class:`Validator`'s ``base`` takes."""
@@ -169,8 +176,7 @@ class Validator:
         for name, v in per.items():
             base = self.base[name]
             v["base_contour_rms"] = base.tolist()
-            r = float(np.mean(v["contour_rms"])) / float(np.mean(base))
-            ratios[name] = r if math.isfinite(r) else math.inf
+            ratios[name] = _ratio(v["contour_rms"], base)
         worst = max(ratios, key=ratios.get)
         logs = []
         for name, v in per.items():
@@ -192,9 +198,7 @@ class Validator:
         for name, sc in self.guard.items():
             pol = _EvalPolicy(model, self.env_kwargs, vecnorm)
             res, _ = _run_agent(pol, sc, self.guard_seeds, self.engines[name])
-            rms = float(np.mean(np.asarray(res.metrics["contour_rms"], dtype=float)))
-            r = rms / float(np.mean(self.guard_base[name]))
-            ratios[name] = r if math.isfinite(r) else math.inf
+            ratios[name] = _ratio(res.metrics["contour_rms"], self.guard_base[name])
         worst = max(ratios, key=ratios.get)
         extra = {
             "guard_harm": ratios[worst],
