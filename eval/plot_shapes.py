@@ -4,7 +4,13 @@
 
 The shapes are the ones a run with the same ``--shapes``/``--shape-seed`` trains on (on suite
 v2's train split, the default), drawn from the same seed; the train split's own contours are
-drawn in grey underneath. Needs matplotlib (the ``plot`` extra).
+drawn in grey underneath. ``--guard`` draws the validator's guard contours instead, as
+``--guard-shapes N --guard-shape-seed S`` of ``train.py`` and ``contour_env.learn.revalidate``
+make them (the same draws, under the guard's names; the seed's default is then the guard's, 1):
+
+    python eval/plot_shapes.py --guard --shapes 16 --out docs/img/guard_shapes.png
+
+Needs matplotlib (the ``plot`` extra).
 """
 
 from __future__ import annotations
@@ -16,7 +22,12 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
 from contour_env.learn.atomic import write_atomic  # noqa: E402
-from contour_env.learn.shapes import MAX_SHAPES, shape_scenarios  # noqa: E402
+from contour_env.learn.shapes import (  # noqa: E402
+    GUARD_SHAPE_SEED,
+    MAX_SHAPES,
+    guard_scenarios,
+    shape_scenarios,
+)
 from contour_env.model.scenarios import get_scenario, scenarios_in_split  # noqa: E402
 
 
@@ -35,7 +46,16 @@ def _count(text: str) -> int:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--shapes", type=_count, default=8, help="how many shapes (default 8)")
-    p.add_argument("--shape-seed", type=int, default=0, help="their seed (default 0)")
+    p.add_argument(
+        "--shape-seed",
+        type=int,
+        help=f"their seed (default 0; with --guard, the guard's {GUARD_SHAPE_SEED})",
+    )
+    p.add_argument(
+        "--guard",
+        action="store_true",
+        help="draw the guard contours of --guard-shapes N --guard-shape-seed S instead",
+    )
     p.add_argument("--out", type=Path, default=Path("docs/img/shapes.png"), help="the PNG")
     args = p.parse_args(argv)
     if not args.out.parent.is_dir():
@@ -47,7 +67,15 @@ def main(argv: list[str] | None = None) -> int:
     import matplotlib.pyplot as plt
 
     train = [get_scenario(n, suite=2) for n in scenarios_in_split("train", suite=2)]
-    shapes = shape_scenarios(train, args.shapes, args.shape_seed)
+    seed = args.shape_seed
+    if seed is None:
+        seed = GUARD_SHAPE_SEED if args.guard else 0
+    if args.guard:
+        shapes = guard_scenarios(train, args.shapes, seed)
+        title = f"--guard-shapes {args.shapes} --guard-shape-seed {seed} (dot: start)"
+    else:
+        shapes = shape_scenarios(train, args.shapes, seed)
+        title = f"--shapes {args.shapes} --shape-seed {seed} (dot: start)"
     fig, ax = plt.subplots(figsize=(6.4, 5.2), constrained_layout=True)
     seen = set()
     for sc in train:
@@ -64,11 +92,12 @@ def main(argv: list[str] | None = None) -> int:
         (line,) = ax.plot(xy[:, 0], xy[:, 1], lw=1.3, color=colors(i % 10), zorder=2)
         start, _, _ = sc.contour.reference(0.0)
         ax.plot(*start, "o", ms=4, color=line.get_color(), zorder=3)
-        ax.plot([], [], lw=1.3, color=line.get_color(), label=name.replace("_v2_shape", " #"))
+        label = name.replace("_v2_guard", " guard #").replace("_v2_shape", " #")
+        ax.plot([], [], lw=1.3, color=line.get_color(), label=label)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_title(f"--shapes {args.shapes} --shape-seed {args.shape_seed} (dot: start)")
+    ax.set_title(title)
     ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5), frameon=False)
     write_atomic(args.out, lambda path: fig.savefig(path, dpi=110, format="png"))
     print(f"wrote {args.out}")

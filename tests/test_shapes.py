@@ -331,3 +331,35 @@ def test_plot_shapes_draws_a_png_and_refuses_a_bad_count(tmp_path):
         .splitlines()[-1]
         .endswith(f"--shapes must be an integer in [1, {MAX_SHAPES}], got 0")
     )
+
+
+def test_plot_shapes_guard_draws_the_validators_guard_from_its_default_seed(tmp_path, monkeypatch):
+    import importlib.util
+    import inspect
+
+    from contour_env.learn.revalidate import revalidate
+    from contour_env.learn.settings import build_parser
+
+    spec = importlib.util.spec_from_file_location("plot_shapes", ROOT / "eval" / "plot_shapes.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    seen = []
+    real = mod.guard_scenarios
+
+    def spy(bases, n, seed):
+        seen.append((n, seed))
+        return real(bases, n, seed)
+
+    monkeypatch.setattr(mod, "guard_scenarios", spy)
+    out = tmp_path / "guard.png"
+    assert mod.main(["--guard", "--shapes", "2", "--out", str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # The seed train.py and revalidate draw their guard from by default, not the shapes' own.
+    parser = build_parser()
+    default = parser.get_default("guard_shape_seed")
+    assert inspect.signature(revalidate).parameters["guard_shape_seed"].default == default
+    assert default != parser.get_default("shape_seed")
+    assert seen == [(2, default)]
+    seen.clear()
+    assert mod.main(["--guard", "--shapes", "2", "--shape-seed", "7", "--out", str(out)]) == 0
+    assert seen == [(2, 7)]

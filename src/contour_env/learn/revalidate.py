@@ -47,6 +47,7 @@ import yaml
 from contour_env.learn.atomic import write_atomic
 from contour_env.learn.errors import UsageError
 from contour_env.learn.runs import selection_key
+from contour_env.learn.shapes import GUARD_SHAPE_SEED
 
 __all__ = ["OUT_FILE", "MODEL_FILE", "revalidate", "choose", "main"]
 
@@ -54,8 +55,6 @@ __all__ = ["OUT_FILE", "MODEL_FILE", "revalidate", "choose", "main"]
 OUT_FILE = "revalidation.json"
 MODEL_FILE = "revalidated_model.zip"
 FIRST_SEED = 20000
-#: ``--guard-shape-seed``'s default: apart from ``train.py --shape-seed``'s default, 0.
-GUARD_SHAPE_SEED = 1
 GUARD_SEEDS = 10
 _GUARD_KEYS = ("guard_harm", "guard_harm_scenario", "guard_per_scenario")
 _STEPS = re.compile(r"model_(\d+)_steps\.zip")

@@ -29,6 +29,7 @@ from contour_env.learn.hyperparams import (
     resolve_hyperparams,
 )
 from contour_env.learn.runs import _plain
+from contour_env.learn.shapes import GUARD_SHAPE_SEED
 
 __all__ = ["build_parser", "prepare", "suite_record"]
 
@@ -142,8 +143,9 @@ def _machinery_options(a) -> None:
     a(
         "--guard-shape-seed",
         type=int,
-        default=1,
-        help="seed of the --guard-shapes draws (default 1; --shapes' default is 0)",
+        default=GUARD_SHAPE_SEED,
+        help=f"seed of the --guard-shapes draws (default {GUARD_SHAPE_SEED}; --shapes' default "
+        "is 0)",
     )
     a(
         "--guard-seeds",

@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "GUARD_SHAPE_SEED",
     "MAX_SHAPES",
     "TIMINGS",
     "guard_scenarios",
@@ -50,6 +51,9 @@ __all__ = [
 
 #: The most generated scenarios one run may add (each takes at least one env).
 MAX_SHAPES = 256
+#: The guard's draw seed by default (``--guard-shape-seed`` of ``train.py`` and
+#: ``contour_env.learn.revalidate``): apart from ``--shape-seed``'s default, 0.
+GUARD_SHAPE_SEED = 1
 
 _CENTER_LO = (0.15, 0.10)
 _CENTER_HI = (0.25, 0.20)
@@ -175,7 +179,7 @@ def shape_scenarios(
     return out
 
 
-def guard_scenarios(bases: Sequence[Any], n: int, seed: int = 1) -> dict[str, Any]:
+def guard_scenarios(bases: Sequence[Any], n: int, seed: int = GUARD_SHAPE_SEED) -> dict[str, Any]:
     """``n`` generated scenarios that guard a validator against harm (``--guard-shapes``):
     :func:`shape_scenarios` (``speed`` timing) named ``<base>_guard<i>``, so that they never
     share a name with the shapes a run trains on."""
