@@ -81,7 +81,10 @@ _FS1, _FC1, _FS12, _FC12, _DIST, _BRHO, _SAT = 109, 110, 111, 112, 113, 114, 115
 # The env's sums over an agent step (RW, when acc0 >= 0): |eps| and |e1| + |e2| of the ticks
 # from the call's tick acc0 on, and tau1^2, tau2^2 of every tick.
 _AW = 116
-_NV = 120
+# The control law's powers and switching term (see the sliding-mode branch of _block):
+# |e|^(alpha/beta), |e|^eta, max(|e|, delta)^(eta - 1) and |s|^mu per joint, the boundary layer.
+_PWA, _PWE, _PWW, _PWM, _BL = 120, 122, 124, 126, 128
+_NV = 130
 
 
 @njit(cache=True, inline="always")
@@ -93,12 +96,6 @@ def _sign(x):
 def _clip(x, lo, hi):
     y = lo if x < lo else x
     return hi if y > hi else y
-
-
-@njit(cache=True, inline="always")
-def _apow(x, p, half):
-    a = abs(x)
-    return math.sqrt(a) if half else powpos(a, p)
 
 
 @njit(cache=True, inline="always")
@@ -286,6 +283,62 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
                 V[_UB0, j] = u0
                 V[_UB1, j] = u1
         else:
+            # The powers of the law. A select on a flag inside the loop would compute both of
+            # its sides for every episode, so each flag picks its loop here instead (the same
+            # values, bit for bit: a power is stored and read back as it was computed).
+            for c in range(2):
+                qdc = qd0 if c == 0 else qd1
+                if ab_half:
+                    for j in range(nl):
+                        V[_PWA + c, j] = math.sqrt(abs(V[_QM0 + c, j] - qdc))
+                else:
+                    for j in range(nl):
+                        V[_PWA + c, j] = powpos(abs(V[_QM0 + c, j] - qdc), ab)
+                if eta_half:
+                    for j in range(nl):
+                        V[_PWE + c, j] = math.sqrt(abs(V[_QM0 + c, j] - qdc))
+                else:
+                    for j in range(nl):
+                        V[_PWE + c, j] = powpos(abs(V[_QM0 + c, j] - qdc), eta)
+                # expo >= 1: |e| itself; else regularised below delta (one path, selects).
+                if eta_half and not eta_ge1:  # x ** -0.5
+                    for j in range(nl):
+                        ae = abs(V[_QM0 + c, j] - qdc)
+                        x = ae if (eta_ge1 or ae >= delta or ae != ae) else delta
+                        V[_PWW + c, j] = 1.0 / math.sqrt(x)
+                else:
+                    for j in range(nl):
+                        ae = abs(V[_QM0 + c, j] - qdc)
+                        x = ae if (eta_ge1 or ae >= delta or ae != ae) else delta
+                        V[_PWW + c, j] = powpos(x, eta1)
+            # The sliding variables, then the switching term's power and boundary layer.
+            for j in range(nl):
+                ce0 = V[_QM0, j] - qd0
+                ce1 = V[_QM0 + 1, j] - qd1
+                sg0 = _sign(ce0)
+                sg1 = _sign(ce1)
+                s_0 = (V[_QM0 + 2, j] - dqd0) + V[_G_0, j] * (V[_PWA, j] * sg0)
+                s_0 = s_0 + V[_G_2, j] * (V[_PWE, j] * sg0)
+                s_1 = (V[_QM0 + 3, j] - dqd1) + V[_G_1, j] * (V[_PWA + 1, j] * sg1)
+                s_1 = s_1 + V[_G_3, j] * (V[_PWE + 1, j] * sg1)
+                V[_SL0, j] = s_0
+                V[_SL1, j] = s_1
+            for c in range(2):
+                if mu_half:
+                    for j in range(nl):
+                        V[_PWM + c, j] = math.sqrt(abs(V[_SL0 + c, j]))
+                else:
+                    for j in range(nl):
+                        V[_PWM + c, j] = powpos(abs(V[_SL0 + c, j]), mu)
+                if boundary == B_TANH:
+                    for j in range(nl):
+                        V[_BL + c, j] = tanh(V[_SL0 + c, j] / phi)
+                elif boundary == B_SGN:
+                    for j in range(nl):
+                        V[_BL + c, j] = _sign(V[_SL0 + c, j])
+                else:
+                    for j in range(nl):
+                        V[_BL + c, j] = _clip(V[_SL0 + c, j] / phi, -1.0, 1.0)
             for j in range(nl):
                 qm0 = V[_QM0, j]
                 qm1 = V[_QM0 + 1, j]
@@ -295,12 +348,8 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
                 ce1 = qm1 - qd1
                 cde0 = dm0 - dqd0
                 cde1 = dm1 - dqd1
-                sg0 = _sign(ce0)
-                sg1 = _sign(ce1)
-                s_0 = cde0 + V[_G_0, j] * (_apow(ce0, ab, ab_half) * sg0)
-                s_0 = s_0 + V[_G_2, j] * (_apow(ce0, eta, eta_half) * sg0)
-                s_1 = cde1 + V[_G_1, j] * (_apow(ce1, ab, ab_half) * sg1)
-                s_1 = s_1 + V[_G_3, j] * (_apow(ce1, eta, eta_half) * sg1)
+                s_0 = V[_SL0, j]
+                s_1 = V[_SL1, j]
                 sq2, cq2 = sincos(qm1)
                 m11 = V[_CA, j] + 2.0 * V[_CB, j] * cq2
                 m12 = V[_CD, j] + V[_CB, j] * cq2
@@ -320,13 +369,8 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
                 dp1 = ab * powpos(x1, ab1) * cde1
                 ac0 = dd0 - V[_G_0, j] * dp0
                 ac1 = dd1 - V[_G_1, j] * dp1
-                x0 = ae0 if (eta_ge1 or ae0 >= delta or ae0 != ae0) else delta
-                x1 = ae1 if (eta_ge1 or ae1 >= delta or ae1 != ae1) else delta
-                rs = eta_half and not eta_ge1  # x ** -0.5
-                w0 = (1.0 / math.sqrt(x0)) if rs else powpos(x0, eta1)
-                w1 = (1.0 / math.sqrt(x1)) if rs else powpos(x1, eta1)
-                dp0 = eta * w0 * cde0
-                dp1 = eta * w1 * cde1
+                dp0 = eta * V[_PWW, j] * cde0
+                dp1 = eta * V[_PWW + 1, j] * cde1
                 ac0 = ac0 - V[_G_2, j] * dp0
                 ac1 = ac1 - V[_G_3, j] * dp1
                 kz0 = abs(V[_Z0, j])
@@ -338,17 +382,8 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
                 kk1 = kn + V[_G_5, j]
                 as0 = abs(s_0)
                 as1 = abs(s_1)
-                # The boundary layer by selects (tanh of 0 when it is not the tanh layer).
-                r0_ = s_0 / phi
-                r1_ = s_1 / phi
-                th0 = tanh(r0_ if boundary == B_TANH else 0.0)
-                th1 = tanh(r1_ if boundary == B_TANH else 0.0)
-                b0 = _sign(s_0) if boundary == B_SGN else _clip(r0_, -1.0, 1.0)
-                b1 = _sign(s_1) if boundary == B_SGN else _clip(r1_, -1.0, 1.0)
-                b0 = th0 if boundary == B_TANH else b0
-                b1 = th1 if boundary == B_TANH else b1
-                sw0_ = s_0 * as0 + b0 * _apow(as0, mu, mu_half)
-                sw1_ = s_1 * as1 + b1 * _apow(as1, mu, mu_half)
+                sw0_ = s_0 * as0 + V[_BL, j] * V[_PWM, j]
+                sw1_ = s_1 * as1 + V[_BL + 1, j] * V[_PWM + 1, j]
                 sd0 = s_0 - dm0
                 sd1 = s_1 - dm1
                 kw0 = kk0 * sw0_
