@@ -99,6 +99,19 @@ def _clip(x, lo, hi):
 
 
 @njit(cache=True, inline="always")
+def _abs_pow_rows(V, nl, dst, src, ref, half, p):
+    """``V[dst, j] = |V[src, j] - ref| ** p`` for the block's episodes: ``sqrt`` where ``half``
+    (p = 0.5), else :func:`powpos`, in a loop each, so that the side not taken is not computed
+    (a select in one loop would compute both for every episode)."""
+    if half:
+        for j in range(nl):
+            V[dst, j] = math.sqrt(abs(V[src, j] - ref))
+    else:
+        for j in range(nl):
+            V[dst, j] = powpos(abs(V[src, j] - ref), p)
+
+
+@njit(cache=True, inline="always")
 def controller_constants(cin, cfl):
     """The controller's flags and constants from the packed ``cin`` (ints) and ``cfl`` (floats)
     (:mod:`contour_env.engine.compiled` packs them), unpacked in one place for both kernels: kind,
@@ -288,18 +301,8 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
             # values, bit for bit: a power is stored and read back as it was computed).
             for c in range(2):
                 qdc = qd0 if c == 0 else qd1
-                if ab_half:
-                    for j in range(nl):
-                        V[_PWA + c, j] = math.sqrt(abs(V[_QM0 + c, j] - qdc))
-                else:
-                    for j in range(nl):
-                        V[_PWA + c, j] = powpos(abs(V[_QM0 + c, j] - qdc), ab)
-                if eta_half:
-                    for j in range(nl):
-                        V[_PWE + c, j] = math.sqrt(abs(V[_QM0 + c, j] - qdc))
-                else:
-                    for j in range(nl):
-                        V[_PWE + c, j] = powpos(abs(V[_QM0 + c, j] - qdc), eta)
+                _abs_pow_rows(V, nl, _PWA + c, _QM0 + c, qdc, ab_half, ab)
+                _abs_pow_rows(V, nl, _PWE + c, _QM0 + c, qdc, eta_half, eta)
                 # expo >= 1: |e| itself; else regularised below delta (one path, selects).
                 if eta_half and not eta_ge1:  # x ** -0.5
                     for j in range(nl):
@@ -324,12 +327,7 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
                 V[_SL0, j] = s_0
                 V[_SL1, j] = s_1
             for c in range(2):
-                if mu_half:
-                    for j in range(nl):
-                        V[_PWM + c, j] = math.sqrt(abs(V[_SL0 + c, j]))
-                else:
-                    for j in range(nl):
-                        V[_PWM + c, j] = powpos(abs(V[_SL0 + c, j]), mu)
+                _abs_pow_rows(V, nl, _PWM + c, _SL0 + c, 0.0, mu_half, mu)  # |s - 0| = |s|
                 if boundary == B_TANH:
                     for j in range(nl):
                         V[_BL + c, j] = tanh(V[_SL0 + c, j] / phi)
