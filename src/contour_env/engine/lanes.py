@@ -434,8 +434,6 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
                 nz1 = _clip(V[_Z1, j] + cdt * dk1, -k_max, k_max)
                 V[_Z0, j] = nz0 if adaptive else V[_Z0, j]
                 V[_Z1, j] = nz1 if adaptive else V[_Z1, j]
-                V[_SL0, j] = s_0
-                V[_SL1, j] = s_1
                 V[_CEP, j] = ceps
                 V[_UB0, j] = u0
                 V[_UB1, j] = u1
