@@ -303,17 +303,17 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
                 qdc = qd0 if c == 0 else qd1
                 _abs_pow_rows(V, nl, _PWA + c, _QM0 + c, qdc, ab_half, ab)
                 _abs_pow_rows(V, nl, _PWE + c, _QM0 + c, qdc, eta_half, eta)
-                # expo >= 1: |e| itself; else regularised below delta (one path, selects).
+                # expo >= 1: |e| itself; else regularised below delta (one path, selects),
+                # then its power eta - 1.
+                for j in range(nl):
+                    ae = abs(V[_QM0 + c, j] - qdc)
+                    V[_PWW + c, j] = ae if (eta_ge1 or ae >= delta or ae != ae) else delta
                 if eta_half and not eta_ge1:  # x ** -0.5
                     for j in range(nl):
-                        ae = abs(V[_QM0 + c, j] - qdc)
-                        x = ae if (eta_ge1 or ae >= delta or ae != ae) else delta
-                        V[_PWW + c, j] = 1.0 / math.sqrt(x)
+                        V[_PWW + c, j] = 1.0 / math.sqrt(V[_PWW + c, j])
                 else:
                     for j in range(nl):
-                        ae = abs(V[_QM0 + c, j] - qdc)
-                        x = ae if (eta_ge1 or ae >= delta or ae != ae) else delta
-                        V[_PWW + c, j] = powpos(x, eta1)
+                        V[_PWW + c, j] = powpos(V[_PWW + c, j], eta1)
             # The sliding variables, then the switching term's power and boundary layer.
             for j in range(nl):
                 ce0 = V[_QM0, j] - qd0
