@@ -81,8 +81,6 @@ def _best(fn, repeat: int, clock=None) -> float:
     :class:`_CallClock`) installed around each run, ``clock.best``: its seconds in that run."""
     best = np.inf
     for _ in range(repeat):
-        if clock is not None:
-            clock.seconds = 0.0
         with clock if clock is not None else contextlib.nullcontext():
             t0 = time.perf_counter()
             fn()
@@ -243,7 +241,8 @@ def _vec_rate(venv, n: int, steps: int, repeat: int, sb3: bool, clock=None) -> f
 
 class _CallClock:
     """Time spent inside the fused step's compiled call (``envs.mix_step._mix_run`` and its
-    threaded twin) while it is installed: the share of a mix step that runs compiled code."""
+    threaded twin) while it is installed (counted from 0 at each ``with``): the share of a mix
+    step that runs compiled code."""
 
     def __init__(self):
         self.seconds = 0.0
@@ -252,6 +251,7 @@ class _CallClock:
     def __enter__(self):
         from contour_env.envs import mix_step
 
+        self.seconds = 0.0
         self._mod = mix_step
         self._saved = {name: getattr(mix_step, name) for name in ("_mix_run", "_mix_run_threads")}
         for name, fn in self._saved.items():
