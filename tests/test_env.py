@@ -454,6 +454,40 @@ def test_nan_action_and_bad_shapes_raise():
         venv.step(np.array([[0.0, 0.0], [np.nan, 0.0]]))
 
 
+def test_check_actions_clips_as_numpy_and_returns_a_new_array():
+    from contour_env.envs.config import check_actions
+
+    tiny = np.finfo(float).tiny
+    special = [0.0, -0.0, 1.0, -1.0, np.inf, -np.inf, 1 + 1e-16, -1 - 2e-16, tiny / 4, 1e300]
+    rng = np.random.default_rng(0)
+    x = np.concatenate([special, rng.normal(0.0, 2.0, 54)]).reshape(32, 2)
+    got = check_actions(x, (32, 2))
+    want = np.clip(x, -1.0, 1.0)
+    assert got.dtype == np.float64 and got.shape == (32, 2)
+    assert np.array_equal(got, want) and np.array_equal(np.signbit(got), np.signbit(want))
+    assert not np.shares_memory(got, x)
+    # float32, a strided view, a read-only array and a list give the same clip
+    f32 = x.clip(-3e38, 3e38).astype(np.float32)
+    assert np.array_equal(check_actions(f32, (32, 2)), np.clip(f32.astype(float), -1, 1))
+    view = x[::2, ::-1]
+    assert np.array_equal(check_actions(view, (16, 2)), np.clip(view, -1.0, 1.0))
+    ro = x[0].copy()
+    ro.flags.writeable = False
+    assert np.array_equal(check_actions(ro, (2,)), np.clip(ro, -1.0, 1.0))
+    assert check_actions([3, -0.5], (2,)).tolist() == [1.0, -0.5]
+
+
+def test_check_actions_names_the_bad_action():
+    from contour_env.envs.config import check_actions
+
+    with pytest.raises(ValueError, match=r"^action contains NaN: \[\[0.5, 0.0\], \[0.0, nan\]\]$"):
+        check_actions(np.array([[0.5, 0.0], [0.0, np.nan]]), (2, 2))
+    with pytest.raises(ValueError, match=r"^action must have shape \(2,\), got \(3,\)$"):
+        check_actions(np.zeros(3), (2,))
+    with pytest.raises(ValueError, match=r"^action must be an array of shape \(2,\), got 'x'$"):
+        check_actions("x", (2,))
+
+
 # ---------------------------------------------------------------------------- episode end
 @pytest.mark.parametrize("period, steps", [(5, 40), (7, 29)])
 def test_truncation_at_the_end_of_the_scenario(period, steps):

@@ -40,6 +40,10 @@ def _same(x, y, where):
         assert isinstance(y, dict) and x.keys() == y.keys(), (where, x.keys(), y.keys())
         for k in x:
             _same(x[k], y[k], f"{where}/{k}")
+    elif isinstance(x, tuple):
+        assert isinstance(y, tuple) and len(x) == len(y), (where, x, y)
+        for k, (a, b) in enumerate(zip(x, y, strict=True)):
+            _same(a, b, f"{where}[{k}]")
     elif isinstance(x, np.ndarray):
         assert x.dtype == y.dtype and np.array_equal(x, y, equal_nan=True), where
     else:
@@ -118,3 +122,79 @@ def test_bad_actions_fail_in_one_line():
 def test_bad_fused_threads_fail_in_one_line(threads):
     with pytest.raises(ValueError, match=r"fused_threads must be an integer >= 1, got "):
         _mixes(4, threads=threads)
+
+
+# ----------------------------------------------------------------------- the single env
+def _env_pair(name, duration_s=0.25, **env_kwargs):
+    """Two single envs on the same seeds: one on the fused call (envs.mix_step.OneStep, the
+    default), one with it switched off (FastStep.step_raw)."""
+    from contour_env.envs.env import ContourTrackingEnv
+    from contour_env.envs.mix_step import OneStep
+
+    sc = get_scenario(name).replace(duration_s=duration_s)
+    fused, plain = (ContourTrackingEnv(sc, **env_kwargs) for _ in range(2))
+    plain._core._one = OneStep(plain._core, plain.action_space.shape[0])
+    plain._core._one.eligible = False
+    return fused, plain
+
+
+@pytest.mark.parametrize(
+    "name, kwargs",
+    [
+        ("tri_loe_v2", dict(max_contour_error_m=0.004, residual_deadzone=0.2)),
+        ("tri_noise_v2", {}),  # crosses the sensor's noise chunk
+        ("circle_bias_v2", dict(action_mode="torque")),
+        ("ellipse_paperfault_v2", dict(max_contour_error_m=0.003)),
+    ],
+)
+def test_single_env_fused_step_equals_step_raw_through_episode_ends(name, kwargs):
+    fused, plain = _env_pair(name, **kwargs)
+    rng = np.random.default_rng(3)
+    o1, i1 = fused.reset(seed=11)
+    o2, i2 = plain.reset(seed=11)
+    assert np.array_equal(o1, o2)
+    steps = ends = terminated = 0
+    while ends < 3:
+        a = rng.uniform(-1.3, 1.3, fused.action_space.shape).astype(np.float32)
+        r1, r2 = fused.step(a), plain.step(a)
+        _same(r1, r2, f"step {steps}")
+        steps += 1
+        if r1[2] or r1[3]:
+            ends += 1
+            terminated += bool(r1[2])
+            _same(fused.reset(), plain.reset(), f"reset after step {steps}")
+    assert plain._core._one.fused_steps == 0
+    # every step but each episode's first (and a noise refill's) took the fused call
+    assert fused._core._one.fused_steps >= 0.8 * steps
+    if "max_contour_error_m" in kwargs:
+        assert terminated > 0
+
+
+def test_single_env_gains_mode_takes_step_raw():
+    fused, plain = _env_pair("tri_loe_v2", action_mode="gains")
+    fused.reset(seed=0)
+    for _ in range(5):
+        fused.step(np.zeros(fused.action_space.shape, np.float32))
+    assert fused._core._one is not None and fused._core._one.fused_steps == 0
+
+
+def test_a_stepped_single_env_copies_and_pickles():
+    """The fused call's typed lists stay out of a copy; the copy builds its own and steps
+    as the original does."""
+    import copy
+    import pickle
+
+    from contour_env.envs.env import ContourTrackingEnv
+
+    env = ContourTrackingEnv(get_scenario("tri_loe_v2").replace(duration_s=0.25))
+    env.reset(seed=5)
+    a = np.array([0.3, -0.2], np.float32)
+    for _ in range(4):
+        env.step(a)
+    assert env._core._one.fused_steps > 0
+    copies = [copy.deepcopy(env), pickle.loads(pickle.dumps(env))]
+    for _ in range(20):
+        r = env.step(a)
+        for c in copies:
+            _same(c.step(a), r, "copy")
+    assert all(c._core._one.fused_steps >= 19 for c in copies)

@@ -571,13 +571,22 @@ def make_spaces(cfg: EnvConfig) -> tuple[spaces.Box, spaces.Box]:
 
 
 def check_actions(actions: Any, shape: tuple[int, ...]) -> np.ndarray:
-    """Actions as float64 clipped to [-1, 1]; NaN or a wrong shape raises ValueError."""
+    """Actions as float64 clipped to [-1, 1] (a new array); NaN or a wrong shape raises
+    ValueError."""
     try:
         a = np.asarray(actions, dtype=np.float64)
     except (TypeError, ValueError):
         raise ValueError(f"action must be an array of shape {shape}, got {actions!r}") from None
     if a.shape != shape:
         raise ValueError(f"action must have shape {shape}, got {a.shape}")
-    if np.isnan(a).any():
+    if not _CLIP:  # config imports no numba: the compiled clip comes with the first check
+        from contour_env.envs.clip import clip_unit
+
+        _CLIP.append(clip_unit)
+    out = np.empty(a.size)
+    if _CLIP[0](a.ravel(), out) >= 0:
         raise ValueError(f"action contains NaN: {a.tolist()}")
-    return a.clip(-1.0, 1.0)
+    return out.reshape(shape)
+
+
+_CLIP: list = []  # check_actions' compiled clip (envs.clip.clip_unit), imported at its first call

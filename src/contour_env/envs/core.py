@@ -147,6 +147,7 @@ class BatchCore:
         # Slots.
         self.live = np.zeros(self.n, dtype=bool)
         self._cohort: list[_Cohort | None] = [None] * self.n
+        self._one = None  # step_one's fused call (envs.mix_step.OneStep), made at its first step
         self._row = np.zeros(self.n, dtype=np.int64)
         self.prev_action = np.zeros((self.n, self.act_dim))
         self.episode_seed = np.zeros(self.n, dtype=object)
@@ -308,9 +309,18 @@ class BatchCore:
         if self.n != 1 or c is None or c.fast is None or c.retired or self.history.k > 1:
             return None
         act = action.reshape(1, -1)
-        obs, out, code, flags, t, n_done = c.fast.step_raw(act, c.rows, c.slots)
-        row = out[:, 0].tolist()
-        col = out[:, 0]  # this step's own array: its slices need no copy
+        if self._one is None:
+            from contour_env.envs.mix_step import OneStep
+
+            self._one = OneStep(self, act.shape[1])
+        fused = self._one.step(c, act)  # one compiled call (envs.mix_step), where it can
+        if fused is None:
+            obs, out, code, flags, t, n_done = c.fast.step_raw(act, c.rows, c.slots)
+            col, reason, te, tr = out[:, 0], int(code[0]), flags[0, 0], flags[1, 0]
+        else:
+            obs, col, reason, fl, n_done = fused
+            t, te, tr = c.sim.k * self.dt, fl[0], fl[1]
+        row = col.tolist()  # col: this step's own array, its slices need no copy
         info = {
             "t": t,
             "q": col[7:9],
@@ -322,7 +332,7 @@ class BatchCore:
             "reward_terms": dict(
                 zip(DEFAULT_REWARD_WEIGHTS, [row[i] for i in TERM_ROWS], strict=True)
             ),
-            "termination_reason": REASONS[int(code[0])],
+            "termination_reason": REASONS[reason],
         }
         if self.track_path:
             self.paths[0].append(np.array(row[17:19]))
@@ -330,7 +340,7 @@ class BatchCore:
             res = c.sim.result().metrics
             info["episode_metrics"] = {k: float(v[0]) for k, v in res.items()}
             self._retire(0)
-        return obs[0], row[0], bool(flags[0, 0]), bool(flags[1, 0]), info
+        return obs[0], row[0], bool(te), bool(tr), info
 
     def _whole_cohort(self, slots: np.ndarray) -> _Cohort | None:
         """The cohort whose rows are exactly ``slots`` (in order, every one live), if any."""

@@ -27,6 +27,10 @@ reaches the end of the sensor's noise chunk (the next chunk is drawn in Python),
 for the gains action mode, the numpy engine, ``infos="step"`` and drawn paths. A cohort where
 an episode ended gets its metrics, infos, ``terminal_observation`` and reset from the same
 Python code as before (``BatchCore._fast_result``, ``ContourTrackingSB3VecEnv._finish``).
+
+:class:`OneStep` runs the same call for the single env (``gym.make("ContourTracking-v0")``,
+:meth:`~contour_env.envs.core.BatchCore.step_one`) on its one cohort, in place of
+``FastStep.step_raw``'s two compiled calls and the Python between them, with the same ways out.
 """
 
 from __future__ import annotations
@@ -43,7 +47,7 @@ from contour_env.engine.notice import engine_sources as _engine_sources
 from contour_env.engine.notice import refresh_cache as _refresh_cache
 from contour_env.envs.fast_step import OUT_ROWS, _post_step
 
-__all__ = ["MixStep"]
+__all__ = ["MixStep", "OneStep"]
 
 # Columns of the per-scenario integer parameters of _mix_run (one row per scenario).
 _P_USE, _P_K, _P_COUNT, _P_W, _P_POS, _P_NT, _P_NRING, _P_NOISY, _P_KMODE, _P_HIST = range(10)
@@ -72,25 +76,22 @@ def _valid(c) -> bool:
     )
 
 
-class MixStep:
-    """The fused step of a :class:`~contour_env.learn.vec.ScenarioMixVecEnv` (see the module
-    docstring): the unit of the compiled call is a cohort (the episodes of one scenario that
-    started together, one simulator); every other cohort steps the per-scenario way."""
+class _Fused:
+    """The compiled call's state, shared by :class:`MixStep` and :class:`OneStep`: the entries
+    of the cohorts of ``cores`` (one :class:`~contour_env.envs.core.BatchCore` per scenario,
+    whose envs are ``groups[s]`` of the caller's arrays), their places in the typed lists, and
+    the per-place parameters."""
 
-    def __init__(self, subs, groups, act_dim: int, threads: int = 1):
+    def __init__(self, cores, groups, act_dim: int, threads: int = 1):
         if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
             raise ValueError(f"fused_threads must be an integer >= 1, got {threads!r}")
         # numba's threads for the compiled call, at most its pool's size. Default 1, no thread
         # pool: an OpenMP pool spins after each call, which starves PyTorch and any training
         # run beside it (two PPO runs side by side on 2 cores ran 4-10x slower).
         self.threads = min(int(threads), numba.config.NUMBA_NUM_THREADS)
-        self.subs = list(subs)
+        self.cores = list(cores)
         self.groups = [np.ascontiguousarray(g, dtype=np.int64) for g in groups]
         self.act_dim = int(act_dim)
-        self.eligible = [
-            not (sub._all_infos or sub._core.track_path or sub.config.action_mode == "gains")
-            for sub in self.subs
-        ]  # whether a scenario's steps can ever take the fused call
         self.params = np.zeros((0, _N_P), dtype=np.int64)
         self.fparams = np.zeros((0, 1))
         self.ndone = np.zeros(0, dtype=np.int64)
@@ -98,8 +99,6 @@ class MixStep:
         self._at: list[_Entry | None] = []  # the entry at each place of the typed lists
         self._kl = self._pl = self._xl = None  # the typed lists, built with the first entry
         self._sig: tuple | None = None  # the argument types of every entry (see _signature)
-        self.fused_steps = 0  # cohort steps taken by the fused call
-        self.slow_steps = 0  # scenario steps taken the per-scenario way
 
     def _entry(self, s: int, c) -> _Entry | None:
         """Cohort ``c``'s entry if the fused call can take its next step, else None."""
@@ -131,7 +130,6 @@ class MixStep:
         a = sim._sum_call[0]
         if len(a) != 52 or a[42] is not sim.metrics.tv:
             raise RuntimeError("FastBatchSim._kernel_args changed: update envs.mix_step")
-        sub = self.subs[s]
         e = _Entry()
         e.s = s
         e.c, e.fast, e.kargs, e.pargs, e.version = c, fast, a, fast._args, c.version
@@ -151,7 +149,7 @@ class MixStep:
         pt[_A_FLAGS] = np.zeros((3, m), dtype=np.bool_)
         pt[_A_TV] = sim.metrics.tv
         e.pt = tuple(pt)
-        hist = sub._core.history
+        hist = self.cores[s].history
         frames = hist._frames if hist.k > 1 else np.zeros((0, 1, fast.frame_dim), np.float32)
         rscale = np.ascontiguousarray(np.broadcast_to(fast.residual_scale, (n, 2)), dtype=float)
         env = np.ascontiguousarray(self.groups[s][slots])
@@ -192,6 +190,51 @@ class MixStep:
         row = self.params[u]
         row[_P_NRING], row[_P_NOISY], row[_P_KMODE], row[_P_HIST] = nring, noisy, kmode, hist
         self.fparams[u, 0] = dz
+
+    def __getstate__(self) -> dict:
+        """Pickled (``copy.deepcopy``, ``pickle``) without the typed lists and entries, which
+        numba cannot pickle: the copy builds its own at its cohorts' next steps."""
+        state = self.__dict__.copy()
+        state.update(_entries={}, _at=[], _kl=None, _pl=None, _xl=None, _sig=None)
+        state.update(params=np.zeros((0, _N_P), dtype=np.int64), fparams=np.zeros((0, 1)))
+        state.update(ndone=np.zeros(0, dtype=np.int64))
+        return state
+
+    @staticmethod
+    def _counters(e: _Entry) -> tuple:
+        """Entry ``e``'s parameters that change every step: use, k, count, w, pos, n_t."""
+        sim, sen = e.sim, e.sen
+        k = sim.k
+        nt = min(e.period, sim.n_ticks - k)
+        return (1, k, sim.metrics.count, sen._w, sen._pos if e.noisy else 0, nt)
+
+    @staticmethod
+    def _advance(e: _Entry, counters: tuple) -> None:
+        """Entry ``e``'s simulator counters after the call, as ``advance_sums`` leaves them."""
+        _, k, count, w, pos, nt = counters
+        sim, sen = e.sim, e.sen
+        sim.k = k + nt
+        sim.metrics.count = count + nt
+        sen._w = (w + nt) % sen._ring.shape[0]
+        if e.noisy:
+            sen._pos = pos + nt
+        sim._last = None
+
+
+class MixStep(_Fused):
+    """The fused step of a :class:`~contour_env.learn.vec.ScenarioMixVecEnv` (see the module
+    docstring): the unit of the compiled call is a cohort (the episodes of one scenario that
+    started together, one simulator); every other cohort steps the per-scenario way."""
+
+    def __init__(self, subs, groups, act_dim: int, threads: int = 1):
+        self.subs = list(subs)
+        super().__init__([sub._core for sub in self.subs], groups, act_dim, threads)
+        self.eligible = [
+            not (sub._all_infos or sub._core.track_path or sub.config.action_mode == "gains")
+            for sub in self.subs
+        ]  # whether a scenario's steps can ever take the fused call
+        self.fused_steps = 0  # cohort steps taken by the fused call
+        self.slow_steps = 0  # scenario steps taken the per-scenario way
 
     # ---------------------------------------------------------------- the step
     def step(self, actions: np.ndarray, obs: np.ndarray, rew: np.ndarray, done: np.ndarray):
@@ -234,16 +277,18 @@ class MixStep:
         return infos
 
     def _fused(self, units: list[_Entry], actions, obs, rew, done, infos) -> None:
+        nd = self._run(units, actions, obs, rew, done)
+        if nd.any():
+            for u in np.flatnonzero(nd).tolist():
+                self._ended(units[u], int(nd[u]), obs, infos)
+
+    def _run(self, units: list[_Entry], actions, obs, rew, done) -> np.ndarray:
+        """The compiled call on ``units``: returns the number of episodes that ended in each."""
         for u, e in enumerate(units):
             self._place(u, e)
         p = self.params
         m = len(units)
-        counters = []  # use, k, count, w, pos, n_t of each unit
-        for e in units:
-            sim, sen = e.sim, e.sen
-            k = sim.k
-            nt = min(e.period, sim.n_ticks - k)
-            counters.append((1, k, sim.metrics.count, sen._w, sen._pos if e.noisy else 0, nt))
+        counters = [self._counters(e) for e in units]
         p[:m, :_P_NRING] = counters
         p[m:, _P_USE] = 0
         args = (self._kl, self._pl, self._xl, p, self.fparams, actions, obs, rew, done, self.ndone)
@@ -256,18 +301,9 @@ class MixStep:
                 _mix_run_threads(*args)
             finally:
                 numba.set_num_threads(before)
-        for e, (_, k, count, w, pos, nt) in zip(units, counters, strict=True):
-            sim, sen = e.sim, e.sen  # the simulators' counters, as advance_sums leaves them
-            sim.k = k + nt
-            sim.metrics.count = count + nt
-            sen._w = (w + nt) % sen._ring.shape[0]
-            if e.noisy:
-                sen._pos = pos + nt
-            sim._last = None
-        nd = self.ndone[:m]
-        if nd.any():
-            for u in np.flatnonzero(nd).tolist():
-                self._ended(units[u], int(nd[u]), obs, infos)
+        for e, c in zip(units, counters, strict=True):
+            self._advance(e, c)
+        return self.ndone[:m]
 
     def _ended(self, e: _Entry, n_done: int, obs, infos) -> None:
         """Cohort ``e.c`` after a fused step in which episodes ended: the per-scenario path's
@@ -303,6 +339,44 @@ class MixStep:
         for j, i in enumerate(env):
             if inf[j]:
                 infos[int(i)] = inf[j]
+
+
+class OneStep(_Fused):
+    """The fused call for a one-slot core: the step of ``gym.make("ContourTracking-v0")``
+    (:meth:`contour_env.envs.core.BatchCore.step_one`). One compiled call per step in place of
+    ``FastStep.step_raw``'s kernel and post-step calls and the Python between them: the same
+    functions on the same arrays, so the same steps bit for bit. Never in the gains action
+    mode, whose gains Python sets (as :class:`MixStep`)."""
+
+    def __init__(self, core, act_dim: int):
+        super().__init__([core], [np.zeros(1, dtype=np.int64)], act_dim)
+        self.eligible = core.cfg.action_mode != "gains"
+        self.fused_steps = 0  # steps taken by the fused call
+        self._rew = np.zeros(1, dtype=np.float32)
+        self._done = np.zeros(1, dtype=np.bool_)
+
+    def step(self, c, act: np.ndarray):
+        """Cohort ``c``'s step with ``act`` (1, A) float64 in [-1, 1], or None where the fused
+        call cannot take it (then step it the per-scenario way): ``(obs (1, D) float32,
+        out (OUT_ROWS,) float64, termination code, flags (3,) bool, n_done)``, each this
+        step's own."""
+        e = self._entry(0, c) if self.eligible else None
+        if e is None:
+            return None
+        if len(self._entries) > 1:  # keep only this cohort's entry
+            self._entries = {id(c): e}
+        self._place(0, e)
+        counters = self._counters(e)
+        p = self.params
+        p[0, :_P_NRING] = counters
+        obs = np.empty((1, c.fast.frame_dim), dtype=np.float32)
+        _mix_run(self._kl, self._pl, self._xl, p, self.fparams, act, obs, self._rew, self._done,
+                 self.ndone)  # fmt: skip
+        self._advance(e, counters)
+        n_done = int(self.ndone[0])
+        self.fused_steps += 1
+        pt = e.pt
+        return obs, pt[_A_OUT][:, 0].copy(), int(pt[_A_CODE][0]), pt[_A_FLAGS][:, 0].copy(), n_done
 
 
 @njit(cache=True, inline="always")  # inlined: one loop body for the serial and the threaded run
