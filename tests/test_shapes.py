@@ -270,8 +270,8 @@ def test_prepare_builds_the_guard_apart_from_the_mix(tmp_path):
         (["--select", "no-harm", "--guard-shapes", "-2"],
          f"--guard-shapes must be an integer in [0, {MAX_SHAPES}], got -2"),
         (["--select", "no-harm", "--guard-shapes", "2", "--shapes", "2", "--guard-shape-seed",
-          "0"], "--guard-shape-seed 0 is --shape-seed's: the guard would be the shapes trained "
-         "on; give another"),
+          "0"], "--guard-shape-seed 0 is the seed of the shapes trained on (--shape-seed): the "
+         "guard would be those shapes; give another"),
     ],
 )  # fmt: skip
 def test_bad_guard_fails_in_one_line(tmp_path, flags, message):
@@ -363,3 +363,16 @@ def test_plot_shapes_guard_draws_the_validators_guard_from_its_default_seed(tmp_
     seen.clear()
     assert mod.main(["--guard", "--shapes", "2", "--shape-seed", "7", "--out", str(out)]) == 0
     assert seen == [(2, 7)]
+
+
+def test_the_guard_seed_check_train_and_revalidate_share():
+    from contour_env.learn.shapes import check_guard_seed
+
+    check_guard_seed(1, 0, "x")  # another seed
+    check_guard_seed(0, None, "x")  # no shapes trained on
+    with pytest.raises(ValueError) as err:
+        check_guard_seed(2, 2, "'runs/a' trained on")
+    assert str(err.value) == (
+        "--guard-shape-seed 2 is the seed of the shapes 'runs/a' trained on: the guard would be "
+        "those shapes; give another"
+    )

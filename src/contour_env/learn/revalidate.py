@@ -97,16 +97,16 @@ def _models(run: Path, every: int) -> list[tuple[str, int | None]]:
 
 def _guard(cfg: dict[str, Any], run: Path, n: int, seed: int) -> dict[str, Any]:
     """The run's guard: ``n`` generated contours on its train scenarios' worlds."""
-    from contour_env.learn.shapes import guard_scenarios
+    from contour_env.learn.shapes import check_guard_seed, guard_scenarios
     from contour_env.model.scenarios import get_scenario
 
     if not n:
         return {}
-    if (cfg.get("shapes") or {}) and int((cfg.get("cli") or {}).get("shape_seed", 0)) == seed:
-        raise UsageError(
-            f"--guard-shape-seed {seed} is the seed of the shapes {str(run)!r} trained on; "
-            "give another"
-        )
+    shape_seed = int((cfg.get("cli") or {}).get("shape_seed", 0)) if cfg.get("shapes") else None
+    try:
+        check_guard_seed(seed, shape_seed, f"{str(run)!r} trained on")
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
     made = {d.get("name") for d in (cfg.get("shapes") or {}).get("scenarios") or []}
     train = [t["name"] for t in cfg.get("train_scenarios") or [] if t["name"] not in made]
     if not train:

@@ -347,15 +347,13 @@ def _shapes(args: argparse.Namespace, train: list[str]) -> dict[str, Any]:
 
 def _guard_shapes(args: argparse.Namespace, train: list[str]) -> dict[str, Any]:
     """``--guard-shapes``: the validator's generated guard scenarios, on ``train``'s worlds."""
-    from contour_env.learn.shapes import guard_scenarios
+    from contour_env.learn.shapes import check_guard_seed, guard_scenarios
     from contour_env.model.scenarios import get_scenario
 
-    if args.guard_shapes and args.shapes and args.guard_shape_seed == args.shape_seed:
-        raise UsageError(
-            f"--guard-shape-seed {args.guard_shape_seed} is --shape-seed's: the guard would be "
-            "the shapes trained on; give another"
-        )
     try:
+        if args.guard_shapes:
+            shape_seed = args.shape_seed if args.shapes else None
+            check_guard_seed(args.guard_shape_seed, shape_seed, "trained on (--shape-seed)")
         return guard_scenarios(
             [get_scenario(t) for t in train], args.guard_shapes, args.guard_shape_seed
         )

@@ -42,6 +42,7 @@ import numpy as np
 __all__ = [
     "GUARD_SHAPE_SEED",
     "MAX_SHAPES",
+    "check_guard_seed",
     "TIMINGS",
     "guard_scenarios",
     "random_contour",
@@ -177,6 +178,18 @@ def shape_scenarios(
             raise RuntimeError(f"no reachable contour in 1000 draws for {base.name!r}")
         out[sc.name] = sc
     return out
+
+
+def check_guard_seed(seed: int, shape_seed: int | None, whose: str) -> None:
+    """ValueError where the guard's draw would be the shapes trained on: ``seed`` (the guard's,
+    ``--guard-shape-seed``) equal to ``shape_seed``, the seed of the shapes ``whose`` names
+    (None: the run trains on no generated shapes). ``train.py`` and
+    :func:`contour_env.learn.revalidate.revalidate` both check with it."""
+    if shape_seed is not None and int(seed) == int(shape_seed):
+        raise ValueError(
+            f"--guard-shape-seed {seed} is the seed of the shapes {whose}: the guard would be "
+            "those shapes; give another"
+        )
 
 
 def guard_scenarios(bases: Sequence[Any], n: int, seed: int = GUARD_SHAPE_SEED) -> dict[str, Any]:
