@@ -1,7 +1,7 @@
 """The clip of :func:`contour_env.envs.config.check_actions`, compiled.
 
 A step's actions are few (2 per env), and numpy's ``isnan(...).any()`` and ``clip`` took about
-a quarter of ``env.step`` around the compiled step (docs/speed.md, "The env's action check"):
+a quarter of ``env.step`` around its compiled call (docs/speed.md, "The single env's step"):
 one numba call does both.
 """
 
