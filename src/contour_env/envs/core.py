@@ -304,7 +304,9 @@ class BatchCore:
     def step_one(self, action: np.ndarray) -> tuple | None:
         """The env's step of a one-slot core on the fast step: ``(obs, reward, terminated,
         truncated, info)`` of its episode, as ``step([0], action[None])`` gives them (info as
-        plain values); None where the fast step does not run (then call :meth:`step`)."""
+        plain values); None where the fast step does not run (then call :meth:`step`). One
+        compiled call where it can (:class:`contour_env.envs.mix_step.OneStep`), else
+        ``FastStep.step_raw``."""
         c = self._cohort[0]
         if self.n != 1 or c is None or c.fast is None or c.retired or self.history.k > 1:
             return None

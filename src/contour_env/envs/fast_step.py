@@ -19,6 +19,9 @@ curves) it keeps its numpy path, which stays the reference. One agent step is th
    failure checks and the info columns, into fresh arrays, and updates the core's previous
    actions and drawing state in place.
 
+The single env (``BatchCore.step_one``) and the training mix run both in one compiled call where
+they can (:mod:`contour_env.envs.mix_step`: ``OneStep``, ``MixStep``), on the same arrays.
+
 Same operations in the same order as the numpy path (``BatchCore._observe``, ``_signals``,
 ``_feature_columns``, ``_failure``, ``_advance``); the results differ in the last bits where
 numba's ``sin``/``cos`` round differently from numpy's SIMD ones and where the effort term sums
