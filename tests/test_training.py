@@ -961,6 +961,34 @@ def test_bad_selection_options_fail_in_one_line(tmp_path, argv, needle):
     assert not list(tmp_path.iterdir())
 
 
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--seed", "-1"], "--seed must be an integer in [0, 2**32 - 1], got -1"),
+        (["--seed", str(2**32)], f"--seed must be an integer in [0, 2**32 - 1], got {2**32}"),
+        (["--seeds", "0", "-2"], "--seeds must be an integer in [0, 2**32 - 1], got -2"),
+        (["--n-envs", "0"], "--n-envs must be >= 1, got 0"),
+        (["--eval-first-seed", "-5"], "--eval-first-seed must be >= 0, got -5"),
+    ],
+)
+def test_bad_seeds_and_counts_are_refused_before_anything_is_built(argv, needle):
+    """These once reached numpy's seeding (a traceback, after the run folder was made) or, for
+    --n-envs 0, silently meant the default."""
+    with pytest.raises(training.UsageError) as exc:
+        training.prepare(_args(*argv))
+    assert str(exc.value) == needle
+
+
+def test_a_bad_seed_leaves_no_run_folder_and_out_must_be_a_folder(tmp_path):
+    line = _one_line_error(cli("--algo", "ppo", "--seed", "-1", "--out", tmp_path))
+    assert line.endswith("--seed must be an integer in [0, 2**32 - 1], got -1")
+    assert not list(tmp_path.iterdir())
+    (tmp_path / "file").write_text("kept")
+    with pytest.raises(training.UsageError, match=r"^--out '.*file' is a file; expected the"):
+        training.prepare(_args("--out", tmp_path / "file"))
+    assert (tmp_path / "file").read_text() == "kept"
+
+
 # ---------------------------------------------------------------- --env-weights
 def test_env_weights_give_a_scenario_k_envs_per_round_with_the_same_episodes():
     """A weighted mix: each env runs what an env of the same scenario and seed runs alone."""

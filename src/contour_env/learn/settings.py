@@ -250,9 +250,15 @@ def _check_options(args: argparse.Namespace) -> tuple[str, type, str]:
         ("--checkpoint-freq", args.checkpoint_freq, 0),
         ("--warmup-steps", args.warmup_steps, 0),
         ("--torch-threads", args.torch_threads, 1),
+        ("--eval-first-seed", args.eval_first_seed, 0),
+        ("--n-envs", args.n_envs, 1),
     ):
-        if value < lo:
+        if value is not None and value < lo:
             raise UsageError(f"{opt} must be >= {lo}, got {value}")
+    for seed in args.seeds or [args.seed]:  # numpy's and SB3's seeding take [0, 2**32)
+        if not 0 <= seed < 2**32:
+            opt = "--seeds" if args.seeds else "--seed"
+            raise UsageError(f"{opt} must be an integer in [0, 2**32 - 1], got {seed}")
     if args.select == "no-harm" and args.mode == "torque":
         raise UsageError("--select no-harm needs a base controller: --mode residual or gains")
     if not (math.isfinite(args.harm_tol) and args.harm_tol >= 0):
@@ -561,6 +567,8 @@ def _run_folders(args, algo: str, mode: str) -> tuple[list[int], str, list[Path]
     name = args.name or f"{algo}_{mode}"
     if not re.fullmatch(r"[A-Za-z0-9_.+-]+", name):
         raise UsageError(f"--name {name!r}: use letters, digits and _ . + - only")
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        raise UsageError(f"--out {args.out!r} is a file; expected the folder of the run folders")
     folders = [Path(args.out) / f"{name}_seed{s}" for s in seeds]
     resume = Path(args.resume) if args.resume else None
     if resume is not None:
