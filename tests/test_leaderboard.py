@@ -181,6 +181,20 @@ def test_bad_input_one_clear_line(tmp_path, args, pattern):
     assert pattern in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 
+def test_a_bad_name_is_reported_before_the_output_folder(run, tmp_path):
+    """A typo is named even where the folder would also need --force; a file at --out is one
+    line too (it once gave a NotADirectoryError), and stays as it was."""
+    r = _cli("--methods", "PIDD", "--out", str(run), "--acrobot", "0", check=False)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert "unknown method 'PIDD' (did you mean 'PID'?)" in r.stderr
+    (tmp_path / "file").write_text("kept")
+    r = _cli("--methods", "PID", "--scenarios", STOCH, "--out", str(tmp_path / "file"),
+             "--acrobot", "0", check=False)  # fmt: skip
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert "is a file; expected a folder" in r.stderr
+    assert (tmp_path / "file").read_text() == "kept"
+
+
 def test_bootstrap_intervals():
     x = np.array([1.0, 2.0, 3.0, 4.0])
     lo, hi = bootstrap_ci(x)

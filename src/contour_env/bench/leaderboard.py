@@ -678,9 +678,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
-def _check_args(args) -> Path:
-    """One line naming a bad ``--seeds``, ``--workers``, ``--seed-block`` or a non-empty
-    output folder (without ``--force``); returns the output folder."""
+def _check_args(args) -> None:
+    """One line naming a bad ``--seeds``, ``--workers`` or ``--seed-block``."""
     from contour_env.model.scenarios import MAX_SEEDS
 
     if args.seeds is not None and not 1 <= args.seeds <= MAX_SEEDS:
@@ -689,7 +688,14 @@ def _check_args(args) -> Path:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     if args.seed_block is not None and (args.ray is None or args.seed_block < 1):
         raise ValueError(f"--seed-block must be >= 1 and needs --ray, got {args.seed_block}")
+
+
+def _check_out(args) -> Path:
+    """The output folder; one line if it is a non-empty folder (without ``--force``) or a
+    file. Checked after the methods and scenarios, so a bad name is reported first."""
     out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {str(out)!r} is a file; expected a folder")
     if out.exists() and any(out.iterdir()) and not args.force:
         raise ValueError(
             f"output folder {str(out)!r} exists and is not empty; pass --force to overwrite it"
@@ -834,14 +840,15 @@ def _print_report(summary: dict, prov: dict, timing: dict, out: Path, args, plot
 
 
 def _main(args) -> int:
+    _check_args(args)
     # Acrobot at the start and at the end: on a shared machine the load moves during a run.
     acrobot_start = acrobot_steps_per_s(args.acrobot) if args.acrobot > 0 else None
     clock = {"start": time.perf_counter(), "acrobot_start": acrobot_start}
-    out = _check_args(args)
     methods = _resolve_methods(args)
     chosen = get_suite(args.suite)
     scenarios, splits = _resolve_scenarios(args, chosen)
     per_seeds = seeds_per_scenario(scenarios, args.seeds, args.first_seed)
+    out = _check_out(args)
     deterministic = [s.name for s in scenarios if is_deterministic(s)]
     seeds = max(per_seeds.values(), key=len)
     record = ["paper"] if any(s.name == "paper" for s in scenarios) else [scenarios[0].name]
