@@ -74,6 +74,15 @@ TARGET_BATCH_1024 = 200.0
 TARGET_ENV_STEP = 1.0
 TARGET_SB3_MIX = 30.0
 _N_ACTIONS = 1000  # random actions drawn before a timed loop, used in turn
+#: The counts of a run, (default, with --quick); one given on the command line is kept.
+_COUNTS = {
+    "repeat": (3, 1),
+    "acrobot_steps": (20000, 3000),
+    "env_steps": (1000, 500),
+    "numpy_ticks": (300, 50),
+    "vec_steps": (300, 100),
+    "policy_calls": (40, 5),
+}
 
 
 def _best(fn, repeat: int, clock=None) -> float:
@@ -454,10 +463,14 @@ def bench_vec(args) -> tuple[list[dict], list[str]]:
 def _parse(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", help="write the figures as JSON to this path")
-    ap.add_argument("--repeat", type=int, default=3, help="timed runs per figure (best kept)")
-    ap.add_argument("--acrobot-steps", type=int, default=20000)
-    ap.add_argument("--env-steps", type=int, default=1000)
-    ap.add_argument("--numpy-ticks", type=int, default=300, help="ticks per numpy batch run")
+    ap.add_argument(
+        "--repeat", type=int, help="timed runs per figure, best kept (default 3; --quick: 1)"
+    )
+    ap.add_argument("--acrobot-steps", type=int, help="default 20000 (--quick: 3000)")
+    ap.add_argument("--env-steps", type=int, help="default 1000 (--quick: 500)")
+    ap.add_argument(
+        "--numpy-ticks", type=int, help="ticks per numpy batch run (default 300; --quick: 50)"
+    )
     ap.add_argument("--batch", type=int, nargs="+", help="batch sizes (default 64 1024 4096)")
     ap.add_argument(
         "--v2-scenario",
@@ -465,12 +478,14 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
         help="the v2 scenario whose batches are timed beside paper's ('none': skip)",
     )
     ap.add_argument("--vec-n", type=int, default=64, help="envs of the vector-env figures")
-    ap.add_argument("--vec-steps", type=int, default=300, help="vector steps per timed run")
+    ap.add_argument(
+        "--vec-steps", type=int, help="vector steps per timed run (default 300; --quick: 100)"
+    )
     ap.add_argument(
         "--policy-calls",
         type=int,
-        default=40,
-        help=f"predict calls of {POLICY_BATCH} rows per timed run of the policy rows",
+        help=f"predict calls of {POLICY_BATCH} rows per timed run of the policy rows "
+        "(default 40; --quick: 5)",
     )
     ap.add_argument(
         "--block-sweep",
@@ -480,12 +495,19 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
         help="also time the lane kernel's tick for one block of B episodes on the v2 scenario "
         "(no B: 1 4 8 16 32 64); off by default",
     )
-    ap.add_argument("--quick", action="store_true", help="fewer repeats and steps (smoke test)")
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="fewer repeats and steps (a smoke test; the counts given explicitly still hold)",
+    )
     args = ap.parse_args(argv)
+    for name, (full, quick) in _COUNTS.items():
+        value = getattr(args, name)
+        if value is None:
+            setattr(args, name, quick if args.quick else full)
+        elif value < 1:
+            ap.error(f"--{name.replace('_', '-')} must be an integer >= 1, got {value}")
     if args.quick:
-        args.repeat, args.acrobot_steps, args.env_steps, args.numpy_ticks = 1, 3000, 500, 50
-        args.vec_steps = min(args.vec_steps, 100)
-        args.policy_calls = min(args.policy_calls, 5)
         args.batch = args.batch or [64, 1024]
     args.batch = args.batch or [64, 1024, 4096]
     bad = [n for n in args.batch if n < 1]
@@ -496,8 +518,6 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
         bad = [b for b in args.block_sweep if not 1 <= b <= 256]
         if bad:
             ap.error(f"--block-sweep sizes must be within [1, 256] (one block), got {bad[0]}")
-    if args.policy_calls < 1:
-        ap.error(f"--policy-calls must be >= 1, got {args.policy_calls}")
     if args.vec_n < 8:
         ap.error(f"--vec-n must be >= 8 (one env per train scenario), got {args.vec_n}")
     args.v2 = None

@@ -5,6 +5,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -34,6 +36,10 @@ def test_quick_benchmark_writes_every_figure_as_a_ratio(tmp_path):
     )
     assert r.returncode == 0, r.stderr
     data = json.loads(out.read_text())
+    # The counts given on the command line hold under --quick; the others take its values.
+    settings = data["settings"]
+    assert (settings["env_steps"], settings["vec_steps"], settings["policy_calls"]) == (50, 5, 2)
+    assert (settings["repeat"], settings["acrobot_steps"], settings["numpy_ticks"]) == (1, 3000, 50)
     acro = data["acrobot_steps_per_s"]
     assert acro > 0
     paths = {row["path"] for row in data["rows"] if row["figure"] == "batch"}
@@ -75,3 +81,17 @@ def test_quick_benchmark_writes_every_figure_as_a_ratio(tmp_path):
     # No N = 1024 batch and no 64-env mix in this run: those targets are not reported.
     assert set(data["targets"]) == {"single_episode_x_acrobot", "env_step_x_acrobot"}
     assert "wrote" in r.stdout
+
+
+@pytest.mark.parametrize("flag", ["--repeat", "--env-steps", "--vec-steps", "--acrobot-steps"])
+def test_a_count_below_one_is_refused_in_one_line(tmp_path, flag):
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "eval" / "benchmark.py"), "--quick", flag, "0",
+         "--out", str(tmp_path / "b.json")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )  # fmt: skip
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines()[-1].endswith(f"{flag} must be an integer >= 1, got 0")
+    assert not (tmp_path / "b.json").exists()
