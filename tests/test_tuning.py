@@ -89,6 +89,43 @@ def test_a_bad_controller_or_suite_is_one_line(capsys):
     assert "--suite: unknown suite version" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize(
+    "extra,message",
+    [
+        (["--out", "{tmp}/adir", "--force"], "--out {tmp}/adir is a folder; expected the YAML"),
+        (["--out", "{tmp}/afile/x.yaml"], "--out {tmp}/afile/x.yaml: {tmp}/afile is a file, not"),
+        (["--storage", "sqlite:///{tmp}/afile/x.db"], "afile/x.db': cannot create its folder"),
+        (["--sampler-seed", "-1"], "--sampler-seed must be in [0, 2**32 - 1], got -1"),
+        (["--sampler-seed", str(2**32)], f"--sampler-seed must be in [0, 2**32 - 1], got {2**32}"),
+        (["--trials", "0"], "--trials must be >= 1, got 0"),
+        (["--seeds", "-2"], "--seeds must be >= 1, got -2"),
+        (["--scenarios", f"{SC},{SC}"], f"--scenarios '{SC}' is named twice"),
+    ],
+    ids=["out-folder", "out-under-file", "storage-under-file", "seed-neg", "seed-big", "trials",
+         "seeds", "scenario-twice"],
+)  # fmt: skip
+def test_bad_input_is_one_line_before_any_trial(extra, message, tmp_path, monkeypatch, capsys):
+    """Each bad input is refused up front (one line, exit 2): no trial runs, no study is
+    created, nothing is written (a bad --out used to surface only after every trial)."""
+    pytest.importorskip("optuna")
+
+    def no_trials(*a, **k):
+        raise AssertionError("trials ran")
+
+    monkeypatch.setattr(tuning, "_run_trials", no_trials)
+    (tmp_path / "adir").mkdir()
+    (tmp_path / "afile").write_text("")
+    argv = ["--controller", "PID", "--seeds", "1", "--scenarios", SC, "--out"]
+    argv += [str(tmp_path / "o.yaml"), "--storage", f"sqlite:///{tmp_path / 's.db'}"]
+    argv += [a.format(tmp=tmp_path) for a in extra]  # a repeated option: the last one counts
+    assert tuning.main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("error: ")
+    assert message.format(tmp=tmp_path) in err
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["adir", "afile"]
+    assert not list((tmp_path / "adir").iterdir())
+
+
 SHIPPED = [
     (v, f)
     for v, files in named.NAMED_CONTROLLER_FILES_BY_SUITE.items()

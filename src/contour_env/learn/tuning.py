@@ -215,6 +215,12 @@ def _write_atomic(path: Path, text: str) -> None:
     write_atomic(path, text)
 
 
+def _file_in_the_way(folder: Path) -> Path | None:
+    """The first of ``folder`` and its parents that exists but is not a folder (None: ``folder``
+    is a folder or can be created)."""
+    return next((p for p in (folder, *folder.parents) if p.exists() and not p.is_dir()), None)
+
+
 def _sqlite_parent(storage: str) -> None:
     """Create the folder of a sqlite file URL (SQLAlchemy does not)."""
     prefix = "sqlite:///"
@@ -236,7 +242,10 @@ def open_study(
     CCCANTSMC's) is enqueued as its first trial."""
     import optuna
 
-    _sqlite_parent(storage)
+    try:
+        _sqlite_parent(storage)
+    except OSError as exc:  # a file where its folder should be, no permission
+        raise ValueError(f"--storage {storage!r}: cannot create its folder: {exc}") from None
     for attempt in range(5):
         try:
             study = optuna.create_study(
@@ -316,7 +325,8 @@ def _build_parser(controller: str | None) -> argparse.ArgumentParser:
 
 
 def _pick_scenarios(args: argparse.Namespace, suite) -> list[str]:
-    """The split's scenarios, or those ``--scenarios`` names (ValueError: one not in it)."""
+    """The split's scenarios, or those ``--scenarios`` names (ValueError: one not in it, or
+    one named twice)."""
     scenarios = [n for n, sp in suite.splits.items() if sp == args.split]
     if not args.scenarios:
         return scenarios
@@ -327,6 +337,9 @@ def _pick_scenarios(args: argparse.Namespace, suite) -> list[str]:
             f"--scenarios {bad[0] if bad else args.scenarios!r} is not a scenario of "
             f"the {args.split} split of suite v{suite.version}; valid: {', '.join(scenarios)}"
         )
+    twice = next((s for i, s in enumerate(picked) if s in picked[:i]), None)
+    if twice:
+        raise ValueError(f"--scenarios {twice!r} is named twice; name each scenario once")
     return picked
 
 
@@ -439,11 +452,26 @@ def main(argv: list[str] | None = None, controller: str | None = None) -> int:
         return 2
     out = Path(args.out) if args.out else default_out(law, suite.version)
     storage = args.storage or default_storage(law)
+    # Every check before the study is opened or a trial run: a bad input loses no work.
+    if out.is_dir():
+        print(f"error: --out {out} is a folder; expected the YAML file to write", file=sys.stderr)
+        return 2
+    blocker = _file_in_the_way(out.parent)
+    if blocker is not None:
+        print(f"error: --out {out}: {blocker} is a file, not a folder", file=sys.stderr)
+        return 2
     if out.exists() and not args.force:
         print(f"error: {out} exists; pass --force to overwrite it", file=sys.stderr)
         return 2
-    if args.trials < 1 or args.seeds < 1:
-        print("error: --trials and --seeds must be >= 1", file=sys.stderr)
+    for flag, n in (("--trials", args.trials), ("--seeds", args.seeds)):
+        if n < 1:
+            print(f"error: {flag} must be >= 1, got {n}", file=sys.stderr)
+            return 2
+    if not 0 <= args.sampler_seed <= 2**32 - 1:
+        print(
+            f"error: --sampler-seed must be in [0, 2**32 - 1], got {args.sampler_seed}",
+            file=sys.stderr,
+        )
         return 2
     import optuna
 
