@@ -50,3 +50,29 @@ def test_module_help_runs_nothing(module, tmp_path):
     assert r.returncode == 0, f"{module} --help failed:\n{r.stderr}"
     assert r.stdout.startswith("usage:"), r.stdout[:500]
     assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("sub", ["", "sub"])
+def test_paper_refuses_an_out_under_a_file_before_running(sub, tmp_path, monkeypatch, capsys):
+    """``eval/paper.py --out`` naming a file (or a folder under one) is one line, exit 2,
+    before the four control laws run (it used to fail writing the first figure)."""
+    from contour_env.bench import paper
+
+    def no_runs(*a, **k):
+        raise AssertionError("the control laws ran")
+
+    monkeypatch.setattr(paper, "run_paper_table", no_runs)
+    (tmp_path / "afile").write_text("x")
+    out = tmp_path / "afile" / sub if sub else tmp_path / "afile"
+    assert paper.main(["--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err == f"error: --out {out}: {tmp_path / 'afile'} is a file, not a folder\n"
+    assert (tmp_path / "afile").read_text() == "x"
+
+
+def test_paper_usage_names_its_documented_entry_point(capsys):
+    from contour_env.bench import paper
+
+    with pytest.raises(SystemExit):
+        paper.main(["--help"])
+    assert capsys.readouterr().out.startswith("usage: python eval/paper.py ")

@@ -1,7 +1,7 @@
 """The paper scenario side by side with the paper's Table 2, and its Figs. 6 to 8.
 
-``run_paper_table()`` is the function the leaderboard reuses; ``python -m contour_env.bench.paper``
-(or ``python eval/paper.py``) prints the table and writes the figures.
+``run_paper_table()`` is the function the leaderboard reuses; ``python eval/paper.py`` (or
+``python -m contour_env.bench.paper``) prints the table and writes the figures.
 """
 
 from __future__ import annotations
@@ -195,7 +195,7 @@ def plot_figures(results: dict[str, SimResult], scenario: Scenario, out_dir: Pat
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
-        prog="python -m contour_env.bench.paper",
+        prog="python eval/paper.py",
         description="Run PID, NTSMC, ANTSMC and CCCANTSMC on the paper scenario and print "
         "Table 2 beside the paper's numbers; write Figs. 6-8 as PNG.",
     )
@@ -208,12 +208,17 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    out = Path(args.out)
+    blocker = next((p for p in (out, *out.parents) if p.exists() and not p.is_dir()), None)
+    if blocker is not None and not args.no_plots:  # checked before the four runs
+        print(f"error: --out {out}: {blocker} is a file, not a folder", file=sys.stderr)
+        return 2
     results = run_paper_table(sc, record=not args.no_plots)
     print_table(results, title=f"{sc.name}: ours vs the paper's Table 2")
     order = sorted(results, key=lambda k: results[k].metrics["contour_rms"][0])
     print("contour RMS ordering (best first): " + " < ".join(order))
     if not args.no_plots:
-        for p in plot_figures(results, sc, Path(args.out)):
+        for p in plot_figures(results, sc, out):
             print(f"wrote {p}")
     return 0
 
