@@ -58,8 +58,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--out", type=Path, default=Path("docs/img/shapes.png"), help="the PNG")
     args = p.parse_args(argv)
+    if args.out.is_dir():
+        p.error(f"--out {args.out}: is a folder; expected the PNG file to write")
     if not args.out.parent.is_dir():
         p.error(f"--out {args.out}: folder {args.out.parent} does not exist")
+    if args.shape_seed is not None and args.shape_seed < 0:
+        p.error(f"--shape-seed must be a non-negative integer, got {args.shape_seed}")
 
     import matplotlib
 

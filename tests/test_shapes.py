@@ -365,6 +365,38 @@ def test_plot_shapes_guard_draws_the_validators_guard_from_its_default_seed(tmp_
     assert seen == [(2, 7)]
 
 
+@pytest.mark.parametrize(
+    "extra,message",
+    [
+        (["--out", "{tmp}"], "--out {tmp}: is a folder; expected the PNG file to write"),
+        (["--out", "{tmp}/"], "--out {tmp}: is a folder; expected the PNG file to write"),
+        (["--shape-seed", "-1"], "--shape-seed must be a non-negative integer, got -1"),
+        (["--guard", "--shape-seed", "-5"], "--shape-seed must be a non-negative integer, got -5"),
+    ],
+    ids=["out-folder", "out-slash", "seed", "guard-seed"],
+)
+def test_plot_shapes_refuses_bad_input_before_drawing(extra, message, tmp_path, capsys):
+    """A folder as --out or a negative --shape-seed is argparse's one line (exit 2) before any
+    drawing (they used to draw, then fail with a traceback)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("plot_shapes", ROOT / "eval" / "plot_shapes.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+
+    def no_draw(*a, **k):
+        raise AssertionError("drew the shapes")
+
+    mod.shape_scenarios = mod.guard_scenarios = no_draw
+    argv = ["--out", str(tmp_path / "x.png")] + [a.format(tmp=tmp_path) for a in extra]
+    with pytest.raises(SystemExit) as exc:
+        mod.main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].endswith(f"error: {message.format(tmp=tmp_path)}")
+    assert not list(tmp_path.iterdir())
+
+
 def test_the_guard_seed_check_train_and_revalidate_share():
     from contour_env.learn.shapes import check_guard_seed
 
