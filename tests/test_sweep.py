@@ -95,7 +95,7 @@ def test_optuna_space_samples_configurations_and_repeats_seeds(tmp_path):
         ({"colour": 1}, "unknown key 'colour'"),
         ({"seeds": [0, 0]}, "seeds must be a list of distinct integers"),
         ({"budget": {"hours": 1}}, "budget: unknown key 'hours'"),
-        ({"budget": {"minutes": -1}}, "budget minutes must be > 0, got -1"),
+        ({"budget": {"minutes": -1}}, "budget minutes must be > 0 and finite, got -1"),
         ({"options": {"seed": 3}}, "options: 'seed' is set by the sweep"),
         ({"space": {"lr": {"uniform": [1]}}}, "space lr: uniform expects [low, high]"),
         ({"space": {"lr": {"loguniform": [0, 1]}}}, "loguniform needs 0 < low < high"),
@@ -105,6 +105,52 @@ def test_optuna_space_samples_configurations_and_repeats_seeds(tmp_path):
         ({"pruning": {"grace_period": 0}}, "pruning grace_period must be an integer > 0"),
         ({"pruning": {"reduction_factor": 1}}, "pruning reduction_factor must be > 1"),
         ({"name": "a b"}, "name 'a b': use letters"),
+        ({"name": "."}, "name '.': use letters, digits and _ . + - only (not . or ..)"),
+        ({"name": ".."}, "name '..': use letters"),
+        (
+            {"search": {"seed": "abc"}},
+            "search seed must be an integer in [0, 2**32 - 1], got 'abc'",
+        ),
+        ({"search": {"seed": 1.7}}, "search seed must be an integer in [0, 2**32 - 1], got 1.7"),
+        ({"search": {"seed": -1}}, "search seed must be an integer in [0, 2**32 - 1], got -1"),
+        ({"search": {"seed": 2**32}}, "search seed must be an integer in [0, 2**32 - 1]"),
+        ({"search": {"seed": True}}, "search seed must be an integer in [0, 2**32 - 1], got True"),
+        ({"search": {"samples": True}}, "search samples must be an integer >= 1, got True"),
+        ({"search": {"samplez": 3}}, "search: unknown key 'samplez'; valid: samples, seed"),
+        (
+            {"space": {"lr": {"uniform": [1e-3, 1e-4]}}},
+            "space lr: uniform needs finite numbers low <= high, got [0.001, 0.0001]",
+        ),
+        ({"space": {"lr": {"uniform": ["a", "b"]}}}, "space lr: uniform needs finite numbers"),
+        ({"space": {"lr": {"uniform": [math.nan, 1]}}}, "uniform needs finite numbers"),
+        ({"space": {"lr": {"uniform": [True, 2]}}}, "uniform needs finite numbers"),
+        ({"space": {"lr": {"loguniform": [1e-4, math.inf]}}}, "loguniform needs 0 < low < high"),
+        (
+            {"space": {"n": {"randint": [1.5, 0.2]}}},
+            "space n: randint needs integers low < high (high excluded), got [1.5, 0.2]",
+        ),
+        ({"space": {"n": {"randint": [3, 3]}}}, "randint needs integers low < high"),
+        (
+            {"resources": {"cpus_per_trial": math.nan}},
+            "resources cpus_per_trial must be > 0 and finite, got nan",
+        ),
+        ({"resources": {"cpus_per_trial": math.inf}}, "cpus_per_trial must be > 0 and finite"),
+        ({"resources": {"cpus_per_trial": True}}, "cpus_per_trial must be > 0 and finite"),
+        (
+            {"resources": {"max_concurrent": True}},
+            "resources max_concurrent must be an integer >= 1, got True",
+        ),
+        ({"budget": {"minutes": True}}, "budget minutes must be > 0 and finite, got True"),
+        ({"budget": {"minutes": math.inf}}, "budget minutes must be > 0 and finite, got inf"),
+        ({"budget": {"timesteps": True}}, "budget timesteps must be an integer > 0, got True"),
+        (
+            {"pruning": {"grace_period": True}},
+            "pruning grace_period must be an integer > 0 (env steps), got True",
+        ),
+        (
+            {"pruning": {"reduction_factor": math.inf}},
+            "pruning reduction_factor must be > 1 and finite, got inf",
+        ),
     ],
 )
 def test_bad_sweep_file_is_one_line(tmp_path, patch, message):
@@ -121,6 +167,93 @@ def test_bad_train_option_is_caught_before_ray_starts(tmp_path):
         sw.check_trials(s, tmp_path / "runs")
     rc = sw.main([str(_write(tmp_path, {**TINY, "seeds": "x"})), "--out", str(tmp_path)])
     assert rc == 2
+
+
+def test_good_search_entries_still_load(tmp_path):
+    space = {
+        "hyperparams.learning_rate": {"uniform": [1e-4, 1e-4]},  # Optuna allows low == high
+        "hyperparams.n_epochs": {"randint": [1, 3]},
+    }
+    doc = {**TINY, "space": space, "search": {"samples": 2, "seed": 2**32 - 1}}
+    s = sw.load_sweep(_write(tmp_path, doc))
+    assert s.search_seed == 2**32 - 1 and s.samples == 2 and s.optuna
+
+
+@pytest.fixture
+def no_ray(monkeypatch):
+    """Ray must not start: a test that reached it fails (instead of starting it)."""
+
+    def fail(*a, **kw):
+        raise AssertionError("Ray was started")
+
+    monkeypatch.setattr(sw, "_init_ray", fail)
+
+
+def _old_sweeps(out: Path) -> list[Path]:
+    """Two sweep folders under OUT with a results file each; returns the files."""
+    files = []
+    for name in ("tiny", "other"):
+        (out / name).mkdir(parents=True)
+        files.append(out / name / "sweep_results.json")
+        files[-1].write_text("[]")
+    return files
+
+
+@pytest.mark.parametrize("name", [".", ".."])
+def test_dot_name_with_force_deletes_nothing(tmp_path, no_ray, capsys, name):
+    out = tmp_path / "sweeps"
+    files = _old_sweeps(out)
+    f = _write(tmp_path, {**TINY, "name": name})
+    assert sw.main([str(f), "--out", str(out), "--force"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("sweep.py: error: ") and f"name {name!r}: use letters" in err
+    assert all(p.is_file() for p in files)
+
+
+def test_force_keeps_the_old_sweep_when_ray_does_not_start(tmp_path, monkeypatch):
+    pytest.importorskip("ray.tune")
+
+    def unreachable(address, num_cpus):
+        raise ConnectionError(f"no Ray at {address}")
+
+    monkeypatch.setattr(sw, "_init_ray", unreachable)
+    out = tmp_path / "sweeps"
+    files = _old_sweeps(out)
+    s = sw.load_sweep(_write(tmp_path, TINY))
+    with pytest.raises(ConnectionError):
+        sw.run_sweep(s, out, address="127.0.0.1:1", force=True)
+    assert all(p.is_file() for p in files)
+    assert sorted(p.name for p in (out / "tiny").iterdir()) == ["sweep_results.json"]
+
+
+def test_out_or_export_best_under_a_file_is_one_line(tmp_path, no_ray, capsys):
+    pytest.importorskip("ray.tune")
+    f = _write(tmp_path, TINY)
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    for out in (blocker, blocker / "sub"):
+        assert sw.main([str(f), "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("sweep.py: error: --out ") and "is not a folder" in err
+        assert err.count("\n") == 1
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "tiny").write_text("x")  # the sweep's own folder is a file
+    assert sw.main([str(f), "--out", str(tmp_path / "out"), "--force"]) == 2
+    assert "sweep folder " in capsys.readouterr().err
+    assert (tmp_path / "out" / "tiny").read_text() == "x"
+    dest = blocker / "agent"
+    assert sw.main([str(f), "--out", str(tmp_path / "o"), "--export-best", str(dest)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("sweep.py: error: --export-best ") and "is not a folder" in err
+    assert blocker.read_text() == "x" and not (tmp_path / "o").exists()
+
+
+def test_verbose_is_0_to_3(capsys):
+    assert sw.build_cli().parse_args(["--verbose", "3"]).verbose == 3
+    with pytest.raises(SystemExit) as exc:
+        sw.build_cli().parse_args(["--verbose", "9"])
+    assert exc.value.code == 2
+    assert "argument --verbose: invalid choice: 9" in capsys.readouterr().err
 
 
 @pytest.mark.slow

@@ -24,7 +24,7 @@ validation score (also written to ``OUT/<name>/sweep_results.csv`` and ``.json``
 
 Sweep file schema (YAML; see ``train/sweep_example.yaml``)::
 
-    name: residual_lr           # letters, digits, _ . + - ; the experiment's folder name
+    name: residual_lr           # letters, digits, _ . + - (not . or ..); its folder name
     algo: ppo                   # or a list: a grid dimension
     mode: residual              # or a list
     seeds: [0, 1]               # every configuration runs once per seed
@@ -416,6 +416,17 @@ def _init_ray(address: str | None, num_cpus: int | None) -> bool:
     return True
 
 
+def _check_folder(path: str | Path, what: str) -> None:
+    """Raise UsageError unless ``path`` is, or can be made as, a folder: its nearest existing
+    ancestor (``path`` itself included) must be a folder, not a file."""
+    p = full = Path(path).absolute()
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    if not p.is_dir():
+        where = "" if p == full else f": {str(p)!r}"
+        raise UsageError(f"{what} {str(path)!r}{where} is not a folder")
+
+
 def run_sweep(
     sweep: Sweep,
     out: str | Path = "runs/sweeps",
@@ -426,12 +437,18 @@ def run_sweep(
     verbose: int = 1,
 ) -> list[dict[str, Any]]:
     """Run (or, with ``resume``, continue) the sweep on Ray; returns the table of trials by
-    best validation score (see :func:`results_table`), also written beside the experiment."""
+    best validation score (see :func:`results_table`), also written beside the experiment.
+
+    Every check runs before Ray starts; with ``force`` the old sweep folder is deleted only
+    once Ray runs and the new sweep's Tune objects are made, right before its folder is
+    written anew."""
     import shutil
 
     from ray import tune
 
+    _check_folder(out, "--out")
     exp_dir = Path(out).resolve() / sweep.name
+    _check_folder(exp_dir, "sweep folder")
     runs_dir = exp_dir / "runs"
     n = check_trials(sweep, runs_dir)
     if resume:
@@ -443,7 +460,6 @@ def run_sweep(
                 f"sweep folder {str(exp_dir)!r} exists; pass --resume to continue it or "
                 "--force to replace it"
             )
-        shutil.rmtree(exp_dir)
     started = _init_ray(address, num_cpus)
     try:
         trainable, tune_config = _tuner_objects(sweep, runs_dir)
@@ -452,6 +468,8 @@ def run_sweep(
                 str(exp_dir), trainable=trainable, resume_unfinished=True, restart_errored=True
             )
         else:
+            if force and exp_dir.exists():
+                shutil.rmtree(exp_dir)  # not before: a failed Ray start keeps the old sweep
             exp_dir.mkdir(parents=True)
             (exp_dir / "sweep.yaml").write_text(yaml.safe_dump(sweep.raw, sort_keys=False))
             tuner = tune.Tuner(
@@ -695,7 +713,14 @@ def build_cli() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="continue a stopped sweep")
     p.add_argument("--force", action="store_true", help="replace an existing sweep folder")
     p.add_argument("--export-best", metavar="AGENT_DIR", help="copy the best trial as an agent")
-    p.add_argument("--verbose", type=int, default=1, help="Tune's verbosity (0-3, default 1)")
+    p.add_argument(
+        "--verbose",
+        type=int,
+        choices=range(4),
+        default=1,
+        metavar="{0,1,2,3}",
+        help="Tune's verbosity (0-3, default 1)",
+    )
     p.add_argument(
         "--startup-cost",
         action="store_true",
@@ -724,6 +749,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise UsageError("give a sweep file (or --startup-cost)")
         if args.export_best and Path(args.export_best).exists():
             raise UsageError(f"--export-best {args.export_best!r} exists; remove it first")
+        if args.export_best:
+            _check_folder(Path(args.export_best).parent, "--export-best")
         sweep = load_sweep(args.sweep_file)
         os.environ.setdefault("PYTHONHASHSEED", "0")
         rows = run_sweep(

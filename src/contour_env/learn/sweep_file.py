@@ -7,6 +7,7 @@ docstring and ``train/sweep_example.yaml``) into a :class:`Sweep`; a bad entry r
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -40,6 +41,16 @@ _OWN_OPTIONS = {"algo", "mode", "seed", "seeds", "out", "name", "force", "export
 
 def _is_distribution(v: Any) -> bool:
     return isinstance(v, Mapping) and len(v) == 1 and next(iter(v)) in DISTRIBUTIONS
+
+
+def _integer(v: Any) -> bool:
+    """An integer; YAML's true and false are not numbers here."""
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _number(v: Any) -> bool:
+    """A finite int or float (not a bool, not .nan or .inf)."""
+    return (_integer(v) or isinstance(v, float)) and math.isfinite(v)
 
 
 @dataclass(frozen=True)
@@ -94,8 +105,20 @@ def _check_space(space: Mapping[str, Any], where: str) -> None:
                     + ("a list of values" if kind == "choice" else "[low, high]")
                     + f", got {args!r}"
                 )
-            if kind == "loguniform" and not (0 < args[0] < args[1]):
-                raise UsageError(f"{where}: space {key}: loguniform needs 0 < low < high")
+            if kind == "randint" and not (all(map(_integer, args)) and args[0] < args[1]):
+                raise UsageError(
+                    f"{where}: space {key}: randint needs integers low < high (high excluded), "
+                    f"got {args!r}"
+                )
+            if kind == "uniform" and not (all(map(_number, args)) and args[0] <= args[1]):
+                raise UsageError(
+                    f"{where}: space {key}: uniform needs finite numbers low <= high, got {args!r}"
+                )
+            if kind == "loguniform" and not (all(map(_number, args)) and 0 < args[0] < args[1]):
+                raise UsageError(
+                    f"{where}: space {key}: loguniform needs 0 < low < high (finite numbers), "
+                    f"got {args!r}"
+                )
         elif not isinstance(v, list) or not v:
             raise UsageError(
                 f"{where}: space {key} must be a non-empty list (grid) or one of "
@@ -142,9 +165,9 @@ def _budget(doc: Mapping, where: str) -> tuple[float | None, int | None]:
     if bad:
         raise UsageError(f"{where}: budget: unknown key {bad[0]!r}; valid: minutes, timesteps")
     minutes, timesteps = budget.get("minutes"), budget.get("timesteps")
-    if minutes is not None and not (isinstance(minutes, (int, float)) and minutes > 0):
-        raise UsageError(f"{where}: budget minutes must be > 0, got {minutes!r}")
-    if timesteps is not None and not (isinstance(timesteps, int) and timesteps > 0):
+    if minutes is not None and not (_number(minutes) and minutes > 0):
+        raise UsageError(f"{where}: budget minutes must be > 0 and finite, got {minutes!r}")
+    if timesteps is not None and not (_integer(timesteps) and timesteps > 0):
         raise UsageError(f"{where}: budget timesteps must be an integer > 0, got {timesteps!r}")
     return (float(minutes) if minutes is not None else None), timesteps
 
@@ -190,11 +213,14 @@ def _pruning(doc: Mapping, where: str) -> dict[str, Any] | None:
         raise UsageError(
             f"{where}: pruning: unknown key {bad[0]!r}; valid: grace_period, reduction_factor"
         )
-    if not (isinstance(pruning["grace_period"], int) and pruning["grace_period"] > 0):
-        raise UsageError(f"{where}: pruning grace_period must be an integer > 0 (env steps)")
+    gp = pruning["grace_period"]
+    if not (_integer(gp) and gp > 0):
+        raise UsageError(
+            f"{where}: pruning grace_period must be an integer > 0 (env steps), got {gp!r}"
+        )
     rf = pruning["reduction_factor"]
-    if not (isinstance(rf, (int, float)) and rf > 1):
-        raise UsageError(f"{where}: pruning reduction_factor must be > 1, got {rf!r}")
+    if not (_number(rf) and rf > 1):
+        raise UsageError(f"{where}: pruning reduction_factor must be > 1 and finite, got {rf!r}")
     return pruning
 
 
@@ -206,11 +232,11 @@ def _resources(doc: Mapping, where: str) -> tuple[float, int | None]:
             f"{where}: resources: unknown key {bad[0]!r}; valid: cpus_per_trial, max_concurrent"
         )
     cpus = res.get("cpus_per_trial", 1)
-    if not isinstance(cpus, (int, float)) or cpus <= 0:
-        raise UsageError(f"{where}: resources cpus_per_trial must be > 0, got {cpus!r}")
+    if not (_number(cpus) and cpus > 0):
+        raise UsageError(f"{where}: resources cpus_per_trial must be > 0 and finite, got {cpus!r}")
     conc = res.get("max_concurrent")
-    if conc is not None and not (isinstance(conc, int) and conc >= 1):
-        raise UsageError(f"{where}: resources max_concurrent must be an integer >= 1")
+    if conc is not None and not (_integer(conc) and conc >= 1):
+        raise UsageError(f"{where}: resources max_concurrent must be an integer >= 1, got {conc!r}")
     return float(cpus), conc
 
 
@@ -220,13 +246,21 @@ def load_sweep(path: str | Path) -> Sweep:
     where = str(path)
     doc = _read_doc(path)
     name = doc.get("name") or path.stem
-    if not re.fullmatch(r"[A-Za-z0-9_.+-]+", str(name)):
-        raise UsageError(f"{where}: name {name!r}: use letters, digits and _ . + - only")
+    if str(name) in (".", "..") or not re.fullmatch(r"[A-Za-z0-9_.+-]+", str(name)):
+        raise UsageError(
+            f"{where}: name {name!r}: use letters, digits and _ . + - only (not . or ..)"
+        )
     minutes, timesteps = _budget(doc, where)
     search = _mapping(doc, "search", where)
+    bad = sorted(set(search) - {"samples", "seed"})
+    if bad:
+        raise UsageError(f"{where}: search: unknown key {bad[0]!r}; valid: samples, seed")
     samples = search.get("samples", 1)
-    if not isinstance(samples, int) or samples < 1:
+    if not (_integer(samples) and samples >= 1):
         raise UsageError(f"{where}: search samples must be an integer >= 1, got {samples!r}")
+    seed = search.get("seed", 0)
+    if not (_integer(seed) and 0 <= seed <= 2**32 - 1):
+        raise UsageError(f"{where}: search seed must be an integer in [0, 2**32 - 1], got {seed!r}")
     cpus, conc = _resources(doc, where)
     return Sweep(
         name=str(name),
@@ -238,7 +272,7 @@ def load_sweep(path: str | Path) -> Sweep:
         hyperparams=_mapping(doc, "hyperparams", where),
         space=_space(doc, where),
         samples=samples,
-        search_seed=int(search.get("seed", 0)),
+        search_seed=seed,
         pruning=_pruning(doc, where),
         cpus_per_trial=cpus,
         max_concurrent=conc,
