@@ -27,6 +27,7 @@ This is a documentation tool, not part of the library: it reads files and writes
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import json
 import re
 import shlex
@@ -99,7 +100,10 @@ class ResultsError(ValueError):
 # ---------------------------------------------------------------- sources
 class Sources:
     """The files the tables are made from, read once, relative to ``root``; ``version`` is the
-    suite version of the leaderboard and suite tables (``at`` gives a view at another)."""
+    suite version of the leaderboard and suite tables (``at`` gives a view at another).
+    ``pending`` maps data files (relative to ``root``) to the text they are about to be given:
+    read in place of the files on disk, so that the tables can be rendered from new data before
+    anything is written."""
 
     def __init__(
         self,
@@ -107,19 +111,35 @@ class Sources:
         version: int = DEFAULT_VERSION,
         _cache: dict | None = None,
         board: str = LEADERBOARDS,
+        pending: dict[str, str] | None = None,
     ):
         self.root = root
         self.version = version
         self.board = board
+        self.pending = {} if pending is None else pending
         self._cache = {} if _cache is None else _cache
         self._agents: list[dict] | None = None
 
     def at(self, version: int, board: str | None = None) -> Sources:
         """A view at another suite version (and, with ``board``, of another leaderboard copy:
         ``SEED_BOARDS``)."""
-        view = Sources(self.root, version, self._cache, board or self.board)
+        view = Sources(self.root, version, self._cache, board or self.board, self.pending)
         view._agents = self._agents
         return view
+
+    def read(self, rel: str) -> str:
+        """The text of the data file ``rel``: its pending text if it has one, else the file's
+        (FileNotFoundError if neither)."""
+        if rel in self.pending:
+            return self.pending[rel]
+        return (self.root / rel).read_text()
+
+    def glob(self, pattern: str) -> list[str]:
+        """The data files matching ``pattern`` (relative to ``root``), on disk or pending,
+        sorted."""
+        found = {str(f.relative_to(self.root)) for f in self.root.glob(pattern)}
+        found |= {rel for rel in self.pending if fnmatch.fnmatchcase(rel, pattern)}
+        return sorted(found)
 
     @property
     def leaderboard_file(self) -> str:
@@ -131,7 +151,7 @@ class Sources:
         if key not in self._cache:
             option = "--seeds-leaderboard" if self.board == SEED_BOARDS else "--leaderboard"
             try:
-                self._cache[key] = json.loads((self.root / self.leaderboard_file).read_text())
+                self._cache[key] = json.loads(self.read(self.leaderboard_file))
             except FileNotFoundError:
                 raise ResultsError(
                     f"{self.leaderboard_file} does not exist; run eval/leaderboard.py --suite "
@@ -215,7 +235,7 @@ class Sources:
         if key not in self._cache:
             rel = pattern.format(version=self.version)
             try:
-                self._cache[key] = json.loads((self.root / rel).read_text())
+                self._cache[key] = json.loads(self.read(rel))
             except FileNotFoundError:
                 raise ResultsError(
                     f"{rel} does not exist; " + how.format(v=self.version, rel=rel)
@@ -791,8 +811,7 @@ def table_seeds(src: Sources) -> str:
     board."""
     view = src.at(src.version, SEED_BOARDS)
     pattern = MORE_SEED_BOARDS.format(version=src.version, name="*")
-    more = sorted(src.root.glob(pattern))
-    views = [view] + [src.at(src.version, str(f.relative_to(src.root))) for f in more]
+    views = [view] + [src.at(src.version, rel) for rel in src.glob(pattern)]
     by_count: dict[int, list[Sources]] = {}
     for v in views:
         by_count.setdefault(_board_seeds(v), []).append(v)
@@ -916,9 +935,11 @@ def _write_atomic(path: Path, text: str) -> None:
     write_atomic(path, text)
 
 
-def render_all(root: Path) -> dict[str, tuple[str, str]]:
-    """{document: (current text, rendered text)} for every document of ``DOCS`` that exists."""
-    src = Sources(root)
+def render_all(root: Path, pending: dict[str, str] | None = None) -> dict[str, tuple[str, str]]:
+    """{document: (current text, rendered text)} for every document of ``DOCS`` that exists;
+    ``pending``: data files about to be written (see :class:`Sources`), read instead of the
+    files on disk."""
+    src = Sources(root, pending=pending)
     out = {}
     for doc in DOCS:
         path = root / doc
@@ -972,8 +993,9 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def _copy_leaderboard(root: Path, option: str, given: str, pattern: str, check: bool) -> None:
-    """The trimmed copy of the leaderboard.json ``given`` into ``pattern`` at its version."""
+def _copy_leaderboard(option: str, given: str, pattern: str, check: bool) -> tuple[str, str]:
+    """The trimmed copy of the leaderboard.json ``given``: (``pattern`` at its version, the
+    text to write there)."""
     if check:
         raise ResultsError(f"--check compares with the committed data; drop {option}")
     try:
@@ -984,18 +1006,33 @@ def _copy_leaderboard(root: Path, option: str, given: str, pattern: str, check: 
         version = trimmed["provenance"].get("suite_version")
         if not isinstance(version, int):
             raise ResultsError(f"provenance.suite_version is {version!r}, not a number")
+        if pattern != LEADERBOARDS and not any(
+            SEED_NAME.fullmatch(str(r.get("method"))) for r in trimmed["summary"]["aggregate"]
+        ):
+            raise ResultsError("no agent named <configuration>_seed<k>: not a seeds leaderboard")
     except (OSError, json.JSONDecodeError, ResultsError) as exc:
         raise ResultsError(f"{option} {given!r}: {exc}") from None
-    dest = root / pattern.format(version=version)
-    _write_atomic(dest, json.dumps(trimmed, indent=1) + "\n")
-    print(f"wrote {dest.relative_to(root)}")
+    except (KeyError, TypeError, AttributeError) as exc:
+        raise ResultsError(
+            f"{option} {given!r}: not a leaderboard.json ({type(exc).__name__}: {exc})"
+        ) from None
+    return pattern.format(version=version), json.dumps(trimmed, indent=1) + "\n"
 
 
-def _copy_revalidations(root: Path, runs: list[str], check: bool) -> None:
-    """The choices of the runs' revalidation.json files, in ``REVALIDATIONS`` of their suite
-    version (one version for all)."""
+def _copy_revalidations(runs: list[str], check: bool) -> tuple[str, str]:
+    """The choices of the runs' revalidation.json files: (``REVALIDATIONS`` of their suite
+    version (one version for all), the text to write there)."""
     if check:
         raise ResultsError("--check compares with the committed data; drop --revalidations")
+    seen: dict[Path, str] = {}
+    for run in runs:
+        folder = Path(run).resolve()
+        if folder in seen:
+            raise ResultsError(
+                f"--revalidations {run!r}: the same run folder as {seen[folder]!r}; give each "
+                "run once"
+            )
+        seen[folder] = run
     keep = ("model", "timesteps", "score", "harm", "harm_scenario", "chattering")
     guarded = keep + ("guard_harm", "guard_harm_scenario")
     out, versions, kinds = [], set(), set()
@@ -1032,9 +1069,7 @@ def _copy_revalidations(root: Path, runs: list[str], check: bool) -> None:
             "copy each kind apart (they go to different files)"
         )
     pattern = GUARDED_REVALIDATIONS if kinds.pop() else REVALIDATIONS
-    dest = root / pattern.format(version=versions.pop())
-    _write_atomic(dest, json.dumps({"runs": out}, indent=1) + "\n")
-    print(f"wrote {dest.relative_to(root)}")
+    return pattern.format(version=versions.pop()), json.dumps({"runs": out}, indent=1) + "\n"
 
 
 def _seed_board(args) -> str:
@@ -1051,19 +1086,50 @@ def _seed_board(args) -> str:
     return MORE_SEED_BOARDS.replace("{name}", args.seeds_name)
 
 
+def _check_root(root: Path) -> None:
+    """``root`` is a repository root: a folder holding README.md and docs/."""
+    if not root.is_dir():
+        raise ResultsError(f"--root {str(root)!r}: not a folder; expected the repository root")
+    missing = [n for n, ok in (("README.md", (root / "README.md").is_file()),
+                               ("docs/", (root / "docs").is_dir())) if not ok]  # fmt: skip
+    if missing:
+        raise ResultsError(
+            f"--root {str(root)!r}: has no {' or '.join(missing)}; expected the repository root "
+            "(a folder holding README.md and docs/)"
+        )
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     root = Path(args.root)
+    # Every input is read and every table rendered from the new data before anything is
+    # written: a command that fails writes nothing.
+    pending: dict[str, str] = {}
     try:
+        _check_root(root)
         for option, given, pattern in (
             ("--leaderboard", args.leaderboard, LEADERBOARDS),
             ("--seeds-leaderboard", args.seeds_leaderboard, _seed_board(args)),
         ):
             if given:
-                _copy_leaderboard(root, option, given, pattern, args.check)
+                rel, text = _copy_leaderboard(option, given, pattern, args.check)
+                pending[rel] = text
         if args.revalidations:
-            _copy_revalidations(root, args.revalidations, args.check)
-        docs = render_all(root)
+            rel, text = _copy_revalidations(args.revalidations, args.check)
+            pending[rel] = text
+        try:
+            docs = render_all(root, pending)
+        except ResultsError as exc:
+            if not pending:
+                raise
+            raise ResultsError(f"{exc} (from the new data; nothing was written)") from None
+        except (KeyError, TypeError, AttributeError, IndexError, ValueError) as exc:
+            if not pending:
+                raise
+            raise ResultsError(
+                f"the tables do not render from the new data ({', '.join(pending)}): "
+                f"{type(exc).__name__}: {exc}; nothing was written"
+            ) from None
     except ResultsError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -1072,6 +1138,9 @@ def main(argv: list[str] | None = None) -> int:
         for d in stale:
             print(f"stale: {d} (run python eval/results.py)", file=sys.stderr)
         return 1 if stale else 0
+    for rel, text in pending.items():
+        _write_atomic(root / rel, text)
+        print(f"wrote {rel}")
     for d in stale:
         _write_atomic(root / d, docs[d][1])
     print(f"rewrote {', '.join(stale)}" if stale else "every generated table is up to date")

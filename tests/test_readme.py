@@ -498,3 +498,68 @@ def test_guarded_revalidations_go_to_their_own_file_and_table(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "some runs were revalidated with --guard-shapes" in err
     assert (root / results.GUARDED_REVALIDATIONS.format(version=2)).read_text() == before
+
+
+def _data_files(root: Path) -> dict[str, str]:
+    return {f.name: f.read_text() for f in sorted((root / "docs" / "data").iterdir())}
+
+
+def test_a_failing_command_writes_nothing(tmp_path, capsys):
+    """Every input is read, and the tables rendered from the new data, before any file is
+    written: a command that fails on one input leaves the data and the docs as they were."""
+    root = _copy_tree(tmp_path)
+    data, docs = _data_files(root), {d: (root / d).read_text() for d in results.DOCS}
+    small = ROOT / "tests" / "data" / "leaderboard_small.json"  # no <configuration>_seed<k>
+    argv = ["--root", str(root), "--seeds-leaderboard", str(small)]
+    assert results.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and f"--seeds-leaderboard {str(small)!r}: no agent named" in err
+    # A good leaderboard with a bad run folder: the leaderboard is not copied either.
+    argv = ["--root", str(root), "--leaderboard", str(small)]
+    assert results.main([*argv, "--revalidations", str(tmp_path / "nonexist")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "--revalidations" in err and "nonexist" in err
+    # A seeds board the seeds table cannot be rendered from.
+    board = json.loads((ROOT / results.SEED_BOARDS.format(version=2)).read_text())
+    for r in board["summary"]["aggregate"]:
+        del r["rel_contour"]
+    broken = tmp_path / "broken.json"
+    broken.write_text(json.dumps(board))
+    assert results.main(["--root", str(root), "--seeds-leaderboard", str(broken)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "do not render from the new data" in err
+    assert "docs/data/seeds_v2.json" in err and "nothing was written" in err
+    # Not a leaderboard at all: one line, not a traceback.
+    (tmp_path / "odd.json").write_text(json.dumps({"provenance": {}, "summary": {}}))
+    assert results.main(["--root", str(root), "--leaderboard", str(tmp_path / "odd.json")]) == 2
+    assert "not a leaderboard.json (KeyError: 'per_scenario')" in capsys.readouterr().err
+    assert _data_files(root) == data
+    assert {d: (root / d).read_text() for d in results.DOCS} == docs
+
+
+@pytest.mark.parametrize("kind", ["missing", "file", "empty"])
+def test_root_must_be_a_repository_root(tmp_path, capsys, kind):
+    root = tmp_path / "root"
+    if kind == "file":
+        root.write_text("")
+    elif kind == "empty":
+        root.mkdir()
+    small = ROOT / "tests" / "data" / "leaderboard_small.json"
+    assert results.main(["--root", str(root), "--check"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and f"--root {str(root)!r}: " in err and "repository root" in err
+    assert results.main(["--root", str(root), "--leaderboard", str(small)]) == 2
+    assert "repository root" in capsys.readouterr().err
+    assert not root.is_dir() or not list(root.iterdir())  # nothing made
+
+
+def test_a_run_given_twice_to_revalidations_is_one_line(tmp_path, capsys):
+    root = _copy_tree(tmp_path)
+    a = tmp_path / "runs" / "a_seed0"
+    _revalidated_run(a, "a_seed0", 0.150, 0.147)
+    before = _data_files(root)
+    again = tmp_path / "runs" / ".." / "runs" / "a_seed0"
+    assert results.main(["--root", str(root), "--revalidations", str(a), str(again)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and f"--revalidations {str(again)!r}: the same run folder as" in err
+    assert _data_files(root) == before
