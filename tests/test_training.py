@@ -362,6 +362,41 @@ def test_revalidation_refuses_what_it_cannot_do_in_one_line(tmp_path):
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
 
 
+_GOOD = "algo: ppo\nenv_kwargs: {}\nvalidation_scenarios: [{name: x}]\n"
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("a: [\n", "is not valid YAML: while parsing"),
+        ("- 1\n- 2\n", "is not a mapping (got list); expected the config train/train.py"),
+        ("algo: ppo\nvalidation_scenarios: [{name: x}]\n", "has no env_kwargs"),
+        (_GOOD.replace("{}", "[1]"), "its env_kwargs is not a mapping (got list)"),
+        (_GOOD.replace("ppo", "ppx"), "unknown algorithm 'ppx'"),
+        (_GOOD.replace("{name: x}", "x"), "its validation_scenarios is not a list of mappings"),
+        (_GOOD + "cli: 3\n", "its cli is not a mapping (got int)"),
+    ],
+)
+def test_a_broken_run_config_is_one_line(tmp_path, capsys, text, message):
+    from contour_env.learn import revalidate as rv
+
+    (tmp_path / "config.yaml").write_text(text)
+    assert rv.main([str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and err.startswith(f"error: {str(tmp_path / 'config.yaml')!r}")
+    assert message in err
+    assert not (tmp_path / rv.OUT_FILE).exists()
+
+
+def test_revalidation_names_a_negative_first_seed(tmp_path, capsys):
+    from contour_env.learn import revalidate as rv
+
+    (tmp_path / "config.yaml").write_text(_GOOD)
+    assert rv.main([str(tmp_path), "--first-seed", "-5"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "error: --first-seed must be an integer >= 0, got -5"
+
+
 # ---------------------------------------------------------------- the base controller
 @pytest.mark.parametrize("algo", ["sac", "td3", "ppo", "recurrentppo"])
 @pytest.mark.parametrize("mode", ["residual", "gains"])

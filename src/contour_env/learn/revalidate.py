@@ -61,10 +61,28 @@ _STEPS = re.compile(r"model_(\d+)_steps\.zip")
 
 
 def _config(run: Path) -> dict[str, Any]:
+    """The run's config.yaml, with the keys a revalidation reads checked (one line each)."""
+    from contour_env.learn.algos import algo_class
+
     cfg_file = run / "config.yaml"
     if not cfg_file.is_file():
         raise UsageError(f"{str(run)!r} is not a run folder: it has no config.yaml")
-    cfg = yaml.safe_load(cfg_file.read_text()) or {}
+    try:
+        cfg = yaml.safe_load(cfg_file.read_text())
+    except yaml.YAMLError as exc:
+        msg = " ".join(str(exc).split())
+        raise UsageError(f"{str(cfg_file)!r} is not valid YAML: {msg}") from None
+    if cfg is None:
+        cfg = {}
+    if not isinstance(cfg, dict):
+        raise UsageError(
+            f"{str(cfg_file)!r} is not a mapping (got {type(cfg).__name__}); expected the config "
+            "train/train.py writes"
+        )
+    for key in ("cli", "best", "shapes"):
+        if cfg.get(key) is not None and not isinstance(cfg[key], dict):
+            kind = type(cfg[key]).__name__
+            raise UsageError(f"{str(cfg_file)!r}: its {key} is not a mapping (got {kind})")
     if cfg.get("normalize"):
         raise UsageError(
             f"{str(run)!r} normalises its observations; its checkpoints keep no statistics of "
@@ -72,6 +90,27 @@ def _config(run: Path) -> dict[str, Any]:
         )
     if not cfg.get("validation_scenarios"):
         raise UsageError(f"{str(run)!r}: its config.yaml names no validation scenarios")
+    for key in ("validation_scenarios", "train_scenarios"):
+        listed = cfg.get(key) or []
+        if not isinstance(listed, list) or not all(
+            isinstance(v, dict) and isinstance(v.get("name"), str) for v in listed
+        ):
+            raise UsageError(
+                f"{str(cfg_file)!r}: its {key} is not a list of mappings with a name each"
+            )
+    if "env_kwargs" not in cfg:
+        raise UsageError(f"{str(cfg_file)!r} has no env_kwargs (the env's settings)")
+    if not isinstance(cfg["env_kwargs"], dict):
+        kind = type(cfg["env_kwargs"]).__name__
+        raise UsageError(f"{str(cfg_file)!r}: its env_kwargs is not a mapping (got {kind})")
+    if not isinstance(cfg.get("algo"), str):
+        raise UsageError(
+            f"{str(cfg_file)!r}: its algo is {cfg.get('algo')!r}; expected the algorithm's name"
+        )
+    try:
+        algo_class(cfg["algo"])
+    except UsageError as exc:
+        raise UsageError(f"{str(cfg_file)!r}: {exc}") from None
     return cfg
 
 
@@ -143,6 +182,7 @@ def revalidate(
     run = Path(run_dir)
     for name, v, low in (
         ("--seeds", n_seeds, 1),
+        ("--first-seed", first_seed, 0),
         ("--every", every, 1),
         ("--guard-shapes", guard_shapes, 0),
         ("--guard-shape-seed", guard_shape_seed, 0),
