@@ -348,6 +348,72 @@ def test_truncated_zip_is_one_line(agents, tmp_path):
     assert not (folder / AGENT_FILE).exists()
 
 
+def _copy_run(zip_path: Path, folder: Path, edit=None) -> Path:
+    """The model, its config.yaml (``edit``ed) and vecnormalize.pkl copied to ``folder``."""
+    folder.mkdir(parents=True)
+    for name in ("model.zip", "config.yaml", "vecnormalize.pkl"):
+        if (zip_path.parent / name).is_file():
+            shutil.copyfile(zip_path.parent / name, folder / name)
+    if edit is not None:
+        cfg = yaml.safe_load((folder / "config.yaml").read_text())
+        edit(cfg)
+        (folder / "config.yaml").write_text(yaml.safe_dump(cfg))
+    return folder / "model.zip"
+
+
+def _drop_feature(cfg):
+    from contour_env.envs.config import DEFAULT_OBS_FEATURES
+
+    cfg["env_kwargs"]["obs_features"] = list(DEFAULT_OBS_FEATURES[:-1])  # no joint_state: 4 less
+
+
+@pytest.mark.parametrize(
+    ("edit", "pattern"),
+    [
+        (_drop_feature, r"its env_kwargs give observations of shape \(\d+,\), the model's"),
+        (lambda c: c["env_kwargs"].update(agent_period=-1), "env_kwargs: agent_period must be"),
+        (lambda c: c["env_kwargs"].update(bogus=1), "env_kwargs: .*bogus"),
+        (lambda c: c.update(env_kwargs=[1]), "env_kwargs must be a mapping"),
+        (
+            lambda c: c.update(algo="sac"),
+            "its algo 'sac' does not match the model: .* holds the policy class ActorCriticPolicy",
+        ),
+    ],
+    ids=["obs_shape", "agent_period", "unknown_kwarg", "not_a_mapping", "algo"],
+)
+def test_a_config_that_does_not_describe_the_model_is_one_line(agents, tmp_path, edit, pattern):
+    """The config's env and algo are checked against the model before anything is written."""
+    zip_path = _copy_run(agents["ppo"][0], tmp_path / "run", edit)
+    before = sorted(p.name for p in zip_path.parent.iterdir())
+    with pytest.raises(ValueError, match=pattern) as exc:
+        convert(zip_path)
+    assert str(zip_path.parent / "config.yaml") in _one_line(exc)
+    assert sorted(p.name for p in zip_path.parent.iterdir()) == before
+
+
+def test_bad_convert_options_are_one_line(agents, tmp_path, capsys):
+    from contour_env.learn.safe_agent import main as safe_main
+
+    zip_path = _copy_run(agents["ppo"][0], tmp_path / "run")
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    for out, said in (
+        (afile, f"--out {str(afile)!r} is not a folder"),
+        (afile / "sub", f"--out {str(afile / 'sub')!r} is not a folder: {str(afile)!r} is a file"),
+    ):
+        assert safe_main(["--convert", str(zip_path), "--out", str(out)]) == 2
+        (line,) = capsys.readouterr().err.strip().splitlines()
+        assert line == f"train.py: error: --convert: {said}"
+    assert safe_main(["--convert", str(zip_path), "--export-model", "bogus"]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "--export-model 'bogus' is for --export" in line
+    assert safe_main(["--export", str(tmp_path / "run"), str(tmp_path / "a"), "--out", "x"]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "--out is for --convert" in line
+    assert afile.read_text() == "" and not (tmp_path / "a").exists()
+    assert not (zip_path.parent / AGENT_FILE).exists()
+
+
 def _rewrite_weights(folder: Path, change) -> None:
     """Replace the weights by ``change(tensors)`` and record the new file's sha256."""
     from safetensors.torch import load_file, save_file

@@ -1112,6 +1112,60 @@ def _load_trusted_sb3(path: Path, algo: str):
         ) from None
 
 
+def _policy_module(path: Path) -> str | None:
+    """The module of the policy class a model file names, read from the plain JSON of its
+    ``data`` member (nothing unpickled); None if it cannot be read."""
+    import json
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            data = json.loads(z.read("data"))
+        module = data["policy_class"]["__module__"]
+    except Exception:  # noqa: BLE001 - unreadable here: the loader says why
+        return None
+    return module if isinstance(module, str) else None
+
+
+def _check_algo(path: Path, algo: str, what: str) -> None:
+    """The config's ``algo`` uses the policy class the model file holds (one line if not)."""
+    module = _policy_module(path)
+    known = {m: (name, algos) for name, (m, algos) in POLICY_CLASSES.items()}
+    if module in known and algo in ALGO_CLASSES and algo not in known[module][1]:
+        name, algos = known[module]
+        raise ValueError(
+            f"--convert: {what}: its algo {algo!r} does not match the model: {str(path)!r} "
+            f"holds the policy class {name} (of {' / '.join(algos)})"
+        )
+
+
+def _env_spaces(path: Path, env_kwargs: Any, what: str):
+    """(observation_space, action_space) of the env ``env_kwargs`` describes, as the
+    leaderboard builds it (:func:`contour_env.learn.agents.run_agent`'s env kwargs, validated
+    by :func:`contour_env.envs.config.make_config`); nothing is run."""
+    from contour_env.envs.config import make_config, make_spaces
+    from contour_env.learn.agents import _eval_env_kwargs
+
+    if not isinstance(env_kwargs, Mapping):
+        raise ValueError(f"--convert: {what}: env_kwargs must be a mapping of the env's settings")
+    kwargs = _eval_env_kwargs(str(path), {"env_kwargs": dict(env_kwargs)}, None, "numpy")
+    try:
+        return make_spaces(make_config(**kwargs))
+    except (ValueError, TypeError) as exc:
+        msg = " ".join(str(exc).split())
+        raise ValueError(f"--convert: {what}: env_kwargs: {msg}") from None
+
+
+def _check_out(out: Path) -> None:
+    """``out`` is a folder or can be made one: no file in its place or above it."""
+    for folder in (out, *out.parents):
+        if folder.exists():
+            if not folder.is_dir():
+                which = "" if folder == out else f": {str(folder)!r} is a file"
+                raise ValueError(f"--convert: --out {str(out)!r} is not a folder{which}")
+            return
+
+
 def _zoo_run(p: Path):
     """The rl-baselines3-zoo run at ``p`` when it has no ``model.zip`` / ``config.yaml`` of
     ours (:func:`contour_env.learn.zoo.find_zoo_run`), else None."""
@@ -1125,9 +1179,11 @@ def convert(path: str | Path, dest: str | Path | None = None, force: bool = Fals
     """Convert a TRUSTED SB3 agent (``model.zip`` with ``config.yaml`` and, if any,
     ``vecnormalize.pkl`` beside it, or an rl-baselines3-zoo run folder or its ``<env>.zip``,
     :mod:`contour_env.learn.zoo`; this unpickles them) into the safe format in ``dest``
-    (default: the model's folder). The rebuilt policy's actions on 256 observations (and the
-    normalised observations) are checked bitwise against the original's. Returns
-    ``dest/agent.yaml``."""
+    (default: the model's folder). Before anything is written, ``dest`` is checked to be a
+    folder (or makeable), the config's ``env_kwargs`` to describe a valid env whose observation
+    and action shapes are the model's, and its ``algo`` to use the model's policy class. The
+    rebuilt policy's actions on 256 observations (and the normalised observations) are checked
+    bitwise against the original's. Returns ``dest/agent.yaml``."""
     import pickle
 
     p = Path(path)
@@ -1145,11 +1201,27 @@ def convert(path: str | Path, dest: str | Path | None = None, force: bool = Fals
         cfg = _read_yaml(cfg_file, "config file")
     if not isinstance(cfg, Mapping):
         raise ValueError(f"--convert: {str(cfg_file)!r} is not a mapping")
+    what = repr(str(cfg_file)) if zoo is None else f"the zoo run {str(zoo.params_dir)!r}"
     algo = str(cfg.get("algo", "")).lower()
     out = Path(dest) if dest is not None else p.parent
+    _check_out(out)
     if (out / AGENT_FILE).exists() and not force:
         raise ValueError(f"--convert: {str(out / AGENT_FILE)!r} exists; pass --force to replace it")
+    # Everything is checked before a file is written: the env the config describes (its
+    # spaces, against the model's below) and the algo against the model's policy class.
+    obs_space, act_space = _env_spaces(p, cfg.get("env_kwargs") or {}, what)
+    _check_algo(p, algo, what)
     model = _load_trusted_sb3(p, algo)
+    for kind, env_space, own in (
+        ("observations", obs_space, model.policy.observation_space),
+        ("actions", act_space, model.policy.action_space),
+    ):
+        if tuple(own.shape) != tuple(env_space.shape):
+            raise ValueError(
+                f"--convert: {what}: its env_kwargs give {kind} of shape "
+                f"{tuple(env_space.shape)}, the model's policy has {tuple(own.shape)}: check "
+                "env_kwargs (obs_features, obs_history, action_mode, gains)"
+            )
     vecnorm = None
     stats = p.parent / "vecnormalize.pkl" if zoo is None else zoo.params_dir / "vecnormalize.pkl"
     if stats.is_file():
@@ -1223,7 +1295,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="copy a finished run's model as an agent folder, in the safe format too",
     )
     ap.add_argument("--out", help="--convert: folder to write into (default: the model's)")
-    ap.add_argument("--export-model", default="best", help="best (default), final or revalidated")
+    ap.add_argument("--export-model", help="--export: best (default), final or revalidated")
     ap.add_argument("--force", action="store_true", help="replace existing files")
     return ap
 
@@ -1235,6 +1307,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     warnings.filterwarnings("ignore", category=DeprecationWarning)
     args = build_parser().parse_args(argv)
     try:
+        if args.convert and args.export_model is not None:
+            raise ValueError(
+                f"--export-model {args.export_model!r} is for --export; --convert converts "
+                "the model file it is given"
+            )
+        if args.export and args.out is not None:
+            raise ValueError("--out is for --convert; --export writes to its AGENT_DIR")
         if args.convert:
             written = convert(args.convert, args.out, force=args.force)
         else:
@@ -1242,13 +1321,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             from contour_env.learn.runs import export_run  # not .training: an import cycle
 
             run, dest = args.export
+            which = args.export_model or "best"
             if Path(dest).exists() and not args.force:
                 raise ValueError(f"agent folder {str(dest)!r} exists; pass --force to replace it")
             # Exported and converted beside dest, renamed into place when both succeed: a
             # failed conversion leaves no half agent folder behind.
             with atomic_folder(dest, replace=args.force) as work:
                 try:
-                    folder = export_run(run, work / Path(dest).name, which=args.export_model)
+                    folder = export_run(run, work / Path(dest).name, which=which)
                 except UsageError as exc:
                     raise ValueError(str(exc)) from None
                 convert(folder / "model.zip", folder, force=True)
