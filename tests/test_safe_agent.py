@@ -414,6 +414,34 @@ def test_bad_convert_options_are_one_line(agents, tmp_path, capsys):
     assert not (zip_path.parent / AGENT_FILE).exists()
 
 
+def test_a_failed_conversion_check_leaves_no_file_and_no_folder(agents, tmp_path, monkeypatch):
+    """The agent is written and checked aside, then moved in: a failing bitwise check (faked
+    here) leaves the model's folder as it was and makes no --out folder (it used to leave
+    policy.safetensors behind)."""
+    import contour_env.learn.safe_agent as sa
+
+    def differ(*a, **k):
+        raise ValueError("conversion check failed: the rebuilt policy's actions differ")
+
+    zip_path = _copy_run(agents["ppo"][0], tmp_path / "run")
+    before = sorted(p.name for p in zip_path.parent.iterdir())
+    monkeypatch.setattr(sa, "_check_same_actions", differ)
+    for dest in (None, tmp_path / "new" / "agent"):
+        with pytest.raises(ValueError, match="actions differ"):
+            convert(zip_path, dest)
+    assert sorted(p.name for p in zip_path.parent.iterdir()) == before
+    assert not (tmp_path / "new").exists()
+    monkeypatch.undo()  # the real check: the files arrive, and no work folder stays
+    written = convert(zip_path, tmp_path / "new" / "agent")
+    assert written == tmp_path / "new" / "agent" / AGENT_FILE
+    names = sorted(p.name for p in written.parent.iterdir())
+    assert AGENT_FILE in names and "policy.safetensors" in names
+    assert not [n for n in names if n.startswith(".")]
+    agent = load_safe_agent(written)
+    obs = np.zeros((1, *agents["ppo"][1].observation_space.shape), np.float32)
+    assert agent.predict(obs)[0].shape == (1, *agents["ppo"][1].action_space.shape)
+
+
 def _rewrite_weights(folder: Path, change) -> None:
     """Replace the weights by ``change(tensors)`` and record the new file's sha256."""
     from safetensors.torch import load_file, save_file

@@ -36,10 +36,13 @@ files included) call :func:`main`.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import hashlib
 import inspect
 import math
+import os
 import sys
+import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -1227,19 +1230,32 @@ def convert(path: str | Path, dest: str | Path | None = None, force: bool = Fals
     if stats.is_file():
         with open(stats, "rb") as f:
             vecnorm = pickle.load(f)  # trusted: the caller vouches for this file
-    written = export_policy(
-        model.policy,
-        out,
-        name=str(cfg.get("name") or p.parent.name),
-        algo=algo,
-        env_kwargs=cfg.get("env_kwargs") or {},
-        base=cfg.get("base"),
-        vecnormalize=vecnorm,
-        source={"file": p.name, "sha256": sha256_file(p)},
-        suite=cfg.get("suite") if isinstance(cfg.get("suite"), Mapping) else None,
-    )
-    _check_same_actions(model, vecnorm, load_safe_agent(written))
-    return written
+    # Written and checked in a folder of its own inside ``out``, then moved in (agent.yaml
+    # last): a failed check leaves ``out`` as it was, and no folder it did not have.
+    made = [d for d in (out, *out.parents) if not d.exists()]
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        with tempfile.TemporaryDirectory(dir=out, prefix=".convert-") as tmp:
+            written = export_policy(
+                model.policy,
+                tmp,
+                name=str(cfg.get("name") or p.parent.name),
+                algo=algo,
+                env_kwargs=cfg.get("env_kwargs") or {},
+                base=cfg.get("base"),
+                vecnormalize=vecnorm,
+                source={"file": p.name, "sha256": sha256_file(p)},
+                suite=cfg.get("suite") if isinstance(cfg.get("suite"), Mapping) else None,
+            )
+            _check_same_actions(model, vecnorm, load_safe_agent(written))
+            for f in sorted(Path(tmp).iterdir(), key=lambda f: f.name == AGENT_FILE):
+                os.replace(f, out / f.name)
+    except BaseException:
+        for d in made:  # the innermost first; only folders this call made, left empty
+            with contextlib.suppress(OSError):
+                d.rmdir()
+        raise
+    return out / AGENT_FILE
 
 
 def _check_same_actions(model, vecnorm, agent: SafeAgent, n: int = 256) -> None:
