@@ -51,6 +51,7 @@ from contour_env.learn.safe_agent import (
     AGENT_FILE,
     RowwisePredictor,
     check_safe_agent,
+    eval_env_kwargs,
     load_safe_agent,
     rowwise,
 )
@@ -325,25 +326,6 @@ def _policy_of(path_or_policy, trust_agent_code: bool):
     return path_or_policy, None, cfg, name
 
 
-def _eval_env_kwargs(path_or_policy, cfg: dict, scenario: Scenario, engine: str) -> dict:
-    """The env kwargs an evaluation runs the agent with: its own, every episode run to its
-    end, and ``engine`` ("auto": the compiled simulator where it supports the scenario and
-    the base controller, else numpy)."""
-    kwargs = dict(cfg["env_kwargs"])
-    if isinstance(path_or_policy, (str, Path)) and "object" not in cfg:
-        from contour_env.envs.config import LEGACY_AGENT_OBSERVE
-
-        kwargs.setdefault("observe", LEGACY_AGENT_OBSERVE)  # files from before the option
-    kwargs.pop("scenario", None)
-    kwargs.pop("render_mode", None)
-    # Evaluation runs every episode to its end, like the classical controllers' runs.
-    kwargs.update(
-        max_contour_error_m=np.inf, max_joint_error_rad=np.inf, max_joint_speed_rad_s=np.inf
-    )
-    kwargs["engine"] = engine  # the env resolves "auto" (and "v0.1") itself: envs.config
-    return kwargs
-
-
 def _drive(policy, norm, core, ecfg, seeds: list[int]):
     """Step the batch with the policy's deterministic actions until every episode ends;
     returns ``(sim, per-episode sum of squared residual torque x ticks, ticks run)``: the
@@ -435,7 +417,7 @@ def run_agent(
 
     scenario = get_scenario(scenario)
     policy, norm, cfg, name = _policy_of(path_or_policy, trust_agent_code)
-    kwargs = _eval_env_kwargs(path_or_policy, cfg, scenario, engine)
+    kwargs = eval_env_kwargs(path_or_policy, cfg, engine)
     ecfg = make_config(scenario=scenario, **kwargs)
     seeds = [int(s) for s in seeds]
     n = len(seeds)

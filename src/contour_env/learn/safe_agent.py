@@ -63,6 +63,7 @@ __all__ = [
     "SafeAgent",
     "convert",
     "export_policy",
+    "eval_env_kwargs",
     "check_safe_agent",
     "load_safe_agent",
     "main",
@@ -1115,6 +1116,26 @@ def _load_trusted_sb3(path: Path, algo: str):
         ) from None
 
 
+def eval_env_kwargs(path_or_policy, cfg: dict, engine: str) -> dict:
+    """The env kwargs an evaluation runs the agent with: its own, every episode run to its
+    end, and ``engine`` ("auto": the compiled simulator where it supports the scenario and
+    the base controller, else numpy). The leaderboard's (:mod:`contour_env.learn.agents`), and
+    what ``--convert`` checks the model's spaces against."""
+    kwargs = dict(cfg["env_kwargs"])
+    if isinstance(path_or_policy, (str, Path)) and "object" not in cfg:
+        from contour_env.envs.config import LEGACY_AGENT_OBSERVE
+
+        kwargs.setdefault("observe", LEGACY_AGENT_OBSERVE)  # files from before the option
+    kwargs.pop("scenario", None)
+    kwargs.pop("render_mode", None)
+    # Evaluation runs every episode to its end, like the classical controllers' runs.
+    kwargs.update(
+        max_contour_error_m=np.inf, max_joint_error_rad=np.inf, max_joint_speed_rad_s=np.inf
+    )
+    kwargs["engine"] = engine  # the env resolves "auto" (and "v0.1") itself: envs.config
+    return kwargs
+
+
 def _policy_module(path: Path) -> str | None:
     """The module of the policy class a model file names, read from the plain JSON of its
     ``data`` member (nothing unpickled); None if it cannot be read."""
@@ -1147,11 +1168,10 @@ def _env_spaces(path: Path, env_kwargs: Any, what: str):
     leaderboard builds it (:func:`contour_env.learn.agents.run_agent`'s env kwargs, validated
     by :func:`contour_env.envs.config.make_config`); nothing is run."""
     from contour_env.envs.config import make_config, make_spaces
-    from contour_env.learn.agents import _eval_env_kwargs
 
     if not isinstance(env_kwargs, Mapping):
         raise ValueError(f"--convert: {what}: env_kwargs must be a mapping of the env's settings")
-    kwargs = _eval_env_kwargs(str(path), {"env_kwargs": dict(env_kwargs)}, None, "numpy")
+    kwargs = eval_env_kwargs(str(path), {"env_kwargs": dict(env_kwargs)}, "numpy")
     try:
         return make_spaces(make_config(**kwargs))
     except (ValueError, TypeError) as exc:
