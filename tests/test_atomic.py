@@ -91,3 +91,15 @@ def test_a_failed_folder_leaves_nothing_and_an_existing_one_is_kept(tmp_path):
     with atomic_folder(dest, replace=True) as work:
         (work / "new").write_text("x")
     assert [p.name for p in dest.iterdir()] == ["new"] and len(list(tmp_path.iterdir())) == 1
+
+
+def test_file_in_the_way_is_the_nearest_existing_part_that_is_not_a_folder(tmp_path):
+    from contour_env.learn.atomic import file_in_the_way
+
+    (tmp_path / "f").write_text("x")
+    (tmp_path / "d").mkdir()
+    assert file_in_the_way(tmp_path / "f") == tmp_path / "f"
+    assert file_in_the_way(tmp_path / "f" / "a" / "b") == tmp_path / "f"
+    assert file_in_the_way(tmp_path / "d") is None
+    assert file_in_the_way(tmp_path / "d" / "new" / "deeper") is None
+    assert file_in_the_way(str(tmp_path / "f" / "a")) == tmp_path / "f"  # a str is taken too

@@ -192,6 +192,10 @@ def test_a_bad_name_is_reported_before_the_output_folder(run, tmp_path):
              "--acrobot", "0", check=False)  # fmt: skip
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
     assert "is a file; expected a folder" in r.stderr
+    r = _cli("--methods", "PID", "--scenarios", STOCH, "--out", str(tmp_path / "file" / "sub"),
+             "--acrobot", "0", check=False)  # fmt: skip
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert f": {str(tmp_path / 'file')!r} is a file; expected a folder" in r.stderr
     assert (tmp_path / "file").read_text() == "kept"
 
 

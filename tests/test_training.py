@@ -1021,6 +1021,13 @@ def test_a_bad_seed_leaves_no_run_folder_and_out_must_be_a_folder(tmp_path):
     (tmp_path / "file").write_text("kept")
     with pytest.raises(training.UsageError, match=r"^--out '.*file' is a file; expected the"):
         training.prepare(_args("--out", tmp_path / "file"))
+    sub = tmp_path / "file" / "sub"
+    with pytest.raises(training.UsageError) as exc:
+        training.prepare(_args("--out", sub))
+    assert str(exc.value) == (
+        f"--out {str(sub)!r}: {str(tmp_path / 'file')!r} is a file; expected the folder of the "
+        "run folders"
+    )
     assert (tmp_path / "file").read_text() == "kept"
 
 

@@ -53,7 +53,7 @@ from contour_env.bench.stats import (
 from contour_env.control.laws import CONTROLLERS, make_controller
 from contour_env.engine import simulate
 from contour_env.learn.agents import AGENTS_DIR, REPO_ROOT
-from contour_env.learn.atomic import write_atomic
+from contour_env.learn.atomic import file_in_the_way, write_atomic
 from contour_env.learn.safe_agent import sha256_file
 from contour_env.model.plant import TwoLinkArm
 from contour_env.model.scenarios import (
@@ -694,8 +694,10 @@ def _check_out(args) -> Path:
     """The output folder; one line if it is a non-empty folder (without ``--force``) or a
     file. Checked after the methods and scenarios, so a bad name is reported first."""
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {str(out)!r} is a file; expected a folder")
+    blocker = file_in_the_way(out)
+    if blocker is not None:
+        where = "" if blocker == out else f": {str(blocker)!r}"
+        raise ValueError(f"--out {str(out)!r}{where} is a file; expected a folder")
     if out.exists() and any(out.iterdir()) and not args.force:
         raise ValueError(
             f"output folder {str(out)!r} exists and is not empty; pass --force to overwrite it"

@@ -15,7 +15,7 @@ import numpy as np
 
 from contour_env.control.laws import CONTROLLERS, make_controller
 from contour_env.engine import SimResult, simulate
-from contour_env.learn.atomic import write_atomic
+from contour_env.learn.atomic import file_in_the_way, write_atomic
 from contour_env.model.plant import TwoLinkArm
 from contour_env.model.scenarios import Scenario, get_scenario
 
@@ -209,7 +209,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     out = Path(args.out)
-    blocker = next((p for p in (out, *out.parents) if p.exists() and not p.is_dir()), None)
+    blocker = file_in_the_way(out)
     if blocker is not None and not args.no_plots:  # checked before the four runs
         print(f"error: --out {out}: {blocker} is a file, not a folder", file=sys.stderr)
         return 2

@@ -5,6 +5,8 @@ target, so a reader never sees half a file and an interrupted write leaves the o
 none), and no temporary file behind. The file gets the permissions a plain ``open(path, "w")``
 would give it (``0o666`` less the umask), not ``tempfile.mkstemp``'s ``0o600``.
 :func:`atomic_folder` does the same for a whole folder (an exported agent).
+:func:`file_in_the_way` finds what would stop a folder being made, for the checks of an output
+path before any work is done.
 """
 
 from __future__ import annotations
@@ -16,7 +18,14 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["atomic_folder", "file_mode", "write_atomic"]
+__all__ = ["atomic_folder", "file_in_the_way", "file_mode", "write_atomic"]
+
+
+def file_in_the_way(folder: str | os.PathLike) -> Path | None:
+    """The first of ``folder`` and its parents that exists but is not a folder: what would
+    stop ``folder`` being made (None: it is a folder, or ``mkdir(parents=True)`` can make it)."""
+    p = Path(folder)
+    return next((q for q in (p, *p.parents) if q.exists() and not q.is_dir()), None)
 
 
 def _umask() -> int:

@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from contour_env.learn.atomic import atomic_folder, write_atomic
+from contour_env.learn.atomic import atomic_folder, file_in_the_way, write_atomic
 
 __all__ = [
     "ACTIVATIONS",
@@ -1181,12 +1181,10 @@ def _env_spaces(path: Path, env_kwargs: Any, what: str):
 
 def _check_out(out: Path) -> None:
     """``out`` is a folder or can be made one: no file in its place or above it."""
-    for folder in (out, *out.parents):
-        if folder.exists():
-            if not folder.is_dir():
-                which = "" if folder == out else f": {str(folder)!r} is a file"
-                raise ValueError(f"--convert: --out {str(out)!r} is not a folder{which}")
-            return
+    folder = file_in_the_way(out)
+    if folder is not None:
+        which = "" if folder == out else f": {str(folder)!r} is a file"
+        raise ValueError(f"--convert: --out {str(out)!r} is not a folder{which}")
 
 
 def _zoo_run(p: Path):

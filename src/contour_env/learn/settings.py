@@ -20,6 +20,7 @@ from typing import Any
 import yaml
 
 from contour_env.learn.algos import OFF_POLICY, algo_class
+from contour_env.learn.atomic import file_in_the_way
 from contour_env.learn.errors import UsageError
 from contour_env.learn.hyperparams import (
     _as_mapping,
@@ -567,8 +568,12 @@ def _run_folders(args, algo: str, mode: str) -> tuple[list[int], str, list[Path]
     name = args.name or f"{algo}_{mode}"
     if not re.fullmatch(r"[A-Za-z0-9_.+-]+", name):
         raise UsageError(f"--name {name!r}: use letters, digits and _ . + - only")
-    if Path(args.out).exists() and not Path(args.out).is_dir():
-        raise UsageError(f"--out {args.out!r} is a file; expected the folder of the run folders")
+    blocker = file_in_the_way(args.out)
+    if blocker is not None:
+        where = "" if blocker == Path(args.out) else f": {str(blocker)!r}"
+        raise UsageError(
+            f"--out {args.out!r}{where} is a file; expected the folder of the run folders"
+        )
     folders = [Path(args.out) / f"{name}_seed{s}" for s in seeds]
     resume = Path(args.resume) if args.resume else None
     if resume is not None:

@@ -419,10 +419,11 @@ def _init_ray(address: str | None, num_cpus: int | None) -> bool:
 def _check_folder(path: str | Path, what: str) -> None:
     """Raise UsageError unless ``path`` is, or can be made as, a folder: its nearest existing
     ancestor (``path`` itself included) must be a folder, not a file."""
-    p = full = Path(path).absolute()
-    while not p.exists() and p != p.parent:
-        p = p.parent
-    if not p.is_dir():
+    from contour_env.learn.atomic import file_in_the_way
+
+    full = Path(path).absolute()
+    p = file_in_the_way(full)
+    if p is not None:
         where = "" if p == full else f": {str(p)!r}"
         raise UsageError(f"{what} {str(path)!r}{where} is not a folder")
 

@@ -47,7 +47,7 @@ import yaml
 from contour_env.control.laws import make_controller
 from contour_env.control.named import TUNABLE, tuned_file
 from contour_env.engine import simulate
-from contour_env.learn.atomic import write_atomic
+from contour_env.learn.atomic import file_in_the_way, write_atomic
 from contour_env.model.plant import TwoLinkArm
 from contour_env.model.scenarios import DEFAULT_SUITE_VERSION, get_scenario, get_suite
 
@@ -213,12 +213,6 @@ def _redact(url: str) -> str:
 def _write_atomic(path: Path, text: str) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     write_atomic(path, text)
-
-
-def _file_in_the_way(folder: Path) -> Path | None:
-    """The first of ``folder`` and its parents that exists but is not a folder (None: ``folder``
-    is a folder or can be created)."""
-    return next((p for p in (folder, *folder.parents) if p.exists() and not p.is_dir()), None)
 
 
 def _sqlite_parent(storage: str) -> None:
@@ -456,7 +450,7 @@ def main(argv: list[str] | None = None, controller: str | None = None) -> int:
     if out.is_dir():
         print(f"error: --out {out} is a folder; expected the YAML file to write", file=sys.stderr)
         return 2
-    blocker = _file_in_the_way(out.parent)
+    blocker = file_in_the_way(out.parent)
     if blocker is not None:
         print(f"error: --out {out}: {blocker} is a file, not a folder", file=sys.stderr)
         return 2
