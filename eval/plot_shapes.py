@@ -21,7 +21,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
-from contour_env.learn.atomic import write_atomic  # noqa: E402
+from contour_env.learn.atomic import file_in_the_way, write_atomic  # noqa: E402
 from contour_env.learn.shapes import (  # noqa: E402
     GUARD_SHAPE_SEED,
     MAX_SHAPES,
@@ -60,6 +60,9 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if args.out.is_dir():
         p.error(f"--out {args.out}: is a folder; expected the PNG file to write")
+    blocker = file_in_the_way(args.out.parent)
+    if blocker is not None:
+        p.error(f"--out {args.out}: {blocker} is a file, not a folder")
     if not args.out.parent.is_dir():
         p.error(f"--out {args.out}: folder {args.out.parent} does not exist")
     if args.shape_seed is not None and args.shape_seed < 0:

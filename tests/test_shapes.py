@@ -372,8 +372,9 @@ def test_plot_shapes_guard_draws_the_validators_guard_from_its_default_seed(tmp_
         (["--out", "{tmp}/"], "--out {tmp}: is a folder; expected the PNG file to write"),
         (["--shape-seed", "-1"], "--shape-seed must be a non-negative integer, got -1"),
         (["--guard", "--shape-seed", "-5"], "--shape-seed must be a non-negative integer, got -5"),
+        (["--out", "{tmp}/f/x.png"], "--out {tmp}/f/x.png: {tmp}/f is a file, not a folder"),
     ],
-    ids=["out-folder", "out-slash", "seed", "guard-seed"],
+    ids=["out-folder", "out-slash", "seed", "guard-seed", "out-under-file"],
 )
 def test_plot_shapes_refuses_bad_input_before_drawing(extra, message, tmp_path, capsys):
     """A folder as --out or a negative --shape-seed is argparse's one line (exit 2) before any
@@ -388,13 +389,14 @@ def test_plot_shapes_refuses_bad_input_before_drawing(extra, message, tmp_path, 
         raise AssertionError("drew the shapes")
 
     mod.shape_scenarios = mod.guard_scenarios = no_draw
+    (tmp_path / "f").write_text("kept")
     argv = ["--out", str(tmp_path / "x.png")] + [a.format(tmp=tmp_path) for a in extra]
     with pytest.raises(SystemExit) as exc:
         mod.main(argv)
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].endswith(f"error: {message.format(tmp=tmp_path)}")
-    assert not list(tmp_path.iterdir())
+    assert [p.name for p in tmp_path.iterdir()] == ["f"] and (tmp_path / "f").read_text() == "kept"
 
 
 def test_the_guard_seed_check_train_and_revalidate_share():
