@@ -367,6 +367,24 @@ def test_vector_env_zero_residual_batch_equals_one_batchsim(base_run):
 
 
 # ---------------------------------------------------------------------------- checkers
+def test_a_failed_first_reset_breaks_gymnasiums_passive_checker_as_the_readme_says():
+    """gymnasium 1.4's PassiveEnvChecker marks its reset check done before the env's reset
+    runs, so when that first reset raises, its first-step check unpacks None. The README tells
+    users what to do; this fails once gymnasium mends it (then drop the README's line)."""
+    import gymnasium as gym
+
+    for checker in (True, False):
+        env = gym.make("ContourTracking-v0", disable_env_checker=not checker)
+        with pytest.raises(ValueError, match="options: unknown key 'episode'"):
+            env.reset(options={"episode": 3})
+        env.reset(seed=0)
+        if checker:
+            with pytest.raises(TypeError, match="cannot unpack non-iterable NoneType"):
+                env.step(np.zeros(2, np.float32))
+        else:  # without the checker the env itself is fine
+            assert np.isfinite(env.step(np.zeros(2, np.float32))[1])
+
+
 @pytest.mark.parametrize("mode", MODES)
 def test_gymnasium_env_checker_passes(mode):
     from gymnasium.utils.env_checker import check_env
