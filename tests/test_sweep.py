@@ -336,3 +336,24 @@ def test_two_trial_sweep_on_local_ray_and_resume(local_ray, tmp_path):
     assert {r["run"]: started(r) for r in again} == before
     with pytest.raises(UsageError, match="exists; pass --resume to continue it or --force"):
         sw.run_sweep(s, tmp_path / "out")
+
+
+def test_a_ray_address_where_nothing_listens_is_one_line_at_once():
+    """ray.init retries such an address for minutes; the sweep and the leaderboard ask first."""
+    import socket
+
+    from contour_env.bench.leaderboard import main as board_main
+
+    with socket.socket() as srv:  # something listens here
+        srv.bind(("127.0.0.1", 0))
+        srv.listen()
+        port = srv.getsockname()[1]
+        sw.check_ray_address(f"127.0.0.1:{port}", "--address")
+        sw.check_ray_address(f"ray://127.0.0.1:{port}", "--address")
+    sw.check_ray_address("auto", "--address")  # Ray's own lookup
+    with pytest.raises(sw.UsageError, match=r"^--address '127.0.0.1:\d+': no Ray cluster answers"):
+        sw.check_ray_address(f"127.0.0.1:{port}", "--address")  # closed now
+    for bad in ("nohost", "host:", "host:port"):
+        with pytest.raises(sw.UsageError, match="expected HOST:PORT, ray://HOST:PORT or auto"):
+            sw.check_ray_address(bad, "--address")
+    assert board_main(["--ray", f"127.0.0.1:{port}", "--acrobot", "0"]) == 2

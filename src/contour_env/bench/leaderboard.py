@@ -679,7 +679,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _check_args(args) -> None:
-    """One line naming a bad ``--seeds``, ``--workers`` or ``--seed-block``."""
+    """One line naming a bad ``--seeds``, ``--workers``, ``--seed-block`` or a ``--ray``
+    address where no cluster answers."""
     from contour_env.model.scenarios import MAX_SEEDS
 
     if args.seeds is not None and not 1 <= args.seeds <= MAX_SEEDS:
@@ -688,6 +689,13 @@ def _check_args(args) -> None:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     if args.seed_block is not None and (args.ray is None or args.seed_block < 1):
         raise ValueError(f"--seed-block must be >= 1 and needs --ray, got {args.seed_block}")
+    if args.ray:  # a cluster's address: ray.init would retry an unreachable one for minutes
+        from contour_env.learn.sweep import UsageError, check_ray_address
+
+        try:
+            check_ray_address(args.ray, "--ray")
+        except UsageError as exc:
+            raise ValueError(str(exc)) from None
 
 
 def _check_out(args) -> Path:

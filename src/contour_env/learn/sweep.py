@@ -78,6 +78,7 @@ from contour_env.learn.training import UsageError, build_parser, export_run, pre
 __all__ = [
     "Sweep",
     "TrialRun",
+    "check_ray_address",
     "load_sweep",
     "main",
     "run_sweep",
@@ -395,6 +396,28 @@ def _tuner_objects(sweep: Sweep, runs_dir: Path):
     return trainable, tune_config
 
 
+def check_ray_address(address: str, option: str, timeout_s: float = 5.0) -> None:
+    """Raise UsageError unless a HOST:PORT (or ray://HOST:PORT) ``address`` takes a TCP
+    connection within ``timeout_s``: ``ray.init`` retries an address where nothing listens for
+    minutes. "auto" (Ray finds the local cluster itself, or says it has none) and "local" (a
+    new local instance) are not checked."""
+    import socket
+
+    if address in ("auto", "local"):
+        return
+    hostport = address.removeprefix("ray://")
+    host, _, port = hostport.rpartition(":")
+    if not host or not port.isdigit():
+        raise UsageError(f"{option} {address!r}: expected HOST:PORT, ray://HOST:PORT or auto")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
+    except OSError as exc:
+        raise UsageError(
+            f"{option} {address!r}: no Ray cluster answers there ({exc}); start one with "
+            "ray start --head, or give its address"
+        ) from None
+
+
 def _init_ray(address: str | None, num_cpus: int | None) -> bool:
     """Start or join Ray; returns whether this call started it (then the caller shuts it)."""
     import ray
@@ -403,6 +426,7 @@ def _init_ray(address: str | None, num_cpus: int | None) -> bool:
         return False
     t0 = time.perf_counter()
     if address:
+        check_ray_address(address, "--address")
         ray.init(address=address, log_to_driver=True)
     else:
         # Ray runs its workers at niceness 15: on a busy machine every other process then
