@@ -269,6 +269,37 @@ def test_scenario_file_errors(tmp_path):
         load_suite(f)
     with pytest.raises(ValueError, match="does not exist"):
         load_suite(tmp_path / "missing.yaml")
+    circle = "contour: {type: circle, center: [0.2, 0.1], radius: 0.04, period_s: 1.0}\n"
+    for extra, line in (  # once a TypeError, numpy's "could not convert string to float: 'r'"
+        ("name: x\nduration_s: abc\n", "Scenario.duration_s must be a number, got 'abc'"),
+        ("name: x\ndt: true\n", "Scenario.dt must be a number, got True"),
+        ("name: x\nq0: refrence\n", "q0 must be reference or two angles [rad], got 'refrence'"),
+        ("name: x\nq0: [0.1, a]\n", "Scenario.q0 must be two finite numbers, got (0.1, 'a')"),
+        ("name: my circle/x\n", "scenario name 'my circle/x': use letters, digits and _ . + -"),
+        ("name: ..\n", "scenario name '..': use letters"),
+    ):
+        f.write_text(extra + circle)
+        with pytest.raises(ValueError) as exc:
+            load_suite(f)
+        assert line in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_a_scenario_file_may_not_reuse_a_scored_name(tmp_path, capsys):
+    """The scores are kept by scenario name: a file's 'paper' beside the suite's would merge."""
+    from contour_env.bench.leaderboard import main as board_main
+
+    f = tmp_path / "paper.yaml"
+    f.write_text(
+        "name: paper\ncontour: {type: circle, center: [0.2, 0.1], radius: 0.04, period_s: 1.0}\n"
+    )
+    argv = ["--scenarios", "paper", "--scenario-file", str(f), "--methods", "PID"]
+    assert board_main([*argv, "--out", str(tmp_path / "o"), "--acrobot", "0"]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line == (
+        f"error: --scenario-file {str(f)!r}: a scenario named 'paper' is scored already (from "
+        "the suite or an earlier file); rename it"
+    )
+    assert not (tmp_path / "o").exists()
 
 
 def test_method_selection_keeps_given_agents_and_their_bases():

@@ -742,6 +742,11 @@ def _resolve_scenarios(args, chosen) -> tuple[list[Scenario], dict[str, str]]:
     for f in args.scenario_file:
         suite = load_suite(f)
         for n, sc in suite.scenarios.items():
+            if any(s.name == n for s in scenarios):  # the scores are kept by name
+                raise ValueError(
+                    f"--scenario-file {f!r}: a scenario named {n!r} is scored already (from the "
+                    "suite or an earlier file); rename it"
+                )
             object.__setattr__(sc, "_ref", (n, str(Path(f).resolve())))
             scenarios.append(sc)
             splits[n] = "custom"

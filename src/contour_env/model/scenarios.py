@@ -27,6 +27,7 @@ import dataclasses
 import difflib
 import hashlib
 import json
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -151,6 +152,15 @@ def _plain(x: Any) -> Any:
     return x
 
 
+#: A scenario name read from data: it names the leaderboard's files (``traces_<name>.png``).
+_NAME = re.compile(r"[A-Za-z0-9_.+-]+")
+
+
+def _is_number(x: Any) -> bool:
+    """An int or float (numpy's too), not a bool: YAML's true is no duration."""
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
+
+
 @dataclass(frozen=True)
 class Scenario:
     """One task: contour, world, sensors, actuators, initial state and timing.
@@ -190,10 +200,19 @@ class Scenario:
         if not isinstance(self.contour, Contour):
             raise ValueError(f"Scenario.contour must be a Contour, got {self.contour!r}")
         for name in ("q0", "dq0"):
-            v = np.asarray(getattr(self, name), dtype=float)
-            if v.shape != (2,) or not np.all(np.isfinite(v)):
-                raise ValueError(f"Scenario.{name} must be two finite numbers, got {v.tolist()}")
+            given = getattr(self, name)
+            try:
+                v = np.asarray(given, dtype=float)
+            except (TypeError, ValueError):
+                v = None
+            if v is None or v.shape != (2,) or not np.all(np.isfinite(v)):
+                shown = given if v is None else v.tolist()
+                raise ValueError(f"Scenario.{name} must be two finite numbers, got {shown!r}")
             object.__setattr__(self, name, (float(v[0]), float(v[1])))
+        for name in ("dt", "substeps", "duration_s", "q0_spread_rad", "elbow"):
+            value = getattr(self, name)
+            if not (_is_number(value) or (name == "duration_s" and value is None)):
+                raise ValueError(f"Scenario.{name} must be a number, got {value!r}")
         if not (self.dt > 0 and np.isfinite(self.dt)):
             raise ValueError(f"Scenario.dt must be > 0, got {self.dt!r}")
         if int(self.substeps) != self.substeps or self.substeps < 1:
@@ -272,6 +291,11 @@ class Scenario:
         """
         d = dict(d)
         name = str(d.pop("name", name or "custom"))
+        if name in (".", "..") or not _NAME.fullmatch(name):
+            raise ValueError(
+                f"scenario name {name!r}: use letters, digits and _ . + - only (it names the "
+                "leaderboard's files)"
+            )
         d.pop("split", None)
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(d) - known)
@@ -296,6 +320,9 @@ class Scenario:
                 value = d.pop(key)
                 kw[key] = typ.from_dict(value or {})
         for key in ("q0", "dq0"):
+            if isinstance(d.get(key), str) and not (key == "q0" and d[key] == "reference"):
+                want = "reference or two angles [rad]" if key == "q0" else "two speeds [rad/s]"
+                raise ValueError(f"scenario {name!r}: {key} must be {want}, got {d[key]!r}")
             if key in d and not (key == "q0" and d[key] == "reference"):
                 kw[key] = tuple(d.pop(key))
         kw.update({k: v for k, v in d.items() if k != "q0"})
