@@ -56,6 +56,27 @@ def test_the_constraint_rejects_a_trial_that_chatters_more(tmp_path):
     assert study.best_trial.number == 1  # Optuna reads the same constraint
 
 
+def test_only_the_worker_that_creates_a_study_enqueues_the_paper_gains(tmp_path, monkeypatch):
+    """Two workers that start together both found the paper-gain trial missing and enqueued it
+    twice (CI once saw two of them): a worker that joins an existing study enqueues nothing."""
+    optuna = pytest.importorskip("optuna")
+    calls = []
+    enqueue = optuna.Study.enqueue_trial
+
+    def counted(self, *a, **k):
+        calls.append(a)
+        return enqueue(self, *a, **k)
+
+    monkeypatch.setattr(optuna.Study, "enqueue_trial", counted)
+    storage = f"sqlite:///{tmp_path / 's.db'}"
+    first = tuning.open_study(storage, "st", {"law": "x"}, 1)
+    second = tuning.open_study(storage, "st", {"law": "x"}, 2)
+    assert len(calls) == 1
+    waiting = [t for t in second.trials if t.state == optuna.trial.TrialState.WAITING]
+    assert [t.system_attrs["fixed_params"] for t in waiting] == [tuning.PAPER_VALUES]
+    assert first.trials[0].number == waiting[0].number == 0
+
+
 def test_a_two_trial_run_writes_a_file_the_leaderboard_loads(tmp_path, monkeypatch):
     pytest.importorskip("optuna")
     from contour_env.bench import leaderboard

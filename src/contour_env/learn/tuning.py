@@ -233,22 +233,28 @@ def open_study(
     scenario hashes, seeds, suite version, constraint) must match the study's, or a ValueError
     says which entry differs. Returns the study, its sampler a TPESampler seeded with
     ``sampler_seed`` (it models the trials' constraints); ``paper_values`` (default
-    CCCANTSMC's) is enqueued as its first trial."""
+    CCCANTSMC's) is enqueued as its first trial by the worker that creates the study."""
     import optuna
 
     try:
         _sqlite_parent(storage)
     except OSError as exc:  # a file where its folder should be, no permission
         raise ValueError(f"--storage {storage!r}: cannot create its folder: {exc}") from None
+    sampler = optuna.samplers.TPESampler(seed=sampler_seed)
     for attempt in range(5):
         try:
-            study = optuna.create_study(
-                storage=storage,
-                study_name=study_name,
-                direction="minimize",
-                sampler=optuna.samplers.TPESampler(seed=sampler_seed),
-                load_if_exists=True,
-            )
+            try:
+                study = optuna.create_study(
+                    storage=storage,
+                    study_name=study_name,
+                    direction="minimize",
+                    sampler=sampler,
+                    load_if_exists=False,
+                )
+                created = True
+            except optuna.exceptions.DuplicatedStudyError:
+                study = optuna.load_study(study_name=study_name, storage=storage, sampler=sampler)
+                created = False
             break
         except (ImportError, ValueError, optuna.exceptions.OptunaError) as exc:
             raise ValueError(f"--storage {storage!r}: {str(exc).splitlines()[0]}") from None
@@ -282,7 +288,10 @@ def open_study(
     else:
         study.set_user_attr("sampler_seeds", [*seeds_used, sampler_seed])
     # Trial 0 is the paper's gains, so the result can only match or beat them on this split.
-    study.enqueue_trial(paper_values or PAPER_VALUES, skip_if_exists=True)
+    # Only the worker that created the study enqueues it: two workers that start together
+    # would each find it missing and enqueue it twice (skip_if_exists is no lock).
+    if created:
+        study.enqueue_trial(paper_values or PAPER_VALUES, skip_if_exists=True)
     return study
 
 
