@@ -46,7 +46,9 @@ def test_two_tuner_workers_join_one_sqlite_study(tmp_path):
     assert len(workers) == 2, workers
     paper = [t for t in done if t.params["xi"] == 10.0 and t.params["kp_c"] == 500.0]
     assert len(paper) == 1  # enqueued once, though both workers asked
-    assert sorted(study.user_attrs["sampler_seeds"]) == [1, 2]
+    from contour_env.learn.tuning import sampler_seeds
+
+    assert sampler_seeds(study) == [1, 2]  # each worker's own key: none lost to the other
     # The worker that finished last wrote the best feasible trial of all four (a trial that
     # chatters more than the untuned law is infeasible, however accurate: learn.tuning).
     from contour_env.learn.tuning import constraint_of

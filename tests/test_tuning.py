@@ -75,6 +75,7 @@ def test_only_the_worker_that_creates_a_study_enqueues_the_paper_gains(tmp_path,
     waiting = [t for t in second.trials if t.state == optuna.trial.TrialState.WAITING]
     assert [t.system_attrs["fixed_params"] for t in waiting] == [tuning.PAPER_VALUES]
     assert first.trials[0].number == waiting[0].number == 0
+    assert tuning.sampler_seeds(second) == [1, 2]
 
 
 def test_a_two_trial_run_writes_a_file_the_leaderboard_loads(tmp_path, monkeypatch):

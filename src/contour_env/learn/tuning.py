@@ -222,6 +222,15 @@ def _sqlite_parent(storage: str) -> None:
         Path(storage[len(prefix) :]).parent.mkdir(parents=True, exist_ok=True)
 
 
+#: The user attribute prefix of a study's sampler seeds: ``sampler_seed:<k>``, one per worker.
+_SEED_ATTR = "sampler_seed:"
+
+
+def sampler_seeds(study) -> list[int]:
+    """The sampler seeds of the workers that joined ``study``, sorted."""
+    return sorted(int(k[len(_SEED_ATTR) :]) for k in study.user_attrs if k.startswith(_SEED_ATTR))
+
+
 def open_study(
     storage: str,
     study_name: str,
@@ -278,15 +287,14 @@ def open_study(
             f"study {study_name!r} in {storage} scores another objective ({diff}: "
             f"{old.get(diff)!r}, here {identity.get(diff)!r}); pass another --study-name"
         )
-    seeds_used = list(attrs.get("sampler_seeds", []))
-    if sampler_seed in seeds_used:
+    if sampler_seed in sampler_seeds(study):
         print(
             f"note: sampler seed {sampler_seed} already joined study {study_name!r}; a worker "
             "with the same seed repeats the random start-up trials of the other",
             file=sys.stderr,
         )
-    else:
-        study.set_user_attr("sampler_seeds", [*seeds_used, sampler_seed])
+    else:  # one key per seed: workers that join together each write their own, none lost
+        study.set_user_attr(f"{_SEED_ATTR}{sampler_seed}", True)
     # Trial 0 is the paper's gains, so the result can only match or beat them on this split.
     # Only the worker that created the study enqueues it: two workers that start together
     # would each find it missing and enqueue it twice (skip_if_exists is no lock).
