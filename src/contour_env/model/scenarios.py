@@ -53,6 +53,7 @@ from contour_env.model.world import (
     UncertaintySpec,
     WorldSpec,
 )
+from contour_env.model.world.specs import _is_num
 
 __all__ = [
     "Scenario",
@@ -156,11 +157,6 @@ def _plain(x: Any) -> Any:
 _NAME = re.compile(r"[A-Za-z0-9_.+-]+")
 
 
-def _is_number(x: Any) -> bool:
-    """An int or float (numpy's too), not a bool: YAML's true is no duration."""
-    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
-
-
 @dataclass(frozen=True)
 class Scenario:
     """One task: contour, world, sensors, actuators, initial state and timing.
@@ -211,7 +207,7 @@ class Scenario:
             object.__setattr__(self, name, (float(v[0]), float(v[1])))
         for name in ("dt", "substeps", "duration_s", "q0_spread_rad", "elbow"):
             value = getattr(self, name)
-            if not (_is_number(value) or (name == "duration_s" and value is None)):
+            if not (_is_num(value) or (name == "duration_s" and value is None)):  # not YAML's true
                 raise ValueError(f"Scenario.{name} must be a number, got {value!r}")
         if not (self.dt > 0 and np.isfinite(self.dt)):
             raise ValueError(f"Scenario.dt must be > 0, got {self.dt!r}")
