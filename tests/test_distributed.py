@@ -45,7 +45,7 @@ def test_two_tuner_workers_join_one_sqlite_study(tmp_path):
     workers = {t.user_attrs["worker"] for t in done}
     assert len(workers) == 2, workers
     paper = [t for t in done if t.params["xi"] == 10.0 and t.params["kp_c"] == 500.0]
-    assert len(paper) == 1  # enqueued once, though both workers asked
+    assert len(paper) == 1  # scored once, by the worker that created the study
     from contour_env.learn.tuning import sampler_seeds
 
     assert sampler_seeds(study) == [1, 2]  # each worker's own key: none lost to the other
@@ -71,10 +71,10 @@ def test_tuner_refuses_a_study_of_another_objective(tmp_path):
 
     storage = f"sqlite:///{tmp_path / 's.db'}"
     ident = {"split": "train", "scenarios": {"a": "h1"}, "seeds": [0], "suite_version": "v"}
-    study = open_study(storage, "s", ident, 0)
-    assert len(study.trials) == 1  # the paper's gains, enqueued
-    open_study(storage, "s", ident, 1)
-    assert len(study.trials) == 1  # not enqueued twice
+    study, created = open_study(storage, "s", ident, 0)
+    assert created and study.trials == []  # the paper's gains: scored by _run_trials
+    _, created = open_study(storage, "s", ident, 1)
+    assert not created and study.trials == []
     with pytest.raises(ValueError, match=r"another objective \(seeds: \[0\], here \[0, 1\]\)"):
         open_study(storage, "s", {**ident, "seeds": [0, 1]}, 2)
 

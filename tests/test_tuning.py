@@ -56,26 +56,35 @@ def test_the_constraint_rejects_a_trial_that_chatters_more(tmp_path):
     assert study.best_trial.number == 1  # Optuna reads the same constraint
 
 
-def test_only_the_worker_that_creates_a_study_enqueues_the_paper_gains(tmp_path, monkeypatch):
+def test_only_the_worker_that_creates_a_study_scores_the_paper_gains(tmp_path):
     """Two workers that start together both found the paper-gain trial missing and enqueued it
-    twice (CI once saw two of them): a worker that joins an existing study enqueues nothing."""
+    twice (CI once saw two of them). Enqueued once, it was still a waiting trial that both could
+    take from an sqlite storage (no row lock): both ran it, and the second one's result was
+    refused ("Cannot tell a COMPLETE trial", seen in a full test run). Now nothing waits: the
+    worker that creates the study scores the paper's gains itself and adds the finished trial,
+    and a worker that joins adds nothing."""
     optuna = pytest.importorskip("optuna")
-    calls = []
-    enqueue = optuna.Study.enqueue_trial
-
-    def counted(self, *a, **k):
-        calls.append(a)
-        return enqueue(self, *a, **k)
-
-    monkeypatch.setattr(optuna.Study, "enqueue_trial", counted)
     storage = f"sqlite:///{tmp_path / 's.db'}"
-    first = tuning.open_study(storage, "st", {"law": "x"}, 1)
-    second = tuning.open_study(storage, "st", {"law": "x"}, 2)
-    assert len(calls) == 1
-    waiting = [t for t in second.trials if t.state == optuna.trial.TrialState.WAITING]
-    assert [t.system_attrs["fixed_params"] for t in waiting] == [tuning.PAPER_VALUES]
-    assert first.trials[0].number == waiting[0].number == 0
+    first, created = tuning.open_study(storage, "st", {"law": "x"}, 1)
+    second, joined = tuning.open_study(storage, "st", {"law": "x"}, 2)
+    assert (created, joined) == (True, False)
+    assert second.trials == []  # no waiting trial for two workers to take
     assert tuning.sampler_seeds(second) == [1, 2]
+    space, paper = tuning.search_space("PID")
+    tuning._run_trials(first, "PID", space, [SC], [0], 2, 1, paper)
+    (trial,) = second.trials
+    assert trial.state == optuna.trial.TrialState.COMPLETE
+    assert trial.params == paper == {"kp_scale": 1.0, "ki_scale": 1.0, "kd_scale": 1.0}
+    # Its score, computed another way: PID's contour RMS over CCCANTSMC's, both untuned.
+    pid = tuning.run_metrics("PID", {}, [SC], [0], 2)[SC]["contour_rms"]
+    ref = tuning.run_metrics("CCCANTSMC", {}, [SC], [0], 2)[SC]["contour_rms"]
+    assert trial.value == pytest.approx(float(np.mean(pid) / np.mean(ref)), rel=1e-9)
+    assert abs(trial.value - 1.0) > 0.1  # PID's own score, not the reference's 1
+    # The untuned law against itself: a chattering ratio of exactly 1, feasible, as the
+    # sampler and best_feasible read it.
+    assert trial.user_attrs["chattering_ratio"] == 1.0
+    assert trial.system_attrs["constraints:chattering"] == 0.0
+    assert tuning.best_feasible(second).number == trial.number
 
 
 def test_a_two_trial_run_writes_a_file_the_leaderboard_loads(tmp_path, monkeypatch):

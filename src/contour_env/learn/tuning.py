@@ -15,8 +15,9 @@ train scenarios of its chattering over the untuned law's (the leaderboard's effo
 the search is constrained, not penalised: each trial sets Optuna's constraint
 ``trial.set_constraint("chattering", ratio - 1)`` (feasible when <= 0), which the TPE sampler
 models (c-TPE), and the file gets the trial of least score among the feasible ones
-(:func:`best_feasible`), never an infeasible trial however accurate. The study's first trial is
-the untuned law (ratio exactly 1, feasible), so a feasible trial always exists.
+(:func:`best_feasible`), never an infeasible trial however accurate. The first trial of the worker
+that creates the study is the untuned law (ratio exactly 1, feasible), so a feasible trial
+always exists.
 
 The study lives in Optuna's RDB storage (``--storage URL``; default a sqlite file,
 ``sqlite:///out/tune_<law>.db``; any SQLAlchemy URL, e.g. a PostgreSQL or MySQL server, for
@@ -71,7 +72,7 @@ def default_storage(controller: str) -> str:
     return f"sqlite:///out/tune_{controller.lower()}.db"
 
 
-#: The paper's gains as searched values: the study's first trial (enqueued once per study).
+#: The paper's gains as searched values: the first trial of the worker that creates a study.
 PAPER_VALUES = {
     "c1_scale": 1.0,
     "c2_scale": 1.0,
@@ -236,13 +237,15 @@ def open_study(
     study_name: str,
     identity: dict,
     sampler_seed: int,
-    paper_values: dict | None = None,
 ):
     """Create or join the study ``study_name`` in ``storage``; its ``identity`` (law, split,
     scenario hashes, seeds, suite version, constraint) must match the study's, or a ValueError
     says which entry differs. Returns the study, its sampler a TPESampler seeded with
-    ``sampler_seed`` (it models the trials' constraints); ``paper_values`` (default
-    CCCANTSMC's) is enqueued as its first trial by the worker that creates the study."""
+    ``sampler_seed`` (it models the trials' constraints), and whether this call created it.
+    The worker that creates a study scores the paper's gains as its first trial
+    (:func:`_run_trials`); nothing is enqueued, since two workers could both take an enqueued
+    trial from an sqlite storage (it has no row lock), run it, and the second one's result
+    would be refused ("Cannot tell a COMPLETE trial")."""
     import optuna
 
     try:
@@ -295,12 +298,7 @@ def open_study(
         )
     else:  # one key per seed: workers that join together each write their own, none lost
         study.set_user_attr(f"{_SEED_ATTR}{sampler_seed}", True)
-    # Trial 0 is the paper's gains, so the result can only match or beat them on this split.
-    # Only the worker that created the study enqueues it: two workers that start together
-    # would each find it missing and enqueue it twice (skip_if_exists is no lock).
-    if created:
-        study.enqueue_trial(paper_values or PAPER_VALUES, skip_if_exists=True)
-    return study
+    return study, created
 
 
 def _build_parser(controller: str | None) -> argparse.ArgumentParser:
@@ -373,8 +371,23 @@ def _study_identity(law: str, args, suite, scenarios: list[str], space: dict) ->
     return identity, study_name
 
 
-def _run_trials(study, law: str, space: dict, scenarios, seeds, suite_version: int, n: int):
-    """Run ``n`` trials of ``study`` (a rich progress bar showing the best feasible score)."""
+def _run_trials(
+    study,
+    law: str,
+    space: dict,
+    scenarios,
+    seeds,
+    suite_version: int,
+    n: int,
+    paper_values: dict | None = None,
+):
+    """Run ``n`` trials of ``study`` (a rich progress bar showing the best feasible score).
+
+    With ``paper_values`` (the worker that created the study passes its law's), the first of
+    them is the paper's gains: scored here and added as a finished trial, so the result can only
+    match or beat them on this split. It is never a waiting trial that another worker could take
+    too (see :func:`open_study`)."""
+    import optuna
     from rich.progress import Progress
 
     worker = f"{platform.node()}:{os.getpid()}"
@@ -383,18 +396,14 @@ def _run_trials(study, law: str, space: dict, scenarios, seeds, suite_version: i
         reference if law == REFERENCE else run_metrics(law, {}, scenarios, seeds, suite_version)
     )
 
+    def evaluate(values: dict) -> tuple[float, float]:
+        params = params_from_trial_values(values, law)
+        return score(params, scenarios, seeds, reference, law, untuned, suite_version)
+
     def objective(trial):
         trial.set_user_attr("worker", worker)
         v = {k: trial.suggest_float(k, lo, hi, log=log) for k, (lo, hi, log) in space.items()}
-        value, chatter = score(
-            params_from_trial_values(v, law),
-            scenarios,
-            seeds,
-            reference,
-            law,
-            untuned,
-            suite_version,
-        )
+        value, chatter = evaluate(v)
         trial.set_user_attr("chattering_ratio", chatter)
         trial.set_constraint("chattering", chatter - 1.0)
         return value
@@ -405,11 +414,29 @@ def _run_trials(study, law: str, space: dict, scenarios, seeds, suite_version: i
 
     with Progress() as bar:
         task = bar.add_task(f"tuning {law}", total=n)
-        study.optimize(
-            objective,
-            n_trials=n,
-            callbacks=[lambda s, t: bar.update(task, advance=1, description=shown(s, t))],
-        )
+        if paper_values is not None:
+            value, chatter = evaluate(paper_values)
+            dists = {
+                k: optuna.distributions.FloatDistribution(lo, hi, log=log)
+                for k, (lo, hi, log) in space.items()
+            }
+            study.add_trial(
+                optuna.trial.create_trial(
+                    params=dict(paper_values),
+                    distributions=dists,
+                    value=value,
+                    user_attrs={"worker": worker, "chattering_ratio": chatter},
+                    constraints={"chattering": chatter - 1.0},
+                )
+            )
+            n -= 1
+            bar.update(task, advance=1, description=shown(study, None))
+        if n > 0:
+            study.optimize(
+                objective,
+                n_trials=n,
+                callbacks=[lambda s, t: bar.update(task, advance=1, description=shown(s, t))],
+            )
 
 
 def _tuned_doc(law, best, done, infeasible, space, identity, study_name, storage, args, t0):
@@ -491,14 +518,23 @@ def main(argv: list[str] | None = None, controller: str | None = None) -> int:
     try:
         scenarios = _pick_scenarios(args, suite)
         identity, study_name = _study_identity(law, args, suite, scenarios, space)
-        study = open_study(storage, study_name, identity, args.sampler_seed, paper_values)
+        study, created = open_study(storage, study_name, identity, args.sampler_seed)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     t0 = time.time()
-    _run_trials(study, law, space, scenarios, identity["seeds"], suite.version, args.trials)
+    _run_trials(
+        study,
+        law,
+        space,
+        scenarios,
+        identity["seeds"],
+        suite.version,
+        args.trials,
+        paper_values if created else None,
+    )
     best = best_feasible(study)  # over every worker's trials
-    if best is None:  # only if trial 0 (the untuned law) failed
+    if best is None:  # only if the paper-gain trial (the untuned law) failed
         print("error: no feasible trial in the study", file=sys.stderr)
         return 1
     done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
