@@ -240,8 +240,9 @@ def open_study(
 ):
     """Create or join the study ``study_name`` in ``storage``; its ``identity`` (law, split,
     scenario hashes, seeds, suite version, constraint) must match the study's, or a ValueError
-    says which entry differs. Returns the study, its sampler a TPESampler seeded with
-    ``sampler_seed`` (it models the trials' constraints), and whether this call created it.
+    says which entry differs. Returns ``(study, created)``: the study, its sampler a TPESampler
+    seeded with ``sampler_seed`` (it models the trials' constraints), and whether this call
+    created it.
     The worker that creates a study scores the paper's gains as its first trial
     (:func:`_run_trials`); nothing is enqueued, since two workers could both take an enqueued
     trial from an sqlite storage (it has no row lock), run it, and the second one's result
