@@ -501,6 +501,12 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
         help="fewer repeats and steps (a smoke test; the counts given explicitly still hold)",
     )
     args = ap.parse_args(argv)
+    if args.out:  # before the minutes of timing, not after them
+        from contour_env.learn.atomic import file_problem
+
+        problem = file_problem(args.out)
+        if problem is not None:
+            ap.error(f"--out {args.out}: {problem}")
     for name, (full, quick) in _COUNTS.items():
         value = getattr(args, name)
         if value is None:

@@ -21,7 +21,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
-from contour_env.learn.atomic import file_in_the_way, write_atomic  # noqa: E402
+from contour_env.learn.atomic import file_in_the_way, unwritable, write_atomic  # noqa: E402
 from contour_env.learn.shapes import (  # noqa: E402
     GUARD_SHAPE_SEED,
     MAX_SHAPES,
@@ -65,6 +65,9 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"--out {args.out}: {blocker} is a file, not a folder")
     if not args.out.parent.is_dir():
         p.error(f"--out {args.out}: folder {args.out.parent} does not exist")
+    denied = unwritable(args.out.parent)
+    if denied is not None:
+        p.error(f"--out {args.out}: {denied[0]} cannot be written ({denied[1]})")
     if args.shape_seed is not None and args.shape_seed < 0:
         p.error(f"--shape-seed must be a non-negative integer, got {args.shape_seed}")
 

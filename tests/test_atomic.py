@@ -103,3 +103,24 @@ def test_file_in_the_way_is_the_nearest_existing_part_that_is_not_a_folder(tmp_p
     assert file_in_the_way(tmp_path / "d") is None
     assert file_in_the_way(tmp_path / "d" / "new" / "deeper") is None
     assert file_in_the_way(str(tmp_path / "f" / "a")) == tmp_path / "f"  # a str is taken too
+
+
+def test_unwritable_names_the_nearest_existing_folder_and_the_systems_reason(read_only, tmp_path):
+    from contour_env.learn.atomic import file_problem, unwritable
+
+    assert unwritable(tmp_path) is None and unwritable(tmp_path / "new" / "deeper") is None
+    assert not (tmp_path / "new").exists()  # the probe makes nothing that stays
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ro"]
+    where, why = unwritable(read_only)
+    assert where == read_only and why
+    with pytest.raises(OSError):
+        (read_only / "f").write_text("x")
+    with pytest.raises(OSError) as exc:  # the reason is the one making a folder gets
+        (read_only / "d").mkdir()
+    assert why == exc.value.strerror
+    assert unwritable(read_only / "a" / "b") == (read_only, why)
+    assert file_problem(read_only / "a.json") == f"{read_only} cannot be written ({why})"
+    (tmp_path / "f").write_text("x")
+    assert file_problem(tmp_path / "f" / "a.json") == f"{tmp_path / 'f'} is a file, not a folder"
+    assert file_problem(tmp_path) == f"{tmp_path} is a folder; expected a file"
+    assert file_problem(tmp_path / "new" / "a.json") is None

@@ -6,6 +6,8 @@ its outputs there or run into the timeout)."""
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
 import subprocess
 import sys
 from pathlib import Path
@@ -76,3 +78,71 @@ def test_paper_usage_names_its_documented_entry_point(capsys):
     with pytest.raises(SystemExit):
         paper.main(["--help"])
     assert capsys.readouterr().out.startswith("usage: python eval/paper.py ")
+
+
+def _load_script(path: str):
+    spec = importlib.util.spec_from_file_location(Path(path).stem, ROOT / path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _entry(name: str):
+    if name.endswith(".py"):
+        return _load_script(name).main
+    return importlib.import_module(name).main
+
+
+#: Each command that writes an output path, with ``{ro}`` for the read-only folder.
+_WRITERS = [
+    ("contour_env.bench.leaderboard", ["--out", "{ro}/lb", "--methods", "PID", "--scenarios",
+                                       "paper", "--no-agents", "--quiet", "--acrobot", "0"]),
+    ("contour_env.bench.paper", ["--out", "{ro}/paper"]),
+    ("contour_env.bench.resolution", ["--out", "{ro}/res.json"]),
+    ("contour_env.bench.transfer", ["--agent", "agents/v2/ppo_history_sq2g_v2", "--out",
+                                    "{ro}/sub/t.json"]),
+    ("contour_env.learn.tuning", ["--controller", "PID", "--trials", "1", "--out", "{ro}/t.yaml"]),
+    ("contour_env.learn.training", ["--algo", "ppo", "--mode", "residual", "--timesteps", "10",
+                                    "--out", "{ro}/runs"]),
+    ("contour_env.learn.sweep", ["train/sweep_example.yaml", "--out", "{ro}/sweeps"]),
+    ("eval/benchmark.py", ["--quick", "--out", "{ro}/bench.json"]),
+    ("eval/plot_shapes.py", ["--out", "{ro}/shapes.png"]),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("entry", "argv"), _WRITERS, ids=[e for e, _ in _WRITERS])
+def test_an_output_path_that_cannot_be_written_is_one_line_before_any_work(
+    entry, argv, read_only, capsys, monkeypatch
+):
+    """Each writer checks that it can make its output before it scores, trains or times
+    anything (a read-only folder used to be found at the end, when writing): exit 2, and an
+    error line naming the folder and the system's reason."""
+    from contour_env.learn.atomic import unwritable
+
+    monkeypatch.chdir(ROOT)
+    why = unwritable(read_only)[1]
+    main = _entry(entry)
+    try:
+        rc = main([a.replace("{ro}", str(read_only)) for a in argv])
+    except SystemExit as exc:  # argparse's parser.error
+        rc = exc.code
+    err = capsys.readouterr().err
+    assert rc == 2
+    last = err.strip().splitlines()[-1]
+    assert "error: --out " in last  # argparse's prog: name first
+    quote = "'" if f"'{read_only}'" in last else ""  # the flags quoted with !r
+    assert f"{read_only}{quote} cannot be written ({why})" in last
+
+
+def test_paper_refuses_out_with_no_plots(tmp_path, capsys):
+    """``--out`` with ``--no-plots`` used to be ignored without a word: the folder stayed
+    empty. Now it is one line, and nothing runs."""
+    from contour_env.bench import paper
+
+    assert paper.main(["--out", str(tmp_path / "figs"), "--no-plots"]) == 2
+    err = capsys.readouterr().err
+    assert err == (
+        f"error: --out {tmp_path / 'figs'} names the figures' folder and --no-plots writes no "
+        "figures; drop one of them\n"
+    )
+    assert not list(tmp_path.iterdir())

@@ -1,5 +1,6 @@
 """The Gymnasium environment, its native vector version and the SB3 VecEnv."""
 
+import re
 import subprocess
 import sys
 import warnings
@@ -734,6 +735,54 @@ def test_sb3_vecenv_autoresets_with_terminal_observation():
     np.testing.assert_array_equal(obs[1], single.reset()[0])
     assert venv.get_attr("render_mode") == [None, None]
     assert venv.env_is_wrapped(gym.Wrapper) == [False, False]
+
+
+@pytest.mark.parametrize("bad", [-3, 1.5, "7", True])
+def test_every_vecenv_refuses_a_bad_seed_when_it_is_given(bad):
+    """``seed(-3)`` used to pass and fail at the next ``reset()`` with gymnasium's message
+    (a float was truncated); now the seed call itself is one line naming the value, and the
+    env keeps its earlier seeds."""
+    sb3 = pytest.importorskip("contour_env.envs.sb3")
+    msg = f"seed: expected a non-negative integer or None, got {bad!r}"
+    venv = sb3.ContourTrackingSB3VecEnv(num_envs=2, scenario=short(0.02))
+    venv.seed(3)
+    with pytest.raises(ValueError, match=f"^{re.escape(msg)}$"):
+        venv.seed(bad)
+    first = venv.reset()  # the seeds of seed(3) still hold
+    np.testing.assert_array_equal(first[1], ContourTrackingEnv(short(0.02)).reset(seed=4)[0])
+    vec = ContourTrackingVectorEnv(num_envs=2, scenario=short(0.02))
+    if isinstance(bad, int):
+        with pytest.raises(ValueError, match=f"^{re.escape(msg)}$"):
+            vec.reset(seed=bad)
+    else:
+        with pytest.raises(ValueError, match=r"^seed: expected a non-negative integer, one per"):
+            vec.reset(seed=bad)
+    with pytest.raises(
+        ValueError,
+        match=re.escape(f"seed[1]: expected a non-negative integer or None, got {bad!r}"),
+    ):
+        vec.reset(seed=[0, bad])
+    vec.reset(seed=[0, None])  # None leaves a sub-env's generator as it is
+
+
+def test_get_attr_scenario_name_names_each_envs_scenario():
+    """The single env, the SB3 VecEnv and the training mix all answer ``scenario_name``."""
+    sb3 = pytest.importorskip("contour_env.envs.sb3")
+    from contour_env.learn.vec import ScenarioMixVecEnv
+
+    env = gym.make("ContourTracking-v0", scenario="tri_loe_v2")
+    assert env.unwrapped.scenario_name == env.get_wrapper_attr("scenario_name") == "tri_loe_v2"
+    venv = sb3.ContourTrackingSB3VecEnv(num_envs=2, scenario="circle_bias_v2")
+    assert venv.get_attr("scenario_name") == ["circle_bias_v2"] * 2
+    names = ["tri_loe_v2", "circle_bias_v2"]
+    kw = {"action_mode": "residual"}
+    mix = ScenarioMixVecEnv(names, 3, kw, {n: "numpy" for n in names}, fused=False)
+    assert mix.get_attr("scenario_name") == ["tri_loe_v2", "circle_bias_v2", "tri_loe_v2"]
+    assert [s.get_attr("scenario_name")[0] for s in mix.subs] == names
+    with pytest.raises(
+        ValueError, match=r"^seed: expected a non-negative integer or None, got -1$"
+    ):
+        mix.seed(-1)
 
 
 @pytest.mark.slow

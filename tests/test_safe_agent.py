@@ -414,6 +414,25 @@ def test_bad_convert_options_are_one_line(agents, tmp_path, capsys):
     assert not (zip_path.parent / AGENT_FILE).exists()
 
 
+def test_convert_to_a_folder_that_cannot_be_written_is_one_line(
+    agents, tmp_path, capsys, read_only
+):
+    """A read-only --out is named before the model is loaded or a file written."""
+    from contour_env.learn.atomic import unwritable
+    from contour_env.learn.safe_agent import main as safe_main
+
+    zip_path = _copy_run(agents["ppo"][0], tmp_path / "run")
+    before = sorted(p.name for p in zip_path.parent.iterdir())
+    why = unwritable(read_only)[1]
+    assert safe_main(["--convert", str(zip_path), "--out", str(read_only / "agent")]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line == (
+        f"train.py: error: --convert: --out {str(read_only / 'agent')!r}: {str(read_only)!r} "
+        f"cannot be written ({why})"
+    )
+    assert sorted(p.name for p in zip_path.parent.iterdir()) == before
+
+
 def test_a_failed_conversion_check_leaves_no_file_and_no_folder(agents, tmp_path, monkeypatch):
     """The agent is written and checked aside, then moved in: a failing bitwise check (faked
     here) leaves the model's folder as it was and makes no --out folder (it used to leave

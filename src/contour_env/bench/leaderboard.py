@@ -53,7 +53,7 @@ from contour_env.bench.stats import (
 from contour_env.control.laws import CONTROLLERS, make_controller
 from contour_env.engine import simulate
 from contour_env.learn.agents import AGENTS_DIR, REPO_ROOT
-from contour_env.learn.atomic import file_in_the_way, write_atomic
+from contour_env.learn.atomic import file_in_the_way, unwritable, write_atomic
 from contour_env.learn.safe_agent import sha256_file
 from contour_env.model.plant import TwoLinkArm
 from contour_env.model.scenarios import (
@@ -706,6 +706,9 @@ def _check_out(args) -> Path:
     if blocker is not None:
         where = "" if blocker == out else f": {str(blocker)!r}"
         raise ValueError(f"--out {str(out)!r}{where} is a file; expected a folder")
+    denied = unwritable(out)
+    if denied is not None:
+        raise ValueError(f"--out {str(out)!r}: {str(denied[0])!r} cannot be written ({denied[1]})")
     if out.exists() and any(out.iterdir()) and not args.force:
         raise ValueError(
             f"output folder {str(out)!r} exists and is not empty; pass --force to overwrite it"

@@ -15,7 +15,7 @@ import numpy as np
 
 from contour_env.control.laws import CONTROLLERS, make_controller
 from contour_env.engine import SimResult, simulate
-from contour_env.learn.atomic import file_in_the_way, write_atomic
+from contour_env.learn.atomic import file_in_the_way, unwritable, write_atomic
 from contour_env.model.plant import TwoLinkArm
 from contour_env.model.scenarios import Scenario, get_scenario
 
@@ -200,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
         "Table 2 beside the paper's numbers; write Figs. 6-8 as PNG.",
     )
     ap.add_argument("--scenario", default="paper", help="scenario name (default: paper)")
-    ap.add_argument("--out", default="out/paper", help="folder for the PNG figures")
+    ap.add_argument("--out", help="folder for the PNG figures (default: out/paper)")
     ap.add_argument("--no-plots", action="store_true", help="skip the figures")
     args = ap.parse_args(argv)
     try:
@@ -208,10 +208,21 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    out = Path(args.out)
+    if args.no_plots and args.out is not None:
+        print(
+            f"error: --out {args.out} names the figures' folder and --no-plots writes no figures; "
+            "drop one of them",
+            file=sys.stderr,
+        )
+        return 2
+    out = Path(args.out or "out/paper")
     blocker = file_in_the_way(out)
     if blocker is not None and not args.no_plots:  # checked before the four runs
         print(f"error: --out {out}: {blocker} is a file, not a folder", file=sys.stderr)
+        return 2
+    denied = None if args.no_plots else unwritable(out)
+    if denied is not None:
+        print(f"error: --out {out}: {denied[0]} cannot be written ({denied[1]})", file=sys.stderr)
         return 2
     results = run_paper_table(sc, record=not args.no_plots)
     print_table(results, title=f"{sc.name}: ours vs the paper's Table 2")

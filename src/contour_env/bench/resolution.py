@@ -38,7 +38,7 @@ from contour_env.bench.leaderboard import (
     seeds_per_scenario,
 )
 from contour_env.bench.stats import REFERENCE, RESOLUTION_TOL, interval_within, relative_ci
-from contour_env.learn.atomic import write_atomic
+from contour_env.learn.atomic import file_problem, write_atomic
 from contour_env.model.scenarios import Scenario, get_scenario, get_suite, load_suite
 
 __all__ = ["seed_resolution", "main"]
@@ -191,6 +191,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.seeds is not None and args.seeds < 1:
             raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+        problem = file_problem(args.out) if args.out else None
+        if problem is not None:
+            raise ValueError(f"--out {args.out}: {problem}")
         names = None if args.scenarios is None else [s.strip() for s in args.scenarios.split(",")]
         if args.scenario_file:
             if names is not None:

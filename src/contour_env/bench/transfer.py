@@ -40,7 +40,7 @@ import numpy as np
 
 from contour_env.bench.runtime import Progress
 from contour_env.bench.stats import relative_ci
-from contour_env.learn.atomic import write_atomic
+from contour_env.learn.atomic import file_problem, write_atomic
 
 __all__ = ["PROBES", "probe_scenarios", "transfer_rows", "main"]
 
@@ -231,6 +231,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if out is not None and out.exists() and not args.force:
             raise ValueError(f"--out {args.out!r} exists; give --force to replace it")
+        problem = file_problem(out) if out is not None else None
+        if problem is not None:
+            raise ValueError(f"--out {args.out}: {problem}")
         results = []
         for agent in args.agent:
             name = _name_of(agent)

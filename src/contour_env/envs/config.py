@@ -140,6 +140,11 @@ class EnvConfig:
     engine: str = "numpy"  # the resolved engine: make_config turns the env's "auto" into this
     observe: str = "measured"
 
+    @property
+    def scenario_name(self) -> str:
+        """The scenario's name (what ``VecEnv.get_attr("scenario_name")`` gives each env)."""
+        return self.scenario.name
+
     def make_controller(self) -> Controller:
         """A fresh base controller (one per simulated batch)."""
         if isinstance(self.controller, Controller):

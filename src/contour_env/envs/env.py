@@ -280,6 +280,10 @@ class ContourTrackingEnv(gym.Env):
         return self.config.scenario
 
     @property
+    def scenario_name(self) -> str:
+        return self.config.scenario.name
+
+    @property
     def obs_index(self) -> dict[str, slice]:
         return self._core.obs_index
 

@@ -40,7 +40,7 @@ from contour_env.envs.env import (
     make_config,
     make_spaces,
 )
-from contour_env.envs.vector import SlotSeeds
+from contour_env.envs.vector import SlotSeeds, check_seed
 
 __all__ = ["ContourTrackingSB3VecEnv"]
 
@@ -82,6 +82,12 @@ class ContourTrackingSB3VecEnv(VecEnv):
         self.metadata = {**self.metadata, "render_fps": self._core.fps}
 
     # ------------------------------------------------------------------ core API
+    def seed(self, seed: int | None = None) -> Sequence[int | None]:
+        """SB3's ``VecEnv.seed``: sub-env i gets ``seed + i`` at the next ``reset()`` (None: a
+        random ``seed``); a seed that is not an integer >= 0 is refused here, not at that
+        reset."""
+        return super().seed(check_seed(seed))
+
     def reset(self):
         self._slot_seeds.seed(self._seeds)
         slots = np.arange(self.num_envs)

@@ -35,7 +35,17 @@ from contour_env.envs.env import (
     make_spaces,
 )
 
-__all__ = ["ContourTrackingVectorEnv", "SlotSeeds", "vector_infos"]
+__all__ = ["ContourTrackingVectorEnv", "SlotSeeds", "check_seed", "vector_infos"]
+
+
+def check_seed(seed: Any, what: str = "seed") -> int | None:
+    """``seed`` as an int, or None; one line naming it unless it is None or an integer >= 0
+    (what ``numpy`` seeds a generator with; ``gymnasium`` says so only at the next reset)."""
+    if seed is None:
+        return None
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"{what}: expected a non-negative integer or None, got {seed!r}")
+    return int(seed)
 
 
 class SlotSeeds:
@@ -49,15 +59,21 @@ class SlotSeeds:
         """``int``: slot i gets ``seed + i``; a sequence: one seed (or None) per slot."""
         if seed is None:
             return
-        if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-            seeds: list[int | None] = [int(seed) + i for i in range(self.n)]
+        if isinstance(seed, (int, np.integer)):  # a bool too, which check_seed refuses
+            first = check_seed(seed)
+            seeds: list[int | None] = [first + i for i in range(self.n)]
         else:
+            if isinstance(seed, (str, bytes, float)) or not hasattr(seed, "__len__"):
+                raise ValueError(
+                    f"seed: expected a non-negative integer, one per env or None, got {seed!r}"
+                )
             seeds = list(seed)
             if len(seeds) != self.n:
                 raise ValueError(f"seed: expected {self.n} seeds (one per env), got {len(seeds)}")
+            seeds = [check_seed(s, f"seed[{i}]") for i, s in enumerate(seeds)]
         for i, s in enumerate(seeds):
             if s is not None:
-                self.rngs[i], _ = seeding.np_random(int(s))
+                self.rngs[i], _ = seeding.np_random(s)
 
     def rng(self, i: int) -> np.random.Generator:
         if self.rngs[i] is None:
@@ -187,9 +203,9 @@ class ContourTrackingVectorEnv(VectorEnv):
     ):
         """Reset every sub-environment. ``seed``: an int (sub-env i gets ``seed + i``) or one
         per sub-env; ``options={"episode_seed": k or [k_0, ..., k_N-1]}`` pins episode seeds."""
+        self._seeds.seed(seed)  # checks seed first: one line for a bad one
         if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
             super().reset(seed=int(seed))
-        self._seeds.seed(seed)
         slots = np.arange(self.num_envs)
         out = self._core.reset(slots, self._seeds.episode_seeds(slots, options))
         self._needs_reset[:] = False

@@ -5,8 +5,9 @@ target, so a reader never sees half a file and an interrupted write leaves the o
 none), and no temporary file behind. The file gets the permissions a plain ``open(path, "w")``
 would give it (``0o666`` less the umask), not ``tempfile.mkstemp``'s ``0o600``.
 :func:`atomic_folder` does the same for a whole folder (an exported agent).
-:func:`file_in_the_way` finds what would stop a folder being made, for the checks of an output
-path before any work is done.
+:func:`file_in_the_way` finds what would stop a folder being made, and :func:`unwritable` what
+would stop a file being written in it (a read-only or permission-denied folder), for the checks
+of an output path before any work is done; :func:`file_problem` does both for an output file.
 """
 
 from __future__ import annotations
@@ -18,7 +19,14 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["atomic_folder", "file_in_the_way", "file_mode", "write_atomic"]
+__all__ = [
+    "atomic_folder",
+    "file_in_the_way",
+    "file_mode",
+    "file_problem",
+    "unwritable",
+    "write_atomic",
+]
 
 
 def file_in_the_way(folder: str | os.PathLike) -> Path | None:
@@ -26,6 +34,39 @@ def file_in_the_way(folder: str | os.PathLike) -> Path | None:
     stop ``folder`` being made (None: it is a folder, or ``mkdir(parents=True)`` can make it)."""
     p = Path(folder)
     return next((q for q in (p, *p.parents) if q.exists() and not q.is_dir()), None)
+
+
+def unwritable(folder: str | os.PathLike) -> tuple[Path, str] | None:
+    """``(where, why)`` when nothing can be made in ``folder``: ``where`` is the nearest of
+    ``folder`` and its parents that exists, ``why`` the system's reason (``Permission denied``,
+    ``Read-only file system``); None when a folder can be made there. It makes, and removes, an
+    empty temporary folder in ``where``, which tells what ``os.access`` cannot (root on a
+    read-only mount, ACLs). Call it after :func:`file_in_the_way`, which names a file in the
+    way."""
+    p = Path(folder).absolute()
+    where = next((q for q in (p, *p.parents) if q.is_dir()), None)
+    if where is None:  # nothing of the path exists, not even its root
+        return Path(p.anchor), "no such folder"
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".probe-", dir=where))
+    except OSError as exc:
+        return where, exc.strerror or type(exc).__name__
+    return None
+
+
+def file_problem(path: str | os.PathLike) -> str | None:
+    """Why ``path`` cannot be written as a file once its folder is made (``mkdir(parents=True)``),
+    as the end of one error line (``"/x is a folder; expected a file"``), or None."""
+    p = Path(path)
+    if p.is_dir():
+        return f"{p} is a folder; expected a file"
+    blocker = file_in_the_way(p.parent)
+    if blocker is not None:
+        return f"{blocker} is a file, not a folder"
+    denied = unwritable(p.parent)
+    if denied is not None:
+        return f"{denied[0]} cannot be written ({denied[1]})"
+    return None
 
 
 def _umask() -> int:

@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from contour_env.learn.atomic import atomic_folder, file_in_the_way, write_atomic
+from contour_env.learn.atomic import atomic_folder, file_in_the_way, unwritable, write_atomic
 
 __all__ = [
     "ACTIVATIONS",
@@ -1185,6 +1185,10 @@ def _check_out(out: Path) -> None:
     if folder is not None:
         which = "" if folder == out else f": {str(folder)!r} is a file"
         raise ValueError(f"--convert: --out {str(out)!r} is not a folder{which}")
+    denied = unwritable(out)
+    if denied is not None:
+        where, why = denied
+        raise ValueError(f"--convert: --out {str(out)!r}: {str(where)!r} cannot be written ({why})")
 
 
 def _zoo_run(p: Path):

@@ -20,7 +20,7 @@ from typing import Any
 import yaml
 
 from contour_env.learn.algos import OFF_POLICY, algo_class
-from contour_env.learn.atomic import file_in_the_way
+from contour_env.learn.atomic import file_in_the_way, unwritable
 from contour_env.learn.errors import UsageError
 from contour_env.learn.hyperparams import (
     _as_mapping,
@@ -574,6 +574,9 @@ def _run_folders(args, algo: str, mode: str) -> tuple[list[int], str, list[Path]
         raise UsageError(
             f"--out {args.out!r}{where} is a file; expected the folder of the run folders"
         )
+    denied = unwritable(args.out)
+    if denied is not None:
+        raise UsageError(f"--out {args.out!r}: {str(denied[0])!r} cannot be written ({denied[1]})")
     folders = [Path(args.out) / f"{name}_seed{s}" for s in seeds]
     resume = Path(args.resume) if args.resume else None
     if resume is not None:

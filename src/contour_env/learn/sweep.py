@@ -443,13 +443,17 @@ def _init_ray(address: str | None, num_cpus: int | None) -> bool:
 def _check_folder(path: str | Path, what: str) -> None:
     """Raise UsageError unless ``path`` is, or can be made as, a folder: its nearest existing
     ancestor (``path`` itself included) must be a folder, not a file."""
-    from contour_env.learn.atomic import file_in_the_way
+    from contour_env.learn.atomic import file_in_the_way, unwritable
 
     full = Path(path).absolute()
     p = file_in_the_way(full)
     if p is not None:
         where = "" if p == full else f": {str(p)!r}"
         raise UsageError(f"{what} {str(path)!r}{where} is not a folder")
+    denied = unwritable(full)
+    if denied is not None:
+        where, why = denied
+        raise UsageError(f"{what} {str(path)!r}: {str(where)!r} cannot be written ({why})")
 
 
 def run_sweep(

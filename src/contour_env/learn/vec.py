@@ -18,6 +18,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from contour_env.envs.config import check_actions
 from contour_env.envs.sb3 import ContourTrackingSB3VecEnv
+from contour_env.envs.vector import check_seed
 from contour_env.learn.errors import UsageError
 
 __all__ = [
@@ -130,6 +131,7 @@ class ScenarioMixVecEnv(VecEnv):
             )
 
     def seed(self, seed=None):
+        seed = check_seed(seed)
         if seed is None:
             return [None] * self.num_envs
         for sub, g in zip(self.subs, self.groups, strict=True):
