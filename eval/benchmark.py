@@ -2,7 +2,8 @@
 
     python eval/benchmark.py [--out bench.json] [--quick]
 
-Figures (each also as a ratio to Acrobot-v1's steps per second measured first, in this run):
+Figures (each also as a ratio to Acrobot-v1's steps per second in this run, measured again
+around each group of figures: see "The anchor" below):
 
 * Acrobot-v1: ``env.step`` calls per second (``gym.make``, random actions, reset on done;
   the actions are drawn from the action space before the timed loop, here and for every env
@@ -47,6 +48,12 @@ episode: the training mix runs blocks of 8).
 
 Targets (issue 17): ``env.step`` at least 1x Acrobot's, the SB3 VecEnv over the train mix at
 N = 64 at least 30x (issue 5's: one compiled episode 10x, a batch of 1024 200x, in ticks).
+
+The anchor: a shared machine's speed drifts within a run (one run here measured Acrobot-v1 at
+32,000 steps/s at its start and 17,000 a few minutes later, which made ``env.step`` read 0.8x
+instead of 1.4x). So Acrobot-v1 is timed before the first group of figures and after each
+group, and each figure's ratio is to the mean of the two rates around its group (``acrobot``
+in each JSON row; ``acrobot_rates``: every one, in order).
 
 Rates are the best of ``--repeat`` timed runs (the first, compiling, call is timed apart and
 reported). The numpy path runs at most ``--numpy-ticks`` ticks per batch (its cost per tick is
@@ -123,6 +130,22 @@ def bench_acrobot(steps: int, repeat: int) -> float:
 
     go()  # warm up
     return steps / _best(go, repeat)
+
+
+class _Anchor:
+    """Acrobot-v1 timed between the groups of figures (see "The anchor" in the module doc):
+    :meth:`group` times it after a group and gives each of the group's rows the mean of the
+    rates before and after it."""
+
+    def __init__(self, steps: int, repeat: int):
+        self.steps, self.repeat = steps, repeat
+        self.rates = [bench_acrobot(steps, repeat)]
+
+    def group(self, rows: list[dict]) -> list[dict]:
+        self.rates.append(bench_acrobot(self.steps, self.repeat))
+        for r in rows:
+            r["acrobot"] = (self.rates[-2] + self.rates[-1]) / 2
+        return rows
 
 
 def _sim_parts(scenario: str = "paper", controller: str = "CCCANTSMC"):
@@ -388,8 +411,9 @@ def bench_policy(args) -> tuple[list[dict], list[str]]:
     return rows, notes
 
 
-def bench_vec(args) -> tuple[list[dict], list[str]]:
-    """The batched envs' env steps per second (see the module docstring)."""
+def bench_vec(args, group=lambda rows: rows) -> tuple[list[dict], list[str]]:
+    """The batched envs' env steps per second (see the module docstring); ``group``
+    (:meth:`_Anchor.group`) takes each figure's rows as they are measured."""
     rows: list[dict] = []
     notes: list[str] = []
     n, steps = args.vec_n, args.vec_steps
@@ -401,12 +425,12 @@ def bench_vec(args) -> tuple[list[dict], list[str]]:
     except ImportError as exc:  # SB3 is optional here: say why the rows are missing
         return rows, [f"vector envs skipped: {type(exc).__name__}: {exc}"]
     train = scenarios_in_split("train")
-    rows.append(
+    rows += group([
         dict(figure=f"lane kernel alone, v2 train mix ({len(train)} simulators)",
              path="FastBatchSim.advance_sums", n=n,
              rate=_kernel_rate(train, n, steps, args.repeat), unit="env steps/s",
              scenario="train split")
-    )  # fmt: skip
+    ])  # fmt: skip
     engines = engines_for(train, {}, "auto")
     # The training env as it runs (the fused step, one thread), on 2 threads, and its scenarios
     # one by one as before the fused step (envs.mix_step; code before it has no such options).
@@ -423,22 +447,23 @@ def bench_vec(args) -> tuple[list[dict], list[str]]:
         clock = None if getattr(mix, "mix_step", None) is None else _CallClock()  # fused?
         rate = _vec_rate(mix, n, steps, args.repeat, sb3=True, clock=clock)
         compiled = None if clock is None else n * steps / clock.best
-        rows.append(
+        mine = [
             dict(figure=figure, path=path, n=n, rate=rate, unit="env steps/s",
                  scenario="train split")
-        )  # fmt: skip
+        ]  # fmt: skip
         if compiled is not None:  # the same steps' compiled call alone: the design's ceiling
-            rows.append(
+            mine.append(
                 dict(figure=f"{figure}: its compiled call alone", path=f"{path} compiled call",
                      n=n, rate=compiled, unit="env steps/s", scenario="train split")
             )  # fmt: skip
+        rows += group(mine)
     if args.v2 is not None:
         name = args.v2[0].name
-        rows.append(
+        rows += group([
             dict(figure="lane kernel alone, one simulator", path="FastBatchSim.advance_sums",
                  n=n, rate=_kernel_rate([name], n, steps, args.repeat), unit="env steps/s",
                  scenario=name)
-        )  # fmt: skip
+        ])  # fmt: skip
         for infos in ("step", "episode"):
             try:
                 venv = ContourTrackingSB3VecEnv(n, scenario=name, infos=infos)
@@ -446,17 +471,17 @@ def bench_vec(args) -> tuple[list[dict], list[str]]:
                 if infos == "episode":
                     continue
                 venv = ContourTrackingSB3VecEnv(n, scenario=name)
-            rows.append(
+            rows += group([
                 dict(figure=f"SB3 VecEnv (infos={infos})", path="ContourTrackingSB3VecEnv", n=n,
                      rate=_vec_rate(venv, n, steps, args.repeat, sb3=True), unit="env steps/s",
                      scenario=name)
-            )  # fmt: skip
+            ])  # fmt: skip
         venv = ContourTrackingVectorEnv(n, scenario=name)
-        rows.append(
+        rows += group([
             dict(figure="gymnasium vector env", path="ContourTrackingVectorEnv", n=n,
                  rate=_vec_rate(venv, n, steps, args.repeat, sb3=False), unit="env steps/s",
                  scenario=name)
-        )  # fmt: skip
+        ])  # fmt: skip
     return rows, notes
 
 
@@ -595,13 +620,13 @@ def _print(rows, targets, first_calls, t_import, notes) -> None:
     from rich.table import Table
 
     table = Table(title="simulation speed (CCCANTSMC), ratio to Acrobot-v1")
-    for col in ("figure", "scenario", "path", "N", "rate", "unit", "x Acrobot"):
+    for col in ("figure", "scenario", "path", "N", "rate", "unit", "Acrobot", "x Acrobot"):
         left = col in ("figure", "scenario", "path", "unit")
         table.add_column(col, justify="left" if left else "right")
     for r in rows:
         table.add_row(
             r["figure"], r.get("scenario", ""), r["path"], str(r["n"]), f"{r['rate']:,.0f}",
-            r["unit"], f"{r['x_acrobot']:.1f}",
+            r["unit"], f"{r['acrobot']:,.0f}", f"{r['x_acrobot']:.1f}",
         )  # fmt: skip
     console = Console(width=120)
     console.print(table)
@@ -637,40 +662,50 @@ def main(argv: list[str] | None = None) -> int:
     t_import = time.perf_counter() - t_import
     sc, make = _sim_parts()
     notes: list[str] = []
-    acro = bench_acrobot(args.acrobot_steps, args.repeat)
-    rows = [dict(figure="Acrobot-v1 env.step", path="gymnasium", n=1, rate=acro, unit="steps/s")]
+    anchor = _Anchor(args.acrobot_steps, args.repeat)
+    acro = anchor.rates[0]
+    rows = [
+        dict(figure="Acrobot-v1 env.step", path="gymnasium", n=1, rate=acro, unit="steps/s",
+             acrobot=acro)
+    ]  # fmt: skip
     single, first_serial = bench_single(sc, make, args)
     for r in single:
         r["scenario"] = sc.name
-    rows += single
+    rows += anchor.group(single)
     for path, kwargs in (("env", {}), ("env numpy", {"engine": "numpy"})):
         rate, note = bench_env(args.env_steps, args.repeat, **kwargs)
         if rate is None:
             notes.append(f"ContourTracking-v0 env.step: {note}")
         else:
-            rows.append(
+            rows += anchor.group([
                 dict(figure=f"ContourTracking-v0 env.step ({note})", path=path, n=1, rate=rate,
                      unit="steps/s")
-            )  # fmt: skip
-    vec_rows, vec_notes = bench_vec(args)
+            ])  # fmt: skip
+    vec_rows, vec_notes = bench_vec(args, anchor.group)
     rows += vec_rows
     notes += vec_notes
     policy_rows, policy_notes = bench_policy(args)
-    rows += policy_rows
+    rows += anchor.group(policy_rows)
     notes += policy_notes
     first_batch: dict[tuple[str, bool, bool], float] = {}
     all_paths = ((False, False), (False, True), (True, False), (True, True))
-    rows += bench_batches(sc, make, args.batch, all_paths, args, first_batch)
+    rows += anchor.group(bench_batches(sc, make, args.batch, all_paths, args, first_batch))
     if args.v2 is not None:
         paths = ((False, True), (True, True))
-        rows += bench_batches(*args.v2, args.batch, paths, args, first_batch)
+        rows += anchor.group(bench_batches(*args.v2, args.batch, paths, args, first_batch))
     if args.block_sweep is not None:
         if args.v2 is None:
             notes.append("--block-sweep skipped: it times the --v2-scenario, which is none")
         else:
-            rows += bench_blocks(*args.v2, args.block_sweep, args.repeat)
+            rows += anchor.group(bench_blocks(*args.v2, args.block_sweep, args.repeat))
     for r in rows:
-        r["x_acrobot"] = r["rate"] / acro
+        r["x_acrobot"] = r["rate"] / r["acrobot"]
+    rates = anchor.rates
+    notes.append(
+        f"Acrobot-v1 timed {len(rates)} times, before and between the groups of figures: "
+        f"{min(rates):,.0f}-{max(rates):,.0f} steps/s; each ratio is to the mean of the two "
+        "around its group"
+    )
     targets = _targets(rows, sc.name)
     first_calls = {"one_episode": first_serial} | {
         f"{name}_{'lanes' if la else 'scalar'}_{'prange' if pa else 'serial'}": t
@@ -681,6 +716,7 @@ def main(argv: list[str] | None = None) -> int:
     out = {
         "rows": rows,
         "acrobot_steps_per_s": acro,
+        "acrobot_rates": rates,
         "targets": targets,
         "notes": notes,
         "first_call_s": first_calls,

@@ -75,9 +75,18 @@ def test_quick_benchmark_writes_every_figure_as_a_ratio(tmp_path):
         "RowwisePredictor(direct=False)",
     ]  # fmt: skip
     assert all(row["n"] == 50 and row["scenario"] == "ppo_history_sq2g_v2" for row in policy)
+    # Each ratio is to the mean of the Acrobot-v1 rates timed just before and after its group
+    # of figures: the first row is that anchor's first rate, and every row's anchor is the
+    # mean of two neighbours among the rates, in the order the groups ran.
+    rates = data["acrobot_rates"]
+    assert rates[0] == acro == data["rows"][0]["rate"] == data["rows"][0]["acrobot"]
+    means = [(a + b) / 2 for a, b in zip(rates[:-1], rates[1:], strict=True)]
+    anchors = [row["acrobot"] for row in data["rows"][1:]]
+    assert all(a in means for a in anchors) and anchors == sorted(anchors, key=means.index)
+    assert len(set(anchors)) == len(means) >= 12  # one anchor per group, each group its own
     for row in data["rows"]:
         assert row["rate"] > 0
-        assert abs(row["x_acrobot"] - row["rate"] / acro) <= 1e-9 * row["x_acrobot"]
+        assert abs(row["x_acrobot"] - row["rate"] / row["acrobot"]) <= 1e-9 * row["x_acrobot"]
     # No N = 1024 batch and no 64-env mix in this run: those targets are not reported.
     assert set(data["targets"]) == {"single_episode_x_acrobot", "env_step_x_acrobot"}
     assert "wrote" in r.stdout
