@@ -181,6 +181,28 @@ def test_bad_input_one_clear_line(tmp_path, args, pattern):
     assert pattern in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.parametrize(
+    "args,line",
+    [
+        (["--methods", "", "--no-agents"], "--methods '' names no method, and no --agent is given"),
+        (["--methods", " , ", "--no-agents"], "--methods ' , ' names no method, and no --agent"),
+        (["--scenarios", ""], "--scenarios '' names no scenario, and no --scenario-file is given"),
+        (["--first-seed", "-1"], "--first-seed must be a non-negative integer, got -1"),
+        (["--acrobot", "-5"], "--acrobot must be >= 0 steps (0: not timed), got -5"),
+    ],
+)
+def test_an_empty_selection_or_a_negative_count_is_one_line(tmp_path, capsys, args, line):
+    """``--methods ''`` used to end in an IndexError and ``--scenarios ''`` in "max() arg is an
+    empty sequence"; a negative ``--first-seed`` named no flag and ``--acrobot -5`` passed."""
+    from contour_env.bench.leaderboard import main
+
+    argv = ["--methods", "PID", "--scenarios", "paper", "--quiet", "--acrobot", "0", *args]
+    assert main([*argv, "--out", str(tmp_path / "x")]) == 2
+    (err,) = capsys.readouterr().err.strip().splitlines()
+    assert err.startswith(f"error: {line}")
+    assert not (tmp_path / "x").exists()
+
+
 def test_a_bad_name_is_reported_before_the_output_folder(run, tmp_path):
     """A typo is named even where the folder would also need --force; a file at --out is one
     line too (it once gave a NotADirectoryError), and stays as it was."""

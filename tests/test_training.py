@@ -988,9 +988,13 @@ def test_select_no_harm_and_env_weights_smoke_run(tmp_path):
             ["--select", "no-harm", "--mode", "residual", "--chattering-tol", "-1"],
             "--chattering-tol must be a number >= 0, got -1.0",
         ),  # fmt: skip
+        (["--max-minutes", "0"], "--max-minutes must be a number > 0, got 0.0"),
+        (["--max-minutes", "-1"], "--max-minutes must be a number > 0, got -1.0"),
+        (["--max-minutes", "nan"], "--max-minutes must be a number > 0, got nan"),
+        (["--name", ""], "--name '': use letters, digits and _ . + - only"),
     ],
 )
-def test_bad_selection_options_fail_in_one_line(tmp_path, argv, needle):
+def test_bad_selection_budget_and_name_options_fail_in_one_line(tmp_path, argv, needle):
     line = _one_line_error(cli("--algo", "ppo", *argv, "--out", tmp_path))
     assert needle in line
     assert not list(tmp_path.iterdir())

@@ -159,9 +159,11 @@ def test_a_bad_controller_or_suite_is_one_line(capsys):
         (["--trials", "0"], "--trials must be >= 1, got 0"),
         (["--seeds", "-2"], "--seeds must be >= 1, got -2"),
         (["--scenarios", f"{SC},{SC}"], f"--scenarios '{SC}' is named twice"),
+        (["--scenarios", ""], "--scenarios '' names no scenario; valid: tri_nominal_v2"),
+        (["--scenarios", "nope"], "--scenarios 'nope' is not a scenario of the train split"),
     ],
     ids=["out-folder", "out-under-file", "storage-under-file", "seed-neg", "seed-big", "trials",
-         "seeds", "scenario-twice"],
+         "seeds", "scenario-twice", "scenarios-empty", "scenario-unknown"],
 )  # fmt: skip
 def test_bad_input_is_one_line_before_any_trial(extra, message, tmp_path, monkeypatch, capsys):
     """Each bad input is refused up front (one line, exit 2): no trial runs, no study is

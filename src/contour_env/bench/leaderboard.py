@@ -679,12 +679,16 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _check_args(args) -> None:
-    """One line naming a bad ``--seeds``, ``--workers``, ``--seed-block`` or a ``--ray``
-    address where no cluster answers."""
+    """One line naming a bad ``--seeds``, ``--first-seed``, ``--acrobot``, ``--workers``,
+    ``--seed-block`` or a ``--ray`` address where no cluster answers."""
     from contour_env.model.scenarios import MAX_SEEDS
 
     if args.seeds is not None and not 1 <= args.seeds <= MAX_SEEDS:
         raise ValueError(f"--seeds must be in 1..{MAX_SEEDS}, got {args.seeds}")
+    if args.first_seed < 0:
+        raise ValueError(f"--first-seed must be a non-negative integer, got {args.first_seed}")
+    if args.acrobot < 0:
+        raise ValueError(f"--acrobot must be >= 0 steps (0: not timed), got {args.acrobot}")
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     if args.seed_block is not None and (args.ray is None or args.seed_block < 1):
@@ -863,8 +867,14 @@ def _main(args) -> int:
     acrobot_start = acrobot_steps_per_s(args.acrobot) if args.acrobot > 0 else None
     clock = {"start": time.perf_counter(), "acrobot_start": acrobot_start}
     methods = _resolve_methods(args)
+    if not methods:
+        raise ValueError(f"--methods {args.methods!r} names no method, and no --agent is given")
     chosen = get_suite(args.suite)
     scenarios, splits = _resolve_scenarios(args, chosen)
+    if not scenarios:
+        raise ValueError(
+            f"--scenarios {args.scenarios!r} names no scenario, and no --scenario-file is given"
+        )
     per_seeds = seeds_per_scenario(scenarios, args.seeds, args.first_seed)
     out = _check_out(args)
     deterministic = [s.name for s in scenarios if is_deterministic(s)]

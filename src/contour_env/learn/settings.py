@@ -253,6 +253,7 @@ def _check_options(args: argparse.Namespace) -> tuple[str, type, str]:
         ("--torch-threads", args.torch_threads, 1),
         ("--eval-first-seed", args.eval_first_seed, 0),
         ("--n-envs", args.n_envs, 1),
+        ("--timesteps", args.timesteps, 0),
     ):
         if value is not None and value < lo:
             raise UsageError(f"{opt} must be >= {lo}, got {value}")
@@ -269,8 +270,10 @@ def _check_options(args: argparse.Namespace) -> tuple[str, type, str]:
             raise UsageError("--chattering-tol needs --select no-harm")
         if not (math.isfinite(args.chattering_tol) and args.chattering_tol >= 0):
             raise UsageError(f"--chattering-tol must be a number >= 0, got {args.chattering_tol}")
-    if args.timesteps is not None and args.timesteps < 0:
-        raise UsageError(f"--timesteps must be >= 0, got {args.timesteps}")
+    if args.max_minutes is not None and not (
+        math.isfinite(args.max_minutes) and args.max_minutes > 0
+    ):
+        raise UsageError(f"--max-minutes must be a number > 0, got {args.max_minutes}")
     if args.guard_shapes and args.select != "no-harm":
         raise UsageError("--guard-shapes guards --select no-harm's rule: give --select no-harm")
     if args.guard_seeds is not None and args.guard_seeds < 1:
@@ -565,7 +568,7 @@ def _run_folders(args, algo: str, mode: str) -> tuple[list[int], str, list[Path]
     seeds = list(args.seeds) if args.seeds else [args.seed]
     if len(set(seeds)) != len(seeds):
         raise UsageError("--seeds lists a seed twice")
-    name = args.name or f"{algo}_{mode}"
+    name = f"{algo}_{mode}" if args.name is None else args.name
     if not re.fullmatch(r"[A-Za-z0-9_.+-]+", name):
         raise UsageError(f"--name {name!r}: use letters, digits and _ . + - only")
     blocker = file_in_the_way(args.out)

@@ -340,14 +340,18 @@ def _pick_scenarios(args: argparse.Namespace, suite) -> list[str]:
     """The split's scenarios, or those ``--scenarios`` names (ValueError: one not in it, or
     one named twice)."""
     scenarios = [n for n, sp in suite.splits.items() if sp == args.split]
-    if not args.scenarios:
+    if args.scenarios is None:
         return scenarios
     picked = [s.strip() for s in args.scenarios.split(",") if s.strip()]
-    bad = [s for s in picked if s not in scenarios]
-    if bad or not picked:
+    if not picked:  # '' or ',': it used to tune on the whole split
         raise ValueError(
-            f"--scenarios {bad[0] if bad else args.scenarios!r} is not a scenario of "
-            f"the {args.split} split of suite v{suite.version}; valid: {', '.join(scenarios)}"
+            f"--scenarios {args.scenarios!r} names no scenario; valid: {', '.join(scenarios)}"
+        )
+    bad = [s for s in picked if s not in scenarios]
+    if bad:
+        raise ValueError(
+            f"--scenarios {bad[0]!r} is not a scenario of the {args.split} split of suite "
+            f"v{suite.version}; valid: {', '.join(scenarios)}"
         )
     twice = next((s for i, s in enumerate(picked) if s in picked[:i]), None)
     if twice:
