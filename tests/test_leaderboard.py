@@ -611,3 +611,23 @@ def test_acrobot_step_figure(run):
         "numpy",
     }
     assert "Acrobot-step equivalents" in (run / "leaderboard.md").read_text()
+
+
+@pytest.mark.parametrize(
+    ("argv", "line"),
+    [
+        (["--workers", "0"], "error: --workers must be >= 1, got 0"),
+        (["--scenarios", " , "], "error: --scenarios ' , ' names no scenario"),
+        (["--seeds", "0"], "error: --seeds must be >= 1, got 0"),
+    ],
+)
+def test_resolution_bad_input_is_one_line_before_any_run(argv, line, capsys, monkeypatch):
+    """``--workers 0`` used to run (serially), and ``--scenarios ''`` named an unknown ''."""
+    from contour_env.bench import resolution
+
+    def no_runs(*a, **k):
+        raise AssertionError("the check ran")
+
+    monkeypatch.setattr(resolution, "seed_resolution", no_runs)
+    assert resolution.main(argv) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [line]

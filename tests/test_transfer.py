@@ -107,3 +107,6 @@ def test_bad_input_gets_one_clear_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and "exists; give --force" in err[0]
     assert json.loads(out.read_text()) == {}  # nothing overwritten
+    rc = transfer.main(["--agent", "agents/v2/ppo_history_smooth_v2", "--first-seed", "-1"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and err == ["error: --first-seed must be a non-negative integer, got -1"]

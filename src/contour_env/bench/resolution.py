@@ -191,10 +191,14 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.seeds is not None and args.seeds < 1:
             raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+        if args.workers < 1:
+            raise ValueError(f"--workers must be >= 1, got {args.workers}")
         problem = file_problem(args.out) if args.out else None
         if problem is not None:
             raise ValueError(f"--out {args.out}: {problem}")
         names = None if args.scenarios is None else [s.strip() for s in args.scenarios.split(",")]
+        if names is not None and not any(names):
+            raise ValueError(f"--scenarios {args.scenarios!r} names no scenario")
         if args.scenario_file:
             if names is not None:
                 raise ValueError("give --scenarios or --scenario-file, not both")

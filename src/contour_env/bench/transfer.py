@@ -231,6 +231,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if out is not None and out.exists() and not args.force:
             raise ValueError(f"--out {args.out!r} exists; give --force to replace it")
+        if args.first_seed < 0:
+            raise ValueError(f"--first-seed must be a non-negative integer, got {args.first_seed}")
         problem = file_problem(out) if out is not None else None
         if problem is not None:
             raise ValueError(f"--out {args.out}: {problem}")
