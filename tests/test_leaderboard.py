@@ -111,6 +111,9 @@ def test_outputs_and_provenance(run):
     for key in ("git_commit", "packages", "suite_version", "scenario_hashes", "seeds", "date"):
         assert prov[key] is not None, key
     assert prov["seeds"] == [0, 1]
+    from contour_env.bench.leaderboard import numpy_simd
+
+    assert prov["numpy_simd"] == numpy_simd()  # the math kernels the scores came from
     assert prov["scenario_hashes"][STOCH] == get_scenario(STOCH).hash
     assert set(prov["scenario_hashes"]) == {STOCH, "paper_nofault", "my_circle"}
     # Files inside the repository are recorded relative to it, as the committed copies in
@@ -631,3 +634,26 @@ def test_resolution_bad_input_is_one_line_before_any_run(argv, line, capsys, mon
     monkeypatch.setattr(resolution, "seed_resolution", no_runs)
     assert resolution.main(argv) == 2
     assert capsys.readouterr().err.strip().splitlines() == [line]
+
+
+def test_numpy_simd_records_the_targets_numpy_runs_on():
+    """With its dispatch targets turned off (``NPY_DISABLE_CPU_FEATURES``), numpy runs on its
+    baseline alone, and the provenance's ``numpy_simd`` says so: it reads what numpy runs,
+    not what the CPU has."""
+    from contour_env.bench.leaderboard import numpy_simd
+
+    here = numpy_simd()
+    umath = pytest.importorskip("numpy._core._multiarray_umath")
+    base = list(umath.__cpu_baseline__)
+    assert here[: len(base)] == base
+    extra = here[len(base) :]
+    if not extra:
+        pytest.skip("numpy dispatches to no target beyond its baseline on this CPU")
+    code = (
+        "import json; from contour_env.bench.leaderboard import numpy_simd as f; "
+        "print(json.dumps(f()))"
+    )
+    env = {**os.environ, "NPY_DISABLE_CPU_FEATURES": " ".join(extra)}
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout) == base

@@ -499,6 +499,7 @@ def provenance(methods, scenarios, seeds, suite_path: str, scenario_files=()) ->
         "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "python": platform.python_version(),
         "packages": versions,
+        "numpy_simd": numpy_simd(),
         "suite_version": SUITE_VERSION,
         "suite_file": _display_path(suite_path),
         "scenario_hashes": {sc.name: sc.hash for sc in scenarios},
@@ -508,6 +509,20 @@ def provenance(methods, scenarios, seeds, suite_path: str, scenario_files=()) ->
         "scenario_files": {_display_path(f): sha256_file(f) for f in dict.fromkeys(scenario_files)},
         "command": " ".join(sys.argv),
     }
+
+
+def numpy_simd() -> list[str] | None:
+    """The SIMD targets numpy runs its math kernels on here, its baseline first (its AVX-512
+    ones round a few results differently from its AVX2 ones, so boards from machines with
+    other targets differ in the last bits: docs/benchmark.md, "Floating-point sensitivity");
+    None where numpy does not say."""
+    try:
+        from numpy._core import _multiarray_umath as umath
+    except ImportError:
+        return None
+    features = getattr(umath, "__cpu_features__", {})
+    dispatch = [t for t in getattr(umath, "__cpu_dispatch__", []) if features.get(t)]
+    return list(getattr(umath, "__cpu_baseline__", [])) + dispatch
 
 
 def _method_record(m: Method) -> dict:
