@@ -87,34 +87,6 @@ def test_only_the_worker_that_creates_a_study_scores_the_paper_gains(tmp_path):
     assert tuning.best_feasible(second).number == trial.number
 
 
-def test_a_worker_that_joins_a_study_without_the_paper_gains_scores_them(tmp_path, capsys):
-    """The worker that creates a study scores the paper's gains first; if it stops before it
-    has (here: it opens the study and runs nothing), a worker that joins adds them after its
-    own trials, with a note, so the result still matches or beats the paper's gains. A worker
-    that joins a study that has them adds nothing."""
-    optuna = pytest.importorskip("optuna")
-    storage = f"sqlite:///{tmp_path / 's.db'}"
-    argv = ["--controller", "PID", "--trials", "1", "--seeds", "1", "--scenarios", SC]
-    argv += ["--storage", storage, "--study-name", "st"]
-    identity, _ = tuning._study_identity(
-        "PID", tuning._build_parser(None).parse_args(argv), tuning.get_suite(2), [SC],
-        tuning.search_space("PID")[0],
-    )  # fmt: skip
-    _, created = tuning.open_study(storage, "st", identity, 1)  # the creator, which stops here
-    assert created
-    assert tuning.main([*argv, "--sampler-seed", "2", "--out", str(tmp_path / "a.yaml")]) == 0
-    assert "has no trial of the paper's gains" in capsys.readouterr().err
-    study = optuna.load_study(study_name="st", storage=storage)
-    done = study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))
-    paper = tuning.search_space("PID")[1]
-    assert len(done) == 2 and [t.params == paper for t in done] == [False, True]
-    assert done[1].user_attrs["paper_gains"] and tuning.has_paper_trial(study, paper)
-    assert tuning.main([*argv, "--sampler-seed", "3", "--out", str(tmp_path / "b.yaml")]) == 0
-    assert "has no trial of the paper's gains" not in capsys.readouterr().err
-    done = study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))
-    assert len(done) == 3 and sum(t.params == paper for t in done) == 1
-
-
 def test_a_two_trial_run_writes_a_file_the_leaderboard_loads(tmp_path, monkeypatch):
     pytest.importorskip("optuna")
     from contour_env.bench import leaderboard

@@ -225,8 +225,6 @@ def _sqlite_parent(storage: str) -> None:
 
 #: The user attribute prefix of a study's sampler seeds: ``sampler_seed:<k>``, one per worker.
 _SEED_ATTR = "sampler_seed:"
-#: The user attribute that marks the trial of the paper's gains.
-_PAPER_ATTR = "paper_gains"
 
 
 def sampler_seeds(study) -> list[int]:
@@ -387,16 +385,13 @@ def _run_trials(
     suite_version: int,
     n: int,
     paper_values: dict | None = None,
-    created: bool = True,
 ):
     """Run ``n`` trials of ``study`` (a rich progress bar showing the best feasible score).
 
-    ``paper_values``: the law's paper gains. The worker that ``created`` the study scores them
-    as the first of its trials and adds that trial finished, so the result can only match or
-    beat them on this split. It is never a waiting trial that another worker could take too
-    (see :func:`open_study`). A worker that joined scores them after its own trials if the
-    study still has no such trial (its creator stopped first): the guarantee holds either way,
-    at worst with the paper's gains in the study twice."""
+    With ``paper_values`` (the worker that created the study passes its law's), the first of
+    them is the paper's gains: scored here and added as a finished trial, so the result can only
+    match or beat them on this split. It is never a waiting trial that another worker could take
+    too (see :func:`open_study`)."""
     import optuna
     from rich.progress import Progress
 
@@ -422,26 +417,23 @@ def _run_trials(
         b = best_feasible(s)
         return f"best feasible {b.value:.4f}" if b else "no feasible trial yet"
 
-    def add_paper_trial():
-        value, chatter = evaluate(paper_values)
-        dists = {
-            k: optuna.distributions.FloatDistribution(lo, hi, log=log)
-            for k, (lo, hi, log) in space.items()
-        }
-        study.add_trial(
-            optuna.trial.create_trial(
-                params=dict(paper_values),
-                distributions=dists,
-                value=value,
-                user_attrs={"worker": worker, "chattering_ratio": chatter, _PAPER_ATTR: True},
-                constraints={"chattering": chatter - 1.0},
-            )
-        )
-
     with Progress() as bar:
         task = bar.add_task(f"tuning {law}", total=n)
-        if paper_values is not None and created:
-            add_paper_trial()
+        if paper_values is not None:
+            value, chatter = evaluate(paper_values)
+            dists = {
+                k: optuna.distributions.FloatDistribution(lo, hi, log=log)
+                for k, (lo, hi, log) in space.items()
+            }
+            study.add_trial(
+                optuna.trial.create_trial(
+                    params=dict(paper_values),
+                    distributions=dists,
+                    value=value,
+                    user_attrs={"worker": worker, "chattering_ratio": chatter},
+                    constraints={"chattering": chatter - 1.0},
+                )
+            )
             n -= 1
             bar.update(task, advance=1, description=shown(study, None))
         if n > 0:
@@ -450,22 +442,6 @@ def _run_trials(
                 n_trials=n,
                 callbacks=[lambda s, t: bar.update(task, advance=1, description=shown(s, t))],
             )
-    if paper_values is not None and not created and not has_paper_trial(study, paper_values):
-        print(
-            f"note: study {study.study_name!r} has no trial of the paper's gains (the worker "
-            "that created it stopped before scoring them); scoring them now",
-            file=sys.stderr,
-        )
-        add_paper_trial()
-
-
-def has_paper_trial(study, paper_values: dict) -> bool:
-    """Whether a finished trial of ``study`` holds the paper's gains (marked as such, or, in a
-    study begun before the mark, with exactly those values)."""
-    import optuna
-
-    done = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
-    return any(t.user_attrs.get(_PAPER_ATTR) or t.params == paper_values for t in done)
 
 
 def _tuned_doc(law, best, done, infeasible, space, identity, study_name, storage, args, t0):
@@ -564,8 +540,7 @@ def main(argv: list[str] | None = None, controller: str | None = None) -> int:
         identity["seeds"],
         suite.version,
         args.trials,
-        paper_values,
-        created,
+        paper_values if created else None,
     )
     best = best_feasible(study)  # over every worker's trials
     if best is None:  # only if the paper-gain trial (the untuned law) failed
