@@ -15,7 +15,7 @@ import numpy as np
 
 from contour_env.control.laws import CONTROLLERS, make_controller
 from contour_env.engine import SimResult, simulate
-from contour_env.learn.atomic import file_in_the_way, unwritable, write_atomic
+from contour_env.learn.atomic import folder_problem, write_atomic
 from contour_env.model.plant import TwoLinkArm
 from contour_env.model.scenarios import Scenario, get_scenario
 
@@ -216,13 +216,9 @@ def main(argv: list[str] | None = None) -> int:
         )
         return 2
     out = Path(args.out or "out/paper")
-    blocker = file_in_the_way(out)
-    if blocker is not None and not args.no_plots:  # checked before the four runs
-        print(f"error: --out {out}: {blocker} is a file, not a folder", file=sys.stderr)
-        return 2
-    denied = None if args.no_plots else unwritable(out)
-    if denied is not None:
-        print(f"error: --out {out}: {denied[0]} cannot be written ({denied[1]})", file=sys.stderr)
+    problem = None if args.no_plots else folder_problem(out)  # checked before the four runs
+    if problem is not None:
+        print(f"error: --out {out}: {problem}", file=sys.stderr)
         return 2
     results = run_paper_table(sc, record=not args.no_plots)
     print_table(results, title=f"{sc.name}: ours vs the paper's Table 2")

@@ -7,7 +7,8 @@ would give it (``0o666`` less the umask), not ``tempfile.mkstemp``'s ``0o600``.
 :func:`atomic_folder` does the same for a whole folder (an exported agent).
 :func:`file_in_the_way` finds what would stop a folder being made, and :func:`unwritable` what
 would stop a file being written in it (a read-only or permission-denied folder), for the checks
-of an output path before any work is done; :func:`file_problem` does both for an output file.
+of an output path before any work is done; :func:`folder_problem` does both for an output
+folder and :func:`file_problem` for an output file, each as the end of one error line.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ __all__ = [
     "file_in_the_way",
     "file_mode",
     "file_problem",
+    "folder_problem",
     "unwritable",
     "write_atomic",
 ]
@@ -54,19 +56,25 @@ def unwritable(folder: str | os.PathLike) -> tuple[Path, str] | None:
     return None
 
 
+def folder_problem(folder: str | os.PathLike) -> str | None:
+    """Why ``folder`` cannot be made and written in, as the end of one error line (``"/x is a
+    file, not a folder"``, ``"/sys cannot be written (Operation not permitted)"``), or None."""
+    blocker = file_in_the_way(folder)
+    if blocker is not None:
+        return f"{blocker} is a file, not a folder"
+    denied = unwritable(folder)
+    if denied is not None:
+        return f"{denied[0]} cannot be written ({denied[1]})"
+    return None
+
+
 def file_problem(path: str | os.PathLike) -> str | None:
     """Why ``path`` cannot be written as a file once its folder is made (``mkdir(parents=True)``),
     as the end of one error line (``"/x is a folder; expected a file"``), or None."""
     p = Path(path)
     if p.is_dir():
         return f"{p} is a folder; expected a file"
-    blocker = file_in_the_way(p.parent)
-    if blocker is not None:
-        return f"{blocker} is a file, not a folder"
-    denied = unwritable(p.parent)
-    if denied is not None:
-        return f"{denied[0]} cannot be written ({denied[1]})"
-    return None
+    return folder_problem(p.parent)
 
 
 def _umask() -> int:

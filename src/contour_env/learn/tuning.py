@@ -48,7 +48,7 @@ import yaml
 from contour_env.control.laws import make_controller
 from contour_env.control.named import TUNABLE, tuned_file
 from contour_env.engine import simulate
-from contour_env.learn.atomic import file_in_the_way, unwritable, write_atomic
+from contour_env.learn.atomic import folder_problem, write_atomic
 from contour_env.model.plant import TwoLinkArm
 from contour_env.model.scenarios import DEFAULT_SUITE_VERSION, get_scenario, get_suite
 
@@ -499,13 +499,9 @@ def main(argv: list[str] | None = None, controller: str | None = None) -> int:
     if out.is_dir():
         print(f"error: --out {out} is a folder; expected the YAML file to write", file=sys.stderr)
         return 2
-    blocker = file_in_the_way(out.parent)
-    if blocker is not None:
-        print(f"error: --out {out}: {blocker} is a file, not a folder", file=sys.stderr)
-        return 2
-    denied = unwritable(out.parent)
-    if denied is not None:
-        print(f"error: --out {out}: {denied[0]} cannot be written ({denied[1]})", file=sys.stderr)
+    problem = folder_problem(out.parent)
+    if problem is not None:
+        print(f"error: --out {out}: {problem}", file=sys.stderr)
         return 2
     if out.exists() and not args.force:
         print(f"error: {out} exists; pass --force to overwrite it", file=sys.stderr)
