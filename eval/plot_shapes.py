@@ -10,6 +10,7 @@ make them (the same draws, under the guard's names; the seed's default is then t
 
     python eval/plot_shapes.py --guard --shapes 16 --out docs/img/guard_shapes.png
 
+The format follows the suffix of ``--out``: ``.png`` (the default), ``.pdf`` or ``.svg``.
 Needs matplotlib (the ``plot`` extra).
 """
 
@@ -18,6 +19,8 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+
+_FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
@@ -56,10 +59,21 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="draw the guard contours of --guard-shapes N --guard-shape-seed S instead",
     )
-    p.add_argument("--out", type=Path, default=Path("docs/img/shapes.png"), help="the PNG")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("docs/img/shapes.png"),
+        help="the figure to write: .png, .pdf or .svg (default docs/img/shapes.png)",
+    )
     args = p.parse_args(argv)
     if args.out.is_dir():
         p.error(f"--out {args.out}: is a folder; expected the PNG file to write")
+    fmt = _FORMATS.get(args.out.suffix.lower())
+    if fmt is None:
+        p.error(
+            f"--out {args.out}: suffix {args.out.suffix or '(none)'!r} is not one of "
+            f"{', '.join(_FORMATS)}; expected the figure's file"
+        )
     blocker = file_in_the_way(args.out.parent)
     if blocker is not None:
         p.error(f"--out {args.out}: {blocker} is a file, not a folder")
@@ -109,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     ax.set_ylabel("y (m)")
     ax.set_title(title)
     ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5), frameon=False)
-    write_atomic(args.out, lambda path: fig.savefig(path, dpi=110, format="png"))
+    write_atomic(args.out, lambda path: fig.savefig(path, dpi=110, format=fmt))
     print(f"wrote {args.out}")
     return 0
 

@@ -363,6 +363,12 @@ def test_plot_shapes_guard_draws_the_validators_guard_from_its_default_seed(tmp_
     seen.clear()
     assert mod.main(["--guard", "--shapes", "2", "--shape-seed", "7", "--out", str(out)]) == 0
     assert seen == [(2, 7)]
+    # The suffix picks the format: a PDF under .pdf, an SVG under .svg (not a PNG by another name).
+    pdf, svg = tmp_path / "g.pdf", tmp_path / "g.SVG"
+    assert mod.main(["--guard", "--shapes", "2", "--out", str(pdf)]) == 0
+    assert mod.main(["--guard", "--shapes", "2", "--out", str(svg)]) == 0
+    assert pdf.read_bytes()[:5] == b"%PDF-"
+    assert b"<svg" in svg.read_bytes()[:2000]
 
 
 @pytest.mark.parametrize(
@@ -373,8 +379,18 @@ def test_plot_shapes_guard_draws_the_validators_guard_from_its_default_seed(tmp_
         (["--shape-seed", "-1"], "--shape-seed must be a non-negative integer, got -1"),
         (["--guard", "--shape-seed", "-5"], "--shape-seed must be a non-negative integer, got -5"),
         (["--out", "{tmp}/f/x.png"], "--out {tmp}/f/x.png: {tmp}/f is a file, not a folder"),
+        (
+            ["--out", "{tmp}/x.txt"],
+            "--out {tmp}/x.txt: suffix '.txt' is not one of .png, .pdf, .svg; expected the "
+            "figure's file",
+        ),
+        (
+            ["--out", "{tmp}/shapes"],
+            "--out {tmp}/shapes: suffix '(none)' is not one of .png, .pdf, .svg; expected the "
+            "figure's file",
+        ),
     ],
-    ids=["out-folder", "out-slash", "seed", "guard-seed", "out-under-file"],
+    ids=["out-folder", "out-slash", "seed", "guard-seed", "out-under-file", "txt", "no-suffix"],
 )
 def test_plot_shapes_refuses_bad_input_before_drawing(extra, message, tmp_path, capsys):
     """A folder as --out or a negative --shape-seed is argparse's one line (exit 2) before any
