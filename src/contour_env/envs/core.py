@@ -22,6 +22,7 @@ tested against (``tests/test_fast_step.py``).
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -54,6 +55,12 @@ __all__ = ["BatchCore", "StepBatch"]
 
 _BIG = 1e6  # finite stand-in for non-finite reward terms
 _REASON_NAMES = np.array(REASONS, dtype=object)  # FastStep's termination codes
+# step_one's reward terms from the list of its output column (Python ints: a list indexed by
+# numpy integers, in a comprehension, took a tenth of the single env's step)
+_TERM_NAMES = tuple(DEFAULT_REWARD_WEIGHTS)
+_term_values = operator.itemgetter(*(int(i) for i in TERM_ROWS))
+if len(_TERM_NAMES) != len(TERM_ROWS):
+    raise RuntimeError("fast_step.TERM_ROWS and DEFAULT_REWARD_WEIGHTS differ in length")
 
 
 class _Cohort:
@@ -331,9 +338,7 @@ class BatchCore:
             "joint_error": col[12:14],
             "torque": col[15:17],
             "fault_active": row[14] != 0.0,
-            "reward_terms": dict(
-                zip(DEFAULT_REWARD_WEIGHTS, [row[i] for i in TERM_ROWS], strict=True)
-            ),
+            "reward_terms": dict(zip(_TERM_NAMES, _term_values(row), strict=True)),
             "termination_reason": REASONS[reason],
         }
         if self.track_path:

@@ -99,6 +99,7 @@ class _Fused:
         self._at: list[_Entry | None] = []  # the entry at each place of the typed lists
         self._kl = self._pl = self._xl = None  # the typed lists, built with the first entry
         self._sig: tuple | None = None  # the argument types of every entry (see _signature)
+        self._call = None  # OneStep: _mix_run's compiled function for its argument types
 
     def _entry(self, s: int, c) -> _Entry | None:
         """Cohort ``c``'s entry if the fused call can take its next step, else None."""
@@ -195,7 +196,7 @@ class _Fused:
         """Pickled (``copy.deepcopy``, ``pickle``) without the typed lists and entries, which
         numba cannot pickle: the copy builds its own at its cohorts' next steps."""
         state = self.__dict__.copy()
-        state.update(_entries={}, _at=[], _kl=None, _pl=None, _xl=None, _sig=None)
+        state.update(_entries={}, _at=[], _kl=None, _pl=None, _xl=None, _sig=None, _call=None)
         state.update(params=np.zeros((0, _N_P), dtype=np.int64), fparams=np.zeros((0, 1)))
         state.update(ndone=np.zeros(0, dtype=np.int64))
         return state
@@ -370,8 +371,15 @@ class OneStep(_Fused):
         p = self.params
         p[0, :_P_NRING] = counters
         obs = np.empty((1, c.fast.frame_dim), dtype=np.float32)
-        _mix_run(self._kl, self._pl, self._xl, p, self.fparams, act, obs, self._rew, self._done,
-                 self.ndone)  # fmt: skip
+        args = (self._kl, self._pl, self._xl, p, self.fparams, act, obs, self._rew, self._done,
+                self.ndone)  # fmt: skip
+        call = self._call
+        if call is not None and act.dtype == np.float64 and act.flags.c_contiguous:
+            call(*args)
+        else:
+            _mix_run(*args)
+            if call is None:
+                self._call = _compiled(_mix_run, args)
         self._advance(e, counters)
         n_done = int(self.ndone[0])
         self.fused_steps += 1
@@ -494,6 +502,18 @@ def _put(kl, pl, xl, u, kt, pt, xt):
     kl[u] = kt
     pl[u] = pt
     xl[u] = xt
+
+
+def _compiled(dispatcher, args):
+    """The compiled function ``dispatcher`` runs for ``args`` (after a call with them), which
+    takes arguments of the same types without the dispatcher's type checks (about 1.5 us of a
+    call of the single env's step: every argument's type, three typed lists' among them); the
+    dispatcher itself if it has none. Only for arguments whose types cannot change: OneStep's
+    typed lists hold one type of entry (``_Fused._sig``) and its arrays are its own, but
+    ``act``, whose dtype and layout it checks before each call."""
+    sig = tuple(numba.typeof(a) for a in args)
+    cres = dispatcher.overloads.get(sig)
+    return dispatcher if cres is None else cres.entry_point
 
 
 def _signature(x) -> tuple:
