@@ -16,6 +16,7 @@ import pytest
 pytest.importorskip("numba")
 pytest.importorskip("stable_baselines3")
 
+from contour_env.envs import mix_step  # noqa: E402
 from contour_env.learn.vec import ScenarioMixVecEnv, engines_for  # noqa: E402
 from contour_env.model.scenarios import get_scenario  # noqa: E402
 
@@ -164,8 +165,11 @@ def test_single_env_fused_step_equals_step_raw_through_episode_ends(name, kwargs
             terminated += bool(r1[2])
             _same(fused.reset(), plain.reset(), f"reset after step {steps}")
     assert plain._core._one.fused_steps == 0
-    # every step but each episode's first (and a noise refill's) took the fused call
+    # every step but each episode's first (and a noise refill's) took the fused call, after
+    # its first through the compiled function itself (not numba's dispatcher)
     assert fused._core._one.fused_steps >= 0.8 * steps
+    call = fused._core._one._call
+    assert call is not None and call is not mix_step._mix_run
     if "max_contour_error_m" in kwargs:
         assert terminated > 0
 
@@ -198,3 +202,6 @@ def test_a_stepped_single_env_copies_and_pickles():
         for c in copies:
             _same(c.step(a), r, "copy")
     assert all(c._core._one.fused_steps >= 19 for c in copies)
+    # A copy finds its own compiled function (the original's is not pickled)
+    assert all(c._core._one._call is not None for c in copies)
+    assert pickle.loads(pickle.dumps(env._core._one))._call is None
