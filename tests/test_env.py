@@ -437,6 +437,88 @@ def test_bad_keywords_raise_value_error_naming_them(kwargs, name):
         ContourTrackingEnv(**kwargs)
 
 
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        # what only looks like a number: True read as 1.0, "0.1" as 0.1
+        (dict(residual_fraction=True), "residual_fraction must be a number > 0, got True"),
+        (dict(max_joint_speed_rad_s=True), "max_joint_speed_rad_s must be a number > 0, got True"),
+        (dict(max_contour_error_m="0.1"), "max_contour_error_m must be a number > 0, got '0.1'"),
+        (dict(torque_limit_nm=np.True_), "torque_limit_nm must be a number > 0, got "),
+        (dict(residual_max_nm=b"5"), "residual_max_nm must be a number > 0, got b'5'"),
+        (dict(residual_deadzone=True), "residual_deadzone must be a number in [0, 1), got True"),
+        (dict(preview_s=(0.01, "0.1")), "preview_s must be a sequence of times > 0 [s], got "),
+        (dict(reward_weights={"contour": True}), "reward_weights['contour'] must be a number"),
+        (dict(reward_weights={"contour": "2"}), "reward_weights['contour'] must be a number"),
+        (dict(controller_kwargs={"c1": True}), "c1 must be a finite scalar or a pair, got True"),
+        (dict(controller_kwargs={"c1": "x"}), "c1 must be a finite scalar or a pair, got 'x'"),
+        (dict(controller_kwargs={"c1": [1.0, True]}), "c1 must be a finite scalar or a pair"),
+        (dict(controller_kwargs={"alpha": "0.6"}), "alpha must be a number, got '0.6'"),
+        (
+            dict(controller="PID", controller_kwargs={"kp": np.array(["1", "2"])}),
+            "kp must be a finite scalar or a pair",
+        ),
+        (
+            dict(action_mode="gains", gain_bounds={"kp_c": (True, 2.0)}),
+            "gain_bounds['kp_c'] must be [lo, hi], got (True, 2.0)",
+        ),
+        # the gains' settings in another mode (they were checked, then dropped)
+        (
+            dict(gain_bounds={"kp_c": (5, 1)}),
+            "gain_bounds applies in action_mode='gains' only, got gain_bounds={'kp_c': (5, 1)} "
+            "with action_mode='residual'",
+        ),
+        (
+            dict(action_mode="torque", gains=["c1"]),
+            "gains applies in action_mode='gains' only, got gains=['c1'] with action_mode='torque'",
+        ),
+    ],
+)
+def test_values_that_only_look_right_raise_one_line(kwargs, message):
+    with pytest.raises(ValueError) as exc:
+        ContourTrackingEnv(**kwargs)
+    assert str(exc.value).startswith(message)
+    assert "\n" not in str(exc.value)
+
+
+def test_empty_gain_settings_pass_in_every_mode():
+    """A config's own gains and gain_bounds outside the gains mode are () and {}: passing them
+    back (as a stored agent config does) is not refused."""
+    for mode in ("residual", "torque"):
+        env = ContourTrackingEnv(action_mode=mode, gains=(), gain_bounds={})
+        assert env.config.gains == () and env.config.gain_bounds == {}
+    cfg = ContourTrackingEnv(action_mode="gains").config
+    again = ContourTrackingEnv(action_mode="gains", gains=cfg.gains, gain_bounds=cfg.gain_bounds)
+    assert again.config == cfg
+
+
+@pytest.mark.parametrize("options", [[1], "episode_seed", 3])
+def test_options_that_are_not_a_dict_raise_one_line(options):
+    env = ContourTrackingEnv(short())
+    venv = ContourTrackingVectorEnv(num_envs=2, scenario=short())
+    for e in (env, venv):
+        with pytest.raises(ValueError) as exc:
+            e.reset(seed=0, options=options)
+        assert str(exc.value) == (
+            f"options must be a dict such as {{'episode_seed': 3}}, got {options!r}"
+        )
+
+
+def test_sb3_set_attr_refuses_a_setting_and_sets_a_new_attribute():
+    from contour_env.envs import sb3
+
+    venv = sb3.ContourTrackingSB3VecEnv(num_envs=2, scenario=short(0.02))
+    with pytest.raises(ValueError) as exc:
+        venv.set_attr("agent_period", 3)
+    assert str(exc.value) == (
+        "set_attr: 'agent_period' is a setting of the env's configuration, fixed once the env is "
+        "built; make a new env with agent_period=3"
+    )
+    assert venv.get_attr("agent_period") == [5, 5]
+    venv.set_attr("my_tag", "run-7")  # as SB3's own VecEnvs do: a new attribute
+    assert venv.get_attr("my_tag") == ["run-7", "run-7"]
+
+
 def test_unknown_scenario_and_controller_list_the_valid_names():
     with pytest.raises(ValueError, match=r"did you mean 'paper'.*valid names:.*paper_nofault"):
         ContourTrackingEnv("papr")

@@ -62,8 +62,24 @@ class Reference:
     normal: np.ndarray | None = None
 
 
+def _not_numeric(value) -> bool:
+    """Whether ``value`` only looks like a number (or numbers): a bool, a string or bytes."""
+    if isinstance(value, (bool, np.bool_, str, bytes)):
+        return True
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind in "bUS"
+    if isinstance(value, (list, tuple)):
+        return any(_not_numeric(v) for v in value)
+    return False
+
+
 def _vec2(value, name: str, positive: bool = True, allow_zero: bool = False) -> np.ndarray:
-    a = np.asarray(value, dtype=float)
+    try:
+        if _not_numeric(value):
+            raise TypeError
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a finite scalar or a pair, got {value!r}") from None
     if a.ndim == 0:
         a = np.full(2, float(a))
     if a.shape != (2,) or not np.all(np.isfinite(a)):
@@ -83,6 +99,8 @@ def _scalar(
     hi_open: bool = False,
 ) -> float:
     try:
+        if _not_numeric(value):
+            raise TypeError
         v = float(value)
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a number, got {value!r}") from None

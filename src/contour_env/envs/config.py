@@ -209,9 +209,17 @@ def _unknown_kwargs(unknown: Mapping[str, Any], valid: Sequence[str]) -> None:
         )
 
 
+def _real(value: Any) -> float:
+    """``value`` as a float; TypeError for what only looks like a number: a bool (True would
+    read as 1.0), a string (``"0.1"``) or bytes."""
+    if isinstance(value, (bool, np.bool_, str, bytes)):
+        raise TypeError(f"not a number: {value!r}")
+    return float(value)
+
+
 def _positive(name: str, value: Any, allow_inf: bool = False) -> float:
     try:
-        v = float(value)
+        v = _real(value)
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a number > 0, got {value!r}") from None
     if not (v > 0) or (math.isinf(v) and not allow_inf):
@@ -289,7 +297,7 @@ def _obs_features(value: Any, mode: str) -> tuple[str, ...]:
 def _preview(preview: Any) -> tuple[float, ...]:
     """The look-ahead times of the reference preview [s]."""
     try:
-        preview = tuple(float(h) for h in preview)
+        preview = tuple(_real(h) for h in preview)
     except (TypeError, ValueError):
         raise ValueError(
             f"preview_s must be a sequence of times > 0 [s], got {preview!r}"
@@ -313,7 +321,7 @@ def _reward_weights(rw: Any) -> dict[str, float]:
             valid = ", ".join(DEFAULT_REWARD_WEIGHTS)
             raise ValueError(f"reward_weights: unknown term {k!r}; valid: {valid}")
         try:
-            fv = float(v)
+            fv = _real(v)
         except (TypeError, ValueError):
             raise ValueError(f"reward_weights[{k!r}] must be a number >= 0, got {v!r}") from None
         if not (fv >= 0 and math.isfinite(fv)):
@@ -333,10 +341,10 @@ def _residual(kw: Mapping[str, Any]) -> dict[str, Any]:
         raise ValueError(f"residual_after_limit must be True or False, got {after!r}")
     dead = kw.get("residual_deadzone", 0.0)
     try:
-        dead_f = float(dead)
+        dead_f = _real(dead)
     except (TypeError, ValueError):
         dead_f = math.nan
-    if isinstance(dead, (bool, np.bool_)) or not 0.0 <= dead_f < 1.0:
+    if not 0.0 <= dead_f < 1.0:
         raise ValueError(f"residual_deadzone must be a number in [0, 1), got {dead!r}")
     cap = kw.get("residual_max_nm")
     if cap is not None:
@@ -367,7 +375,15 @@ def _torque_limit(limit: Any, scenario: Scenario) -> float | None:
 def _gains(
     gains: Any, gb_in: Any, mode: str, probe: Controller
 ) -> tuple[tuple[str, ...], dict[str, tuple[float, float]]]:
-    """The scheduled gains and their bounds (checked against ``probe.schedulable``)."""
+    """The scheduled gains and their bounds (checked against ``probe.schedulable``); outside
+    ``action_mode='gains'`` neither may be given (None or empty)."""
+    if mode != "gains":
+        for name, given in (("gains", gains), ("gain_bounds", gb_in)):
+            if given is not None and not (hasattr(given, "__len__") and len(given) == 0):
+                raise ValueError(
+                    f"{name} applies in action_mode='gains' only, got {name}={given!r} with "
+                    f"action_mode={mode!r}"
+                )
     if gains is None:
         gains = tuple(probe.schedulable)
     else:
@@ -392,7 +408,7 @@ def _gains(
                 f"gain_bounds: {g!r} is not one of the scheduled gains {', '.join(gains)}"
             )
         try:
-            lo, hi = (float(x) for x in b)
+            lo, hi = (_real(x) for x in b)
         except (TypeError, ValueError):
             raise ValueError(f"gain_bounds[{g!r}] must be [lo, hi], got {b!r}") from None
         gain_bounds[str(g)] = (lo, hi)

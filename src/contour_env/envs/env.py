@@ -88,7 +88,8 @@ class ContourTrackingEnv(gym.Env):
       ``controller.schedulable``, in its order).
     * ``gain_bounds=None``: ``{gain: (lo, hi)}`` replacing the controller's declared bounds
       in gains mode (``0 <= lo <= 1 <= hi``), e.g. ``{"kp_c": (0.1, 1000)}`` to let a schedule
-      reach contour gains far above the nominal ones.
+      reach contour gains far above the nominal ones. Outside gains mode neither ``gains``
+      nor ``gain_bounds`` may be given (None, or empty as a config records them there).
     * ``torque_limit_nm=1000.0``: the torque scale of the actions on joints whose scenario
       actuator has no limit (then nothing is clipped); a finite scenario limit takes precedence.
       ``None`` requires a finite scenario limit.
@@ -337,6 +338,8 @@ def _check_render_mode(render_mode: str | None) -> str | None:
 
 def episode_seed_from(rng: np.random.Generator, options: Mapping[str, Any] | None) -> int:
     """The next episode seed: ``options["episode_seed"]`` if given, else drawn from ``rng``."""
+    if options is not None and not isinstance(options, Mapping):
+        raise ValueError(f"options must be a dict such as {{'episode_seed': 3}}, got {options!r}")
     options = dict(options or {})
     ep = options.pop("episode_seed", None)
     if options:

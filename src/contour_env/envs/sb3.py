@@ -160,7 +160,16 @@ class ContourTrackingSB3VecEnv(VecEnv):
                 "set_attr: the sub-environments share one configuration; set an attribute "
                 f"for all of them (indices=None), got indices={indices!r}"
             )
-        setattr(self._attr_owner(attr_name), attr_name, value)
+        try:
+            owner = self._attr_owner(attr_name)
+        except AttributeError:  # a new attribute, as SB3's own VecEnvs set one on their envs
+            owner = self
+        if owner is self.config:
+            raise ValueError(
+                f"set_attr: {attr_name!r} is a setting of the env's configuration, fixed once the "
+                f"env is built; make a new env with {attr_name}={value!r}"
+            )
+        setattr(owner, attr_name, value)
 
     def env_method(
         self, method_name: str, *method_args, indices: VecEnvIndices = None, **method_kwargs

@@ -82,6 +82,10 @@ class SlotSeeds:
 
     def episode_seeds(self, slots: Sequence[int], options: Mapping | None) -> list[int]:
         """Episode seeds for ``slots``; ``options["episode_seed"]`` is one int or one per slot."""
+        if options is not None and not isinstance(options, Mapping):
+            raise ValueError(
+                f"options must be a dict such as {{'episode_seed': 3}}, got {options!r}"
+            )
         opts = dict(options or {})
         pinned = opts.get("episode_seed")
         if pinned is not None and not isinstance(pinned, (int, np.integer)):
