@@ -481,6 +481,20 @@ def test_values_that_only_look_right_raise_one_line(kwargs, message):
     assert "\n" not in str(exc.value)
 
 
+def test_agent_period_is_at_most_the_episodes_ticks():
+    """A period longer than the episode gave episodes of one agent step without a word."""
+    sc = short(0.02)
+    ticks = round(0.02 / sc.dt)
+    assert sc.n_ticks == ticks
+    assert ContourTrackingEnv(sc, agent_period=ticks).n_agent_steps == 1
+    with pytest.raises(ValueError) as exc:
+        ContourTrackingEnv(sc, agent_period=ticks + 1)
+    assert str(exc.value) == (
+        f"agent_period must be an integer in [1, {ticks}] (control ticks; the scenario's episode "
+        f"has {ticks}), got {ticks + 1}"
+    )
+
+
 def test_empty_gain_settings_pass_in_every_mode():
     """A config's own gains and gain_bounds outside the gains mode are () and {}: passing them
     back (as a stored agent config does) is not refused."""
@@ -585,8 +599,16 @@ def test_check_actions_names_the_bad_action():
         check_actions(np.array([[0.5, 0.0], [0.0, np.nan]]), (2, 2))
     with pytest.raises(ValueError, match=r"^action must have shape \(2,\), got \(3,\)$"):
         check_actions(np.zeros(3), (2,))
-    with pytest.raises(ValueError, match=r"^action must be an array of shape \(2,\), got 'x'$"):
+    real = r"^action must be an array of real numbers of shape \(2,\), got "
+    with pytest.raises(ValueError, match=real + "'x'$"):
         check_actions("x", (2,))
+    # what numpy would convert: the imaginary part dropped with a warning, text parsed, bools
+    # read as 0 and 1
+    for bad in (np.array([1 + 1j, 0]), ["0.5", "0.1"], np.array([True, False]), [None, 0.0]):
+        with pytest.raises(ValueError, match=real):
+            check_actions(bad, (2,))
+    for good in ([1, 0], np.array([0.5, -2], np.float32), np.array([3, -1], np.int8)):
+        np.testing.assert_array_equal(check_actions(good, (2,)), np.clip(good, -1, 1))
 
 
 # ---------------------------------------------------------------------------- episode end

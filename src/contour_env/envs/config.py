@@ -484,8 +484,13 @@ def make_config(**kwargs: Any) -> EnvConfig:
     ctrl, ckw = _controller(
         kw.get("controller", "CCCANTSMC"), kw.get("controller_kwargs"), scenario
     )
+    ticks = scenario.n_ticks
     period = _integer(
-        "agent_period", kw.get("agent_period", 5), 1, math.inf, ">= 1 (control ticks)"
+        "agent_period",
+        kw.get("agent_period", 5),
+        1,
+        ticks,
+        f"in [1, {ticks}] (control ticks; the scenario's episode has {ticks})",
     )
     feats = _obs_features(kw.get("obs_features", DEFAULT_OBS_FEATURES), mode)
     history = _integer(
@@ -592,12 +597,17 @@ def make_spaces(cfg: EnvConfig) -> tuple[spaces.Box, spaces.Box]:
 
 
 def check_actions(actions: Any, shape: tuple[int, ...]) -> np.ndarray:
-    """Actions as float64 clipped to [-1, 1] (a new array); NaN or a wrong shape raises
-    ValueError."""
+    """Actions as float64 clipped to [-1, 1] (a new array); NaN, a wrong shape or what is not
+    real numbers (complex, text, bools) raises ValueError."""
     try:
-        a = np.asarray(actions, dtype=np.float64)
+        a = np.asarray(actions)
+        if a.dtype.kind not in "fiu":
+            raise TypeError
+        a = np.asarray(a, dtype=np.float64)
     except (TypeError, ValueError):
-        raise ValueError(f"action must be an array of shape {shape}, got {actions!r}") from None
+        raise ValueError(
+            f"action must be an array of real numbers of shape {shape}, got {actions!r}"
+        ) from None
     if a.shape != shape:
         raise ValueError(f"action must have shape {shape}, got {a.shape}")
     if not _CLIP:  # config imports no numba: the compiled clip comes with the first check

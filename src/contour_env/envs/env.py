@@ -70,7 +70,7 @@ class ContourTrackingEnv(gym.Env):
     * ``controller="CCCANTSMC"``: the base controller, a name of
       :data:`contour_env.control.laws.CONTROLLERS` or a :class:`Controller` (deep-copied per
       batch); ``controller_kwargs={}`` are its parameters (names only).
-    * ``agent_period=5``: control ticks per agent step.
+    * ``agent_period=5``: control ticks per agent step, at most the episode's ticks.
     * ``obs_features=DEFAULT_OBS_FEATURES``: feature groups of the observation (table below).
     * ``obs_history=1``: agent steps of observations stacked into one (K frames, oldest first;
       after a reset every frame is the first observation: :mod:`contour_env.envs.history`).
