@@ -651,6 +651,27 @@ def test_named_base_controller_is_expanded_into_the_env_kwargs(tmp_path):
     assert agent_method(str(folder / "model.zip"), trusted=True).base == "CCCANTSMC-tuned"
 
 
+def test_env_kwargs_read_exponent_numbers_as_numbers(tmp_path):
+    """PyYAML reads 1e-3 as the string '1e-3' (YAML 1.1 floats need a dot), which the env
+    refuses where a number goes; the hand-written inputs read it as 0.001."""
+    from contour_env.learn import yamltext
+
+    assert yamltext.load("1e-3") == 0.001 and yamltext.load("-5E+2") == -500.0
+    assert yamltext.load("{a: [1e-3, 2, '1e-3', 1e, true]}") == {
+        "a": [0.001, 2, "1e-3", "1e", True]
+    }
+    assert yaml.safe_load("1e-3") == "1e-3"  # what the plain loader does
+    args = _args("--out", tmp_path, "--env-kwargs", "max_contour_error_m=4e-3",
+                 "reward_weights={contour: 2e0}")  # fmt: skip
+    kw = training.prepare(args)["env_kwargs"]
+    assert kw["max_contour_error_m"] == 0.004 and kw["reward_weights"]["contour"] == 2.0
+    hp = training.apply_overrides({}, ["learning_rate=3e-4", "env_kwargs.residual_max_nm=5e1"])
+    assert hp == {"learning_rate": 3e-4, "env_kwargs": {"residual_max_nm": 50.0}}
+    f = tmp_path / "hp.yml"
+    f.write_text("ContourTracking-v0:\n  learning_rate: 1e-3\n")
+    assert training.load_hyperparams(f) == {"learning_rate": 0.001}
+
+
 def test_reward_scale_base_divides_each_scenarios_reward_by_the_base_rms():
     engines = {"tri_nominal": "numpy", "tri_lag": "numpy"}
     names = list(engines)

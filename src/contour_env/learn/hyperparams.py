@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from contour_env.learn import yamltext
 from contour_env.learn.errors import UsageError
 
 __all__ = [
@@ -192,7 +193,7 @@ def load_hyperparams(path: str | Path) -> dict:
     if not p.is_file():
         raise UsageError(f"hyperparameter file {str(p)!r} does not exist")
     try:
-        doc = yaml.safe_load(p.read_text()) or {}
+        doc = yamltext.load(p.read_text()) or {}
     except yaml.YAMLError as exc:
         raise UsageError(f"hyperparameter file {str(p)!r} is not valid YAML: {exc}") from None
     if not isinstance(doc, Mapping) or ENV_ID not in doc:
@@ -204,7 +205,8 @@ def load_hyperparams(path: str | Path) -> dict:
 
 
 def apply_overrides(hp: dict, overrides: Sequence[str]) -> dict:
-    """``key=value`` overrides (values read with yaml.safe_load); ``a.b=v`` sets a mapping entry.
+    """``key=value`` overrides (values read as YAML, ``1e-3`` a float:
+    :mod:`contour_env.learn.yamltext`); ``a.b=v`` sets a mapping entry.
 
     (rl-zoo's ``--hyperparams`` action, ``rl_zoo3.utils.StoreDict``, ``eval()``s each value.)
     """
@@ -215,7 +217,7 @@ def apply_overrides(hp: dict, overrides: Sequence[str]) -> dict:
         if not sep or not key:
             raise UsageError(f"--hyperparams expects key=value, got {item!r}")
         try:
-            value = yaml.safe_load(text) if text.strip() else None
+            value = yamltext.load(text) if text.strip() else None
         except yaml.YAMLError:
             value = text
         head, _, sub = key.partition(".")

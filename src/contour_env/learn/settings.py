@@ -19,6 +19,7 @@ from typing import Any
 
 import yaml
 
+from contour_env.learn import yamltext
 from contour_env.learn.algos import OFF_POLICY, algo_class
 from contour_env.learn.atomic import file_in_the_way, unwritable
 from contour_env.learn.errors import UsageError
@@ -200,7 +201,7 @@ def _parse_kv(items: Sequence[str], what: str) -> dict[str, Any]:
         if not sep or not key.strip():
             raise UsageError(f"{what} expects key=value, got {item!r}")
         try:
-            out[key.strip()] = yaml.safe_load(text) if text.strip() else None
+            out[key.strip()] = yamltext.load(text) if text.strip() else None
         except yaml.YAMLError:
             out[key.strip()] = text
     return out

@@ -16,6 +16,7 @@ from typing import Any
 
 import yaml
 
+from contour_env.learn import yamltext
 from contour_env.learn.training import UsageError
 
 __all__ = ["DISTRIBUTIONS", "Sweep", "load_sweep"]
@@ -129,7 +130,7 @@ def _check_space(space: Mapping[str, Any], where: str) -> None:
 def _read_doc(path: Path) -> dict:
     where = str(path)
     try:
-        doc = yaml.safe_load(path.read_text())
+        doc = yamltext.load(path.read_text())
     except OSError as exc:
         raise UsageError(f"sweep file {where!r}: {exc.strerror}") from None
     except yaml.YAMLError as exc:
