@@ -657,3 +657,98 @@ def test_numpy_simd_records_the_targets_numpy_runs_on():
     r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout) == base
+
+
+# ---------------------------------------------------------------- an agent's suite
+V1_AGENT = ROOT / "agents" / "ppo_residual"  # agent.yaml records no suite; its config.yaml v1
+V2_AGENT = ROOT / "agents" / "v2" / "ppo_residual_tuned_v2"  # agent.yaml records suite v2
+
+
+def _copy_agent(src: Path, dest: Path, edit=None, config: bool = True) -> Path:
+    """A copy of a shipped agent folder (without its model.zip), its agent.yaml's mapping
+    passed through ``edit``; ``config``: keep the config.yaml beside it."""
+    import yaml
+
+    dest.mkdir(parents=True)
+    for f in ["agent.yaml", "policy.safetensors"] + ["config.yaml"] * config:
+        (dest / f).write_bytes((src / f).read_bytes())
+    if edit is not None:
+        spec = yaml.safe_load((dest / "agent.yaml").read_text())
+        edit(spec)
+        (dest / "agent.yaml").write_text(yaml.safe_dump(spec, sort_keys=False))
+    return dest
+
+
+def _set_suite(**changes):
+    def edit(spec):
+        spec["suite"].update(changes)
+
+    return edit
+
+
+def _changed_scenario(spec):
+    spec["suite"]["hash"] = "0123abcd0123abcd"
+    spec["suite"]["scenario_hashes"]["tri_nominal_v2"] = "ffffffffffffffff"
+
+
+_V2_HASH = load_suite(ROOT / "src" / "contour_env" / "data" / "suite_v2.yaml").hash
+
+
+@pytest.mark.parametrize(
+    ("src", "edit", "line"),
+    [
+        (V1_AGENT, None, "trained on suite v1 (its config.yaml records suite version 1); this "
+         "run scores suite v2: pass --suite v1"),
+        (V2_AGENT, _set_suite(version=1), "trained on suite v1 (its agent.yaml records suite "
+         "version 1); this run scores suite v2: pass --suite v1"),
+        (V2_AGENT, _set_suite(version=3), "trained on suite v3 (its agent.yaml records suite "
+         "version 3); this run scores suite v2, and there is no suite v3 (valid: v1, v2)"),
+        (V2_AGENT, _changed_scenario, "trained on suite v2 of hash 0123abcd0123abcd (its "
+         f"agent.yaml records it); this run scores suite v2 of hash {_V2_HASH} (scenarios "
+         "changed: tri_nominal_v2), not the scenarios it was trained on: retrain it on this "
+         "suite, or score it with the suite file it was trained on"),
+    ],
+    ids=["v1-config", "v1-agent-yaml", "unknown-version", "changed-hash"],
+)  # fmt: skip
+def test_an_agent_of_another_suite_is_refused_before_scoring(
+    tmp_path, capsys, monkeypatch, src, edit, line
+):
+    """The audit's bug: a v1 agent given with --agent was ranked on suite v2's scenarios."""
+    from contour_env.bench import leaderboard as lb
+
+    def no_scoring(*a, **k):
+        raise AssertionError("scored")
+
+    monkeypatch.setattr(lb, "evaluate", no_scoring)
+    agent = str(_copy_agent(src, tmp_path / "agent", edit))
+    argv = ["--agent", agent, "--no-agents", "--methods", "CCCANTSMC", "--scenarios",
+            "tri_nominal_v2", "--seeds", "1", "--acrobot", "0", "--quiet"]  # fmt: skip
+    assert lb.main([*argv, "--out", str(tmp_path / "out")]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [f"error: --agent {agent!r}: {line}"]
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_agent_of_the_scored_suite_is_scored(tmp_path, capsys):
+    """A copy of a v2 agent is scored on v2; a v1 one (its record in config.yaml) passes the
+    check on v1, and one recording no suite at all (older files) passes on either."""
+    from contour_env.bench import leaderboard as lb
+
+    v2 = str(_copy_agent(V2_AGENT, tmp_path / "v2"))
+    argv = ["--agent", v2, "--no-agents", "--methods", "CCCANTSMC", "--scenarios",
+            "tri_nominal_v2", "--seeds", "1", "--acrobot", "0", "--quiet", "--no-plots",
+            "--workers", "1"]  # fmt: skip
+    assert lb.main([*argv, "--out", str(tmp_path / "out")]) == 0, capsys.readouterr().err
+    doc = json.loads((tmp_path / "out" / "leaderboard.json").read_text())
+    assert "ppo_residual_tuned_v2" in doc["raw"]
+    v1 = str(_copy_agent(V1_AGENT, tmp_path / "v1"))
+    bare = str(_copy_agent(V1_AGENT, tmp_path / "bare", config=False))
+    for suite, agents in (("v1", [v1, bare]), ("v2", [bare])):
+        args = lb.build_parser().parse_args(
+            ["--suite", suite, "--no-agents", *(a for p in agents for a in ("--agent", p))]
+        )
+        assert [m.path for m in lb._resolve_methods(args) if m.kind == "agent"] == agents
+    assert lb.agent_suite_record(bare) is None
+    assert lb.agent_suite_record(v1) == (
+        {"version": 1, "hash": None, "scenario_hashes": None},
+        "config.yaml",
+    )

@@ -118,15 +118,98 @@ def classical_methods(suite: int | str | None = None) -> list[Method]:
 
 
 def agent_suite_version(spec_file: str | Path) -> int:
-    """The suite version an agent was trained on: its ``agent.yaml``'s ``suite.version``; an
-    agent file without one predates the record, and was trained on suite v1."""
+    """The suite version an agent was trained on: its ``agent.yaml``'s ``suite.version``, else
+    the ``config.yaml`` beside it (:func:`agent_suite_record`, the record ``--agent`` is
+    checked by); an agent recording none predates the record, and was trained on suite v1."""
+    try:
+        found = agent_suite_record(spec_file)
+    except ValueError:  # no integer: check_agent_suite names it where the agent is scored
+        found = None
+    return 1 if found is None else found[0]["version"]
+
+
+def agent_suite_record(path: str | Path, label: str | None = None) -> tuple[dict, str] | None:
+    """What agent ``path`` (as ``--agent`` takes it) records of the suite it was trained on,
+    and the file recording it: ``({"version", "hash", "scenario_hashes"}, "agent.yaml")``.
+
+    Its ``agent.yaml``'s ``suite`` first, then the ``config.yaml`` beside it (a training run's,
+    or the one a converted agent came with: its ``suite``, else its ``suite_version``, as v1's
+    runs wrote it). ``hash`` and ``scenario_hashes`` are None where not recorded. None where
+    nothing records a suite (an agent from before the record, a zoo run, a ``module:object``).
+    A version that is no integer raises ValueError, one line starting with ``label``.
+    """
     import yaml
 
-    try:
-        spec = yaml.safe_load(Path(spec_file).read_text())
-        return int(spec["suite"]["version"])
-    except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError):
-        return 1
+    from contour_env.learn.agents import _resolve_agent_path
+
+    p = _resolve_agent_path(str(path))
+    if not p.is_file():
+        return None
+    files = ([p] if p.suffix in (".yaml", ".yml") else []) + [p.parent / "config.yaml"]
+    for f in files:
+        try:
+            doc = yaml.safe_load(f.read_text()) if f.is_file() else None
+        except (OSError, UnicodeDecodeError, yaml.YAMLError):
+            continue  # a safe agent never reads its config.yaml; an SB3 one failed to load
+        if not isinstance(doc, dict):
+            continue
+        suite = doc.get("suite")
+        if isinstance(suite, dict) and suite.get("version") is not None:
+            rec = {k: suite.get(k) for k in ("version", "hash", "scenario_hashes")}
+        elif doc.get("suite_version") is not None:
+            rec = {"version": doc["suite_version"], "hash": None, "scenario_hashes": None}
+        else:
+            continue
+        v = rec["version"]
+        digits = str(v).strip().lower().removeprefix("v")
+        if isinstance(v, bool) or not isinstance(v, (int, str)) or not digits.isdigit():
+            raise ValueError(
+                f"{label or repr(str(path))}: its {f.name} records suite version {v!r}; "
+                "expected an integer"
+            )
+        rec["version"] = int(digits)
+        rec["hash"] = None if rec["hash"] is None else str(rec["hash"])
+        if not isinstance(rec["scenario_hashes"], dict):
+            rec["scenario_hashes"] = None
+        return rec, f.name
+    return None
+
+
+def check_agent_suite(path: str | Path, suite, label: str) -> None:
+    """Refuse, in one line starting with ``label``, an agent recording a suite other than
+    ``suite`` (the one the run scores): another version (it names the ``--suite`` to pass), or
+    the same version with another hash. The suite's hash covers every scenario, split and
+    deterministic flag the agent could be trained on, and a change of those bumps the version
+    (docs/benchmark.md), so a hash that differs means scenarios the agent was not trained for.
+    An agent recording no suite (:func:`agent_suite_record`) passes."""
+    found = agent_suite_record(path, label)
+    if found is None:
+        return
+    rec, src = found
+    v = rec["version"]
+    if v != suite.version:
+        if v in SUITES:
+            how = f": pass --suite v{v}"
+        else:
+            how = f", and there is no suite v{v} (valid: {', '.join(f'v{s}' for s in SUITES)})"
+        raise ValueError(
+            f"{label}: trained on suite v{v} (its {src} records suite version {v}); "
+            f"this run scores suite v{suite.version}{how}"
+        )
+    if rec["hash"] is not None and rec["hash"] != suite.hash:
+        changed = ""
+        old = rec["scenario_hashes"]
+        if old is not None:
+            now = {n: sc.hash for n, sc in suite.scenarios.items()}
+            names = sorted(n for n in set(old) | set(now) if str(old.get(n)) != now.get(n))
+            more = f" and {len(names) - 3} more" if len(names) > 3 else ""
+            changed = f" (scenarios changed: {', '.join(names[:3])}{more})" if names else ""
+        raise ValueError(
+            f"{label}: trained on suite v{v} of hash {rec['hash']} (its {src} records it); "
+            f"this run scores suite v{v} of hash {suite.hash}{changed}, not the scenarios it "
+            "was trained on: retrain it on this suite, or score it with the suite file it was "
+            "trained on"
+        )
 
 
 def shipped_agents(suite: int | str | None = None) -> list[Method]:
@@ -737,12 +820,21 @@ def _check_out(args) -> Path:
 
 def _resolve_methods(args) -> list[Method]:
     """The classical methods of the suite, the shipped agents (unless ``--no-agents``) and the
-    ``--agent`` files, narrowed to ``--methods``."""
+    ``--agent`` files, narrowed to ``--methods``. An agent recording another suite than the
+    one scored is one line (:func:`check_agent_suite`), before anything is scored."""
+    chosen = get_suite(args.suite)
     methods = classical_methods(args.suite)
     if not args.no_agents:
         methods += shipped_agents(args.suite)
-    given = [agent_method(p, args.trust_agent_code) for p in args.agent]
-    return select_methods(methods, given, args.methods)
+    given = []
+    for p in args.agent:
+        given.append(agent_method(p, args.trust_agent_code))
+        check_agent_suite(p, chosen, f"--agent {p!r}")
+    picked = select_methods(methods, given, args.methods)
+    for m in picked:  # the agents found under agents/: kept by version, checked by hash
+        if m.kind == "agent" and m.path and all(m.path != g.path for g in given):
+            check_agent_suite(m.path, chosen, f"agent {_display_path(m.path)!r}")
+    return picked
 
 
 def _resolve_scenarios(args, chosen) -> tuple[list[Scenario], dict[str, str]]:
