@@ -112,6 +112,33 @@ def test_a_two_trial_run_writes_a_file_the_leaderboard_loads(tmp_path, monkeypat
     assert tuning.main(argv) == 2
 
 
+def test_the_default_study_goes_beside_out_not_into_the_current_folder(tmp_path, monkeypatch):
+    """Without --storage the sqlite study is tune_<law>.db beside --out: a run from another
+    folder writes nothing there (it used to write ./out/tune_<law>.db wherever it ran)."""
+    pytest.importorskip("optuna")
+    here, res = tmp_path / "here", tmp_path / "res"
+    here.mkdir()
+    monkeypatch.chdir(here)
+    out = res / "x.yaml"
+    argv = ["--controller", "PID", "--trials", "1", "--seeds", "1", "--scenarios", SC]
+    assert tuning.main(argv + ["--out", str(out)]) == 0
+    assert sorted(x.name for x in res.iterdir()) == ["tune_pid.db", "x.yaml"]
+    assert not list(here.iterdir())
+    assert yaml.safe_load(out.read_text())["tuning"]["storage"] == f"sqlite:///{res}/tune_pid.db"
+
+
+def test_the_default_outs_study_stays_in_the_repositorys_out_folder(tmp_path):
+    """The default --out is a shipped file (agents/v2/): its study is not put beside it but in
+    the git-ignored out/ of the repository, as before, and the file records it as such."""
+    for law, version in (("PID", 2), ("CCCANTSMC", 2), ("CCCANTSMC", 1)):
+        url = tuning.default_storage(law, tuning.default_out(law, version))
+        db = tuning.REPO_ROOT / "out" / f"tune_{law.lower()}.db"
+        assert url == tuning.default_storage(law) == f"sqlite:///{db}"
+        assert tuning._shown_storage(url) == f"sqlite:///out/tune_{law.lower()}.db"
+    url = tuning.default_storage("PID", tmp_path / "x.yaml")
+    assert url == f"sqlite:///{tmp_path / 'tune_pid.db'}" == tuning._shown_storage(url)
+
+
 def test_a_bad_controller_or_suite_is_one_line(capsys):
     with pytest.raises(SystemExit):
         tuning.main(["--controller", "NTSMC"])

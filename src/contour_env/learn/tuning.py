@@ -19,13 +19,16 @@ models (c-TPE), and the file gets the trial of least score among the feasible on
 that creates the study is the untuned law (ratio exactly 1, feasible), so a feasible trial
 always exists.
 
-The study lives in Optuna's RDB storage (``--storage URL``; default a sqlite file,
-``sqlite:///out/tune_<law>.db``; any SQLAlchemy URL, e.g. a PostgreSQL or MySQL server, for
-a database several machines share). Several workers may run the command at once against one
-storage: they join one study (``--study-name``, default derived from the law, split, scenarios
-and seeds), each runs ``--trials`` more trials, and each writes the study's best feasible trial
-so far. A stopped worker resumes the same way. Give each worker its own ``--sampler-seed``:
-workers with the same seed draw the same random start-up trials.
+The study lives in Optuna's RDB storage (``--storage URL``; any SQLAlchemy URL, e.g. a
+PostgreSQL or MySQL server, for a database several machines share). Without ``--storage`` it is
+a sqlite file beside the output, ``<--out's folder>/tune_<law>.db``, so a run writes only where
+``--out`` says; for an output among the shipped tuned files (``agents/``, ``agents/v2/``: the
+default ``--out``) it is the repository's git-ignored ``out/tune_<law>.db``, wherever the
+command runs from. Several workers may run the command at once against one storage: they join
+one study (``--study-name``, default derived from the law, split, scenarios and seeds), each
+runs ``--trials`` more trials, and each writes the study's best feasible trial so far. A
+stopped worker resumes the same way. Give each worker its own ``--sampler-seed``: workers with
+the same seed draw the same random start-up trials.
 """
 
 from __future__ import annotations
@@ -46,7 +49,7 @@ import numpy as np
 import yaml
 
 from contour_env.control.laws import make_controller
-from contour_env.control.named import TUNABLE, tuned_file
+from contour_env.control.named import NAMED_CONTROLLER_FILES_BY_SUITE, TUNABLE, tuned_file
 from contour_env.engine import simulate
 from contour_env.learn.atomic import folder_problem, write_atomic
 from contour_env.model.plant import TwoLinkArm
@@ -68,8 +71,31 @@ def default_out(controller: str, suite: int) -> Path:
     return tuned_file(controller, suite)
 
 
-def default_storage(controller: str) -> str:
-    return f"sqlite:///out/tune_{controller.lower()}.db"
+def default_storage(controller: str, out: Path | None = None) -> str:
+    """The study's sqlite URL when no ``--storage`` is given: ``tune_<law>.db`` beside ``out``,
+    so a run writes only where ``--out`` says, whatever the current folder. When ``out`` is
+    None or lies in a folder of the shipped tuned files (``agents/``, ``agents/v2/``, where
+    the default ``--out`` is), the repository's git-ignored ``out/`` (an absolute path, not
+    the current folder's ``out/``)."""
+    name = f"tune_{controller.lower()}.db"
+    shipped = {default_out(controller, v).parent.resolve() for v in NAMED_CONTROLLER_FILES_BY_SUITE}
+    if out is None or Path(out).absolute().parent.resolve() in shipped:
+        folder = REPO_ROOT / "out"
+    else:
+        folder = Path(out).absolute().parent
+    return f"sqlite:///{folder / name}"
+
+
+def _shown_storage(storage: str) -> str:
+    """``storage`` as the output file records it: without a password, and a sqlite file
+    inside the repository relative to its root (``sqlite:///out/tune_pid.db``), not this
+    machine's absolute path."""
+    prefix = "sqlite:///"
+    if storage.startswith(prefix):
+        path = Path(storage[len(prefix) :])
+        if path.is_absolute() and path.is_relative_to(REPO_ROOT):
+            return prefix + path.relative_to(REPO_ROOT).as_posix()
+    return _redact(storage)
 
 
 #: The paper's gains as searched values: the first trial of the worker that creates a study.
@@ -322,8 +348,9 @@ def _build_parser(controller: str | None) -> argparse.ArgumentParser:
     ap.add_argument("--scenarios", help="comma-separated scenarios of the split (default: all)")
     ap.add_argument(
         "--storage",
-        help="Optuna storage URL (SQLAlchemy; default sqlite:///out/tune_<law>.db); workers "
-        "that share it join one study",
+        help="Optuna storage URL (SQLAlchemy; default a sqlite file beside --out, "
+        "<--out's folder>/tune_<law>.db, or the repository's out/tune_<law>.db for a shipped "
+        "tuned file such as the default --out); workers that share it join one study",
     )
     ap.add_argument(
         "--study-name", help="study to create or join (default: from law, split, scenarios, seeds)"
@@ -469,7 +496,7 @@ def _tuned_doc(law, best, done, infeasible, space, identity, study_name, storage
             "trials_this_worker": args.trials,
             "best_trial": best.number,
             "study": study_name,
-            "storage": _redact(storage),
+            "storage": _shown_storage(storage),
             "split": args.split,
             "scenarios": identity["scenarios"],
             "suite_version": identity["suite_version"],
@@ -494,7 +521,7 @@ def main(argv: list[str] | None = None, controller: str | None = None) -> int:
         print(f"error: --suite: {exc}", file=sys.stderr)
         return 2
     out = Path(args.out) if args.out else default_out(law, suite.version)
-    storage = args.storage or default_storage(law)
+    storage = args.storage or default_storage(law, out)
     # Every check before the study is opened or a trial run: a bad input loses no work.
     if out.is_dir():
         print(f"error: --out {out} is a folder; expected the YAML file to write", file=sys.stderr)
