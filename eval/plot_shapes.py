@@ -1,6 +1,6 @@
 """Draw the generated training contours of ``train.py --shapes N`` beside the train split's.
 
-    python eval/plot_shapes.py --shapes 8 --shape-seed 0 --out docs/img/shapes.png
+    python eval/plot_shapes.py --shapes 8 --shape-seed 0 --out docs/img/shapes.png --force
 
 The shapes are the ones a run with the same ``--shapes``/``--shape-seed`` trains on (on suite
 v2's train split, the default), drawn from the same seed; the train split's own contours are
@@ -8,9 +8,11 @@ drawn in grey underneath. ``--guard`` draws the validator's guard contours inste
 ``--guard-shapes N --guard-shape-seed S`` of ``train.py`` and ``contour_env.learn.revalidate``
 make them (the same draws, under the guard's names; the seed's default is then the guard's, 1):
 
-    python eval/plot_shapes.py --guard --shapes 16 --out docs/img/guard_shapes.png
+    python eval/plot_shapes.py --guard --shapes 16 --out docs/img/guard_shapes.png --force
 
-The format follows the suffix of ``--out``: ``.png`` (the default), ``.pdf`` or ``.svg``.
+The format follows the suffix of ``--out``: ``.png`` (the default), ``.pdf`` or ``.svg``. An
+existing ``--out`` file is replaced only with ``--force`` (both commands above redraw a
+committed figure); without it the command stops with one line before drawing anything.
 Needs matplotlib (the ``plot`` extra).
 """
 
@@ -62,10 +64,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--out",
         type=Path,
-        default=Path("docs/img/shapes.png"),
-        help="the figure to write: .png, .pdf or .svg (default docs/img/shapes.png)",
+        help="the figure to write: .png, .pdf or .svg (default docs/img/shapes.png, with "
+        "--guard docs/img/guard_shapes.png)",
     )
+    p.add_argument("--force", action="store_true", help="replace an existing --out file")
     args = p.parse_args(argv)
+    if args.out is None:
+        args.out = Path("docs/img/guard_shapes.png" if args.guard else "docs/img/shapes.png")
     if args.out.is_dir():
         p.error(f"--out {args.out}: is a folder; expected the PNG file to write")
     fmt = _FORMATS.get(args.out.suffix.lower())
@@ -74,6 +79,8 @@ def main(argv: list[str] | None = None) -> int:
             f"--out {args.out}: suffix {args.out.suffix or '(none)'!r} is not one of "
             f"{', '.join(_FORMATS)}; expected the figure's file"
         )
+    if args.out.exists() and not args.force:
+        p.error(f"--out {args.out}: exists; pass --force to replace it")
     blocker = file_in_the_way(args.out.parent)
     if blocker is not None:
         p.error(f"--out {args.out}: {blocker} is a file, not a folder")

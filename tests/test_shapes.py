@@ -361,7 +361,8 @@ def test_plot_shapes_guard_draws_the_validators_guard_from_its_default_seed(tmp_
     assert default != parser.get_default("shape_seed")
     assert seen == [(2, default)]
     seen.clear()
-    assert mod.main(["--guard", "--shapes", "2", "--shape-seed", "7", "--out", str(out)]) == 0
+    argv = ["--guard", "--shapes", "2", "--shape-seed", "7", "--out", str(out), "--force"]
+    assert mod.main(argv) == 0
     assert seen == [(2, 7)]
     # The suffix picks the format: a PDF under .pdf, an SVG under .svg (not a PNG by another name).
     pdf, svg = tmp_path / "g.pdf", tmp_path / "g.SVG"
@@ -413,6 +414,36 @@ def test_plot_shapes_refuses_bad_input_before_drawing(extra, message, tmp_path, 
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].endswith(f"error: {message.format(tmp=tmp_path)}")
     assert [p.name for p in tmp_path.iterdir()] == ["f"] and (tmp_path / "f").read_text() == "kept"
+
+
+def test_plot_shapes_keeps_an_existing_figure_unless_forced(tmp_path, capsys):
+    """An existing --out is refused with argparse's one line (exit 2) before any drawing and
+    kept byte for byte; --force replaces it (it used to be overwritten silently)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("plot_shapes", ROOT / "eval" / "plot_shapes.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    real = mod.shape_scenarios
+    drawn = []
+
+    def spy(*a, **k):
+        drawn.append(a)
+        return real(*a, **k)
+
+    mod.shape_scenarios = spy
+    out = tmp_path / "s.png"
+    out.write_bytes(b"an earlier figure")
+    with pytest.raises(SystemExit) as exc:
+        mod.main(["--shapes", "2", "--out", str(out)])
+    assert exc.value.code == 2 and not drawn
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].endswith(f"error: --out {out}: exists; pass --force to replace it")
+    assert out.read_bytes() == b"an earlier figure"
+    assert [p.name for p in tmp_path.iterdir()] == ["s.png"]
+    assert mod.main(["--shapes", "2", "--out", str(out), "--force"]) == 0
+    assert len(drawn) == 1 and out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["s.png"]  # no temporary file left
 
 
 def test_the_guard_seed_check_train_and_revalidate_share():
