@@ -165,6 +165,67 @@ def test_resume_continues_the_step_count_and_the_replay_buffer(runs, tmp_path):
     assert model.replay_buffer.size() == 300 // 2  # rows of 2 envs: the old buffer continued
 
 
+def test_resume_refuses_another_algorithm_or_action_mode_in_one_line(runs, tmp_path):
+    """A PPO residual checkpoint resumed as SAC was a 28-line AttributeError from SB3 (and a
+    run folder left behind); resumed as torque it went on as a torque policy without a word."""
+    run = runs["ppo", "residual"]
+    ckpt = run / "model.zip"
+    common = ("--timesteps", "10", "--eval-seeds", "0", "--out", tmp_path / "r")
+    for argv, said in (
+        (("--algo", "sac", "--mode", "residual"), "trained algo 'ppo', this one --algo 'sac'; "
+         "resume it with --algo ppo"),
+        (("--algo", "ppo", "--mode", "torque"), "trained mode 'residual', this one --mode "
+         "'torque'; resume it with --mode residual"),
+    ):  # fmt: skip
+        r = cli(*argv, "--resume", ckpt, *common)
+        assert r.returncode == 2
+        assert r.stderr.strip().splitlines() == [
+            f"train.py: error: --resume {str(ckpt)!r}: its run "
+            f"({str(run / 'config.yaml')!r}) {said}"
+        ]
+    assert not (tmp_path / "r").exists()
+    # A checkpoint away from its run folder is checked when it loads: still one line, and
+    # no run folder left
+    lone = tmp_path / "lone.zip"
+    lone.write_bytes(ckpt.read_bytes())
+    r = cli("--algo", "sac", "--mode", "residual", "--resume", lone, *common)
+    assert r.returncode == 2
+    err = r.stderr.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(
+        f"train.py: error: --resume {str(lone)!r}: not a model sac can continue ("
+    )
+    assert not list((tmp_path / "r").glob("*"))
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--device", "cuda9"],
+         "--device 'cuda9' is not a torch device; e.g. cpu, cuda, cuda:0, auto"),
+        (["--hyperparams", "n_steps=abc"],
+         "hyperparameter 'n_steps' must be a number (PPO's default is 2048), got 'abc'"),
+        (["--hyperparams", "batch_size=true"],
+         "hyperparameter 'batch_size' must be a number (PPO's default is 64), got True"),
+    ],
+)  # fmt: skip
+def test_bad_device_and_hyperparameter_types_are_one_line_before_any_folder(
+    argv, message, tmp_path
+):
+    r = cli("--algo", "ppo", "--mode", "residual", "--out", tmp_path / "r", *argv)
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines() == [f"train.py: error: {message}"]
+    assert not (tmp_path / "r").exists()
+
+
+def test_a_cuda_device_on_a_machine_without_one_is_one_line(tmp_path):
+    import torch
+
+    if torch.cuda.is_available():
+        pytest.skip("this machine has a CUDA device")
+    with pytest.raises(training.UsageError, match=r"^--device 'cuda': this torch has no CUDA"):
+        training.prepare(_args("--out", tmp_path, "--device", "cuda"))
+
+
 @pytest.mark.slow
 def test_saved_model_reproduces_its_evaluation_exactly(runs):
     folder = runs["sac", "residual"]
@@ -649,6 +710,24 @@ def test_named_base_controller_is_expanded_into_the_env_kwargs(tmp_path):
     cfg = {"name": "x", "algo": "ppo", "base": "CCCANTSMC-tuned", "env_kwargs": s["env_kwargs"]}
     (folder / "config.yaml").write_text(yaml.safe_dump(cfg))
     assert agent_method(str(folder / "model.zip"), trusted=True).base == "CCCANTSMC-tuned"
+
+
+def test_the_default_hyperparameter_file_is_the_runs_suites_own(tmp_path):
+    """On v2 a run reads agents/hyperparams/v2/<algo>_<mode>.yml where there is one (the shipped
+    v2 agents' file: one env per v2 train scenario), else the common file; on v1 the common."""
+    hp_dir = training.HYPERPARAMS_DIR
+    own = hp_dir / "v2" / "ppo_residual.yml"
+    assert own.is_file() and training.hyperparams_file("ppo", "residual", 2) == own
+    assert training.hyperparams_file("ppo", "residual", 1) == hp_dir / "ppo_residual.yml"
+    assert training.hyperparams_file("sac", "residual", 2) == hp_dir / "sac_residual.yml"
+    s = training.prepare(_args("--out", tmp_path))  # default suite: v2
+    assert Path(s["conf_file"]) == own
+    n_train = len(scenarios_in_split("train", suite=2))
+    assert s["hp"]["n_envs"] == n_train == training.load_hyperparams(own)["n_envs"]
+    s1 = training.prepare(_args("--out", tmp_path, "--suite", "v1"))
+    assert Path(s1["conf_file"]) == hp_dir / "ppo_residual.yml"
+    rec = training.prepare(_args("--out", tmp_path, "--algo", "recurrentppo"))
+    assert Path(rec["conf_file"]) == hp_dir / "v2" / "recurrentppo_residual.yml"
 
 
 def test_env_kwargs_read_exponent_numbers_as_numbers(tmp_path):

@@ -179,7 +179,14 @@ def _number(value: Any) -> Any:
 
 
 # ====================================================================== files
-def hyperparams_file(algo: str, mode: str) -> Path:
+def hyperparams_file(algo: str, mode: str, suite: int | None = None) -> Path:
+    """The default hyperparameter file of ``algo`` in action mode ``mode``: suite ``suite``'s
+    own (``agents/hyperparams/v2/<algo>_<mode>.yml``) where there is one, else the common
+    ``agents/hyperparams/<algo>_<mode>.yml`` (made for suite v1)."""
+    if suite is not None and int(suite) != 1:
+        own = HYPERPARAMS_DIR / f"v{int(suite)}" / f"{algo}_{mode}.yml"
+        if own.is_file():
+            return own
     return HYPERPARAMS_DIR / f"{algo}_{mode}.yml"
 
 
@@ -262,6 +269,20 @@ def _constructor_kwargs(cls: type, hp: Mapping[str, Any]) -> dict[str, Any]:
             raise UsageError(f"hyperparameter {key!r} is set by train.py (use its option)")
     _check_keys(cls, algo_kwargs, "hyperparameter", skip=RESERVED)
     return {k: _number(v) for k, v in algo_kwargs.items()}
+
+
+def _check_numbers(cls: type, algo_kwargs: Mapping[str, Any]) -> None:
+    """A constructor argument whose default is a number is not given as text (``n_steps=abc``
+    failed deep in SB3, or in int()); schedules are callables by now."""
+    params = inspect.signature(cls.__init__).parameters
+    for key, value in algo_kwargs.items():
+        default = params[key].default if key in params else None
+        numeric = isinstance(default, (int, float)) and not isinstance(default, bool)
+        if numeric and isinstance(value, (str, bytes, bool)):
+            raise UsageError(
+                f"hyperparameter {key!r} must be a number ({cls.__name__}'s default is "
+                f"{default!r}), got {value!r}"
+            )
 
 
 def _policy(algo: str, cls: type, hp: Mapping[str, Any]) -> str:
@@ -362,6 +383,7 @@ def resolve_hyperparams(algo: str, cls: type, hp: Mapping[str, Any], act_dim: in
         if key in algo_kwargs:
             algo_kwargs[key] = _as_mapping(key, algo_kwargs[key])
     _schedules(algo_kwargs)
+    _check_numbers(cls, algo_kwargs)
     if isinstance(algo_kwargs.get("train_freq"), list):  # as rl-zoo
         algo_kwargs["train_freq"] = tuple(algo_kwargs["train_freq"])
     noise = _action_noise(hp, algo_kwargs, act_dim)

@@ -71,7 +71,12 @@ def _training_options(a) -> None:
     )
     a("--out", default="runs", help="folder of the run folders (default runs/)")
     a("--name", help="run name (default <algo>_<mode>); folders are <name>_seed<k>")
-    a("--conf-file", help="hyperparameter file (default agents/hyperparams/<algo>_<mode>.yml)")
+    a(
+        "--conf-file",
+        help="hyperparameter file (default: the suite's own, "
+        "agents/hyperparams/v2/<algo>_<mode>.yml on v2 where there is one, else "
+        "agents/hyperparams/<algo>_<mode>.yml)",
+    )
     a("--hyperparams", nargs="+", default=[], metavar="KEY=VALUE", help="overrides (YAML values)")
     a("--env-kwargs", nargs="+", default=[], metavar="KEY=VALUE", help="env keyword arguments")
     a("--controller", help="base controller: a name or CCCANTSMC-tuned (default CCCANTSMC)")
@@ -228,6 +233,24 @@ def _agent_env_kwargs(cfg) -> dict[str, Any]:
 
 
 # ====================================================================== checks
+def _check_device(device: str) -> None:
+    """``--device`` names a torch device this machine has (``auto``: SB3 picks one)."""
+    if device == "auto":
+        return
+    import torch
+
+    try:
+        dev = torch.device(device)
+    except (RuntimeError, TypeError, ValueError):
+        raise UsageError(
+            f"--device {device!r} is not a torch device; e.g. cpu, cuda, cuda:0, auto"
+        ) from None
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise UsageError(f"--device {device!r}: this torch has no CUDA device; use --device cpu")
+    if dev.type not in ("cpu", "cuda"):
+        raise UsageError(f"--device {device!r}: train.py runs on cpu or cuda")
+
+
 def _check_options(args: argparse.Namespace) -> tuple[str, type, str]:
     """The enumerated and bounded options; returns (algo, class, mode)."""
     from contour_env.envs.env import ACTION_MODES
@@ -246,6 +269,7 @@ def _check_options(args: argparse.Namespace) -> tuple[str, type, str]:
     ):
         if value not in valid:
             raise UsageError(f"{opt} {value!r} is unknown; valid: {', '.join(valid)}")
+    _check_device(args.device)
     for opt, value, lo in (
         ("--eval-freq", args.eval_freq, 0),
         ("--eval-seeds", args.eval_seeds, 0),
@@ -408,9 +432,12 @@ def suite_record(suite) -> dict[str, Any] | None:
     }
 
 
-def _hyperparams(args, algo: str, mode: str, notes: list[str]) -> tuple[Path, dict, bool]:
-    """(the file, its entry with the overrides applied, whether the file was read)."""
-    conf = Path(args.conf_file) if args.conf_file else hyperparams_file(algo, mode)
+def _hyperparams(
+    args, algo: str, mode: str, notes: list[str], suite: int | None = None
+) -> tuple[Path, dict, bool]:
+    """(the file, its entry with the overrides applied, whether the file was read); the
+    default file is suite ``suite``'s own where it has one (:func:`hyperparams_file`)."""
+    conf = Path(args.conf_file) if args.conf_file else hyperparams_file(algo, mode, suite)
     read = bool(args.conf_file) or conf.is_file()
     if read:
         hp_raw = load_hyperparams(conf)
@@ -564,6 +591,31 @@ def _env_scenarios(args, train: list[str], n_envs: int) -> tuple[list[str], dict
     return [cycle[i % len(cycle)] for i in range(n_envs)], weights
 
 
+def _check_resumed_run(resume: Path, algo: str, mode: str) -> None:
+    """The run that saved ``resume`` (its ``config.yaml``, in the checkpoint's folder or the one
+    above, as a run folder lays them out) trained the same algorithm in the same action mode;
+    a checkpoint without one is checked when it loads."""
+    for folder in (resume.parent, resume.parent.parent):
+        cfg_file = folder / "config.yaml"
+        if cfg_file.is_file():
+            break
+    else:
+        return
+    try:
+        cfg = yaml.safe_load(cfg_file.read_text()) or {}
+    except (OSError, yaml.YAMLError):
+        return
+    if not isinstance(cfg, dict):
+        return
+    was = {"algo": cfg.get("algo"), "mode": cfg.get("mode")}
+    for key, now, flag in (("algo", algo, "--algo"), ("mode", mode, "--mode")):
+        if was[key] is not None and was[key] != now:
+            raise UsageError(
+                f"--resume {str(resume)!r}: its run ({str(cfg_file)!r}) trained {key} "
+                f"{was[key]!r}, this one {flag} {now!r}; resume it with {flag} {was[key]}"
+            )
+
+
 def _run_folders(args, algo: str, mode: str) -> tuple[list[int], str, list[Path], Path | None]:
     """(seeds, run name, one folder per seed, the checkpoint to resume or None)."""
     seeds = list(args.seeds) if args.seeds else [args.seed]
@@ -588,6 +640,7 @@ def _run_folders(args, algo: str, mode: str) -> tuple[list[int], str, list[Path]
             raise UsageError(f"--resume {str(resume)!r}: no such model .zip")
         if len(seeds) > 1:
             raise UsageError("--resume continues one run: give one --seed")
+        _check_resumed_run(resume, algo, mode)
     for f in folders:
         if f.exists() and not args.force:
             raise UsageError(f"run folder {str(f)!r} exists; pass --force to replace it")
@@ -610,7 +663,9 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
     shapes = _shapes(args, train)
     guard = _guard_shapes(args, train)
     train = train + list(shapes)
-    conf, hp_raw, conf_read = _hyperparams(args, algo, mode, notes)
+    conf, hp_raw, conf_read = _hyperparams(
+        args, algo, mode, notes, suite.version if suite is not None else None
+    )
     env_kwargs = _env_kwargs(args, hp_raw, conf, mode)
     base = _named_base(env_kwargs, suite.version if suite is not None else None)
     if args.reward_scale not in ("none", "base"):

@@ -15,7 +15,8 @@ seed, ``DIR/<name>_seed<k>/`` (default ``runs/sac_residual_seed0/``):
   ``vecnormalize.pkl`` when observations are normalised.
 
 Hyperparameters: ``agents/hyperparams/{algo}_{mode}.yml`` in rl-baselines3-zoo's format (one
-top-level key ``ContourTracking-v0``), overridden by ``--hyperparams key=value`` (values read
+top-level key ``ContourTracking-v0``; on suite v2 ``agents/hyperparams/v2/{algo}_{mode}.yml``
+where there is one), overridden by ``--hyperparams key=value`` (values read
 as YAML; ``policy_kwargs.net_arch=[64,64]`` sets one entry of a mapping). ``policy_kwargs``
 given as a string such as ``"dict(net_arch=[64, 64], activation_fn=nn.ReLU)"`` is read by a
 restricted literal parser (no ``eval``): literals, ``dict(...)`` calls and the names of
@@ -175,6 +176,12 @@ def _resume_model(args, s: dict[str, Any], venv, seed: int):
         model = s["cls"].load(str(s["resume"]), env=venv, device=args.device)
     except (ValueError, KeyError) as exc:
         raise UsageError(f"--resume {str(s['resume'])!r}: {str(exc).splitlines()[0]}") from None
+    except Exception as exc:  # e.g. a PPO model loaded as SAC: SB3 fails on its policy's parts
+        first = str(exc).splitlines()[0] if str(exc) else ""
+        raise UsageError(
+            f"--resume {str(s['resume'])!r}: not a model {s['algo']} can continue "
+            f"({type(exc).__name__}: {first})"
+        ) from None
     model.set_random_seed(seed)
     if buf is not None and hasattr(model, "load_replay_buffer"):
         model.load_replay_buffer(str(buf))
