@@ -115,7 +115,13 @@ def _training_options(a) -> None:
 
 
 def _machinery_options(a) -> None:
-    a("--eval-freq", type=int, default=25_000, help="env steps between validations (0: off)")
+    a(
+        "--eval-freq",
+        type=int,
+        default=25_000,
+        help="env steps between validations (0: only before and after training; "
+        "--eval-seeds 0: none)",
+    )
     a("--eval-seeds", type=int, default=3, help="episode seeds per validation scenario")
     a("--eval-first-seed", type=int, default=10_000, help="first validation episode seed")
     a("--eval-engine", default="fast", help="validation engine: fast (where supported) or numpy")
