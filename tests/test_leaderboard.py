@@ -752,3 +752,20 @@ def test_an_agent_of_the_scored_suite_is_scored(tmp_path, capsys):
         {"version": 1, "hash": None, "scenario_hashes": None},
         "config.yaml",
     )
+
+
+def test_nonfinite_scores_get_one_warning_line_per_scenario():
+    """A scenario file the controller cannot hold (the README's circle without its q0) gave
+    nan and inf in the tables with exit 0 and only numpy's RuntimeWarning."""
+    from contour_env.bench.leaderboard import nonfinite_lines
+
+    nan, inf = float("nan"), float("inf")
+    scores = {
+        "PID": {"a": {"contour_rms": np.array([0.1, nan])}, "b": {"contour_rms": np.array([1.0])}},
+        "CCCANTSMC": {"a": {"contour_rms": np.array([inf, inf])}, "b": {"contour_rms": [2.0]}},
+    }
+    assert nonfinite_lines(scores) == [
+        "warning: scenario 'a': contour_rms is not finite in episodes of PID 1/2, CCCANTSMC 2/2 "
+        "(the arm diverged; its tables show nan or inf: check the scenario's q0 and world)"
+    ]
+    assert nonfinite_lines({"PID": {"b": {"contour_rms": [1.0]}}}) == []

@@ -954,6 +954,25 @@ def _write_outputs(out: Path, args, run: dict, clock: dict) -> tuple[dict, list]
     return timing, plots
 
 
+def nonfinite_lines(scores: dict, metric: str = "contour_rms") -> list[str]:
+    """One warning line per scenario where a method's ``metric`` is not finite in some
+    episode (the arm diverged: a scenario file whose start or world the controller cannot
+    hold), naming the methods and how many of their episodes; the tables show nan or inf
+    there."""
+    bad: dict[str, list[str]] = {}
+    for method, per in scores.items():
+        for scenario, metrics in per.items():
+            v = np.asarray(metrics.get(metric, []), dtype=float)
+            n = int(np.count_nonzero(~np.isfinite(v)))
+            if n:
+                bad.setdefault(scenario, []).append(f"{method} {n}/{v.size}")
+    return [
+        f"warning: scenario {sc!r}: {metric} is not finite in episodes of {', '.join(ms)} "
+        "(the arm diverged; its tables show nan or inf: check the scenario's q0 and world)"
+        for sc, ms in bad.items()
+    ]
+
+
 def _print_report(summary: dict, prov: dict, timing: dict, out: Path, args, plots) -> None:
     """The terminal summary, the privileged-agents note, the Acrobot line and what was written."""
     print_summary(summary)
@@ -1020,6 +1039,8 @@ def _main(args) -> int:
     }
     timing, plots = _write_outputs(out, args, run, clock)
     _print_report(summary, prov, timing, out, args, plots)
+    for line in nonfinite_lines(scores):
+        print(line, file=sys.stderr)
     return 0
 
 
