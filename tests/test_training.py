@@ -217,6 +217,23 @@ def test_bad_device_and_hyperparameter_types_are_one_line_before_any_folder(
     assert not (tmp_path / "r").exists()
 
 
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--seed", "0", "--seeds", "1", "2"],
+         "give --seed or --seeds, not both: got --seed 0 and --seeds 1 2"),
+        (["--export-model", "final"], "--export-model 'final' is for --export RUN_DIR AGENT_DIR"),
+    ],
+)  # fmt: skip
+def test_options_a_run_would_drop_are_refused(argv, message, tmp_path):
+    """--seed beside --seeds was dropped, --export-model without --export ignored."""
+    with pytest.raises(training.UsageError) as exc:
+        training.prepare(_args("--out", tmp_path, *argv))
+    assert str(exc.value) == message
+    assert training.prepare(_args("--out", tmp_path, "--seed", "3"))["seeds"] == [3]
+    assert training.prepare(_args("--out", tmp_path))["seeds"] == [0]
+
+
 def test_a_cuda_device_on_a_machine_without_one_is_one_line(tmp_path):
     import torch
 

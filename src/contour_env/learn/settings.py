@@ -58,7 +58,7 @@ def _training_options(a) -> None:
     a("--scenarios", nargs="+", help="train on these scenarios instead of the whole split")
     a("--val-scenarios", nargs="+", help="validation scenarios (default: the validation split)")
     a("--timesteps", type=int, help="env steps (default: n_timesteps of the hyperparameters)")
-    a("--seed", type=int, default=0)
+    a("--seed", type=int, help="the run's seed (default 0)")
     a("--seeds", type=int, nargs="+", help="several seeds, one run folder each")
     a("--n-envs", type=int, help="parallel envs (default: n_envs of the file, else 1 per scenario)")
     a(
@@ -189,9 +189,8 @@ def _machinery_options(a) -> None:
     )
     a(
         "--export-model",
-        default="best",
-        help="best (best_model.zip, default), final, or revalidated (revalidated_model.zip: "
-        "python -m contour_env.learn.revalidate RUN --write-model)",
+        help="with --export: best (best_model.zip, default), final, or revalidated "
+        "(revalidated_model.zip: python -m contour_env.learn.revalidate RUN --write-model)",
     )
 
 
@@ -239,6 +238,23 @@ def _agent_env_kwargs(cfg) -> dict[str, Any]:
 
 
 # ====================================================================== checks
+def _check_seed_options(args) -> None:
+    """``--seed`` and ``--seeds`` are not both given; ``--export-model`` only with ``--export``
+    (training ignored it)."""
+    if args.seed is not None and args.seeds:
+        seeds = " ".join(map(str, args.seeds))
+        raise UsageError(
+            f"give --seed or --seeds, not both: got --seed {args.seed} and --seeds {seeds}"
+        )
+    if args.export_model is not None:
+        raise UsageError(f"--export-model {args.export_model!r} is for --export RUN_DIR AGENT_DIR")
+
+
+def _seed(args) -> int:
+    """``--seed`` (default 0)."""
+    return 0 if args.seed is None else args.seed
+
+
 def _check_device(device: str) -> None:
     """``--device`` names a torch device this machine has (``auto``: SB3 picks one)."""
     if device == "auto":
@@ -288,7 +304,8 @@ def _check_options(args: argparse.Namespace) -> tuple[str, type, str]:
     ):
         if value is not None and value < lo:
             raise UsageError(f"{opt} must be >= {lo}, got {value}")
-    for seed in args.seeds or [args.seed]:  # numpy's and SB3's seeding take [0, 2**32)
+    _check_seed_options(args)
+    for seed in args.seeds or [_seed(args)]:  # numpy's and SB3's seeding take [0, 2**32)
         if not 0 <= seed < 2**32:
             opt = "--seeds" if args.seeds else "--seed"
             raise UsageError(f"{opt} must be an integer in [0, 2**32 - 1], got {seed}")
@@ -624,7 +641,7 @@ def _check_resumed_run(resume: Path, algo: str, mode: str) -> None:
 
 def _run_folders(args, algo: str, mode: str) -> tuple[list[int], str, list[Path], Path | None]:
     """(seeds, run name, one folder per seed, the checkpoint to resume or None)."""
-    seeds = list(args.seeds) if args.seeds else [args.seed]
+    seeds = list(args.seeds) if args.seeds else [_seed(args)]
     if len(set(seeds)) != len(seeds):
         raise UsageError("--seeds lists a seed twice")
     name = f"{algo}_{mode}" if args.name is None else args.name

@@ -540,8 +540,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         if args.export:
-            out = export_run(*args.export, which=args.export_model, force=args.force)
-            print(f"exported {args.export[0]} ({args.export_model} model) -> {out}")
+            which = args.export_model or "best"
+            out = export_run(*args.export, which=which, force=args.force)
+            print(f"exported {args.export[0]} ({which} model) -> {out}")
             return 0
         settings = prepare(args)
     except UsageError as exc:
