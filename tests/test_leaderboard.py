@@ -327,7 +327,7 @@ def test_a_scenario_file_may_not_reuse_a_scored_name(tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
-def test_method_selection_keeps_given_agents_and_their_bases():
+def test_method_selection_keeps_given_agents_and_their_bases(capsys):
     from contour_env.bench.leaderboard import Method, select_methods
 
     pool = [
@@ -345,8 +345,19 @@ def test_method_selection_keeps_given_agents_and_their_bases():
     assert [m.name for m in select_methods(pool, [], None)] == [m.name for m in pool]
     with pytest.raises(ValueError, match="unknown method 'PIX'"):
         select_methods(pool, [a], "PIX")
-    with pytest.raises(ValueError, match="a method named 'run_seed0_model' is already scored"):
+    # the renamed agent is told, on stderr
+    assert capsys.readouterr().err.strip().splitlines()[-1] == (
+        "note: --agent 'runs/run_seed0/model.zip': the name 'run_seed0' is taken; scored as "
+        "'run_seed0_model'"
+    )
+    # the same file twice is named as such (it was "a method named 'run_seed0_model' is already
+    # scored", a name the user never gave)
+    with pytest.raises(ValueError) as exc:
         select_methods(pool, [a, b, b], None)
+    assert str(exc.value) == "--agent 'runs/run_seed0/model.zip' is given twice"
+    c = Method("run_seed0", "agent", "CCCANTSMC", {}, "other/run_seed0/model.zip", None)
+    with pytest.raises(ValueError, match="a method named 'run_seed0_model' is already scored"):
+        select_methods(pool, [a, b, c], None)
 
 
 # ---------------------------------------------------------------- effort beside accuracy

@@ -273,8 +273,17 @@ def select_methods(pool: list[Method], given: list[Method], picked: str | None) 
     taken = {m.name for m in pool}
     extra: list[Method] = []
     for m in given:
+        if m.path and any(
+            e.path and Path(e.path).resolve() == Path(m.path).resolve() for e in extra
+        ):
+            raise ValueError(f"--agent {m.path!r} is given twice")
         if m.name in taken and m.path:
-            m = dataclasses.replace(m, name=f"{m.name}_{Path(m.path).stem}")
+            renamed = f"{m.name}_{Path(m.path).stem}"
+            print(
+                f"note: --agent {m.path!r}: the name {m.name!r} is taken; scored as {renamed!r}",
+                file=sys.stderr,
+            )
+            m = dataclasses.replace(m, name=renamed)
         if m.name in taken:
             raise ValueError(f"--agent {m.path!r}: a method named {m.name!r} is already scored")
         taken.add(m.name)
