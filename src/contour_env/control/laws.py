@@ -42,6 +42,7 @@ __all__ = [
     "CCCANTSMC",
     "CONTROLLERS",
     "make_controller",
+    "not_numeric",
 ]
 
 
@@ -62,20 +63,21 @@ class Reference:
     normal: np.ndarray | None = None
 
 
-def _not_numeric(value) -> bool:
-    """Whether ``value`` only looks like a number (or numbers): a bool, a string or bytes."""
+def not_numeric(value) -> bool:
+    """Whether ``value`` only looks like a number (or numbers): a bool, a string or bytes, or
+    a list, tuple or array holding one (``float()`` and numpy would take them)."""
     if isinstance(value, (bool, np.bool_, str, bytes)):
         return True
     if isinstance(value, np.ndarray):
         return value.dtype.kind in "bUS"
     if isinstance(value, (list, tuple)):
-        return any(_not_numeric(v) for v in value)
+        return any(not_numeric(v) for v in value)
     return False
 
 
 def _vec2(value, name: str, positive: bool = True, allow_zero: bool = False) -> np.ndarray:
     try:
-        if _not_numeric(value):
+        if not_numeric(value):
             raise TypeError
         a = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -99,7 +101,7 @@ def _scalar(
     hi_open: bool = False,
 ) -> float:
     try:
-        if _not_numeric(value):
+        if not_numeric(value):
             raise TypeError
         v = float(value)
     except (TypeError, ValueError):

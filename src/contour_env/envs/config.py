@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from contour_env.control.laws import Controller, make_controller
+from contour_env.control.laws import Controller, make_controller, not_numeric
 from contour_env.model.plant import TwoLinkArm
 from contour_env.model.scenarios import Scenario, get_scenario
 
@@ -210,9 +210,9 @@ def _unknown_kwargs(unknown: Mapping[str, Any], valid: Sequence[str]) -> None:
 
 
 def _real(value: Any) -> float:
-    """``value`` as a float; TypeError for what only looks like a number: a bool (True would
-    read as 1.0), a string (``"0.1"``) or bytes."""
-    if isinstance(value, (bool, np.bool_, str, bytes)):
+    """``value`` as a float; TypeError for what only looks like a number (a bool, True read as
+    1.0; a string, ``"0.1"``; bytes: :func:`contour_env.control.laws.not_numeric`)."""
+    if not_numeric(value):
         raise TypeError(f"not a number: {value!r}")
     return float(value)
 
