@@ -350,14 +350,14 @@ def test_method_selection_keeps_given_agents_and_their_bases(capsys):
         "note: --agent 'runs/run_seed0/model.zip': the name 'run_seed0' is taken; scored as "
         "'run_seed0_model'"
     )
-    # the same file twice is named as such (it was "a method named 'run_seed0_model' is already
-    # scored", a name the user never gave)
+    # a third time names both names taken (it named only 'run_seed0_model', a name the user
+    # never gave)
     with pytest.raises(ValueError) as exc:
         select_methods(pool, [a, b, b], None)
-    assert str(exc.value) == "--agent 'runs/run_seed0/model.zip' is given twice"
-    c = Method("run_seed0", "agent", "CCCANTSMC", {}, "other/run_seed0/model.zip", None)
-    with pytest.raises(ValueError, match="a method named 'run_seed0_model' is already scored"):
-        select_methods(pool, [a, b, c], None)
+    assert str(exc.value) == (
+        "--agent 'runs/run_seed0/model.zip': methods named 'run_seed0' and 'run_seed0_model' "
+        "(its name with its file's) are already scored; is it given a third time?"
+    )
 
 
 # ---------------------------------------------------------------- effort beside accuracy

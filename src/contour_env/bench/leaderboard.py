@@ -273,12 +273,13 @@ def select_methods(pool: list[Method], given: list[Method], picked: str | None) 
     taken = {m.name for m in pool}
     extra: list[Method] = []
     for m in given:
-        if m.path and any(
-            e.path and Path(e.path).resolve() == Path(m.path).resolve() for e in extra
-        ):
-            raise ValueError(f"--agent {m.path!r} is given twice")
         if m.name in taken and m.path:
             renamed = f"{m.name}_{Path(m.path).stem}"
+            if renamed in taken:
+                raise ValueError(
+                    f"--agent {m.path!r}: methods named {m.name!r} and {renamed!r} (its name "
+                    "with its file's) are already scored; is it given a third time?"
+                )
             print(
                 f"note: --agent {m.path!r}: the name {m.name!r} is taken; scored as {renamed!r}",
                 file=sys.stderr,
