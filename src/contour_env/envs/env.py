@@ -336,11 +336,16 @@ def _check_render_mode(render_mode: str | None) -> str | None:
     return render_mode
 
 
-def episode_seed_from(rng: np.random.Generator, options: Mapping[str, Any] | None) -> int:
-    """The next episode seed: ``options["episode_seed"]`` if given, else drawn from ``rng``."""
+def options_dict(options: Any) -> dict[str, Any]:
+    """``reset``'s ``options`` as a new dict (None: empty); anything but a mapping is one line."""
     if options is not None and not isinstance(options, Mapping):
         raise ValueError(f"options must be a dict such as {{'episode_seed': 3}}, got {options!r}")
-    options = dict(options or {})
+    return dict(options or {})
+
+
+def episode_seed_from(rng: np.random.Generator, options: Mapping[str, Any] | None) -> int:
+    """The next episode seed: ``options["episode_seed"]`` if given, else drawn from ``rng``."""
+    options = options_dict(options)
     ep = options.pop("episode_seed", None)
     if options:
         raise ValueError(f"options: unknown key {sorted(options)[0]!r}; valid keys: 'episode_seed'")

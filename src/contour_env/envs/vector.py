@@ -33,6 +33,7 @@ from contour_env.envs.env import (
     episode_seed_from,
     make_config,
     make_spaces,
+    options_dict,
 )
 
 __all__ = ["ContourTrackingVectorEnv", "SlotSeeds", "check_seed", "vector_infos"]
@@ -82,11 +83,7 @@ class SlotSeeds:
 
     def episode_seeds(self, slots: Sequence[int], options: Mapping | None) -> list[int]:
         """Episode seeds for ``slots``; ``options["episode_seed"]`` is one int or one per slot."""
-        if options is not None and not isinstance(options, Mapping):
-            raise ValueError(
-                f"options must be a dict such as {{'episode_seed': 3}}, got {options!r}"
-            )
-        opts = dict(options or {})
+        opts = options_dict(options)
         pinned = opts.get("episode_seed")
         if pinned is not None and not isinstance(pinned, (int, np.integer)):
             pinned = list(pinned)

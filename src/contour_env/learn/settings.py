@@ -686,11 +686,10 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
     shapes = _shapes(args, train)
     guard = _guard_shapes(args, train)
     train = train + list(shapes)
-    conf, hp_raw, conf_read = _hyperparams(
-        args, algo, mode, notes, suite.version if suite is not None else None
-    )
+    version = suite.version if suite is not None else None
+    conf, hp_raw, conf_read = _hyperparams(args, algo, mode, notes, version)
     env_kwargs = _env_kwargs(args, hp_raw, conf, mode)
-    base = _named_base(env_kwargs, suite.version if suite is not None else None)
+    base = _named_base(env_kwargs, version)
     if args.reward_scale not in ("none", "base"):
         raise UsageError(f"--reward-scale {args.reward_scale!r} is unknown; valid: none, base")
     cfg = _env_config(env_kwargs, [shapes.get(n, n) for n in train], val)
