@@ -124,3 +124,30 @@ def test_unwritable_names_the_nearest_existing_folder_and_the_systems_reason(rea
     assert file_problem(tmp_path / "f" / "a.json") == f"{tmp_path / 'f'} is a file, not a folder"
     assert file_problem(tmp_path) == f"{tmp_path} is a folder; expected a file"
     assert file_problem(tmp_path / "new" / "a.json") is None
+
+
+def test_replace_problem_guards_what_force_would_delete(tmp_path, monkeypatch):
+    """``--force`` deletes a folder to write it anew: never the working folder or one above it
+    (``--out .`` once emptied the working folder, then crashed), and only a folder that holds
+    an earlier output's marker file; an empty or missing folder may always be replaced."""
+    from contour_env.learn.atomic import replace_problem
+
+    work = tmp_path / "work"
+    (work / "sub").mkdir(parents=True)
+    monkeypatch.chdir(work / "sub")
+    assert "the working folder" in replace_problem(".", ("m.json",), "a board")
+    assert "holds the working folder" in replace_problem("..", ("m.json",), "a board")
+    assert "holds the working folder" in replace_problem(tmp_path, ("m.json",), "a board")
+    (work / "sub" / "m.json").write_text("{}")  # the marker does not make the cwd replaceable
+    assert "the working folder" in replace_problem(work / "sub", ("m.json",), "a board")
+    other = tmp_path / "other"
+    assert replace_problem(other, ("m.json",), "a board") is None  # missing
+    other.mkdir()
+    assert replace_problem(other, ("m.json",), "a board") is None  # empty
+    (other / "notes.txt").write_text("keep")
+    line = replace_problem(other, ("m.json", "n.csv"), "a board")
+    assert line.startswith("it is not empty and holds no m.json or n.csv, so it is not a board")
+    (other / "n.csv").write_text("")
+    assert replace_problem(other, ("m.json", "n.csv"), "a board") is None
+    assert "home folder" in replace_problem(os.path.expanduser("~"), ("m.json",), "a board")
+    assert (other / "notes.txt").read_text() == "keep"  # it only looks

@@ -42,13 +42,14 @@ ROOT = Path(__file__).resolve().parents[1]
 STOCH = next(n for n, sp in load_suite().splits.items() if sp == "train" and "bias" in n)
 
 
-def _cli(*args, check=True, quiet=True):
+def _cli(*args, check=True, quiet=True, cwd=None):
     r = subprocess.run(
         [sys.executable, str(ROOT / "eval" / "leaderboard.py"), *(["--quiet"] * quiet), *args],
         capture_output=True,
         text=True,
         timeout=600,
         preexec_fn=lambda: os.umask(0o022),
+        cwd=cwd,
     )
     if check and r.returncode != 0:
         raise AssertionError(r.stderr)
@@ -170,6 +171,28 @@ def test_existing_folder_needs_force(run):
     assert (run / "leaderboard.json").exists()  # nothing lost
 
 
+def test_force_never_deletes_the_working_folder_or_a_folder_that_is_no_board(tmp_path):
+    """``--out . --force`` once deleted everything in the working folder and then crashed on
+    the rename; ``--force`` on a folder with files but no ``leaderboard.json`` deleted them."""
+    keep = tmp_path / "keep.txt"
+    keep.write_text("precious")
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("mine")
+    argv = ["--methods", "PID", "--scenarios", STOCH, "--seeds", "1", "--no-plots", "--force"]
+    for out, line in [
+        (".", "error: --out '.': it is the working folder, which replacing it would delete"),
+        ("mine", "error: --out 'mine': it is not empty and holds no leaderboard.json, so it is "
+         "not an earlier leaderboard's folder"),
+    ]:  # fmt: skip
+        r = _cli(*argv, "--acrobot", "0", "--out", out, check=False, cwd=tmp_path)
+        assert r.returncode == 2, r.stderr
+        (err,) = r.stderr.strip().splitlines()
+        assert err.startswith(line)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.txt", "mine"]
+    assert keep.read_text() == "precious"
+    assert (tmp_path / "mine" / "notes.txt").read_text() == "mine"
+
+
 @pytest.mark.parametrize(
     "args,pattern",
     [
@@ -192,6 +215,12 @@ def test_bad_input_one_clear_line(tmp_path, args, pattern):
         (["--scenarios", ""], "--scenarios '' names no scenario, and no --scenario-file is given"),
         (["--first-seed", "-1"], "--first-seed must be a non-negative integer, got -1"),
         (["--acrobot", "-5"], "--acrobot must be >= 0 steps (0: not timed), got -5"),
+        (
+            ["--scenarios", "tri_loe_v2", "--split", "test"],
+            "scenario 'tri_loe_v2' is in the train split of suite v2, not --split test: pass "
+            "--split train or --split all",
+        ),
+        (["--trust-agent-code"], "--trust-agent-code applies to --agent files"),
     ],
 )
 def test_an_empty_selection_or_a_negative_count_is_one_line(tmp_path, capsys, args, line):
@@ -204,6 +233,32 @@ def test_an_empty_selection_or_a_negative_count_is_one_line(tmp_path, capsys, ar
     (err,) = capsys.readouterr().err.strip().splitlines()
     assert err.startswith(f"error: {line}")
     assert not (tmp_path / "x").exists()
+
+
+def test_scenario_selection_twice_named_once_and_split_beside_a_file(tmp_path):
+    """A scenario named twice in ``--scenarios`` was scored twice and weighed twice in the
+    headline; ``--split`` beside ``--scenario-file`` (and no ``--scenarios``) was ignored."""
+    from contour_env.bench.leaderboard import _resolve_scenarios, build_parser
+    from contour_env.model.scenarios import get_suite, scenarios_in_split
+
+    f = tmp_path / "c.yaml"
+    f.write_text(
+        "name: my_circle\ncontour: {type: circle, center: [0.2, 0.1], radius: 0.04, "
+        "period_s: 1.0}\nq0: reference\nduration_s: 0.5\n"
+    )
+    chosen = get_suite("v2")
+
+    def names(*argv):
+        scenarios, splits = _resolve_scenarios(build_parser().parse_args(list(argv)), chosen)
+        return [s.name for s in scenarios], splits
+
+    got, _ = names("--scenarios", "paper,tri_fast_v2,paper")
+    assert got == ["paper", "tri_fast_v2"]
+    assert names("--scenario-file", str(f))[0] == ["my_circle"]  # the file alone
+    got, splits = names("--split", "validation", "--scenario-file", str(f))
+    assert got == [*scenarios_in_split("validation", suite=2), "my_circle"]
+    assert splits["my_circle"] == "custom" and splits["paper_nofault"] == "validation"
+    assert names()[0] == scenarios_in_split("all", suite=2)  # the default: the whole suite
 
 
 def test_a_bad_name_is_reported_before_the_output_folder(run, tmp_path):

@@ -357,3 +357,17 @@ def test_a_ray_address_where_nothing_listens_is_one_line_at_once():
         with pytest.raises(sw.UsageError, match="expected HOST:PORT, ray://HOST:PORT or auto"):
             sw.check_ray_address(bad, "--address")
     assert board_main(["--ray", f"127.0.0.1:{port}", "--acrobot", "0"]) == 2
+
+
+def test_force_refuses_a_folder_that_is_no_sweep(tmp_path, no_ray, capsys):
+    """``--force`` deletes the sweep's folder before writing it anew: one holding neither a
+    ``sweep.yaml`` nor a ``sweep_results.json`` is someone's own folder, kept as it is."""
+    pytest.importorskip("ray.tune")
+    out = tmp_path / "sweeps"
+    (out / "tiny").mkdir(parents=True)
+    (out / "tiny" / "notes.txt").write_text("mine")
+    f = _write(tmp_path, TINY)
+    assert sw.main([str(f), "--out", str(out), "--force"]) == 2
+    (err,) = capsys.readouterr().err.strip().splitlines()
+    assert "it is not empty and holds no sweep.yaml or sweep_results.json" in err
+    assert (out / "tiny" / "notes.txt").read_text() == "mine"

@@ -53,7 +53,7 @@ from contour_env.bench.stats import (
 from contour_env.control.laws import CONTROLLERS, make_controller
 from contour_env.engine import simulate
 from contour_env.learn.agents import AGENTS_DIR, REPO_ROOT
-from contour_env.learn.atomic import file_in_the_way, unwritable, write_atomic
+from contour_env.learn.atomic import file_in_the_way, replace_problem, unwritable, write_atomic
 from contour_env.learn.safe_agent import sha256_file
 from contour_env.model.plant import TwoLinkArm
 from contour_env.model.scenarios import (
@@ -659,7 +659,8 @@ def _pick(names: str | None, valid: Sequence[str], what: str) -> list[str]:
             near = difflib.get_close_matches(n, list(valid), n=1)
             hint = f" (did you mean {near[0]!r}?)" if near else ""
             raise ValueError(f"unknown {what} {n!r}{hint}; valid: {', '.join(valid)}")
-        out.append(n)
+        if n not in out:  # named twice: scored once (the headline weighs each scenario once)
+            out.append(n)
     return out
 
 
@@ -672,9 +673,10 @@ def _add_selection_args(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--scenarios", help="comma-separated scenario names (default: the split)")
     ap.add_argument(
         "--split",
-        default="all",
+        default=None,
         choices=["all", "train", "validation", "test"],
-        help="suite split to score (default: all)",
+        help="suite split to score (default: all; with --scenario-file and no --scenarios: "
+        "only the files' scenarios, unless --split is given)",
     )
     ap.add_argument(
         "--suite",
@@ -721,7 +723,11 @@ def _add_agent_args(ap: argparse.ArgumentParser) -> None:
 def _add_run_args(ap: argparse.ArgumentParser) -> None:
     """Where the output goes and how the run is executed, shown and timed."""
     ap.add_argument("--out", default="out/leaderboard", help="output folder")
-    ap.add_argument("--force", action="store_true", help="overwrite an existing output folder")
+    ap.add_argument(
+        "--force",
+        action="store_true",
+        help="replace an earlier board's output folder (one holding leaderboard.json)",
+    )
     ap.add_argument(
         "--workers",
         type=int,
@@ -788,7 +794,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _check_args(args) -> None:
     """One line naming a bad ``--seeds``, ``--first-seed``, ``--acrobot``, ``--workers``,
-    ``--seed-block`` or a ``--ray`` address where no cluster answers."""
+    ``--seed-block``, a ``--trust-agent-code`` with no ``--agent`` or a ``--ray`` address
+    where no cluster answers."""
     from contour_env.model.scenarios import MAX_SEEDS
 
     if args.seeds is not None and not 1 <= args.seeds <= MAX_SEEDS:
@@ -799,6 +806,11 @@ def _check_args(args) -> None:
         raise ValueError(f"--acrobot must be >= 0 steps (0: not timed), got {args.acrobot}")
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    if args.trust_agent_code and not args.agent:
+        raise ValueError(
+            "--trust-agent-code applies to --agent files (the shipped agents are safe agent "
+            "folders), and no --agent is given"
+        )
     if args.seed_block is not None and (args.ray is None or args.seed_block < 1):
         raise ValueError(f"--seed-block must be >= 1 and needs --ray, got {args.seed_block}")
     if args.ray:  # a cluster's address: ray.init would retry an unreachable one for minutes
@@ -811,8 +823,10 @@ def _check_args(args) -> None:
 
 
 def _check_out(args) -> Path:
-    """The output folder; one line if it is a non-empty folder (without ``--force``) or a
-    file. Checked after the methods and scenarios, so a bad name is reported first."""
+    """The output folder; one line if it is a non-empty folder (without ``--force``), a file,
+    the working folder or one above it, or (with ``--force``) a non-empty folder that is not
+    an earlier board's (no ``leaderboard.json``). Checked after the methods and scenarios, so
+    a bad name is reported first."""
     out = Path(args.out)
     blocker = file_in_the_way(out)
     if blocker is not None:
@@ -825,6 +839,11 @@ def _check_out(args) -> Path:
         raise ValueError(
             f"output folder {str(out)!r} exists and is not empty; pass --force to overwrite it"
         )
+    # The board's folder is replaced whole: never the working folder or one above it, and with
+    # --force only an earlier board's folder.
+    problem = replace_problem(out, ("leaderboard.json",), "an earlier leaderboard's folder")
+    if problem is not None:
+        raise ValueError(f"--out {str(out)!r}: {problem}")
     return out
 
 
@@ -852,13 +871,20 @@ def _resolve_scenarios(args, chosen) -> tuple[list[Scenario], dict[str, str]]:
     every ``--scenario-file``) and each one's split ("custom" for a file's)."""
     splits = dict(chosen.splits)
     scenarios: list[Scenario] = []
-    if args.scenarios is not None or not args.scenario_file:
-        pool = scenarios_in_split(args.split, suite=chosen.version)
+    if args.scenarios is not None or args.split is not None or not args.scenario_file:
+        split = args.split or "all"
+        pool = scenarios_in_split(split, suite=chosen.version)
         for n in (args.scenarios or "").split(","):
-            other = [v for v in SUITES if n.strip() in SUITES[v].scenarios and v != chosen.version]
-            if n.strip() and n.strip() not in pool and other:
+            n = n.strip()
+            other = [v for v in SUITES if n in SUITES[v].scenarios and v != chosen.version]
+            if n and n not in pool and n in chosen.scenarios:
                 raise ValueError(
-                    f"scenario {n.strip()!r} is in suite v{other[0]}, not v{chosen.version}; "
+                    f"scenario {n!r} is in the {splits[n]} split of suite v{chosen.version}, "
+                    f"not --split {split}: pass --split {splits[n]} or --split all"
+                )
+            if n and n not in pool and other:
+                raise ValueError(
+                    f"scenario {n!r} is in suite v{other[0]}, not v{chosen.version}; "
                     f"pass --suite v{other[0]}"
                 )
         picked = _pick(args.scenarios, pool, "scenario")

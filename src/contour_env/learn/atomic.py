@@ -9,6 +9,8 @@ would give it (``0o666`` less the umask), not ``tempfile.mkstemp``'s ``0o600``.
 would stop a file being written in it (a read-only or permission-denied folder), for the checks
 of an output path before any work is done; :func:`folder_problem` does both for an output
 folder and :func:`file_problem` for an output file, each as the end of one error line.
+:func:`replace_problem` says why an existing folder may not be deleted for ``--force`` (the
+working folder or one above it, the home folder, a folder that is not an earlier output).
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -26,6 +28,7 @@ __all__ = [
     "file_mode",
     "file_problem",
     "folder_problem",
+    "replace_problem",
     "unwritable",
     "write_atomic",
 ]
@@ -75,6 +78,30 @@ def file_problem(path: str | os.PathLike) -> str | None:
     if p.is_dir():
         return f"{p} is a folder; expected a file"
     return folder_problem(p.parent)
+
+
+def replace_problem(folder: str | os.PathLike, markers: Sequence[str], what: str) -> str | None:
+    """Why ``folder`` may not be deleted and written anew (what ``--force`` does), as the end
+    of one error line, or None (it does not exist, or may be replaced). Refused whatever it
+    holds: the working folder, a folder above it, the home folder and a file system's root.
+    Refused when it holds anything: a folder with none of ``markers``, the files an earlier
+    output of this kind (``what``, e.g. ``"a leaderboard's folder"``) always holds."""
+    p = Path(folder).absolute()
+    if not p.exists():
+        return None
+    real, cwd = p.resolve(), Path.cwd().resolve()
+    if real == cwd:
+        return "it is the working folder, which replacing it would delete; name a new folder"
+    if cwd.is_relative_to(real):
+        return f"it holds the working folder {str(cwd)!r}, which replacing it would delete"
+    if real == Path.home().resolve() or real.parent == real:
+        return "it is the home folder or a file system's root, which replacing it would delete"
+    if real.is_dir() and any(real.iterdir()) and not any((real / m).exists() for m in markers):
+        return (
+            f"it is not empty and holds no {' or '.join(markers)}, so it is not {what}; "
+            "--force replaces only that: remove it yourself or name another folder"
+        )
+    return None
 
 
 def _umask() -> int:

@@ -28,7 +28,7 @@ import numpy as np
 import yaml
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
 
-from contour_env.learn.atomic import atomic_folder, write_atomic
+from contour_env.learn.atomic import atomic_folder, replace_problem, write_atomic
 from contour_env.learn.errors import UsageError
 from contour_env.learn.hyperparams import REPO_ROOT
 
@@ -341,6 +341,9 @@ def export_run(run_dir: str | Path, dest: str | Path, which: str = "best", force
         )
     if out.exists() and not force:
         raise UsageError(f"agent folder {str(out)!r} exists; pass --force to replace it")
+    problem = replace_problem(out, ("config.yaml",), "an agent folder")
+    if problem is not None:
+        raise UsageError(f"agent folder {str(out)!r}: {problem}")
     with atomic_folder(out, replace=force) as tmp:
         shutil.copyfile(src, tmp / "model.zip")
         norm = run / ("best_vecnormalize.pkl" if which == "best" else "vecnormalize.pkl")

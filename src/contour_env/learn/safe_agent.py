@@ -50,7 +50,13 @@ from typing import Any
 import numpy as np
 import yaml
 
-from contour_env.learn.atomic import atomic_folder, file_in_the_way, unwritable, write_atomic
+from contour_env.learn.atomic import (
+    atomic_folder,
+    file_in_the_way,
+    replace_problem,
+    unwritable,
+    write_atomic,
+)
 
 __all__ = [
     "ACTIVATIONS",
@@ -1362,6 +1368,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             which = args.export_model or "best"
             if Path(dest).exists() and not args.force:
                 raise ValueError(f"agent folder {str(dest)!r} exists; pass --force to replace it")
+            problem = replace_problem(dest, ("config.yaml",), "an agent folder")
+            if problem is not None:
+                raise ValueError(f"agent folder {str(dest)!r}: {problem}")
             # Exported and converted beside dest, renamed into place when both succeed: a
             # failed conversion leaves no half agent folder behind.
             with atomic_folder(dest, replace=args.force) as work:

@@ -21,7 +21,7 @@ import yaml
 
 from contour_env.learn import yamltext
 from contour_env.learn.algos import OFF_POLICY, algo_class
-from contour_env.learn.atomic import file_in_the_way, unwritable
+from contour_env.learn.atomic import file_in_the_way, replace_problem, unwritable
 from contour_env.learn.errors import UsageError
 from contour_env.learn.hyperparams import (
     _as_mapping,
@@ -667,6 +667,9 @@ def _run_folders(args, algo: str, mode: str) -> tuple[list[int], str, list[Path]
     for f in folders:
         if f.exists() and not args.force:
             raise UsageError(f"run folder {str(f)!r} exists; pass --force to replace it")
+        problem = replace_problem(f, ("config.yaml", "monitor.csv"), "a run folder")
+        if problem is not None:
+            raise UsageError(f"run folder {str(f)!r}: {problem}")
         if f.exists() and resume is not None and resume.resolve().is_relative_to(f.resolve()):
             raise UsageError(
                 f"--resume {str(resume)!r} lies in {str(f)!r}, which --force would delete: "

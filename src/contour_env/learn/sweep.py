@@ -475,6 +475,8 @@ def run_sweep(
 
     from ray import tune
 
+    from contour_env.learn.atomic import replace_problem
+
     _check_folder(out, "--out")
     exp_dir = Path(out).resolve() / sweep.name
     _check_folder(exp_dir, "sweep folder")
@@ -489,6 +491,9 @@ def run_sweep(
                 f"sweep folder {str(exp_dir)!r} exists; pass --resume to continue it or "
                 "--force to replace it"
             )
+        problem = replace_problem(exp_dir, ("sweep.yaml", "sweep_results.json"), "a sweep's folder")
+        if problem is not None:
+            raise UsageError(f"sweep folder {str(exp_dir)!r}: {problem}")
     started = _init_ray(address, num_cpus)
     try:
         trainable, tune_config = _tuner_objects(sweep, runs_dir)
