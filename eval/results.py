@@ -191,7 +191,10 @@ class Sources:
 
         key = ("suite", self.version)
         if key not in self._cache:
-            self._cache[key] = load_suite(ROOT / self.suite_file)
+            try:
+                self._cache[key] = load_suite(self.root / self.suite_file)
+            except ValueError as exc:  # the file's own line (a frozen suite edited, ...)
+                raise ResultsError(str(exc)) from None
         return self._cache[key]
 
     @property
@@ -959,7 +962,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--leaderboard",
         metavar="JSON",
         help="a leaderboard.json written by eval/leaderboard.py: its trimmed copy replaces "
-        f"{LEADERBOARDS.format(version='<N>')} of its suite version N first",
+        f"{LEADERBOARDS.format(version='<N>')} of its suite version N first (a board of the "
+        "whole suite N, at its hashes and seeds, with no scenario files)",
     )
     ap.add_argument(
         "--seeds-leaderboard",
@@ -993,9 +997,59 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def _copy_leaderboard(option: str, given: str, pattern: str, check: bool) -> tuple[str, str]:
+def _check_suite_board(prov: dict, root: Path, version: int) -> None:
+    """A board the suite's tables are made from scores that suite as the Quickstart does: its
+    scenarios at their hashes in ``root``'s suite file, no scenario files, and the seeds the
+    suite gives each scenario from seed 0 (ResultsError naming what differs)."""
+    from contour_env.bench.leaderboard import seeds_per_scenario
+    from contour_env.model.scenarios import load_suite
+
+    if version not in SUITE_FILES:
+        raise ResultsError(f"provenance.suite_version is {version}; known: {sorted(SUITE_FILES)}")
+    if prov.get("scenario_files"):
+        raise ResultsError(
+            f"it scores scenario files ({', '.join(sorted(prov['scenario_files']))}); the suite's "
+            "tables come from a board of the suite's scenarios only (python eval/leaderboard.py "
+            "--force)"
+        )
+    suite = load_suite(root / SUITE_FILES[version])
+    want = {n: sc.hash for n, sc in suite.scenarios.items()}
+    got = dict(prov.get("scenario_hashes") or {})
+    missing = sorted(set(want) - set(got))
+    changed = sorted(n for n in set(want) & set(got) if want[n] != got[n])
+    extra = sorted(set(got) - set(want))
+    for what, names in (("misses", missing), ("scores changed", changed), ("adds", extra)):
+        if names:
+            raise ResultsError(
+                f"it {what} scenario(s) {', '.join(names)} of suite v{version} "
+                f"({SUITE_FILES[version]}); the suite's tables come from a board of the whole "
+                "suite as it is (python eval/leaderboard.py --force)"
+            )
+    protocol = seeds_per_scenario(list(suite.scenarios.values()), None, 0)
+    seeds = dict(prov.get("seeds_per_scenario") or {})
+    off = sorted(n for n in protocol if list(seeds.get(n, ())) != protocol[n])
+    if off:
+        n = off[0]
+        raise ResultsError(
+            f"scenario {n!r} is scored on seeds {_seed_span(seeds.get(n, []))}, the suite's "
+            f"protocol {_seed_span(protocol[n])} ({len(off)} scenario(s) differ); drop --seeds "
+            "and --first-seed"
+        )
+
+
+def _seed_span(seeds) -> str:
+    seeds = list(seeds)
+    if len(seeds) > 2 and seeds == list(range(seeds[0], seeds[0] + len(seeds))):
+        return f"{seeds[0]}..{seeds[-1]}"
+    return str(seeds)
+
+
+def _copy_leaderboard(
+    option: str, given: str, pattern: str, check: bool, root: Path
+) -> tuple[str, str]:
     """The trimmed copy of the leaderboard.json ``given``: (``pattern`` at its version, the
-    text to write there)."""
+    text to write there). The suite's board (``LEADERBOARDS``) must score the whole suite of
+    ``root`` at its protocol (:func:`_check_suite_board`)."""
     if check:
         raise ResultsError(f"--check compares with the committed data; drop {option}")
     try:
@@ -1010,6 +1064,8 @@ def _copy_leaderboard(option: str, given: str, pattern: str, check: bool) -> tup
             SEED_NAME.fullmatch(str(r.get("method"))) for r in trimmed["summary"]["aggregate"]
         ):
             raise ResultsError("no agent named <configuration>_seed<k>: not a seeds leaderboard")
+        if pattern == LEADERBOARDS:
+            _check_suite_board(trimmed["provenance"], root, version)
     except (OSError, json.JSONDecodeError, ResultsError) as exc:
         raise ResultsError(f"{option} {given!r}: {exc}") from None
     except (KeyError, TypeError, AttributeError) as exc:
@@ -1112,7 +1168,7 @@ def main(argv: list[str] | None = None) -> int:
             ("--seeds-leaderboard", args.seeds_leaderboard, _seed_board(args)),
         ):
             if given:
-                rel, text = _copy_leaderboard(option, given, pattern, args.check)
+                rel, text = _copy_leaderboard(option, given, pattern, args.check, root)
                 pending[rel] = text
         if args.revalidations:
             rel, text = _copy_revalidations(args.revalidations, args.check)

@@ -252,6 +252,9 @@ def _copy_tree(tmp_path: Path) -> Path:
         shutil.copy(cfg, tmp_path / "agents" / cfg.parent.name / "config.yaml")
         (tmp_path / "agents" / cfg.parent.name / "model.zip").touch()
     shutil.copy(ROOT / "agents" / "cccantsmc_tuned.yaml", tmp_path / "agents")
+    for suite in results.SUITE_FILES.values():  # the tables of --root's suites, not ROOT's
+        (tmp_path / suite).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(ROOT / suite, tmp_path / suite)
     return tmp_path
 
 
@@ -298,14 +301,23 @@ def test_a_file_that_is_not_a_leaderboard_is_one_line(tmp_path, capsys):
     assert (root / results.LEADERBOARD).read_text() == before  # nothing written
 
 
+def _untrimmed_board(tmp_path: Path, version: int) -> tuple[Path, dict]:
+    """The committed board of suite ``version`` as eval/leaderboard.py writes one (its
+    per-episode scores under "raw", the provenance's methods in full)."""
+    doc = json.loads((ROOT / "docs" / "data" / f"leaderboard_v{version}.json").read_text())
+    doc["raw"] = {"PID": {"paper": {"contour_rms": [0.1]}}}
+    for m in doc["provenance"]["methods"]:
+        m["params"] = {"gains": [1.0]}
+    path = tmp_path / f"lb{version}.json"
+    path.write_text(json.dumps(doc))
+    return path, doc
+
+
 def test_a_new_leaderboard_is_trimmed_and_rendered(tmp_path):
-    """--leaderboard takes a leaderboard.json as eval/leaderboard.py writes it (a small run:
-    two scenarios, two seeds, two controllers; tests/data/leaderboard_small.json)."""
+    """--leaderboard takes a leaderboard.json as eval/leaderboard.py writes it."""
     root = _copy_tree(tmp_path)
-    small = ROOT / "tests" / "data" / "leaderboard_small.json"
-    doc = json.loads(small.read_text())
-    assert "raw" in doc  # the untrimmed format
-    assert results.main(["--root", str(root), "--leaderboard", str(small)]) == 0
+    given, doc = _untrimmed_board(tmp_path, 1)
+    assert results.main(["--root", str(root), "--leaderboard", str(given)]) == 0
     trimmed = json.loads((root / results.LEADERBOARD).read_text())
     assert "raw" not in trimmed and trimmed == results.trim_leaderboard(trimmed)
     readme = (root / "docs" / "results.md").read_text()  # the v1 headline, with the agents
@@ -319,12 +331,59 @@ def test_a_new_leaderboard_is_trimmed_and_rendered(tmp_path):
     assert results.main(["--root", str(root), "--check"]) == 0
 
 
+def test_a_partial_board_does_not_replace_the_suites_tables(tmp_path, capsys):
+    """A board of a few scenarios, of other seeds or of a scenario file once replaced the
+    committed copy and rewrote the README's suite tables from it."""
+    root = _copy_tree(tmp_path)
+    before = {d: (root / d).read_text() for d in results.DOCS}
+    data = {p.name: p.read_text() for p in (root / "docs" / "data").iterdir()}
+    small = ROOT / "tests" / "data" / "leaderboard_small.json"  # 3 v1 scenarios, 2 seeds
+    assert results.main(["--root", str(root), "--leaderboard", str(small)]) == 2
+    (err,) = capsys.readouterr().err.strip().splitlines()
+    assert err.startswith(f"error: --leaderboard {str(small)!r}: it misses scenario(s) ")
+    assert "of suite v1 (src/contour_env/data/suite.yaml)" in err
+    given, doc = _untrimmed_board(tmp_path, 2)
+    for change, line in [
+        (lambda p: p.update(scenario_files={"my_circle": "x.yaml"}), "it scores scenario files"),
+        (
+            lambda p: p["seeds_per_scenario"].update(tri_fast_v2=[0, 1]),
+            "scenario 'tri_fast_v2' is scored on seeds [0, 1], the suite's protocol 0..49",
+        ),
+        (
+            lambda p: p["scenario_hashes"].update(tri_fast_v2="0" * 16),
+            "it scores changed scenario(s) tri_fast_v2 of suite v2",
+        ),
+    ]:
+        bad = json.loads(json.dumps(doc))
+        change(bad["provenance"])
+        given.write_text(json.dumps(bad))
+        assert results.main(["--root", str(root), "--leaderboard", str(given)]) == 2
+        (err,) = capsys.readouterr().err.strip().splitlines()
+        assert err.startswith(f"error: --leaderboard {str(given)!r}: {line}"), err
+    assert {d: (root / d).read_text() for d in results.DOCS} == before  # nothing written
+    assert {p.name: p.read_text() for p in (root / "docs" / "data").iterdir()} == data
+
+
+def test_the_tables_read_the_suite_of_root(tmp_path, capsys):
+    """``--root`` read the suite files of the script's own repository."""
+    root = _copy_tree(tmp_path)
+    suite = root / results.SUITE_FILES[2]
+    text = suite.read_text()
+    assert text.count("split: train") > 1
+    edited = text.replace("split: train", "split: test", 1)
+    suite.write_text(edited)  # a frozen suite edited in place: refused in one line
+    assert results.main(["--root", str(root), "--check"]) == 2
+    (err,) = capsys.readouterr().err.strip().splitlines()
+    assert err.startswith("error: ") and "frozen_hash" in err and str(suite) in err
+    suite.write_text(re.sub(r"(?m)^frozen_hash:.*\n", "", edited))  # a suite in the making
+    assert results.main(["--root", str(root), "--check"]) == 1
+    assert "stale: README.md" in capsys.readouterr().err
+
+
 def test_a_marker_with_a_version_reads_that_versions_leaderboard(tmp_path):
     root = _copy_tree(tmp_path)
-    doc = json.loads((ROOT / "tests" / "data" / "leaderboard_small.json").read_text())
-    doc["provenance"]["suite_version"] = 2
-    (tmp_path / "lb2.json").write_text(json.dumps(doc))
-    assert results.main(["--root", str(root), "--leaderboard", str(tmp_path / "lb2.json")]) == 0
+    given, doc = _untrimmed_board(tmp_path, 2)
+    assert results.main(["--root", str(root), "--leaderboard", str(given)]) == 0
     assert (root / "docs" / "data" / "leaderboard_v2.json").exists()
     path = root / "docs" / "benchmark.md"
     path.write_text(
@@ -336,7 +395,8 @@ def test_a_marker_with_a_version_reads_that_versions_leaderboard(tmp_path):
     text = path.read_text()
     v2 = text.split("headline-v2 begin -->", 1)[1]
     assert "`docs/data/leaderboard_v2.json`: suite version 2" in v2
-    assert {r.split("`")[1] for r in v2.split("\n") if r.startswith("| `")} == {"PID", "CCCANTSMC"}
+    names = {r.split("`")[1] for r in v2.split("\n") if r.startswith("| `")}
+    assert names == {m["name"] for m in doc["provenance"]["methods"]}
     # The unversioned tables still read v1's copy, with the shipped agents in it (docs/results.md
     # has only unversioned ones; the README's suite-comparison reads v2's copy too).
     results_md = (root / "docs" / "results.md").read_text()
@@ -515,7 +575,7 @@ def test_a_failing_command_writes_nothing(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and f"--seeds-leaderboard {str(small)!r}: no agent named" in err
     # A good leaderboard with a bad run folder: the leaderboard is not copied either.
-    argv = ["--root", str(root), "--leaderboard", str(small)]
+    argv = ["--root", str(root), "--leaderboard", str(_untrimmed_board(tmp_path, 1)[0])]
     assert results.main([*argv, "--revalidations", str(tmp_path / "nonexist")]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "--revalidations" in err and "nonexist" in err
