@@ -72,6 +72,24 @@ def test_paper_refuses_an_out_under_a_file_before_running(sub, tmp_path, monkeyp
     assert (tmp_path / "afile").read_text() == "x"
 
 
+def test_paper_keeps_an_earlier_runs_figures_without_force(tmp_path, monkeypatch, capsys):
+    """A second ``eval/paper.py`` into the same folder replaced its figures without a word."""
+    from contour_env.bench import paper
+
+    ran = []
+    monkeypatch.setattr(paper, "run_paper_table", lambda *a, **k: ran.append(1) or {})
+    monkeypatch.setattr(paper, "print_table", lambda *a, **k: None)
+    monkeypatch.setattr(paper, "plot_figures", lambda *a, **k: [])
+    (tmp_path / paper.FIGURES[1]).write_text("an earlier figure")
+    assert paper.main(["--out", str(tmp_path)]) == 2
+    assert capsys.readouterr().err == (
+        f"error: --out {tmp_path}: {paper.FIGURES[1]} exist(s) from an earlier run; pass --force "
+        "to replace them\n"
+    )
+    assert not ran and (tmp_path / paper.FIGURES[1]).read_text() == "an earlier figure"
+    assert paper.main(["--out", str(tmp_path), "--force"]) == 0 and ran == [1]
+
+
 def test_paper_usage_names_its_documented_entry_point(capsys):
     from contour_env.bench import paper
 

@@ -128,6 +128,10 @@ def _save_atomic(fig, path: Path) -> None:
     write_atomic(path, lambda p: fig.savefig(p, dpi=110, format="png"))
 
 
+#: The figures :func:`plot_figures` writes, in its order.
+FIGURES = ("fig6_joint_tracking.png", "fig7_joint_error.png", "fig8_contour.png")
+
+
 def plot_figures(results: dict[str, SimResult], scenario: Scenario, out_dir: Path) -> list[Path]:
     """The paper's Fig. 6 (joint tracking), Fig. 7 (joint errors), Fig. 8 (tip path)."""
     import matplotlib
@@ -162,7 +166,7 @@ def plot_figures(results: dict[str, SimResult], scenario: Scenario, out_dir: Pat
         title = "joint tracking" if what == "tracking" else "joint tracking error"
         fig.suptitle(f"Fig. {fig_no}: {title} ({scenario.name})")
         fig.tight_layout()
-        path = out_dir / f"fig{fig_no}_joint_{what}.png"
+        path = out_dir / FIGURES[fig_no - 6]
         _save_atomic(fig, path)
         plt.close(fig)
         paths.append(path)
@@ -186,7 +190,7 @@ def plot_figures(results: dict[str, SimResult], scenario: Scenario, out_dir: Pat
         ax2.axvline(fault_t, color="grey", ls=":", lw=1)
     fig.suptitle(f"Fig. 8: end-effector path and contour error ({scenario.name})")
     fig.tight_layout()
-    path = out_dir / "fig8_contour.png"
+    path = out_dir / FIGURES[2]
     _save_atomic(fig, path)
     plt.close(fig)
     paths.append(path)
@@ -202,6 +206,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scenario", default="paper", help="scenario name (default: paper)")
     ap.add_argument("--out", help="folder for the PNG figures (default: out/paper)")
     ap.add_argument("--no-plots", action="store_true", help="skip the figures")
+    ap.add_argument("--force", action="store_true", help="replace the figures of an earlier run")
     args = ap.parse_args(argv)
     try:
         sc = get_scenario(args.scenario)
@@ -219,6 +224,14 @@ def main(argv: list[str] | None = None) -> int:
     problem = None if args.no_plots else folder_problem(out)  # checked before the four runs
     if problem is not None:
         print(f"error: --out {out}: {problem}", file=sys.stderr)
+        return 2
+    there = [] if args.no_plots or args.force else [f for f in FIGURES if (out / f).exists()]
+    if there:
+        print(
+            f"error: --out {out}: {', '.join(there)} exist(s) from an earlier run; pass --force "
+            "to replace them",
+            file=sys.stderr,
+        )
         return 2
     results = run_paper_table(sc, record=not args.no_plots)
     print_table(results, title=f"{sc.name}: ours vs the paper's Table 2")
