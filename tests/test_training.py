@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -211,7 +212,7 @@ def test_resume_refuses_another_algorithm_or_action_mode_in_one_line(runs, tmp_p
 def test_bad_device_and_hyperparameter_types_are_one_line_before_any_folder(
     argv, message, tmp_path
 ):
-    r = cli("--algo", "ppo", "--mode", "residual", "--out", tmp_path / "r", *argv)
+    r = cli_here("--algo", "ppo", "--mode", "residual", "--out", tmp_path / "r", *argv)
     assert r.returncode == 2
     assert r.stderr.strip().splitlines() == [f"train.py: error: {message}"]
     assert not (tmp_path / "r").exists()
@@ -518,6 +519,28 @@ def test_untrained_saved_model_scores_exactly_like_the_base_controller(tmp_path,
 
 
 # ---------------------------------------------------------------- bad arguments
+def cli_here(*args) -> subprocess.CompletedProcess:
+    """:func:`cli` in this process (``training.main``, what train/train.py calls for these
+    options), for the bad-input lines: a new interpreter costs seconds to import torch and SB3.
+    ``test_unknown_algorithm_fails_in_one_line_listing_the_valid_ones`` keeps the script."""
+    import contextlib
+    import io
+
+    argv = list(map(str, args))
+    out, err = io.StringIO(), io.StringIO()
+    cwd = os.getcwd()
+    os.chdir(ROOT)
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = training.main(argv)
+            except SystemExit as exc:  # argparse's own errors
+                code = exc.code
+    finally:
+        os.chdir(cwd)
+    return subprocess.CompletedProcess(argv, code, out.getvalue(), err.getvalue())
+
+
 def _one_line_error(r: subprocess.CompletedProcess) -> str:
     assert r.returncode == 2, r.stderr
     lines = r.stderr.strip().splitlines()
@@ -534,14 +557,14 @@ def test_unknown_algorithm_fails_in_one_line_listing_the_valid_ones(tmp_path):
 def test_yaml_key_sb3_does_not_accept_fails_in_one_line(tmp_path):
     conf = tmp_path / "bad.yml"
     conf.write_text("ContourTracking-v0:\n  n_timesteps: 100\n  learning_rat: 0.001\n")
-    line = _one_line_error(cli("--algo", "sac", "--conf-file", conf, "--out", tmp_path / "r"))
+    line = _one_line_error(cli_here("--algo", "sac", "--conf-file", conf, "--out", tmp_path / "r"))
     assert "'learning_rat'" in line and "SAC" in line and "learning_rate" in line
     assert not (tmp_path / "r").exists()
 
 
 def test_cli_hyperparameter_override_is_checked_too(tmp_path):
     line = _one_line_error(
-        cli("--algo", "ppo", "--hyperparams", "n_step=64", "--out", tmp_path / "r")
+        cli_here("--algo", "ppo", "--hyperparams", "n_step=64", "--out", tmp_path / "r")
     )
     assert "'n_step'" in line and "PPO" in line
 
@@ -813,7 +836,7 @@ def test_reward_scale_base_divides_each_scenarios_reward_by_the_base_rms():
 
 
 def test_unknown_reward_scale_fails_in_one_line(tmp_path):
-    r = cli("--algo", "ppo", "--reward-scale", "mean", "--out", tmp_path)
+    r = cli_here("--algo", "ppo", "--reward-scale", "mean", "--out", tmp_path)
     assert r.returncode == 2
     last = r.stderr.strip().splitlines()[-1]
     assert last.endswith("--reward-scale 'mean' is unknown; valid: none, base")
@@ -872,7 +895,7 @@ def test_q0_spread_widens_the_training_starts_only(tmp_path):
 
 @pytest.mark.parametrize("value", ["-0.1", "1.5", "nan"])
 def test_bad_q0_spread_fails_in_one_line(tmp_path, value):
-    r = cli("--algo", "ppo", "--q0-spread", value, "--out", tmp_path)
+    r = cli_here("--algo", "ppo", "--q0-spread", value, "--out", tmp_path)
     assert r.returncode == 2
     last = r.stderr.strip().splitlines()[-1]
     assert last.endswith(f"--q0-spread must lie in [0, 1] rad, got {float(value)}")
@@ -916,7 +939,7 @@ def test_suite_picks_the_splits_and_the_tuned_base_and_is_recorded(tmp_path):
     ],
 )
 def test_bad_suite_fails_in_one_line(tmp_path, argv, expected):
-    r = cli("--algo", "ppo", "--out", tmp_path, *argv)
+    r = cli_here("--algo", "ppo", "--out", tmp_path, *argv)
     assert _one_line_error(r) == f"train.py: error: {expected}"
 
 
@@ -1112,7 +1135,7 @@ def test_select_no_harm_and_env_weights_smoke_run(tmp_path):
     ],
 )
 def test_bad_selection_budget_and_name_options_fail_in_one_line(tmp_path, argv, needle):
-    line = _one_line_error(cli("--algo", "ppo", *argv, "--out", tmp_path))
+    line = _one_line_error(cli_here("--algo", "ppo", *argv, "--out", tmp_path))
     assert needle in line
     assert not list(tmp_path.iterdir())
 
@@ -1136,7 +1159,7 @@ def test_bad_seeds_and_counts_are_refused_before_anything_is_built(argv, needle)
 
 
 def test_a_bad_seed_leaves_no_run_folder_and_out_must_be_a_folder(tmp_path):
-    line = _one_line_error(cli("--algo", "ppo", "--seed", "-1", "--out", tmp_path))
+    line = _one_line_error(cli_here("--algo", "ppo", "--seed", "-1", "--out", tmp_path))
     assert line.endswith("--seed must be an integer in [0, 2**32 - 1], got -1")
     assert not list(tmp_path.iterdir())
     (tmp_path / "file").write_text("kept")
@@ -1186,6 +1209,6 @@ def test_env_weights_give_a_scenario_k_envs_per_round_with_the_same_episodes():
     ],
 )  # fmt: skip
 def test_bad_env_weights_fail_in_one_line(tmp_path, argv, needle):
-    line = _one_line_error(cli("--algo", "ppo", "--suite", "v2", *argv, "--out", tmp_path))
+    line = _one_line_error(cli_here("--algo", "ppo", "--suite", "v2", *argv, "--out", tmp_path))
     assert needle in line
     assert not list(tmp_path.iterdir())
