@@ -131,3 +131,24 @@ def test_leaderboard_seed_block_needs_ray(tmp_path, capsys):
     assert main(["--seed-block", "2", "--out", str(tmp_path / "x"), "--no-agents"]) == 2
     err = capsys.readouterr().err.strip()
     assert err == "error: --seed-block must be >= 1 and needs --ray, got 2"
+
+
+def test_leaderboard_ray_auto_without_a_cluster_is_one_line(tmp_path, capsys, monkeypatch):
+    """``--ray auto`` where no cluster runs was Ray's 28-line ConnectionError; Ray's own
+    failure is faked here (no cluster is started or looked for)."""
+    ray = pytest.importorskip("ray")
+    from contour_env.bench.leaderboard import main
+
+    def no_cluster(*a, **k):
+        raise ConnectionError("Could not find any running Ray instance.")
+
+    monkeypatch.setattr(ray, "is_initialized", lambda: False)
+    monkeypatch.setattr(ray, "init", no_cluster)
+    argv = ["--methods", "PID", "--scenarios", "paper", "--no-agents", "--no-plots", "--quiet"]
+    assert main([*argv, "--acrobot", "0", "--ray", "auto", "--out", str(tmp_path / "x")]) == 2
+    (err,) = capsys.readouterr().err.strip().splitlines()
+    assert err == (
+        "error: --ray 'auto': Ray finds no running cluster here; start one with ray start "
+        "--head, or give its address (HOST:PORT)"
+    )
+    assert not (tmp_path / "x").exists()

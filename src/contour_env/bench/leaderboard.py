@@ -529,7 +529,13 @@ def _ray_jobs(jobs: list, address: str, workers: int, seed_block: int | None):
         raise ValueError("--ray needs Ray: pip install -e '.[distributed]'") from None
     started = not ray.is_initialized()
     if started and address:
-        ray.init(address=address)
+        try:
+            ray.init(address=address)
+        except ConnectionError:  # "auto" with no cluster running here
+            raise ValueError(
+                f"--ray {address!r}: Ray finds no running cluster here; start one with ray "
+                "start --head, or give its address (HOST:PORT)"
+            ) from None
     elif started:
         os.environ.setdefault("RAY_worker_niceness", "0")  # as the worker processes (Ray: 15)
         ray.init(num_cpus=workers, include_dashboard=False)
