@@ -300,7 +300,9 @@ BAD_VALUES = [
 
 @pytest.mark.parametrize("line, name", BAD_VALUES)
 def test_out_of_range_value_gives_one_line_naming_it(tmp_path, line, name):
-    body = "name: x\ncontour: {type: paper_triangle}\n" + line + "\n"
+    # A line that gives the contour replaces the default one (a key given twice is refused).
+    contour = "" if line.startswith("contour:") else "contour: {type: paper_triangle}\n"
+    body = "name: x\n" + contour + line + "\n"
     f = tmp_path / "bad.yaml"
     f.write_text(body)
     with pytest.raises(ValueError) as info:

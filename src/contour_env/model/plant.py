@@ -17,6 +17,7 @@ the matching shape: (2,) / (2, 2) for one state, (N, 2) / (N, 2, 2) for a batch.
 from __future__ import annotations
 
 import dataclasses
+import numbers
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -49,6 +50,12 @@ class ArmParams:
     g: float = 9.81
 
     def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            # A bool or a string (YAML's true, 'heavy') is no number: one line, not numpy's
+            # TypeError from isfinite below.
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+                raise ValueError(f"ArmParams.{f.name} must be a number, got {value!r}")
         for name in ("m1", "m2", "L1", "L2", "I1", "I2"):
             value = getattr(self, name)
             if not np.isfinite(value) or value <= 0:

@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from contour_env.model import yamltext
 from contour_env.model.contours import (
     Circle,
     Contour,
@@ -43,6 +44,7 @@ from contour_env.model.contours import (
     check_reachable,
     paper_triangle,
 )
+from contour_env.model.contours.base import _not_numeric
 from contour_env.model.plant import DEFAULT_PARAMS, ArmParams, TwoLinkArm
 from contour_env.model.world import (
     ActuatorSpec,
@@ -98,9 +100,14 @@ def contour_from_dict(d: Mapping[str, Any]) -> Contour:
     spec = copy.deepcopy(dict(d))
     kw = dict(spec)
     kind = kw.pop("type")
-    scale = float(kw.pop("time_scale", 1.0))
-    if not scale > 0:
-        raise ValueError(f"contour time_scale must be > 0, got {scale!r}")
+    if kind not in _CONTOUR_KINDS:
+        raise ValueError(
+            f"unknown contour type {kind!r}; expected one of {', '.join(_CONTOUR_KINDS)}"
+        )
+    scale = kw.pop("time_scale", 1.0)
+    if not (_is_num(scale) and 0 < scale < float("inf")):  # not YAML's true, not 'fast'
+        raise ValueError(f"contour time_scale must be a finite number > 0, got {scale!r}")
+    scale = float(scale)
     try:
         if kind == "paper_triangle":
             c = paper_triangle(**kw)
@@ -113,6 +120,9 @@ def contour_from_dict(d: Mapping[str, Any]) -> Contour:
                     name="paper_triangle",
                 )
         elif kind == "polyline":
+            for key in ("durations", "speed"):  # scaled here: numbers only, as Polyline's
+                if scale != 1.0 and kw.get(key) is not None and _not_numeric(kw[key]):
+                    raise ValueError(f"{key} must be numbers > 0, got {kw[key]!r}")
             if scale != 1.0 and kw.get("durations") is not None:
                 kw["durations"] = np.asarray(kw["durations"], dtype=float) * scale
             elif scale != 1.0 and kw.get("speed") is not None:
@@ -120,13 +130,9 @@ def contour_from_dict(d: Mapping[str, Any]) -> Contour:
             c = Polyline(**kw)
         elif kind == "circle":
             c = Circle(**kw)
-        elif kind == "lissajous":
-            c = Lissajous(**kw)
         else:
-            raise ValueError(
-                f"unknown contour type {kind!r}; expected one of {', '.join(_CONTOUR_KINDS)}"
-            )
-    except TypeError as exc:
+            c = Lissajous(**kw)
+    except (TypeError, ValueError) as exc:
         raise ValueError(f"contour {kind!r}: {exc}") from None
     c._spec = spec  # type: ignore[attr-defined]
     return c
@@ -198,11 +204,13 @@ class Scenario:
         for name in ("q0", "dq0"):
             given = getattr(self, name)
             try:
+                if _not_numeric(given):  # [true, false] is no pair of angles
+                    raise TypeError
                 v = np.asarray(given, dtype=float)
             except (TypeError, ValueError):
                 v = None
             if v is None or v.shape != (2,) or not np.all(np.isfinite(v)):
-                shown = given if v is None else v.tolist()
+                shown = given if v is None or v.shape != (2,) else v.tolist()
                 raise ValueError(f"Scenario.{name} must be two finite numbers, got {shown!r}")
             object.__setattr__(self, name, (float(v[0]), float(v[1])))
         for name in ("dt", "substeps", "duration_s", "q0_spread_rad", "elbow"):
@@ -285,8 +293,14 @@ class Scenario:
         ``q0: reference`` starts the arm on the reference's first point (inverse kinematics
         with the scenario's elbow). Unknown keys raise ``ValueError`` naming them.
         """
+        if not isinstance(d, Mapping):
+            raise ValueError(f"a scenario must be a mapping of its fields, got {d!r}")
         d = dict(d)
-        name = str(d.pop("name", name or "custom"))
+        name = d.pop("name", name or "custom")
+        if not isinstance(name, str):
+            raise ValueError(
+                f"scenario name must be a string, got {name!r} (letters, digits and _ . + -)"
+            )
         if name in (".", "..") or not _NAME.fullmatch(name):
             raise ValueError(
                 f"scenario name {name!r}: use letters, digits and _ . + - only (it names the "
@@ -302,9 +316,12 @@ class Scenario:
         if "contour" not in d:
             raise ValueError(f"scenario {name!r}: missing key 'contour'")
         kw: dict[str, Any] = {"name": name}
-        kw["contour"] = contour_from_dict(d.pop("contour"))
+        try:
+            kw["contour"] = contour_from_dict(d.pop("contour"))
+        except ValueError as exc:
+            raise ValueError(f"scenario {name!r}: {exc}") from None
         if "params" in d:
-            kw["params"] = ArmParams(**d.pop("params"))
+            kw["params"] = _params_from_dict(name, d.pop("params"))
         spec_types = {
             "uncertainty": UncertaintySpec,
             "world": WorldSpec,
@@ -314,13 +331,21 @@ class Scenario:
         for key, typ in spec_types.items():
             if key in d:
                 value = d.pop(key)
-                kw[key] = typ.from_dict(value or {})
+                if value is None:  # `world:` with nothing under it: the default
+                    value = {}
+                if not isinstance(value, Mapping):  # not `world: []` or `world: 0`
+                    raise ValueError(
+                        f"scenario {name!r}: {key} must be a mapping of "
+                        f"{typ.__name__} fields, got {value!r}"
+                    )
+                kw[key] = typ.from_dict(value)
         for key in ("q0", "dq0"):
             if isinstance(d.get(key), str) and not (key == "q0" and d[key] == "reference"):
                 want = "reference or two angles [rad]" if key == "q0" else "two speeds [rad/s]"
                 raise ValueError(f"scenario {name!r}: {key} must be {want}, got {d[key]!r}")
             if key in d and not (key == "q0" and d[key] == "reference"):
-                kw[key] = tuple(d.pop(key))
+                value = d.pop(key)  # checked in __post_init__ (`q0: 5` is no pair)
+                kw[key] = tuple(value) if isinstance(value, list) else value
         kw.update({k: v for k, v in d.items() if k != "q0"})
         if d.get("q0") == "reference":
             arm = TwoLinkArm(kw.get("params", DEFAULT_PARAMS))
@@ -328,6 +353,25 @@ class Scenario:
             q0 = arm.inverse_kinematics(p0, elbow=kw.get("elbow", 1))
             kw["q0"] = (float(q0[0]), float(q0[1]))
         return cls(**kw)
+
+
+def _params_from_dict(name: str, params: Any) -> ArmParams:
+    """A scenario's ``params`` mapping as :class:`ArmParams`; ValueError naming the field."""
+    known = [f.name for f in dataclasses.fields(ArmParams)]
+    if not isinstance(params, Mapping):
+        raise ValueError(
+            f"scenario {name!r}: params must be a mapping of ArmParams fields {known}, "
+            f"got {params!r}"
+        )
+    unknown = sorted(set(params) - set(known), key=str)
+    if unknown:
+        raise ValueError(
+            f"scenario {name!r}: params: unknown field {unknown[0]!r}; expected one of {known}"
+        )
+    try:
+        return ArmParams(**params)
+    except ValueError as exc:
+        raise ValueError(f"scenario {name!r}: {exc}") from None
 
 
 def paper_scenario(faults: bool = True) -> Scenario:
@@ -427,9 +471,12 @@ class Suite:
     ``seeds[name]`` is the number of seeds the scenario is scored with and
     ``deterministic[name]`` whether it has nothing random (scored once); ``frozen_hash`` is the
     hash the file declares (None if it declares none), :attr:`hash` the one its content gives.
-    Where the file writes a seed protocol (a top-level ``seeds``, as v2 does), each of its
-    scenarios also carries it as the attributes ``n_seeds`` and ``deterministic`` (read by the
-    leaderboard; not part of :attr:`Scenario.hash`, and not kept by ``Scenario.replace``).
+    Where the file writes a seed protocol (a top-level ``seeds``, as v2 does, for all its
+    scenarios; a scenario's own ``seeds`` or ``deterministic``, as a single-scenario file may,
+    for that one), the scenario also carries it as the attributes ``n_seeds`` and
+    ``deterministic`` (read by the leaderboard; not part of :attr:`Scenario.hash`, and not kept
+    by ``Scenario.replace``). Where the file gives a ``frozen_hash``, :func:`load_suite` checks
+    that it is :attr:`hash`.
     """
 
     version: int
@@ -485,44 +532,90 @@ def _seed_count(where: str, value: Any) -> int:
     return int(value)
 
 
+#: The top-level keys of a suite file (see :func:`load_suite`).
+_SUITE_KEYS = ("version", "frozen_hash", "seeds", "defaults", "scenarios")
+#: The keys of a suite entry (or of a single-scenario file) that are not Scenario fields.
+_ENTRY_KEYS = ("split", "seeds", "deterministic", "inherit_defaults")
+
+
 def _read_suite_doc(path: Path) -> dict:
     """A scenario file's mapping, a single-scenario file wrapped as a one-scenario suite;
-    ValueError (one line naming the file) if it is missing, too big, not YAML or no mapping."""
+    ValueError (one line naming the file) if it is missing, too big, not UTF-8, not YAML (a key
+    given twice included) or no mapping. Numbers such as ``1e-3`` are floats
+    (:mod:`contour_env.model.yamltext`)."""
     import yaml
 
+    where = f"scenario file {str(path)!r}"
     try:
+        if path.is_dir():
+            raise ValueError(f"{where} is a directory, not a file")
         size = path.stat().st_size
         if size > MAX_SUITE_BYTES:
-            raise ValueError(
-                f"scenario file {str(path)!r}: {size} bytes, at most {MAX_SUITE_BYTES}"
-            )
-        doc = yaml.safe_load(path.read_text())
+            raise ValueError(f"{where}: {size} bytes, at most {MAX_SUITE_BYTES}")
+        doc = yamltext.load(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise ValueError(f"scenario file {str(path)!r} does not exist") from None
+        raise ValueError(f"{where} does not exist") from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(
+            f"{where} is not UTF-8 text: byte {exc.object[exc.start]:#04x} at offset {exc.start}"
+        ) from None
+    except OSError as exc:
+        raise ValueError(f"{where} cannot be read: {exc.strerror or exc}") from None
     except yaml.YAMLError as exc:
         # PyYAML's message spans lines; one line names the problem and where it is. A tag
         # that would construct an object (!!python/object) is refused by safe_load here.
         mark = getattr(exc, "problem_mark", None)
-        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+        at = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
         problem = " ".join(str(getattr(exc, "problem", None) or exc).split())
-        raise ValueError(
-            f"scenario file {str(path)!r} is not valid YAML: {problem}{where}"
-        ) from None
+        raise ValueError(f"{where} is not valid YAML: {problem}{at}") from None
     if not isinstance(doc, Mapping):
-        raise ValueError(f"scenario file {str(path)!r}: expected a mapping at the top level")
+        raise ValueError(f"{where}: expected a mapping at the top level")
     if "scenarios" not in doc:
-        doc = {"version": doc.get("version", 0), "scenarios": {doc.get("name", path.stem): doc}}
-    return doc
+        doc = dict(doc)
+        version = doc.pop("version", 0)
+        name = doc.get("name", path.stem)
+        if not isinstance(name, str):
+            raise ValueError(
+                f"{where}: name must be a string (letters, digits and _ . + -), got {name!r}"
+            )
+        return {"version": version, "scenarios": {name: doc}}
+    unknown = sorted(set(doc) - set(_SUITE_KEYS), key=str)
+    if unknown:
+        hint = difflib.get_close_matches(str(unknown[0]), _SUITE_KEYS, n=1)
+        near = f" (did you mean {hint[0]!r}?)" if hint else ""
+        raise ValueError(
+            f"{where}: unknown top-level key {unknown[0]!r}{near}; a suite file has "
+            f"{', '.join(_SUITE_KEYS)}"
+        )
+    return dict(doc)
 
 
 def _suite_entry(
-    where_file: str, name: str, entry: Any, defaults: Mapping, default_seeds: int
-) -> tuple[Scenario, str, int, bool]:
-    """One scenario of a suite file: ``(scenario, split, seed count, deterministic)``."""
+    where_file: str, name: Any, entry: Any, defaults: Mapping, default_seeds: int
+) -> tuple[Scenario, str, int, bool, bool]:
+    """One scenario of a suite file: ``(scenario, split, seed count, deterministic, whether the
+    entry writes its seeds or deterministic flag)``."""
+    if not isinstance(name, str):
+        raise ValueError(
+            f"{where_file}: scenario names must be strings (letters, digits and _ . + -), "
+            f"got {name!r}"
+        )
     where = f"{where_file}, scenario {name!r}"
     if not isinstance(entry, Mapping):
         raise ValueError(f"{where}: expected a mapping, got {entry!r}")
     entry = dict(entry)
+    known = sorted({f.name for f in dataclasses.fields(Scenario)} | set(_ENTRY_KEYS))
+    unknown = sorted(set(entry) - set(known), key=str)
+    if unknown:
+        raise ValueError(f"{where}: unknown key {unknown[0]!r}; expected one of {known}")
+    if "name" in entry:
+        given = entry.pop("name")
+        if given != name:
+            raise ValueError(
+                f"{where}: name {given!r} differs from the scenario's key {name!r}; the key "
+                "names a suite's scenario (drop the name, or make them equal)"
+            )
+    written = "seeds" in entry or "deterministic" in entry
     split = entry.pop("split", "test")
     if split not in SPLIT_NAMES:
         raise ValueError(f"{where}: split must be one of {SPLIT_NAMES}, got {split!r}")
@@ -537,30 +630,53 @@ def _suite_entry(
             )
     else:
         n_seeds = default_seeds
-    if entry.pop("inherit_defaults", True):
+    inherit = entry.pop("inherit_defaults", True)
+    if not isinstance(inherit, bool):
+        raise ValueError(f"{where}: inherit_defaults must be true or false, got {inherit!r}")
+    if inherit:
         entry = _merge(defaults, entry)
-    entry.pop("name", None)
     try:
         scenario = Scenario.from_dict(entry, name=name)
     except ValueError as exc:
         raise ValueError(f"{where_file}: {exc}") from None
-    return scenario, split, (1 if det else n_seeds), det
+    return scenario, split, (1 if det else n_seeds), det, written
+
+
+def _suite_version(where_file: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise ValueError(f"{where_file}: version must be an integer >= 0, got {value!r}")
+    return int(value)
 
 
 def load_suite(path: str | Path | None = None) -> Suite:
     """Read a suite file (the format of ``data/suite_v2.yaml``) or a single-scenario file.
 
-    A single-scenario file is one ``Scenario.from_dict`` mapping with a ``name`` (and an
-    optional ``split``, default "test"). A suite may give ``seeds`` (top level: the default
-    count; per scenario: its own) and, per scenario, ``deterministic: true``. Errors name the
-    file and the scenario. ``path`` None reads the default suite's file.
+    A suite file has the top-level keys ``version``, ``frozen_hash``, ``seeds``, ``defaults``
+    and ``scenarios`` (any other is refused). A single-scenario file is one
+    ``Scenario.from_dict`` mapping with a ``name`` and, as a suite's entry may, a ``split``
+    (default "test"), ``seeds`` and ``deterministic``. A suite may give ``seeds`` (top level:
+    the default count; per scenario: its own) and, per scenario, ``deterministic: true``; a
+    scenario whose seeds or flag the file writes carries them as ``n_seeds`` and
+    ``deterministic`` (see :class:`Suite`). Where the file gives a ``frozen_hash``, it must be
+    the :attr:`Suite.hash` of what the file defines. A key given twice is refused. Errors are
+    one line naming the file (and the scenario). ``path`` None reads the default suite's file.
     """
     path = Path(SUITE_PATH if path is None else path)
     doc = _read_suite_doc(path)
     where_file = f"scenario file {str(path)!r}"
-    defaults = doc.get("defaults", {}) or {}
+    version = _suite_version(where_file, doc.get("version", 0))
+    defaults = doc.get("defaults", {})
+    if defaults is None:
+        defaults = {}
     if not isinstance(defaults, dict):
         raise ValueError(f"{where_file}: defaults must be a mapping, got {defaults!r}")
+    fields_ = sorted(f.name for f in dataclasses.fields(Scenario) if f.name != "name")
+    odd = sorted(set(defaults) - set(fields_), key=str)
+    if odd:
+        raise ValueError(
+            f"{where_file}: defaults: unknown key {odd[0]!r}; expected one of {fields_} "
+            f"({', '.join(_ENTRY_KEYS)} and name go in each scenario)"
+        )
     entries = doc["scenarios"]
     if not isinstance(entries, dict) or not entries:
         raise ValueError(
@@ -568,27 +684,35 @@ def load_suite(path: str | Path | None = None) -> Suite:
             f"got {entries!r}"
         )
     default_seeds = _seed_count(where_file, doc.get("seeds", DEFAULT_SEEDS))
-    scenarios, splits, seeds, deterministic = {}, {}, {}, {}
+    frozen = doc.get("frozen_hash")
+    if frozen is not None and not isinstance(frozen, str):
+        raise ValueError(
+            f"{where_file}: frozen_hash must be a string (write it in quotes), got {frozen!r}"
+        )
+    scenarios, splits, seeds, deterministic, written = {}, {}, {}, {}, {}
     for name, entry in entries.items():
-        sc, split, n_seeds, det = _suite_entry(where_file, name, entry, defaults, default_seeds)
+        sc, split, n_seeds, det, wrote = _suite_entry(
+            where_file, name, entry, defaults, default_seeds
+        )
         scenarios[name] = sc
         splits[name] = split
         seeds[name] = n_seeds
         deterministic[name] = det
-    if "seeds" in doc:
-        for name, sc in scenarios.items():
+        written[name] = wrote
+    # The seed protocol the file writes (the top-level seeds for all, an entry's own seeds or
+    # flag for it, as in a single-scenario file) travels on the scenario, for the leaderboard.
+    for name, sc in scenarios.items():
+        if "seeds" in doc or written[name]:
             object.__setattr__(sc, "n_seeds", seeds[name])
             object.__setattr__(sc, "deterministic", deterministic[name])
-    frozen = doc.get("frozen_hash")
-    return Suite(
-        int(doc.get("version", 0)),
-        scenarios,
-        splits,
-        str(path),
-        seeds,
-        deterministic,
-        None if frozen is None else str(frozen),
-    )
+    suite = Suite(version, scenarios, splits, str(path), seeds, deterministic, frozen)
+    if frozen is not None and suite.hash != frozen:
+        raise ValueError(
+            f"{where_file}: frozen_hash {frozen!r} is not the hash of the suite it defines "
+            f"({suite.hash!r}); a frozen suite is not edited in place: bump its version and "
+            "write the new hash"
+        )
+    return suite
 
 
 #: The loaded suites by version.

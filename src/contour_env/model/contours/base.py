@@ -15,10 +15,28 @@ _TWO_PI = 2.0 * math.pi
 
 
 # ---------------------------------------------------------------------- input helpers
+def _not_numeric(value: object) -> bool:
+    """Whether ``value`` only looks like a number (or numbers): a bool, a string or bytes, or a
+    list, tuple or array holding one (``float()`` and numpy would take them: YAML's ``true`` as
+    1.0, ``'0.5'`` as 0.5)."""
+    if isinstance(value, (bool, np.bool_, str, bytes)):
+        return True
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind == "O":
+            return any(_not_numeric(v) for v in value.ravel())
+        return value.dtype.kind in "bUS"
+    if isinstance(value, (list, tuple)):
+        return any(_not_numeric(v) for v in value)
+    return False
+
+
 def _positive(value: object, name: str, allow_zero: bool = False) -> float:
-    """``value`` as a finite float > 0 (>= 0 with ``allow_zero``), else ValueError."""
+    """``value`` as a finite float > 0 (>= 0 with ``allow_zero``), else ValueError (a bool or a
+    string is no number)."""
     bound = ">= 0" if allow_zero else "> 0"
     try:
+        if _not_numeric(value):
+            raise TypeError
         v = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a finite number {bound}, got {value!r}") from None
@@ -29,6 +47,8 @@ def _positive(value: object, name: str, allow_zero: bool = False) -> float:
 
 def _finite(value: object, name: str) -> float:
     try:
+        if _not_numeric(value):
+            raise TypeError
         v = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a finite number, got {value!r}") from None
@@ -39,14 +59,23 @@ def _finite(value: object, name: str) -> float:
 
 def _pair(value: ArrayLike, name: str, positive: bool = False) -> np.ndarray:
     """``value`` as a finite array of shape (2,) (entries > 0 with ``positive``)."""
+    what = "a pair of finite numbers > 0" if positive else "a pair of finite numbers"
     try:
+        if _not_numeric(value):
+            raise TypeError
         a = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a pair of finite numbers, got {value!r}") from None
+        raise ValueError(f"{name} must be {what}, got {value!r}") from None
     if a.shape != (2,) or not np.all(np.isfinite(a)) or (positive and np.any(a <= 0)):
-        what = "a pair of finite numbers > 0" if positive else "a pair of finite numbers"
         raise ValueError(f"{name} must be {what}, got {value!r}")
     return a
+
+
+def _flag(value: object, name: str) -> bool:
+    """``value`` as a bool: true or false only (not ``'no'``, which ``bool()`` reads as true)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be true or false, got {value!r}")
+    return bool(value)
 
 
 def _as_times(t: ArrayLike) -> tuple[np.ndarray, bool]:

@@ -16,7 +16,9 @@ from contour_env.model.contours.base import (
     _arc_farthest_from_origin,
     _arc_nearest,
     _finite,
+    _flag,
     _left,
+    _not_numeric,
     _pair,
     _positive,
     _signed_from_normal,
@@ -52,7 +54,7 @@ class Circle(Contour):
             self.period_s if duration_s is None else _positive(duration_s, "duration_s")
         )
         self.phase = _finite(phase, "phase")
-        if direction not in (1, -1):
+        if _not_numeric(direction) or direction not in (1, -1):
             raise ValueError(f"direction must be +1 or -1, got {direction!r}")
         self.turn = float(direction)
         self.omega = self.turn * _TWO_PI / self.period_s
@@ -152,7 +154,7 @@ class ParametricCurve(Contour):
                 np.linalg.norm(ends[0][1] - ends[0][0]) <= 1e-9 * scale
                 and np.linalg.norm(ends[1][1] - ends[1][0]) <= 1e-9 * (1.0 + vs)
             )
-        self.closed = bool(closed)
+        self.closed = _flag(closed, "closed")
         speed = np.linalg.norm(v, axis=1)
         self.length_m = float(np.sum(0.5 * (speed[1:] + speed[:-1]) * np.diff(grid)))
 
@@ -289,8 +291,10 @@ class Lissajous(ParametricCurve):
         self.center = _pair(center, "center")
         self.amplitude = _pair(amplitude, "amplitude", positive=True)
         self.freq = _pair(freq, "freq", positive=True)
-        ph = np.asarray(phase, dtype=float)
-        self.phase = _pair([float(ph), 0.0] if ph.ndim == 0 else ph, "phase")
+        if np.ndim(phase) == 0:
+            self.phase = np.array([_finite(phase, "phase"), 0.0])
+        else:
+            self.phase = _pair(phase, "phase")
         if duration_s is None:
             period = _common_period(float(self.freq[0]), float(self.freq[1]))
             if period is None:

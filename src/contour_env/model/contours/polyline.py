@@ -12,7 +12,9 @@ from contour_env.model.contours.base import (
     Contour,
     _arc_farthest_from_origin,
     _arc_nearest,
+    _flag,
     _left,
+    _not_numeric,
     _positive,
     _segment_nearest,
     _signed_from_normal,
@@ -62,6 +64,8 @@ class Polyline(Contour):
         name: str | None = None,
     ) -> None:
         try:
+            if _not_numeric(vertices):
+                raise TypeError
             v = np.array(vertices, dtype=float)
         except (TypeError, ValueError):
             raise ValueError(f"vertices must be a (K, 2) array, got {vertices!r}") from None
@@ -69,7 +73,7 @@ class Polyline(Contour):
             raise ValueError(f"vertices must have shape (K, 2) with K >= 2, got {v.shape}")
         if not np.all(np.isfinite(v)):
             raise ValueError(f"vertices must be finite, got {v.tolist()}")
-        if closed and not np.array_equal(v[0], v[-1]):
+        if _flag(closed, "closed") and not np.array_equal(v[0], v[-1]):
             v = np.vstack([v, v[:1]])
         self.closed = bool(np.array_equal(v[0], v[-1]))
         edges = np.diff(v, axis=0)
@@ -337,6 +341,8 @@ def _edge_durations(
     if speed is not None:
         return lengths / _positive(speed, "speed")
     try:
+        if _not_numeric(durations):
+            raise TypeError
         dur = np.array(durations, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f"durations must be numbers, got {durations!r}") from None
