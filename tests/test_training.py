@@ -791,6 +791,21 @@ def test_env_kwargs_read_exponent_numbers_as_numbers(tmp_path):
     assert training.load_hyperparams(f) == {"learning_rate": 0.001}
 
 
+def test_a_key_given_twice_in_an_inline_mapping_is_one_line(tmp_path):
+    """``{contour: 1, contour: 2}`` once kept the last value (PyYAML), and then, with duplicate
+    keys refused by the loader, fell back to the text itself."""
+    with pytest.raises(training.UsageError) as exc:
+        training.prepare(
+            _args("--out", tmp_path, "--env-kwargs", "reward_weights={contour: 1, contour: 2}")
+        )
+    assert str(exc.value) == (
+        "--env-kwargs 'reward_weights={contour: 1, contour: 2}': duplicate key 'contour', "
+        "first given on line 1 (line 1, column 14)"
+    )
+    with pytest.raises(training.UsageError, match=r"^--hyperparams 'policy_kwargs=\{a: 1, a: 2\}'"):
+        training.apply_overrides({}, ["policy_kwargs={a: 1, a: 2}"])
+
+
 def test_reward_scale_base_divides_each_scenarios_reward_by_the_base_rms():
     engines = {"tri_nominal": "numpy", "tri_lag": "numpy"}
     names = list(engines)

@@ -225,6 +225,8 @@ def apply_overrides(hp: dict, overrides: Sequence[str]) -> dict:
             raise UsageError(f"--hyperparams expects key=value, got {item!r}")
         try:
             value = yamltext.load(text) if text.strip() else None
+        except yamltext.DuplicateKeyError as exc:  # {a: 1, a: 2}: not text, a mistake
+            raise UsageError(f"--hyperparams {item!r}: {exc}") from None
         except yaml.YAMLError:
             value = text
         head, _, sub = key.partition(".")

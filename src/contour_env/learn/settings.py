@@ -212,6 +212,8 @@ def _parse_kv(items: Sequence[str], what: str) -> dict[str, Any]:
             raise UsageError(f"{what} expects key=value, got {item!r}")
         try:
             out[key.strip()] = yamltext.load(text) if text.strip() else None
+        except yamltext.DuplicateKeyError as exc:  # {a: 1, a: 2}: not text, a mistake
+            raise UsageError(f"{what} {item!r}: {exc}") from None
         except yaml.YAMLError:
             out[key.strip()] = text
     return out
