@@ -151,6 +151,80 @@ def test_optuna_space_samples_configurations_and_repeats_seeds(tmp_path):
             {"pruning": {"reduction_factor": math.inf}},
             "pruning reduction_factor must be > 1 and finite, got inf",
         ),
+        # the audit's: values that gave two trials one folder, or were lost or misread
+        (
+            {"space": {"hyperparams.learning_rate": [1.0e-3, 0.001]}},
+            ": space hyperparams.learning_rate lists 0.001 twice (grid values compare as YAML "
+            "reads them: 1.0e-3 is 0.001): the two trials would share one run folder",
+        ),
+        (
+            {"space": {"hyperparams.n_epochs": {"choice": [1, 2, 1]}}},
+            ": space hyperparams.n_epochs: choice lists 1 twice (choices compare",
+        ),
+        ({"algo": ["ppo", "ppo"]}, ": space algo lists 'ppo' twice"),
+        (
+            {"options": {"zero_init": False}},  # zero_init: off
+            ": options: zero_init False is a YAML boolean (unquoted on/off/yes/no/true/false), "
+            "but train.py's --zero-init takes one of auto, on, off (quote it: 'off')",
+        ),
+        (
+            {"options": {"zero_init": True}},
+            "--zero-init takes one of auto, on, off (quote it: 'on')",
+        ),
+        (
+            {"options": {"eval_freq": False}},
+            ": options: eval_freq False is a YAML boolean (unquoted on/off/yes/no/true/false), "
+            "but train.py's --eval-freq takes an integer",
+        ),
+        (
+            {"options": {"eval_freq": None}},
+            ": options: eval_freq is null (no value): train.py's --eval-freq takes an integer; "
+            "leave the key out for its default (25000)",
+        ),
+        (
+            {"options": {"eval_freq": [1, 2]}},
+            ": options: eval_freq takes one value (train.py's --eval-freq), got the list [1, 2] "
+            "(a grid goes under space:)",
+        ),
+        (
+            {"options": {"progress_bar": "yes"}},
+            ": options: progress_bar is an on/off flag (--progress-bar): give true or false, "
+            "got 'yes'",
+        ),
+        (
+            {"options": {"eval_frq": 0}},
+            ": options: unknown train.py option 'eval_frq' (did you mean 'eval_freq'?)",
+        ),
+        ({"space": {"eval_frq": [0, 1]}}, ": space: unknown train.py option 'eval_frq' (did you"),
+        (
+            {"space": {"zero_init": ["on", False]}},
+            ": space: zero_init False is a YAML boolean",
+        ),
+        (
+            {"options": {"hyperparams": {"n_steps": 64}}},
+            ": options: give hyperparams as the sweep file's top-level hyperparams: mapping "
+            "(searched: space hyperparams.KEY), not as a train.py option: beside the top-level "
+            "one it would be lost",
+        ),
+        (
+            {"options": {"env-kwargs": ["residual_fraction=0.2"]}},
+            ": options: give env_kwargs as the sweep file's top-level env_kwargs: mapping",
+        ),
+        (
+            {"search": {"samples": 8, "seed": 3}},
+            ": search (samples, seed) is for Optuna, but this space is a grid (lists only, every "
+            "configuration runs): remove search, or give a distribution in space",
+        ),
+        (
+            {"options": {**TINY["options"], "eval_freq": 0}, "pruning": {"grace_period": 256}},
+            ": pruning needs validations during training, but options eval_freq is 0 "
+            "(validations: only before and after training), so ASHA would never see a result to "
+            "prune by: set eval_freq > 0 or remove pruning",
+        ),
+        (
+            {"options": {**TINY["options"], "eval_seeds": 0}, "pruning": {}},
+            "but options eval_seeds is 0 (validations: none)",
+        ),
     ],
 )
 def test_bad_sweep_file_is_one_line(tmp_path, patch, message):
@@ -371,3 +445,288 @@ def test_force_refuses_a_folder_that_is_no_sweep(tmp_path, no_ray, capsys):
     (err,) = capsys.readouterr().err.strip().splitlines()
     assert "it is not empty and holds no sweep.yaml or sweep_results.json" in err
     assert (out / "tiny" / "notes.txt").read_text() == "mine"
+
+
+# ---------------------------------------------------------------- the new-user audit's findings
+def test_on_off_flags_and_one_line_values_in_the_trial_command_line(tmp_path):
+    """A bool is train.py's on/off flag (false: --no-X); a scalar's YAML has no newline."""
+    for value, flag in ((True, "--progress-bar"), (False, "--no-progress-bar")):
+        doc = {**TINY, "options": {**TINY["options"], "progress_bar": value}}
+        s = sw.load_sweep(_write(tmp_path, doc))
+        argv = sw.trial_argv(s, sw.trial_configs(s)[0], 0, tmp_path / "runs")
+        assert flag in argv
+        assert build_parser().parse_args(argv).progress_bar is value
+    i = argv.index("--hyperparams")
+    assert argv[i + 1 : i + 5] == [
+        "n_steps=128",
+        "batch_size=64",
+        "n_epochs=1",
+        "learning_rate=0.0001",
+    ]
+    assert sw._yaml_value("a") == "a" and sw._yaml_value([1, 2]) == "[1, 2]"
+
+
+def test_check_trials_probes_both_ends_and_every_choice(tmp_path):
+    """Values train.py refuses at a distribution's high end or at a later choice are caught
+    before Ray starts (the low end and choice[0] alone were checked before)."""
+    for space, said in (
+        (
+            {"env_kwargs.residual_fraction": {"uniform": [0.1, 7]}},
+            "residual_fraction must lie in (0, 1], got 7",
+        ),
+        ({"eval_freq": {"choice": [256, -1]}}, "--eval-freq must be >= 0, got -1"),
+        ({"eval_seeds": {"randint": [1, 3]}, "eval_freq": {"randint": [-3, 9]}}, "got -3"),
+    ):
+        s = sw.load_sweep(_write(tmp_path, {**TINY, "space": space}))
+        with pytest.raises(UsageError) as err:
+            sw.check_trials(s, tmp_path / "runs")
+        assert said in str(err.value) and "\n" not in str(err.value)
+    assert sw._probes({"randint": [1, 3]}) == [1, 2]  # high excluded
+    assert sw._probes({"loguniform": [1e-4, 1e-3]}) == [1e-4, 1e-3]
+    assert sw._probes({"uniform": [0.5, 0.5]}) == [0.5]
+
+
+def _resumable(tmp_path, monkeypatch, doc):
+    """A sweep folder Tune could restore, started with ``doc``: (OUT, the sweep file)."""
+    from ray import tune
+
+    monkeypatch.setattr(tune.Tuner, "can_restore", staticmethod(lambda path: True))
+    out = tmp_path / "out"
+    (out / doc["name"]).mkdir(parents=True)
+    (out / doc["name"] / "sweep.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+    return out, _write(tmp_path, doc)
+
+
+def test_resume_refuses_an_edited_sweep_file(tmp_path, monkeypatch, no_ray, capsys):
+    pytest.importorskip("ray.tune")
+    out, f = _resumable(tmp_path, monkeypatch, TINY)
+    copy = out / "tiny" / "sweep.yaml"
+    edits = (
+        ({**TINY, "budget": {"timesteps": 800, "minutes": 5}}, "'budget.timesteps' (800, it "
+         "started with 512)"),
+        ({**TINY, "space": {**TINY["space"], "hyperparams.n_epochs": [1, 2]}},
+         "'space.hyperparams.n_epochs' ([1, 2], it started without it)"),
+        ({k: v for k, v in TINY.items() if k != "hyperparams"},
+         "'hyperparams' (not given, it started with {n_steps: 128, batch_size: 64, n_epochs: 1})"),
+    )  # fmt: skip
+    for doc, where in edits:
+        _write(tmp_path, doc)
+        assert sw.main([str(f), "--out", str(out), "--resume"]) == 2
+        (err,) = capsys.readouterr().err.strip().splitlines()
+        assert err == (
+            f"sweep.py: error: --resume: sweep file {f.resolve()} differs from the sweep's own "
+            f"copy {copy.resolve()} at {where}: resume with the file it started with, or start "
+            "anew with --force"
+        )
+    assert sw.main([str(f), "--out", str(out), "--resume", "--force"]) == 2
+    (err,) = capsys.readouterr().err.strip().splitlines()
+    assert err == (
+        "sweep.py: error: give --resume or --force, not both: --resume continues the sweep, "
+        "--force deletes it and starts anew"
+    )
+    copy.unlink()
+    _write(tmp_path, TINY)
+    with pytest.raises(UsageError, match=r"--resume: cannot read the sweep's own copy .*sweep\.y"):
+        sw.run_sweep(sw.load_sweep(f), out, resume=True)
+
+
+def test_resume_with_the_same_file_reaches_ray(tmp_path, monkeypatch, no_ray):
+    pytest.importorskip("ray.tune")
+    out, f = _resumable(tmp_path, monkeypatch, TINY)
+    with pytest.raises(AssertionError, match="Ray was started"):
+        sw.run_sweep(sw.load_sweep(f), out, resume=True)
+
+
+def test_a_trial_larger_than_any_node_is_refused(tmp_path, monkeypatch, capsys):
+    """Ray would wait forever for a node that can hold such a trial."""
+    ray = pytest.importorskip("ray")
+    doc = {**TINY, "resources": {"cpus_per_trial": 3}}
+    f = _write(tmp_path, doc)
+
+    def fail(*a, **kw):
+        raise AssertionError("Ray was started")
+
+    monkeypatch.setattr(sw, "_init_ray", fail)
+    assert sw.main([str(f), "--out", str(tmp_path / "o"), "--num-cpus", "2"]) == 2
+    (err,) = capsys.readouterr().err.strip().splitlines()
+    assert err == (
+        f"sweep.py: error: {f.resolve()}: resources cpus_per_trial 3 is more than --num-cpus 2 "
+        "gives the local Ray instance: no trial could start; lower it or raise --num-cpus"
+    )
+    # without --num-cpus: checked against the nodes once Ray runs, and Ray is shut down
+    shut = []
+    monkeypatch.setattr(sw, "_init_ray", lambda address, num_cpus: True)
+    monkeypatch.setattr(sw, "_largest_node_cpus", lambda: 2.0)
+    monkeypatch.setattr(ray, "shutdown", lambda: shut.append(1))
+    assert sw.main([str(f), "--out", str(tmp_path / "o")]) == 2
+    (err,) = capsys.readouterr().err.strip().splitlines()
+    assert err == (
+        f"sweep.py: error: {f.resolve()}: resources cpus_per_trial 3 is more than the largest "
+        "node of the local Ray instance has (2 CPUs): no trial could start; lower it or raise "
+        "--num-cpus"
+    )
+    assert shut == [1] and not (tmp_path / "o" / "tiny").exists()
+
+
+def test_address_auto_without_a_cluster_is_one_line(monkeypatch):
+    ray = pytest.importorskip("ray")
+
+    def no_cluster(**kw):
+        raise ConnectionError(
+            "Could not find any running Ray instance. Please specify the one to connect to by "
+            "setting `--address` flag or `RAY_ADDRESS` environment variable."
+        )
+
+    monkeypatch.setattr(ray, "is_initialized", lambda: False)
+    monkeypatch.setattr(ray, "init", no_cluster)
+    with pytest.raises(UsageError) as err:
+        sw._init_ray("auto", None)
+    assert str(err.value) == (
+        "--address 'auto': no Ray cluster found (Could not find any running Ray instance); "
+        "start one with ray start --head, or give its address"
+    )
+
+
+def test_startup_cost_refuses_sweep_arguments(tmp_path, no_ray, capsys):
+    pytest.importorskip("ray.tune")
+    f = _write(tmp_path, TINY)
+    for argv, what in (
+        ([str(f)], "a sweep file"),
+        (["--out", str(tmp_path)], "--out"),
+        (["--address", "auto"], "--address"),
+        (["--resume"], "--resume"),
+    ):
+        assert sw.main(["--startup-cost", *argv]) == 2
+        (err,) = capsys.readouterr().err.strip().splitlines()
+        assert err == (
+            "sweep.py: error: --startup-cost times a local Ray instance and runs no sweep: "
+            f"{what} is not for it (only --num-cpus is)"
+        )
+
+
+class _Result:
+    """A stand-in for one of Tune's trial results."""
+
+    def __init__(self, config, metrics=None, error=None):
+        self.config, self.metrics, self.error = config, metrics, error
+
+
+def test_the_table_lists_every_expected_trial_and_the_exit_status_counts_them(
+    tmp_path, monkeypatch, no_ray, capsys
+):
+    pytest.importorskip("ray.tune")
+    doc = {**TINY, "seeds": [0, 1]}
+    f = _write(tmp_path, doc)
+    s = sw.load_sweep(f)
+    runs = tmp_path / "runs"
+    cfg0, cfg1 = sw.trial_configs(s)
+    done = runs / f"{sw.config_id(s, cfg0)}_seed0"
+    done.mkdir(parents=True)
+    (done / "config.yaml").write_text(
+        yaml.safe_dump({"status": "done", "best": {"val_score": 0.9}})
+    )
+    (done / "trial.json").write_text(json.dumps({"status": "done"}))
+    grid = [
+        _Result({"cfg": cfg0, "seed": 0}, {"run_folder": str(done)}),
+        _Result({"cfg": cfg1, "seed": 1}, error=RuntimeError("Ray says\nValueError: lr < 0")),
+    ]
+    rows = sw.results_table(grid, s, runs)
+    assert [(r["run"], r["seed"], r["status"]) for r in rows] == [
+        (done.name, 0, "done"),
+        *sorted(
+            [
+                (f"{sw.config_id(s, cfg1)}_seed1", 1, "error"),
+                (f"{sw.config_id(s, cfg0)}_seed1", 1, "not run"),
+                (f"{sw.config_id(s, cfg1)}_seed0", 0, "not run"),
+            ]
+        ),
+    ]
+    errored = next(r for r in rows if r["status"] == "error")
+    assert errored["hyperparams.learning_rate"] == cfg1["hyperparams.learning_rate"]
+    assert errored["error"] == "ValueError: lr < 0"
+    assert sw.trial_counts(rows) == (1, 1, 2)
+
+    monkeypatch.setattr(sw, "run_sweep", lambda *a, **kw: rows)
+    assert sw.main([str(f), "--out", str(tmp_path / "o")]) == 1
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    assert last == (
+        "sweep tiny: of 4 trials, 1 finished, 1 errored, 2 did not run or finish; run the same "
+        "command with --resume to run them"
+    )
+    monkeypatch.setattr(sw, "run_sweep", lambda *a, **kw: rows[:1])
+    assert sw.main([str(f), "--out", str(tmp_path / "o")]) == 0
+    assert capsys.readouterr().out.strip().splitlines()[-1] == (
+        "sweep tiny: of 1 trials, 1 finished, 0 errored, 0 did not run or finish"
+    )
+
+    # Ctrl-C: Tune stops the running trial (its folder says pruned) and keeps the rest pending
+    # (their results name no configuration); Tune's own trial states say which is which
+    class Trial:
+        def __init__(self, path, status, config):
+            self.path, self.status, self.config = path, status, config
+
+    class Grid(list):
+        pass
+
+    grid = Grid(
+        [
+            _Result({"cfg": cfg0, "seed": 0}, {"run_folder": str(done)}),
+            _Result(None),
+            _Result(None),
+            _Result(None),
+        ]
+    )
+    states = ("PENDING", "PENDING", "PENDING", "PENDING")
+    configs = [{"cfg": c, "seed": k} for k in (0, 1) for c in (cfg0, cfg1)]
+    for i, r in enumerate(grid):
+        r.path = str(tmp_path / f"trial{i}")
+    grid._experiment_analysis = type("EA", (), {})()
+    grid._experiment_analysis.trials = [
+        Trial(r.path, st, c) for r, st, c in zip(grid, states, configs, strict=True)
+    ]
+    (done / "trial.json").write_text(json.dumps({"status": "pruned"}))
+    rows = sw.results_table(grid, s, runs)
+    assert [(r["run"], r["status"]) for r in rows] == [
+        (done.name, "interrupted"),
+        *sorted((f"{sw.config_id(s, c['cfg'])}_seed{c['seed']}", "not run") for c in configs[1:]),
+    ]
+    assert all(r["seed"] is not None for r in rows)
+    assert sw.trial_counts(rows) == (0, 0, 4)
+    # fit's own states call the stopped trial TERMINATED; Tune's saved state, PENDING
+    for t in grid._experiment_analysis.trials:
+        t.status = "TERMINATED"
+    assert sw.results_table(grid, s, runs)[0]["status"] == "pruned"
+    saved = {r.path: "PENDING" for r in grid}
+    assert sw.results_table(grid, s, runs, saved)[0]["status"] == "interrupted"
+
+    # with Optuna the missing trials are counted (their configurations were never sampled)
+    space = {"hyperparams.learning_rate": {"loguniform": [1e-4, 1e-3]}}
+    o = sw.load_sweep(_write(tmp_path, {**doc, "space": space, "search": {"samples": 3}}))
+    rows = sw.results_table([], o, runs)
+    assert len(rows) == 6 and {r["status"] for r in rows} == {"not run"}
+
+
+def test_export_best_writes_a_safe_agent_folder_the_leaderboard_loads(tmp_path):
+    """The leaderboard loads it without --trust-agent-code (as train.py --export's)."""
+    from stable_baselines3 import PPO
+
+    from contour_env.bench.leaderboard import agent_method
+    from contour_env.envs.sb3 import ContourTrackingSB3VecEnv
+    from contour_env.learn.safe_agent import AGENT_FILE
+
+    kwargs = {"action_mode": "residual", "controller": "CCCANTSMC", "agent_period": 5}
+    venv = ContourTrackingSB3VecEnv(1, scenario="tri_nominal", **kwargs)
+    model = PPO("MlpPolicy", venv, n_steps=16, batch_size=16, n_epochs=1, seed=0, device="cpu")
+    run = tmp_path / "runs" / "tiny_abc_seed0"
+    run.mkdir(parents=True)
+    model.save(run / "best_model.zip")
+    cfg = {"algo": "ppo", "name": "tiny_abc", "env_kwargs": kwargs, "status": "done", "best": {}}
+    (run / "config.yaml").write_text(yaml.safe_dump(cfg))
+    dest = tmp_path / "agents" / "best"
+    assert sw.export_agent(run, dest) == dest
+    assert (dest / AGENT_FILE).is_file() and (dest / "policy.safetensors").is_file()
+    method = agent_method(str(dest))  # untrusted: the safe format only
+    assert method.name == "best" and not method.trusted
+    assert sorted(p.name for p in dest.parent.iterdir()) == ["best"]  # no leftovers
+    with pytest.raises(UsageError, match="exists"):
+        sw.export_agent(run, dest)

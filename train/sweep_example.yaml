@@ -11,10 +11,11 @@ budget:
   timesteps: 1000000    # --timesteps; here the time budget ends the trials first
 options:                # train.py options (names without the leading dashes)
   val_scenarios: [paper_nofault, tri_saturation_v2, circle_nominal_v2]
-  eval_freq: 1800       # env steps between validations: one PPO update (9 envs x 200)
+  eval_freq: 1800       # env steps between validations (a PPO update is 1600 steps: 8 envs,
+                        # one per train-split scenario, x n_steps 200)
   eval_seeds: 1
   checkpoint_freq: 0
-hyperparams:            # --hyperparams: over agents/hyperparams/ppo_residual.yml
+hyperparams:            # --hyperparams: over agents/hyperparams/v2/ppo_residual.yml (suite v2)
   n_steps: 200
 space:                  # a list is a grid dimension; {uniform: [lo, hi]} and the like: Optuna
   hyperparams.learning_rate: [1.0e-4, 1.0e-3]

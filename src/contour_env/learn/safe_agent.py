@@ -1344,6 +1344,35 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def export_safe_agent(
+    run_dir: str | Path, dest: str | Path, which: str = "best", force: bool = False
+) -> Path:
+    """A finished run's ``which`` model (best, final or revalidated) as a safe agent folder
+    ``dest`` (``train.py --export``, ``sweep.py --export-best``): exported
+    (:func:`contour_env.learn.runs.export_run`) and converted beside ``dest``, renamed into
+    place when both succeed, so a failed conversion leaves no half agent folder behind. An
+    existing ``dest`` is replaced only with ``force``, and only an agent folder. Returns its
+    ``agent.yaml``; ValueError (one line) otherwise."""
+    from contour_env.learn.errors import UsageError
+    from contour_env.learn.runs import export_run  # not .training: an import cycle
+
+    if Path(dest).exists() and not force:
+        raise ValueError(f"agent folder {str(dest)!r} exists; pass --force to replace it")
+    problem = replace_problem(dest, ("config.yaml",), "an agent folder")
+    if problem is not None:
+        raise ValueError(f"agent folder {str(dest)!r}: {problem}")
+    with atomic_folder(dest, replace=force) as work:
+        try:
+            folder = export_run(run_dir, work / Path(dest).name, which=which)
+        except UsageError as exc:
+            raise ValueError(str(exc)) from None
+        convert(folder / "model.zip", folder, force=True)
+        for f in folder.iterdir():
+            f.replace(work / f.name)
+        folder.rmdir()
+    return Path(dest) / AGENT_FILE
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``--convert PATH [--out DIR]`` or ``--export RUN_DIR AGENT_DIR``; returns the status."""
     import warnings
@@ -1361,28 +1390,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.convert:
             written = convert(args.convert, args.out, force=args.force)
         else:
-            from contour_env.learn.errors import UsageError
-            from contour_env.learn.runs import export_run  # not .training: an import cycle
-
             run, dest = args.export
-            which = args.export_model or "best"
-            if Path(dest).exists() and not args.force:
-                raise ValueError(f"agent folder {str(dest)!r} exists; pass --force to replace it")
-            problem = replace_problem(dest, ("config.yaml",), "an agent folder")
-            if problem is not None:
-                raise ValueError(f"agent folder {str(dest)!r}: {problem}")
-            # Exported and converted beside dest, renamed into place when both succeed: a
-            # failed conversion leaves no half agent folder behind.
-            with atomic_folder(dest, replace=args.force) as work:
-                try:
-                    folder = export_run(run, work / Path(dest).name, which=which)
-                except UsageError as exc:
-                    raise ValueError(str(exc)) from None
-                convert(folder / "model.zip", folder, force=True)
-                for f in folder.iterdir():
-                    f.replace(work / f.name)
-                folder.rmdir()
-            written = Path(dest) / AGENT_FILE
+            written = export_safe_agent(run, dest, args.export_model or "best", args.force)
     except ValueError as exc:
         print(f"train.py: error: {exc}", file=sys.stderr)
         return 2

@@ -31,7 +31,19 @@ from contour_env.learn.hyperparams import (
     resolve_hyperparams,
 )
 from contour_env.learn.runs import _plain
-from contour_env.learn.shapes import GUARD_SHAPE_SEED
+from contour_env.learn.shapes import GUARD_SHAPE_SEED, TIMINGS
+
+#: The values of train.py's options that it checks itself (one line, in :func:`prepare`),
+#: by option name; the sweep file's option check names them too.
+OPTION_CHOICES: dict[str, tuple[str, ...]] = {
+    "split": ("train", "validation"),
+    "zero_init": ("auto", "on", "off"),
+    "engine": ("fast", "auto", "numpy"),
+    "eval_engine": ("fast", "auto", "numpy"),
+    "select": ("score", "no-harm"),
+    "reward_scale": ("none", "base"),
+    "shape_timing": tuple(TIMINGS),
+}
 
 __all__ = ["build_parser", "prepare", "suite_record"]
 
@@ -286,10 +298,10 @@ def _check_options(args: argparse.Namespace) -> tuple[str, type, str]:
     if args.mode not in ACTION_MODES:
         raise UsageError(f"unknown mode {args.mode!r}; valid: {', '.join(ACTION_MODES)}")
     for opt, value, valid in (
-        ("--engine", args.engine, ("fast", "auto", "numpy")),
-        ("--eval-engine", args.eval_engine, ("fast", "auto", "numpy")),
-        ("--zero-init", args.zero_init, ("auto", "on", "off")),
-        ("--select", args.select, ("score", "no-harm")),
+        ("--engine", args.engine, OPTION_CHOICES["engine"]),
+        ("--eval-engine", args.eval_engine, OPTION_CHOICES["eval_engine"]),
+        ("--zero-init", args.zero_init, OPTION_CHOICES["zero_init"]),
+        ("--select", args.select, OPTION_CHOICES["select"]),
     ):
         if value not in valid:
             raise UsageError(f"{opt} {value!r} is unknown; valid: {', '.join(valid)}")
@@ -357,7 +369,7 @@ def _scenarios(
     ``chosen`` (a ``Suite``; None: the default suite), whose scenarios they must be."""
     from contour_env.model.scenarios import SCENARIOS, SUITES, scenarios_in_split
 
-    if args.split not in ("train", "validation"):
+    if args.split not in OPTION_CHOICES["split"]:
         raise UsageError(f"--split must be train or validation (never test), got {args.split!r}")
     # A test scenario of any suite version (names are unique across versions).
     test = {n for v in SUITES for n in scenarios_in_split("test", suite=v)}
@@ -695,7 +707,7 @@ def prepare(args: argparse.Namespace) -> dict[str, Any]:
     conf, hp_raw, conf_read = _hyperparams(args, algo, mode, notes, version)
     env_kwargs = _env_kwargs(args, hp_raw, conf, mode)
     base = _named_base(env_kwargs, version)
-    if args.reward_scale not in ("none", "base"):
+    if args.reward_scale not in OPTION_CHOICES["reward_scale"]:
         raise UsageError(f"--reward-scale {args.reward_scale!r} is unknown; valid: none, base")
     cfg = _env_config(env_kwargs, [shapes.get(n, n) for n in train], val)
     agent_kwargs = _agent_env_kwargs(cfg)

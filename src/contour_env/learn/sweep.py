@@ -19,8 +19,12 @@ cluster. On a cluster, OUT must be a folder every node sees at the same path
 (a shared file system): trials write their run folders there. ``--resume`` continues a
 stopped sweep with Tune's experiment restore: finished trials are kept, unfinished ones
 start again (their folders replaced). At the end the command prints the trials by best
-validation score (also written to ``OUT/<name>/sweep_results.csv`` and ``.json``), and
-``--export-best AGENT_DIR`` copies the best trial's best model as an agent folder.
+validation score (also written to ``OUT/<name>/sweep_results.csv`` and ``.json``; every
+expected trial, those that did not run included), and ``--export-best AGENT_DIR`` writes the
+best trial's best model as a safe agent folder (as ``train/train.py --export`` does). The exit
+status is 0 when every trial finished, 1 when one errored or did not run (an interrupted
+sweep), 2 on bad input. ``--resume`` takes the sweep file the sweep started with (its copy
+``OUT/<name>/sweep.yaml``) and refuses another.
 
 Sweep file schema (YAML; see ``train/sweep_example.yaml``)::
 
@@ -73,7 +77,7 @@ from contour_env.learn.sweep_file import (  # noqa: F401
     _is_distribution,
     load_sweep,
 )
-from contour_env.learn.training import UsageError, build_parser, export_run, prepare, train_one
+from contour_env.learn.training import UsageError, build_parser, prepare, train_one
 
 __all__ = [
     "Sweep",
@@ -108,7 +112,16 @@ def _flag(key: str) -> str:
 
 
 def _yaml_value(v: Any) -> str:
-    return yaml.safe_dump(v, default_flow_style=True, width=10_000).strip().removesuffix("...")
+    """``v`` as one line of YAML (a scalar's dump ends in ``...``, dropped)."""
+    text = yaml.safe_dump(v, default_flow_style=True, width=10_000)
+    return text.strip().removesuffix("...").strip()
+
+
+def _negatable() -> set[str]:
+    """train.py's ``--X/--no-X`` options (false: ``--no-X``)."""
+    return {
+        a.dest for a in build_parser()._actions if isinstance(a, argparse.BooleanOptionalAction)
+    }
 
 
 def trial_argv(sweep: Sweep, config: Mapping[str, Any], seed: int, runs_dir: Path) -> list[str]:
@@ -129,11 +142,15 @@ def trial_argv(sweep: Sweep, config: Mapping[str, Any], seed: int, runs_dir: Pat
         argv += ["--max-minutes", repr(sweep.minutes)]
     if sweep.timesteps is not None:
         argv += ["--timesteps", str(sweep.timesteps)]
+    negatable = _negatable()
     for key, v in options.items():
-        if v is None or v is False:
-            continue
+        if v is None:  # refused by load_sweep; never an option's value
+            raise UsageError(f"options: {key} is null")
         if v is True:
             argv.append(_flag(key))
+        elif v is False:  # an on/off flag (load_sweep allows bools only there): off
+            if key in negatable:
+                argv.append("--no-" + key.replace("_", "-"))
         elif isinstance(v, list):
             argv += [_flag(key), *(str(x) for x in v)]
         else:
@@ -153,23 +170,33 @@ def _prepare(argv: Sequence[str]):
     return args, prepare(args)
 
 
+def expected_trials(sweep: Sweep) -> int:
+    """How many trials the sweep runs: grid configurations (or Optuna's samples) x seeds."""
+    n = sweep.samples if sweep.optuna else len(trial_configs(sweep))
+    return n * len(sweep.seeds)
+
+
 def check_trials(sweep: Sweep, runs_dir: Path) -> int:
     """Run train.py's checks on every grid configuration (with Optuna: each distribution at
-    its low end) before Ray starts; returns the number of trials."""
-    space = {k: (v if not _is_distribution(v) else [_low(v)]) for k, v in sweep.space.items()}
+    both ends, a choice at every value) before Ray starts; returns the number of trials."""
+    space = {k: (v if not _is_distribution(v) else _probes(v)) for k, v in sweep.space.items()}
     probe = Sweep(**{**sweep.__dict__, "space": space})
     for config in trial_configs(probe):
         try:
             _prepare(trial_argv(probe, config, sweep.seeds[0], runs_dir))
         except UsageError as exc:
             raise UsageError(f"{sweep.source}: configuration {config}: {exc}") from None
-    n = sweep.samples if sweep.optuna else len(trial_configs(sweep))
-    return n * len(sweep.seeds)
+    return expected_trials(sweep)
 
 
-def _low(dist: Mapping[str, Any]) -> Any:
+def _probes(dist: Mapping[str, Any]) -> list[Any]:
+    """The values of a distribution train.py's checks see: its ends (randint's high is
+    excluded), or every choice."""
     kind, args = next(iter(dist.items()))
-    return args[0]
+    if kind == "choice":
+        return list(args)
+    lo, hi = args[0], (args[1] - 1 if kind == "randint" else args[1])
+    return [lo] if lo == hi else [lo, hi]
 
 
 class TrialRun:
@@ -427,7 +454,15 @@ def _init_ray(address: str | None, num_cpus: int | None) -> bool:
     t0 = time.perf_counter()
     if address:
         check_ray_address(address, "--address")
-        ray.init(address=address, log_to_driver=True)
+        try:
+            ray.init(address=address, log_to_driver=True)
+        except ConnectionError as exc:  # "auto" with no cluster on this machine, and the like
+            text = str(exc).strip()
+            why = text.splitlines()[0].split(". ")[0].rstrip(".") if text else "ConnectionError"
+            raise UsageError(
+                f"--address {address!r}: no Ray cluster found ({why}); start one with "
+                "ray start --head, or give its address"
+            ) from None
     else:
         # Ray runs its workers at niceness 15: on a busy machine every other process then
         # takes a trial's time budget from it. Trials run at normal priority, as train.py does.
@@ -438,6 +473,73 @@ def _init_ray(address: str | None, num_cpus: int | None) -> bool:
         f"{time.perf_counter() - t0:.1f} s; {ray.cluster_resources().get('CPU', 0):g} CPUs"
     )
     return True
+
+
+def _largest_node_cpus() -> float:
+    """The CPU count of the largest alive node of the Ray instance this process joined."""
+    import ray
+
+    return max(
+        (n.get("Resources", {}).get("CPU", 0.0) for n in ray.nodes() if n.get("Alive")),
+        default=0.0,
+    )
+
+
+def _check_cpus_fit(sweep: Sweep, where: str) -> None:
+    """A trial's ``cpus_per_trial`` must fit on one node, or Ray waits for one forever."""
+    cpus = _largest_node_cpus()
+    if sweep.cpus_per_trial > cpus:
+        raise UsageError(
+            f"{sweep.source}: resources cpus_per_trial {sweep.cpus_per_trial:g} is more than "
+            f"the largest node of {where} has ({cpus:g} CPUs): no trial could start; lower it"
+            + (" or raise --num-cpus" if where == "the local Ray instance" else "")
+        )
+
+
+def _shown(v: Any) -> str:
+    """``v`` as one line of YAML, its keys in the file's order."""
+    text = yaml.safe_dump(v, default_flow_style=True, width=10_000, sort_keys=False)
+    return text.strip().removesuffix("...").strip()
+
+
+def _first_difference(new: Any, old: Any, path: str = "") -> tuple[str, str, str] | None:
+    """(key path, new value, old value) where two loaded YAML documents first differ."""
+    if isinstance(new, Mapping) and isinstance(old, Mapping):
+        for k in [*new, *(k for k in old if k not in new)]:
+            key = f"{path}.{k}" if path else str(k)
+            if k not in old:
+                return key, _shown(new[k]), "without it"
+            if k not in new:
+                return key, "not given", f"with {_shown(old[k])}"
+            found = _first_difference(new[k], old[k], key)
+            if found is not None:
+                return found
+        return None
+    if type(new) is type(old) and new == old:
+        return None
+    return path or "(the whole file)", _shown(new), f"with {_shown(old)}"
+
+
+def _check_resume_matches(sweep: Sweep, exp_dir: Path) -> None:
+    """``--resume`` with the sweep file the sweep started with (its copy ``sweep.yaml``):
+    another file would mix configurations (Tune restores the old trials as they were)."""
+    copy = exp_dir / "sweep.yaml"
+    try:
+        old = yaml.safe_load(copy.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise UsageError(
+            f"--resume: cannot read the sweep's own copy {str(copy)!r} ({exc}), so cannot check "
+            "that the sweep file is the one it started with: start anew with --force"
+        ) from None
+    new = yaml.safe_load(yaml.safe_dump(sweep.raw, sort_keys=False))
+    found = _first_difference(new, old)
+    if found is not None:
+        key, now, then = found
+        raise UsageError(
+            f"--resume: sweep file {sweep.source} differs from the sweep's own copy {copy} at "
+            f"{key!r} ({now}, it started {then}): resume with the file it started with, or "
+            "start anew with --force"
+        )
 
 
 def _check_folder(path: str | Path, what: str) -> None:
@@ -476,7 +578,19 @@ def run_sweep(
     from ray import tune
 
     from contour_env.learn.atomic import replace_problem
+    from contour_env.learn.runs import write_text_atomic
 
+    if resume and force:
+        raise UsageError(
+            "give --resume or --force, not both: --resume continues the sweep, --force deletes "
+            "it and starts anew"
+        )
+    if num_cpus is not None and not address and sweep.cpus_per_trial > num_cpus:
+        raise UsageError(
+            f"{sweep.source}: resources cpus_per_trial {sweep.cpus_per_trial:g} is more than "
+            f"--num-cpus {num_cpus} gives the local Ray instance: no trial could start; lower "
+            "it or raise --num-cpus"
+        )
     _check_folder(out, "--out")
     exp_dir = Path(out).resolve() / sweep.name
     _check_folder(exp_dir, "sweep folder")
@@ -485,6 +599,7 @@ def run_sweep(
     if resume:
         if not tune.Tuner.can_restore(str(exp_dir)):
             raise UsageError(f"--resume: no sweep to continue in {str(exp_dir)!r}")
+        _check_resume_matches(sweep, exp_dir)
     elif exp_dir.exists():
         if not force:
             raise UsageError(
@@ -496,6 +611,9 @@ def run_sweep(
             raise UsageError(f"sweep folder {str(exp_dir)!r}: {problem}")
     started = _init_ray(address, num_cpus)
     try:
+        _check_cpus_fit(
+            sweep, f"the Ray cluster at {address}" if address else "the local Ray instance"
+        )
         trainable, tune_config = _tuner_objects(sweep, runs_dir)
         if resume:
             tuner = tune.Tuner.restore(
@@ -505,7 +623,7 @@ def run_sweep(
             if force and exp_dir.exists():
                 shutil.rmtree(exp_dir)  # not before: a failed Ray start keeps the old sweep
             exp_dir.mkdir(parents=True)
-            (exp_dir / "sweep.yaml").write_text(yaml.safe_dump(sweep.raw, sort_keys=False))
+            write_text_atomic(exp_dir / "sweep.yaml", yaml.safe_dump(sweep.raw, sort_keys=False))
             tuner = tune.Tuner(
                 trainable,
                 param_space=_param_space(sweep),
@@ -524,34 +642,77 @@ def run_sweep(
             import ray
 
             ray.shutdown()
-    rows = results_table(grid, sweep)
+    rows = results_table(grid, sweep, runs_dir, _saved_states(exp_dir))
     _write_results(exp_dir, rows)
     return rows
 
 
-def results_table(grid, sweep: Sweep) -> list[dict[str, Any]]:
-    """One row per trial, from its run folder (trial.json, config.yaml), best first."""
-    rows = []
+def _saved_states(exp_dir: Path) -> dict[str, str]:
+    """Tune's saved state of each trial (by trial folder): an interrupted sweep's running
+    trials are PENDING there (they run again on --resume), TERMINATED in fit's results."""
+    import logging
+
+    from ray.tune import ExperimentAnalysis
+
+    log = logging.getLogger("ray.tune.analysis.experiment_analysis")
+    level = log.level
+    log.setLevel(logging.ERROR)  # not a warning per trial that has no result yet
+    try:
+        return {str(t.path): t.status for t in ExperimentAnalysis(str(exp_dir)).trials}
+    except Exception:  # no saved state: fit's own states stand
+        return {}
+    finally:
+        log.setLevel(level)
+
+
+#: A trial's statuses in the table: finished (a complete run folder), errored, the rest.
+FINISHED = ("done", "pruned")
+
+
+def results_table(
+    grid, sweep: Sweep, runs_dir: Path | None = None, states: Mapping[str, str] | None = None
+) -> list[dict[str, Any]]:
+    """One row per expected trial (:func:`expected_trials`), from its run folder (trial.json,
+    config.yaml), best first; a trial Tune never started (an interrupted sweep) is a row of
+    status ``not run`` (with its configuration and seed where the sweep is a grid), one Tune
+    stopped unfinished (Ctrl-C) ``interrupted``, whatever its folder says (``states``: Tune's
+    saved state by trial folder, else fit's own)."""
+    # Tune's own trial states (its results carry none): by trial folder.
+    analysis = getattr(grid, "_experiment_analysis", None)
+    trials = {str(t.path): t for t in getattr(analysis, "trials", None) or []}
+    rows, blind = [], 0
     for r in grid:
-        if not r.config:  # failed before its first result, or not started (interrupted)
-            status = "error" if r.error else "not run"
-            err = _last_line(r.error) if r.error else None
-            rows.append({"run": None, "status": status, "best_val_score": math.nan, "error": err})
-            continue
-        cfg = dict(r.config.get("cfg", r.config))
-        seed = trial_seed(sweep, r.config)
+        trial = trials.get(str(getattr(r, "path", None)))
+        config = r.config or (trial.config if trial is not None else None)
+        if not config:  # failed before its first result, or not started (interrupted)
+            if r.error:
+                err = _last_line(r.error)
+                rows.append(
+                    {"run": None, "status": "error", "best_val_score": math.nan, "error": err}
+                )
+                blind += 1
+            continue  # a not-run row of its own below
+        cfg = dict(config.get("cfg", config))
+        seed = trial_seed(sweep, config)
         cfg = {k: cfg[k] for k in sweep.space if k in cfg}
+        cid = config_id(sweep, cfg)
         folder = Path((r.metrics or {}).get("run_folder") or "")
+        if not folder.name and runs_dir is not None and (runs_dir / f"{cid}_seed{seed}").is_dir():
+            folder = runs_dir / f"{cid}_seed{seed}"  # errored before its first result
         info = _read_json(folder / "trial.json") if folder.name else {}
         conf = _read_yaml(folder / "config.yaml") if folder.name else {}
         best = (conf.get("best") or {}).get("val_score", info.get("best_val_score"))
+        status = "error" if r.error else info.get("status", "unknown" if folder.name else "not run")
+        state = (states or {}).get(str(getattr(r, "path", None)), getattr(trial, "status", None))
+        if not r.error and state is not None and state not in ("TERMINATED", "ERROR"):
+            status = "interrupted" if folder.name else "not run"  # Tune runs it on --resume
         rows.append(
             {
-                "run": folder.name or None,
-                "config_id": config_id(sweep, cfg),
+                "run": folder.name or f"{cid}_seed{seed}",
+                "config_id": cid,
                 "seed": seed,
                 **{k: cfg.get(k) for k in sweep.space},
-                "status": "error" if r.error else info.get("status", "unknown"),
+                "status": status,
                 "best_val_score": float(best) if best is not None else math.nan,
                 "best_timesteps": (conf.get("best") or {}).get("timesteps"),
                 "final_val_score": conf.get("final_val_score"),
@@ -562,10 +723,37 @@ def results_table(grid, sweep: Sweep) -> list[dict[str, Any]]:
                 "error": _last_line(r.error) if r.error else None,
             }
         )
+    rows += _not_run_rows(sweep, rows, blind)
     # By score, ties (e.g. trials whose best is the base at step 0) by run name, so a resumed
     # sweep lists its trials in the same order as the run it resumes.
     rows.sort(key=lambda x: (math.isnan(x["best_val_score"]), x["best_val_score"], x["run"] or ""))
     return rows
+
+
+def _not_run_rows(sweep: Sweep, rows: list[dict[str, Any]], blind: int) -> list[dict[str, Any]]:
+    """Rows for the expected trials missing from ``rows`` (``blind`` of which are rows that
+    name no configuration: they stand for as many of the missing ones)."""
+    missing: list[dict[str, Any]] = []
+    if not sweep.optuna:
+        seen = {(r.get("config_id"), r.get("seed")) for r in rows}
+        for cfg in trial_configs(sweep):
+            cid = config_id(sweep, cfg)
+            for seed in sweep.seeds:
+                if (cid, seed) not in seen:
+                    missing.append(
+                        {"run": f"{cid}_seed{seed}", "config_id": cid, "seed": seed, **cfg}
+                    )
+        missing = missing[blind:]
+    else:
+        missing = [{"run": None} for _ in range(expected_trials(sweep) - len(rows))]
+    return [{**m, "status": "not run", "best_val_score": math.nan, "error": None} for m in missing]
+
+
+def trial_counts(rows: list[dict[str, Any]]) -> tuple[int, int, int]:
+    """(finished, errored, did not run or finish) of the table's trials."""
+    finished = sum(r["status"] in FINISHED for r in rows)
+    errored = sum(r["status"] == "error" for r in rows)
+    return finished, errored, len(rows) - finished - errored
 
 
 def _last_line(exc: BaseException) -> str:
@@ -731,6 +919,19 @@ def _print_startup(rows: list[dict[str, Any]]) -> None:
     con.print(f"Acrobot-v1: {rows[0]['acrobot_steps_per_s']:.0f} steps/s (mean of before, after)")
 
 
+def export_agent(run_dir: str | Path, dest: str | Path) -> Path:
+    """A finished run's best model as a safe agent folder ``dest`` (the leaderboard loads it
+    without --trust-agent-code), as ``python train/train.py --export RUN_DIR AGENT_DIR`` writes
+    it: exported and converted beside ``dest``, renamed into place when both succeed."""
+    from contour_env.learn.safe_agent import export_safe_agent
+
+    try:
+        export_safe_agent(run_dir, dest, "best")
+    except (ValueError, FileExistsError) as exc:
+        raise UsageError(f"--export-best: {exc}") from None
+    return Path(dest)
+
+
 def build_cli() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="python train/sweep.py",
@@ -739,14 +940,16 @@ def build_cli() -> argparse.ArgumentParser:
     p.add_argument(
         "sweep_file", nargs="?", help="the sweep file (YAML; schema in contour_env.learn.sweep)"
     )
-    p.add_argument(
-        "--out", default="runs/sweeps", help="folder of the sweeps (default runs/sweeps)"
-    )
+    p.add_argument("--out", help="folder of the sweeps (default runs/sweeps)")
     p.add_argument("--address", help="a running Ray cluster (default: start a local instance)")
     p.add_argument("--num-cpus", type=int, help="CPUs of the local instance (default: all)")
     p.add_argument("--resume", action="store_true", help="continue a stopped sweep")
     p.add_argument("--force", action="store_true", help="replace an existing sweep folder")
-    p.add_argument("--export-best", metavar="AGENT_DIR", help="copy the best trial as an agent")
+    p.add_argument(
+        "--export-best",
+        metavar="AGENT_DIR",
+        help="write the best trial's best model as a safe agent folder (as train.py --export)",
+    )
     p.add_argument(
         "--verbose",
         type=int,
@@ -777,6 +980,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         except ImportError:
             raise UsageError("Ray Tune is not installed: pip install -e '.[distributed]'") from None
         if args.startup_cost:
+            given = [
+                (name, v)
+                for name, v in (
+                    ("a sweep file", args.sweep_file),
+                    ("--out", args.out),
+                    ("--address", args.address),
+                    ("--resume", args.resume),
+                    ("--force", args.force),
+                    ("--export-best", args.export_best),
+                )
+                if v
+            ]
+            if given:
+                raise UsageError(
+                    f"--startup-cost times a local Ray instance and runs no sweep: "
+                    f"{given[0][0]} is not for it (only --num-cpus is)"
+                )
             _print_startup(startup_cost(num_cpus=args.num_cpus or 2))
             return 0
         if args.sweep_file is None:
@@ -789,7 +1009,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.environ.setdefault("PYTHONHASHSEED", "0")
         rows = run_sweep(
             sweep,
-            args.out,
+            args.out or "runs/sweeps",
             address=args.address,
             num_cpus=args.num_cpus,
             resume=args.resume,
@@ -797,18 +1017,24 @@ def main(argv: Sequence[str] | None = None) -> int:
             verbose=args.verbose,
         )
         print_table(rows, sweep)
-        left = sum(r["status"] in ("not run", "running", "unknown") for r in rows)
-        if left:
-            print(f"sweep {sweep.name}: {left} trials unfinished; continue with --resume")
         if args.export_best:
-            ok = [r for r in rows if r["status"] in ("done", "pruned") and r["folder"]]
+            ok = [r for r in rows if r["status"] in FINISHED and r.get("folder")]
             if not ok:
                 raise UsageError("--export-best: no trial finished")
-            dest = export_run(ok[0]["folder"], args.export_best, which="best")
+            dest = export_agent(ok[0]["folder"], args.export_best)
             print(
                 f"exported {ok[0]['run']} (best model, validation {ok[0]['best_val_score']:.4f})"
-                f" -> {dest}"
+                f" -> {dest} (a safe agent folder)"
             )
+        finished, errored, left = trial_counts(rows)
+        print(
+            f"sweep {sweep.name}: of {len(rows)} trials, {finished} finished, {errored} errored, "
+            f"{left} did not run or finish"
+            + ("" if finished == len(rows) else "; run the same command with --resume to run them"),
+            flush=True,
+        )
+        if finished != len(rows):
+            return 1
     except UsageError as exc:
         print(f"sweep.py: error: {exc}", file=sys.stderr)
         return 2

@@ -7,6 +7,8 @@ docstring and ``train/sweep_example.yaml``) into a :class:`Sweep`; a bad entry r
 
 from __future__ import annotations
 
+import argparse
+import difflib
 import math
 import re
 from collections.abc import Mapping
@@ -106,6 +108,8 @@ def _check_space(space: Mapping[str, Any], where: str) -> None:
                     + ("a list of values" if kind == "choice" else "[low, high]")
                     + f", got {args!r}"
                 )
+            if kind == "choice":
+                _check_distinct(args, f"{where}: space {key}: choice", "choices")
             if kind == "randint" and not (all(map(_integer, args)) and args[0] < args[1]):
                 raise UsageError(
                     f"{where}: space {key}: randint needs integers low < high (high excluded), "
@@ -125,6 +129,101 @@ def _check_space(space: Mapping[str, Any], where: str) -> None:
                 f"{where}: space {key} must be a non-empty list (grid) or one of "
                 f"{{{', '.join(DISTRIBUTIONS)}: ...}} (Optuna), got {v!r}"
             )
+        else:
+            _check_distinct(v, f"{where}: space {key}", "grid values")
+        if head not in ("hyperparams", "env_kwargs", "algo", "mode"):
+            values = v if not _is_distribution(v) else next(iter(v.values()))
+            if _is_distribution(v) and next(iter(v)) != "choice":
+                values = values[:1]  # numbers: checked as such above
+            for x in values:
+                _check_option(str(key), x, f"{where}: space")
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Equal values (1.0e-3 and 0.001 alike); true and 1 are not the same value here."""
+    return isinstance(a, bool) == isinstance(b, bool) and a == b
+
+
+def _check_distinct(values: list, what: str, plural: str) -> None:
+    """No value twice in a grid list or a choice list: two trials would share one run folder."""
+    for i, a in enumerate(values):
+        if any(_same(a, b) for b in values[:i]):
+            raise UsageError(
+                f"{what} lists {a!r} twice ({plural} compare as YAML reads them: 1.0e-3 is "
+                "0.001): the two trials would share one run folder"
+            )
+
+
+def _train_actions() -> dict[str, argparse.Action]:
+    """train.py's options by dest (its parser's actions)."""
+    from contour_env.learn.settings import build_parser
+
+    return {a.dest: a for a in build_parser()._actions if a.dest != "help"}
+
+
+def _word(v: bool) -> str:
+    return "on" if v else "off"
+
+
+def _check_option(key: str, v: Any, where: str) -> None:
+    """One train.py option of the sweep file (``options.KEY`` or a searched ``KEY``) and its
+    value: a known option, not one the sweep sets, a bool only for train.py's on/off flags,
+    never null, a list only where the option takes several values."""
+    key = key.replace("-", "_")
+    if key in ("hyperparams", "env_kwargs"):
+        raise UsageError(
+            f"{where}: give {key} as the sweep file's top-level {key}: mapping (searched: "
+            f"space {key}.KEY), not as a train.py option: beside the top-level one it would "
+            "be lost"
+        )
+    actions = _train_actions()
+    if key not in actions:
+        known = sorted(set(actions) - _OWN_OPTIONS - {"max_minutes", "timesteps"})
+        near = difflib.get_close_matches(key, known, n=1)
+        hint = f" (did you mean {near[0]!r}?)" if near else ""
+        raise UsageError(f"{where}: unknown train.py option {key!r}{hint}")
+    act = actions[key]
+    flag = "--" + key.replace("_", "-")
+    onoff = isinstance(act, (argparse._StoreTrueAction, argparse.BooleanOptionalAction))
+    if onoff:
+        if not isinstance(v, bool):
+            raise UsageError(
+                f"{where}: {key} is an on/off flag ({flag}): give true or false, got {v!r}"
+            )
+        return
+    from contour_env.learn.settings import OPTION_CHOICES
+
+    choices = OPTION_CHOICES.get(key)
+    wants = (
+        f"one of {', '.join(choices)}"
+        if choices
+        else {int: "an integer", float: "a number"}.get(act.type, "a value")
+    )
+    if act.nargs in ("+", "*"):
+        wants = f"a list of {wants.removeprefix('a ').removeprefix('an ')}s"
+    if v is None:
+        raise UsageError(
+            f"{where}: {key} is null (no value): train.py's {flag} takes {wants}; leave the "
+            f"key out for its default ({act.default!r})"
+        )
+    if isinstance(v, bool):
+        onoff_word = choices is not None and {"on", "off"} <= set(choices)
+        raise UsageError(
+            f"{where}: {key} {v!r} is a YAML boolean (unquoted on/off/yes/no/true/false), but "
+            f"train.py's {flag} takes {wants}"
+            + (f" (quote it: {_word(v)!r})" if onoff_word else "")
+        )
+    if isinstance(v, Mapping):
+        raise UsageError(f"{where}: {key}: train.py's {flag} takes {wants}, got a mapping {v!r}")
+    if isinstance(v, list) and act.nargs not in ("+", "*"):
+        raise UsageError(
+            f"{where}: {key} takes one value (train.py's {flag}), got the list {v!r} (a grid "
+            "goes under space:)"
+        )
+    if isinstance(v, list):
+        bad = [x for x in v if x is None or isinstance(x, (bool, list, Mapping))]
+        if bad:
+            raise UsageError(f"{where}: {key}: train.py's {flag} takes {wants}, got {bad[0]!r}")
 
 
 def _read_doc(path: Path) -> dict:
@@ -182,6 +281,8 @@ def _options(doc: Mapping, path: Path) -> dict[str, Any]:
             f"{where}: options: {own[0]!r} is set by the sweep (algo, mode, seeds, budget, "
             "its own folders)"
         )
+    for key, v in options.items():
+        _check_option(key, v, f"{where}: options")
     # Paths are read by trial processes, whose working folder differs.
     if options.get("conf_file"):
         options["conf_file"] = str((path.parent / options["conf_file"]).resolve())
@@ -263,18 +364,34 @@ def load_sweep(path: str | Path) -> Sweep:
     if not (_integer(seed) and 0 <= seed <= 2**32 - 1):
         raise UsageError(f"{where}: search seed must be an integer in [0, 2**32 - 1], got {seed!r}")
     cpus, conc = _resources(doc, where)
+    space = _space(doc, where)
+    options = _options(doc, path)
+    if search and not any(_is_distribution(v) for v in space.values()):
+        raise UsageError(
+            f"{where}: search ({', '.join(sorted(search))}) is for Optuna, but this space is a "
+            "grid (lists only, every configuration runs): remove search, or give a "
+            "distribution in space"
+        )
+    pruning = _pruning(doc, where)
+    for key, what in (("eval_freq", "only before and after training"), ("eval_seeds", "none")):
+        if pruning and options.get(key) == 0:
+            raise UsageError(
+                f"{where}: pruning needs validations during training, but options {key} is 0 "
+                f"(validations: {what}), so ASHA would never see a result to prune by: set "
+                f"{key} > 0 or remove pruning"
+            )
     return Sweep(
         name=str(name),
         seeds=_seeds(doc, where),
         minutes=minutes,
         timesteps=timesteps,
-        options=_options(doc, path),
+        options=options,
         env_kwargs=_mapping(doc, "env_kwargs", where),
         hyperparams=_mapping(doc, "hyperparams", where),
-        space=_space(doc, where),
+        space=space,
         samples=samples,
         search_seed=seed,
-        pruning=_pruning(doc, where),
+        pruning=pruning,
         cpus_per_trial=cpus,
         max_concurrent=conc,
         source=str(path.resolve()),
