@@ -111,9 +111,9 @@ def _flag(key: str) -> str:
     return "--" + key.replace("_", "-")
 
 
-def _yaml_value(v: Any) -> str:
+def _yaml_value(v: Any, sort_keys: bool = True) -> str:
     """``v`` as one line of YAML (a scalar's dump ends in ``...``, dropped)."""
-    text = yaml.safe_dump(v, default_flow_style=True, width=10_000)
+    text = yaml.safe_dump(v, default_flow_style=True, width=10_000, sort_keys=sort_keys)
     return text.strip().removesuffix("...").strip()
 
 
@@ -496,28 +496,22 @@ def _check_cpus_fit(sweep: Sweep, where: str) -> None:
         )
 
 
-def _shown(v: Any) -> str:
-    """``v`` as one line of YAML, its keys in the file's order."""
-    text = yaml.safe_dump(v, default_flow_style=True, width=10_000, sort_keys=False)
-    return text.strip().removesuffix("...").strip()
-
-
 def _first_difference(new: Any, old: Any, path: str = "") -> tuple[str, str, str] | None:
     """(key path, new value, old value) where two loaded YAML documents first differ."""
     if isinstance(new, Mapping) and isinstance(old, Mapping):
         for k in [*new, *(k for k in old if k not in new)]:
             key = f"{path}.{k}" if path else str(k)
             if k not in old:
-                return key, _shown(new[k]), "without it"
+                return key, _yaml_value(new[k], False), "without it"
             if k not in new:
-                return key, "not given", f"with {_shown(old[k])}"
+                return key, "not given", f"with {_yaml_value(old[k], False)}"
             found = _first_difference(new[k], old[k], key)
             if found is not None:
                 return found
         return None
     if type(new) is type(old) and new == old:
         return None
-    return path or "(the whole file)", _shown(new), f"with {_shown(old)}"
+    return path or "(the whole file)", _yaml_value(new, False), f"with {_yaml_value(old, False)}"
 
 
 def _check_resume_matches(sweep: Sweep, exp_dir: Path) -> None:
