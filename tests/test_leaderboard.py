@@ -835,3 +835,21 @@ def test_nonfinite_scores_get_one_warning_line_per_scenario():
         "(the arm diverged; its tables show nan or inf: check the scenario's q0 and world)"
     ]
     assert nonfinite_lines({"PID": {"b": {"contour_rms": [1.0]}}}) == []
+
+
+def test_a_diverged_episode_gives_inf_intervals_without_numpys_warning():
+    """A diverged episode (inf) made numpy warn "invalid value encountered in subtract" from
+    the percentiles; the board names such a scenario in its own warning line instead."""
+    import warnings
+
+    from contour_env.bench.stats import aggregate_ci, relative_ci
+
+    x = np.array([1.0, np.inf, 2.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        lo, hi = bootstrap_ci(x)
+        mean, alo, ahi = aggregate_ci([x])
+        rel = relative_ci([x], [np.array([1.0, 1.0, 1.0])])
+    assert 1.0 <= lo <= 2.0 and hi == np.inf  # resamples without the inf, then with it
+    assert mean == np.inf and ahi == np.inf
+    assert np.isinf(rel[0]) or np.isnan(rel[0])

@@ -62,6 +62,14 @@ def _resamples(seed: int, n_boot: int, sizes: tuple[int, ...]) -> tuple[np.ndarr
     return out
 
 
+def _percentiles(boots: np.ndarray) -> np.ndarray:
+    """The 2.5 and 97.5 percentiles of the bootstrap means. A diverged episode (inf) makes
+    them inf or nan without numpy's "invalid value" warning: the board names such scenarios
+    in its own warning lines (``nonfinite_lines``)."""
+    with np.errstate(invalid="ignore"):
+        return np.percentile(boots, [2.5, 97.5])
+
+
 def bootstrap_ci(x: np.ndarray, n_boot: int = N_BOOT, seed: int = 0) -> tuple[float, float]:
     """95 % percentile bootstrap interval of the mean of ``x`` (over seeds)."""
     x = np.asarray(x, dtype=float)
@@ -69,7 +77,7 @@ def bootstrap_ci(x: np.ndarray, n_boot: int = N_BOOT, seed: int = 0) -> tuple[fl
         return (float("nan"), float("nan"))
     (idx,) = _resamples(seed, n_boot, (x.size,))
     means = np.mean(x[idx], axis=1)
-    lo, hi = np.percentile(means, [2.5, 97.5])
+    lo, hi = _percentiles(means)
     return float(lo), float(hi)
 
 
@@ -82,7 +90,7 @@ def aggregate_ci(per_scenario: list[np.ndarray], n_boot: int = N_BOOT, seed: int
         boots += np.mean(x[idx], axis=1)
     boots /= len(per_scenario)
     mean = float(np.mean([np.mean(x) for x in per_scenario]))
-    lo, hi = np.percentile(boots, [2.5, 97.5])
+    lo, hi = _percentiles(boots)
     return mean, float(lo), float(hi)
 
 
@@ -104,7 +112,7 @@ def relative_ci(xs: list[np.ndarray], refs: list[np.ndarray], n_boot: int = N_BO
             logs += np.log(np.mean(x[idx], axis=1) / np.mean(r[idx], axis=1))
             point += np.log(np.mean(x) / np.mean(r))
         n = len(xs)
-        lo, hi = np.exp(np.percentile(logs / n, [2.5, 97.5]))
+        lo, hi = np.exp(_percentiles(logs / n))
     return float(np.exp(point / n)), float(lo), float(hi)
 
 
