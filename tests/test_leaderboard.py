@@ -853,3 +853,23 @@ def test_a_diverged_episode_gives_inf_intervals_without_numpys_warning():
     assert 1.0 <= lo <= 2.0 and not np.isfinite(hi)  # resamples without the inf, then with it
     assert mean == np.inf and not np.isfinite(ahi)
     assert np.isinf(rel[0]) or np.isnan(rel[0])
+
+
+def test_the_boards_header_says_which_scenarios_it_scored():
+    """A board of a scenario file alone was headed "Suite version 2", and "1 seeds"."""
+    from contour_env.bench.report import _scope_line, _seeds_line
+
+    prov = {"suite_version": 2, "scenario_hashes": {"paper": "a", "my_circle": "b"}}
+    rows = [{"scenario": "paper", "split": "test"}, {"scenario": "my_circle", "split": "custom"}]
+    assert _scope_line(prov, {"per_scenario": rows}) == (
+        "Suite version 2 (1 of its scenarios) and scenario files' scenarios (my_circle)"
+    )
+    only = {"suite_version": 2, "scenario_hashes": {"my_circle": "b"}}
+    assert _scope_line(only, {"per_scenario": rows[1:]}) == (
+        "Only scenario files' scenarios (my_circle), no suite scenario"
+    )
+    assert _scope_line(prov, {"per_scenario": rows[:1]}) == "Suite version 2"
+    assert _seeds_line({"seeds": [0], "seeds_per_scenario": {"a": [0]}}) == "1 seed per scenario"
+    assert _seeds_line({"seeds": [0, 1], "seeds_per_scenario": {"a": [0, 1]}}) == (
+        "2 seeds per scenario"
+    )

@@ -69,12 +69,27 @@ def _dominates(r: dict) -> str:
     return "yes (CI)" if r.get("dominates_ref_ci") else "yes"
 
 
+def _scope_line(prov: dict, summary: dict) -> str:
+    """What the board scored: the suite's scenarios, those of scenario files (split
+    "custom"), or both."""
+    custom = sorted(
+        {r["scenario"] for r in summary.get("per_scenario", []) if r.get("split") == "custom"}
+    )
+    suite = [n for n in prov.get("scenario_hashes") or {} if n not in custom]
+    if not custom:
+        return f"Suite version {prov['suite_version']}"
+    named = f"scenario files' scenarios ({', '.join(custom)})"
+    if not suite:
+        return f"Only {named}, no suite scenario"
+    return f"Suite version {prov['suite_version']} ({len(suite)} of its scenarios) and {named}"
+
+
 def _seeds_line(prov: dict) -> str:
     per = prov.get("seeds_per_scenario") or {}
     det = prov.get("deterministic_scenarios") or []
     counts = sorted({len(v) for k, v in per.items() if k not in det}) or [len(prov["seeds"])]
     n = str(counts[0]) if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
-    out = f"{n} seeds per scenario"
+    out = f"{n} seed{'' if n == '1' else 's'} per scenario"
     if det:
         out += f" (deterministic, scored once: {', '.join(det)})"
     return out
@@ -190,7 +205,7 @@ def render_markdown(
     w = out.write
     w("# contour-env leaderboard\n\n")
     w(
-        f"Suite version {prov['suite_version']}, {_seeds_line(prov)}, "
+        f"{_scope_line(prov, summary)}, {_seeds_line(prov)}, "
         f"commit `{prov['git_commit']}`{' (dirty)' if prov['git_dirty'] else ''}, "
         f"{prov['date']}.\n\n"
     )
