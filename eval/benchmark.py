@@ -488,6 +488,7 @@ def bench_vec(args, group=lambda rows: rows) -> tuple[list[dict], list[str]]:
 def _parse(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", help="write the figures as JSON to this path")
+    ap.add_argument("--force", action="store_true", help="replace an existing --out file")
     ap.add_argument(
         "--repeat", type=int, help="timed runs per figure, best kept (default 3; --quick: 1)"
     )
@@ -500,7 +501,8 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument(
         "--v2-scenario",
         default="tri_loe_v2",
-        help="the v2 scenario whose batches are timed beside paper's ('none': skip)",
+        help="the v2 scenario whose batches (and one-scenario VecEnv and vector env) are timed "
+        "beside paper's ('none': skip them)",
     )
     ap.add_argument("--vec-n", type=int, default=64, help="envs of the vector-env figures")
     ap.add_argument(
@@ -532,6 +534,8 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
         problem = file_problem(args.out)
         if problem is not None:
             ap.error(f"--out {args.out}: {problem}")
+        if Path(args.out).exists() and not args.force:
+            ap.error(f"--out {args.out} exists (an earlier run's figures); --force replaces it")
     for name, (full, quick) in _COUNTS.items():
         value = getattr(args, name)
         if value is None:
@@ -554,7 +558,13 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     args.v2 = None
     if args.v2_scenario.lower() != "none":
         from contour_env.engine.compiled import unsupported_reason
+        from contour_env.model.scenarios import get_suite
 
+        if args.v2_scenario not in get_suite(2).scenarios or args.v2_scenario == "paper":
+            ap.error(
+                f"--v2-scenario {args.v2_scenario!r}: expected a scenario of suite v2 other than "
+                "paper (timed already), e.g. tri_loe_v2, or none"
+            )
         try:
             args.v2 = _sim_parts(args.v2_scenario)
         except ValueError as exc:

@@ -90,6 +90,14 @@ def test_paper_keeps_an_earlier_runs_figures_without_force(tmp_path, monkeypatch
     assert paper.main(["--out", str(tmp_path), "--force"]) == 0 and ran == [1]
 
 
+def test_paper_names_its_scenario_flag(capsys):
+    from contour_env.bench import paper
+
+    assert paper.main(["--scenario", "papr", "--no-plots"]) == 2
+    (err,) = capsys.readouterr().err.strip().splitlines()
+    assert err.startswith("error: --scenario: unknown scenario 'papr' (did you mean 'paper'")
+
+
 def test_paper_usage_names_its_documented_entry_point(capsys):
     from contour_env.bench import paper
 
@@ -164,3 +172,23 @@ def test_paper_refuses_out_with_no_plots(tmp_path, capsys):
         "figures; drop one of them\n"
     )
     assert not list(tmp_path.iterdir())
+
+
+def test_benchmark_keeps_an_earlier_out_file_and_takes_only_v2_scenarios(tmp_path, capsys):
+    """A second ``--out bench.json`` replaced the first run's figures without a word; a v1
+    name (or paper, timed already) passed as --v2-scenario."""
+    bench = _load_script("eval/benchmark.py")
+    old = tmp_path / "bench.json"
+    old.write_text("{}")
+    for argv, line in [
+        (["--out", str(old)], f"--out {old} exists (an earlier run's figures); --force replaces"),
+        (["--v2-scenario", "tri_loe"], "--v2-scenario 'tri_loe': expected a scenario of suite v2"),
+        (["--v2-scenario", "paper"], "--v2-scenario 'paper': expected a scenario of suite v2"),
+    ]:
+        with pytest.raises(SystemExit) as exc:
+            bench._parse(["--quick", *argv])
+        assert exc.value.code == 2
+        last = capsys.readouterr().err.splitlines()[-1]  # after argparse's usage line
+        assert last.split(": error: ", 1)[1].startswith(line)
+    assert old.read_text() == "{}"
+    assert bench._parse(["--quick", "--out", str(old), "--force", "--v2-scenario", "none"]).force

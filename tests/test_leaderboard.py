@@ -688,10 +688,16 @@ def test_acrobot_step_figure(run):
         (["--workers", "0"], "error: --workers must be >= 1, got 0"),
         (["--scenarios", " , "], "error: --scenarios ' , ' names no scenario"),
         (["--seeds", "0"], "error: --seeds must be >= 1, got 0"),
+        (
+            ["--out", str(Path(__file__).resolve())],
+            f"error: --out {Path(__file__).resolve()} exists (an earlier check's rows); --force "
+            "replaces",
+        ),
     ],
 )
 def test_resolution_bad_input_is_one_line_before_any_run(argv, line, capsys, monkeypatch):
-    """``--workers 0`` used to run (serially), and ``--scenarios ''`` named an unknown ''."""
+    """``--workers 0`` used to run (serially), ``--scenarios ''`` named an unknown '', and an
+    existing ``--out`` was replaced without a word."""
     from contour_env.bench import resolution
 
     def no_runs(*a, **k):

@@ -425,6 +425,8 @@ def test_revalidation_rule_is_the_runs_own():
 def test_revalidation_refuses_what_it_cannot_do_in_one_line(tmp_path):
     from contour_env.learn import revalidate as rv
 
+    with pytest.raises(rv.UsageError, match=r"^run folder '.*nonexist' does not exist$"):
+        rv.revalidate(tmp_path / "nonexist")
     with pytest.raises(rv.UsageError, match="no config.yaml"):
         rv.revalidate(tmp_path)
     (tmp_path / "config.yaml").write_text(

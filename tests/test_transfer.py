@@ -95,7 +95,7 @@ def test_the_base_is_the_agents_own_law(monkeypatch):
 def test_bad_input_gets_one_clear_line(tmp_path, capsys):
     with pytest.raises(ValueError, match="'tri_fast_v2' is a test-split scenario"):
         transfer.probe_scenarios("tri_fast_v2")
-    with pytest.raises(ValueError, match="unknown scenario|valid"):
+    with pytest.raises(ValueError, match=r"^--world: unknown scenario 'tri_nominl_v2'"):
         transfer.probe_scenarios("tri_nominl_v2")
     with pytest.raises(ValueError, match="action_mode 'gains'"):
         transfer.transfer_rows(_Constant([0.0] * 5, action_mode="gains"))

@@ -211,7 +211,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         sc = get_scenario(args.scenario)
     except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: --scenario: {exc}", file=sys.stderr)
         return 2
     if args.no_plots and args.out is not None:
         print(

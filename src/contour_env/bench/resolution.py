@@ -168,7 +168,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
         prog="python -m contour_env.bench.resolution",
         description="Check that the default suite's seed counts resolve every scenario: the "
-        f"paired 95 %% interval of {METHOD} over {REFERENCE} within +-5 %% of the ratio.",
+        f"paired 95 % interval of {METHOD} over {REFERENCE} within +-5 % of the ratio.",
     )
     ap.add_argument("--suite", default=None, help="suite version, v1 or v2 (default: v2)")
     ap.add_argument("--scenarios", help="comma-separated scenario names (default: all)")
@@ -187,6 +187,7 @@ def main(argv: list[str] | None = None) -> int:
         "--reference", default=REFERENCE, help=f"the reference (default {REFERENCE}, the rule's)"
     )
     ap.add_argument("--out", help="also write the rows as JSON to this file")
+    ap.add_argument("--force", action="store_true", help="replace an existing --out file")
     args = ap.parse_args(argv)
     try:
         if args.seeds is not None and args.seeds < 1:
@@ -196,6 +197,8 @@ def main(argv: list[str] | None = None) -> int:
         problem = file_problem(args.out) if args.out else None
         if problem is not None:
             raise ValueError(f"--out {args.out}: {problem}")
+        if args.out and Path(args.out).exists() and not args.force:
+            raise ValueError(f"--out {args.out} exists (an earlier check's rows); --force replaces")
         names = None if args.scenarios is None else [s.strip() for s in args.scenarios.split(",")]
         if names is not None and not any(names):
             raise ValueError(f"--scenarios {args.scenarios!r} names no scenario")
@@ -218,6 +221,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.out:
         _write_json(Path(args.out), rows, args)
+        print(f"wrote {args.out}")
     from rich.console import Console
     from rich.table import Table
 

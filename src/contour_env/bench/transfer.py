@@ -127,7 +127,10 @@ def probe_scenarios(
     episode cut to ``duration_s`` if given (default: the contour's own, one lap)."""
     from contour_env.model.scenarios import SUITES, Scenario, get_scenario, scenarios_in_split
 
-    sc = get_scenario(world)  # an unknown name: ValueError listing the valid ones
+    try:
+        sc = get_scenario(world)  # an unknown name: ValueError listing the valid ones
+    except ValueError as exc:
+        raise ValueError(f"--world: {exc}") from None
     if any(world in scenarios_in_split("test", suite=v) for v in SUITES):
         raise ValueError(
             f"--world {world!r} is a test-split scenario; probe a train or validation world"

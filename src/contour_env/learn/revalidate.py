@@ -65,6 +65,8 @@ def _config(run: Path) -> dict[str, Any]:
     from contour_env.learn.algos import algo_class
 
     cfg_file = run / "config.yaml"
+    if not run.is_dir():
+        raise UsageError(f"run folder {str(run)!r} does not exist")
     if not cfg_file.is_file():
         raise UsageError(f"{str(run)!r} is not a run folder: it has no config.yaml")
     try:
