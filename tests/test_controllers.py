@@ -1,5 +1,7 @@
 """Controllers: numerical safety, sign conventions, adaptation and validation."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -260,3 +262,30 @@ def test_batch_equals_single():
 def test_invalid_parameters_raise(factory, pattern):
     with pytest.raises(ValueError, match=pattern):
         factory()
+
+
+SMC_NAMES = "'alpha', 'beta', 'boundary', 'c1', 'c2', 'delta', 'eta', 'k_bound', 'k_max'"
+
+
+@pytest.mark.parametrize(
+    "name,msg",
+    [
+        ("PID", "unknown parameter 'bogus' for PID; expected one of ['kd', 'ki', 'kp']"),
+        ("PID-tuned", "unknown parameter 'bogus' for PID; expected one of ['kd', 'ki', 'kp']"),
+        (
+            "NTSMC",
+            f"unknown parameter 'bogus' for NTSMC; expected one of [{SMC_NAMES}, 'leakage', "
+            "'mu', 'phi', 'upsilon', 'xi']",
+        ),
+        (
+            "CCCANTSMC-tuned",
+            f"unknown parameter 'bogus' for CCCANTSMC; expected one of [{SMC_NAMES}, 'kd_c', "
+            "'kp_c', 'leakage', 'mu', 'phi', 'upsilon', 'xi']",
+        ),
+    ],
+)
+def test_an_unknown_parameter_is_one_line_naming_it_and_the_valid_ones(name, msg):
+    """PID's was Python's raw TypeError from ``PID.__init__``; now every law says the same."""
+    with pytest.raises(ValueError, match=f"^{re.escape(msg)}$"):
+        make_controller(name, ARM, bogus=1)
+    assert make_controller(name, ARM, dt=2e-3).dt == 2e-3  # make_controller's own dt

@@ -930,3 +930,27 @@ def test_fast_engine_gives_the_numpy_engines_episodes():
     if fast.unsupported_reason(sc, make_controller("CCCANTSMC", TwoLinkArm(sc.params))):
         with pytest.raises(ValueError, match="engine='fast' does not support"):
             ContourTrackingEnv(sc, engine="fast")
+
+
+@pytest.mark.parametrize("bad", [True, False, -3, 1.5, "7", np.float64(2.0)])
+def test_the_single_env_refuses_a_bad_seed_as_the_vector_env_does(bad):
+    """``reset(seed=True)`` ran as seed 1 (the vector env refused it)."""
+    msg = f"seed: expected a non-negative integer or None, got {bad!r}"
+    with pytest.raises(ValueError, match=f"^{re.escape(msg)}$"):
+        ContourTrackingEnv(short(0.02)).reset(seed=bad)
+
+
+def test_the_single_env_takes_a_numpy_integer_seed_as_that_int():
+    """``reset(seed=np.int64(3))`` was gymnasium's "Seed must be a python integer"."""
+
+    def run(seed):
+        env = ContourTrackingEnv(short(0.02))
+        out = [env.reset(seed=seed)[0]]
+        for _ in range(4):
+            obs, r, *_ = env.step(np.full(2, 0.3, dtype=np.float32))
+            out += [obs, np.float64(r)]
+        return out
+
+    for np_seed in (np.int64(3), np.uint8(3)):
+        for a, b in zip(run(np_seed), run(3), strict=True):
+            np.testing.assert_array_equal(a, b)

@@ -3,6 +3,7 @@ to name scenarios and controllers, run_agent's named result, and out-of-bounds a
 
 import logging
 import os
+import re
 import subprocess
 import sys
 import textwrap
@@ -327,3 +328,114 @@ def test_out_of_bounds_actions_are_clipped_in_the_vector_env_and_run_agent():
     bound, share_b = run_agent(Constant([1.0, -1.0]), sc, [0, 1])
     np.testing.assert_array_equal(wild.metrics["contour_rms"], bound.metrics["contour_rms"])
     np.testing.assert_array_equal(share_w, share_b)
+
+
+SEED_MSG = "seeds must be non-negative integers, got {!r}"
+
+
+@pytest.mark.parametrize(
+    "seeds,msg",
+    [
+        ([1.9], SEED_MSG.format(1.9)),
+        ([0, 1.5], SEED_MSG.format(1.5)),
+        ([True], SEED_MSG.format(True)),
+        (["1"], SEED_MSG.format("1")),
+        ([0, -1], SEED_MSG.format(-1)),
+        ([np.int64(-2)], SEED_MSG.format(np.int64(-2))),
+        (np.array([1.0]), SEED_MSG.format(np.float64(1.0))),
+        (5, "seeds must be a sequence of seeds, e.g. [5], got the single seed 5"),
+        ("12", "seeds must be a sequence of non-negative integers, e.g. [5], got '12'"),
+        (None, "seeds must be a sequence of non-negative integers, e.g. [5], got None"),
+        ([], "seeds must hold at least one seed, got []"),
+        (range(0), "seeds must hold at least one seed, got range(0, 0)"),
+    ],
+)
+def test_simulate_and_run_agent_refuse_a_seed_that_is_not_a_non_negative_integer(seeds, msg):
+    """A float, bool or string seed used to run as ``int(seed)`` (1.9 as seed 1), a bare int
+    failed with "'int' object is not iterable" and no seeds with an internal message."""
+    for engine in ("numpy", "auto"):
+        with pytest.raises(ValueError, match=f"^{re.escape(msg)}$"):
+            simulate(short(0.01), "PID", seeds=seeds, engine=engine)
+    with pytest.raises(ValueError, match=f"^{re.escape(msg)}$"):
+        run_agent(ControllerPolicy("PID"), short(0.01), seeds, engine="numpy")
+
+
+def test_numpy_integer_seeds_and_ranges_give_the_int_seeds_episodes_bit_for_bit():
+    ref = simulate(short(0.05), "PID", seeds=[0, 3, 2**40], record=True)
+    same = [
+        [np.int64(0), np.int32(3), np.uint64(2**40)],
+        np.array([0, 3, 2**40]),
+        (0, 3, 2**40),
+    ]
+    for seeds in same:
+        res = simulate(short(0.05), "PID", seeds=seeds, record=True)
+        assert res.seeds == [0, 3, 2**40] and all(type(s) is int for s in res.seeds)
+        for k, v in ref.metrics.items():
+            np.testing.assert_array_equal(res.metrics[k], v)
+        for k, v in ref.trajectories.items():
+            np.testing.assert_array_equal(res.trajectories[k], v)
+    a = run_agent(ControllerPolicy("PID"), short(0.05), [1, 2], engine="numpy")
+    b = run_agent(ControllerPolicy("PID"), short(0.05), np.arange(1, 3), engine="numpy")
+    for k, v in a.result.metrics.items():
+        np.testing.assert_array_equal(b.result.metrics[k], v)
+    np.testing.assert_array_equal(b.residual_share, a.residual_share)
+
+
+@pytest.mark.parametrize("record", ["yes", 1, None])
+def test_record_is_true_or_false_only(record):
+    msg = f"record must be True or False, got {record!r}"
+    with pytest.raises(ValueError, match=f"^{re.escape(msg)}$"):
+        simulate(short(0.01), "PID", seeds=[0], record=record)
+    with pytest.raises(ValueError, match=f"^{re.escape(msg)}$"):
+        run_agent(ControllerPolicy("PID"), short(0.01), [0], record=record)
+
+
+@pytest.mark.parametrize("agent", [42, None, object()])
+def test_run_agent_names_what_it_takes_for_something_that_is_no_agent(agent):
+    """``run_agent(42, ...)`` was AttributeError: 'int' object has no attribute 'env_kwargs'."""
+    msg = (
+        "agent must be an agent path (a folder or a file, str or Path) or an object with "
+        f"predict() and an env_kwargs dict, got {agent!r}"
+    )
+    with pytest.raises(ValueError, match=f"^{re.escape(msg)}$"):
+        run_agent(agent, "paper", [0])
+
+
+def test_run_agent_refuses_a_policy_without_env_kwargs():
+    class Bare:
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            return np.zeros(2), state
+
+    bare = Bare()
+    msg = f"agent {bare!r} has no env_kwargs dict (the env it acts in), got None"
+    with pytest.raises(ValueError, match=f"^{re.escape(msg)}$"):
+        run_agent(bare, "paper", [0])
+
+
+@pytest.mark.parametrize(
+    "args,kwargs,msg",
+    [
+        (
+            ("bogus",),
+            {},
+            "unknown controller 'bogus'; valid names: PID, NTSMC, ANTSMC, CCCANTSMC, "
+            + ", ".join(named_controllers()),
+        ),
+        (("PIDD",), {}, "unknown controller 'PIDD' (did you mean 'PID'?); valid names: "),
+        (
+            ("PID",),
+            {"bogus": 1},
+            "unknown parameter 'bogus' for PID; expected one of ['kd', 'ki', 'kp']",
+        ),
+        (("PID",), {"kp": -1}, "kp must be > 0"),
+        ((42,), {}, "controller must be a controller name, got 42"),
+    ],
+)
+def test_controller_policy_refuses_a_bad_controller_when_it_is_built(args, kwargs, msg):
+    """Both used to pass construction and fail inside run_agent (the second as a raw
+    TypeError from ``PID.__init__``)."""
+    with pytest.raises(ValueError, match=f"^{re.escape(msg)}"):
+        ControllerPolicy(*args, **kwargs)
+    assert ControllerPolicy("PID-tuned", kp=5000.0).env_kwargs["controller_kwargs"] == {
+        "kp": 5000.0
+    }

@@ -1,5 +1,7 @@
 """Plant checks against physical laws and an independent Lagrangian derivation."""
 
+import re
+
 import numpy as np
 import pytest
 import sympy as sp
@@ -255,3 +257,13 @@ def test_unreachable_point_names_point_and_reach():
         ARM.inverse_kinematics(np.array([[0.2, 0.1], [0.01, 0.0]]))
     with pytest.raises(ValueError, match="elbow"):
         ARM.inverse_kinematics(np.array([0.2, 0.1]), elbow=0)
+
+
+@pytest.mark.parametrize("bad", [[np.nan, 0.1], [0.2, np.inf], [-np.inf, np.nan]])
+def test_a_non_finite_point_is_refused_as_not_finite(bad):
+    """It used to read "point [nan, 0.1] at distance nan m is unreachable"."""
+    msg = f"point {[float(v) for v in bad]} must be finite (x, y in m)"
+    with pytest.raises(ValueError, match=f"^{re.escape(msg)}$"):
+        ARM.inverse_kinematics(np.array([[0.2, 0.1], bad]))
+    with pytest.raises(ValueError, match=f"^{re.escape(msg)}$"):
+        ARM.inverse_kinematics(np.array(bad))

@@ -27,6 +27,7 @@ Implemented as an ablation of the paper's own law (NOTES.md item 9):
 from __future__ import annotations
 
 import dataclasses
+import inspect
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -460,14 +461,28 @@ def make_controller(name: str, model: TwoLinkArm, dt: float = 1e-3, **params) ->
                     f"named controller {name!r}: its controller {base!r} is not one of "
                     f"{', '.join(CONTROLLERS)}"
                 )
-            return CONTROLLERS[base](model, dt, **params)
+            return _build(CONTROLLERS[base], model, dt, params)
         import difflib
 
         valid = [*CONTROLLERS, *named]
         near = difflib.get_close_matches(str(name), valid, n=1)
         hint = f" (did you mean {near[0]!r}?)" if near else ""
         raise ValueError(f"unknown controller {name!r}{hint}; valid names: {', '.join(valid)}")
-    return CONTROLLERS[name](model, dt, **params)
+    return _build(CONTROLLERS[name], model, dt, params)
+
+
+def _build(cls: type[Controller], model: TwoLinkArm, dt: float, params: dict) -> Controller:
+    """``cls(model, dt, **params)``; a parameter its signature lacks is one line naming it and
+    the valid ones (laws taking ``**params``, the sliding-mode ones, check their own)."""
+    sig = inspect.signature(cls.__init__).parameters
+    if not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in sig.values()):
+        names = sorted(set(sig) - {"self", "model", "dt"})
+        unknown = sorted(set(params) - set(names))
+        if unknown:
+            raise ValueError(
+                f"unknown parameter {unknown[0]!r} for {cls.name}; expected one of {names}"
+            )
+    return cls(model, dt, **params)
 
 
 # Keep ``field`` imported for dataclass users extending SMCParams.

@@ -21,7 +21,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from contour_env.control.laws import Controller, make_controller
-from contour_env.engine.numpy_sim import BatchSim, SimResult
+from contour_env.engine.numpy_sim import BatchSim, SimResult, check_record, check_seeds
 from contour_env.model.plant import TwoLinkArm
 from contour_env.model.scenarios import Scenario, get_scenario
 
@@ -54,6 +54,7 @@ def make_sim(
     """
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
+    record = check_record(record)
     scenario, controller = _named(scenario, controller)
     if engine in ("fast", "auto", "v0.1"):
         from contour_env.engine import compiled as fast
@@ -85,6 +86,8 @@ def simulate(
     """Run ``len(seeds)`` episodes of ``scenario`` with ``controller`` as one batch.
 
     ``scenario``, ``controller`` and ``engine`` as in :func:`make_sim` (the compiled engine
-    runs serially here).
+    runs serially here). ``seeds``: a non-empty sequence of integers >= 0 (``[5]``, not ``5``);
+    anything else is refused before the simulator is built.
     """
+    seeds = check_seeds(seeds)
     return make_sim(scenario, controller, record=record, engine=engine).run(seeds)

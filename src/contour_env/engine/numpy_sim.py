@@ -15,7 +15,7 @@ The reference is precomputed on the tick grid once per simulator. Metrics accumu
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,7 +27,48 @@ from contour_env.model.plant import TwoLinkArm
 from contour_env.model.rng import batch_generators
 from contour_env.model.scenarios import Scenario
 
-__all__ = ["BatchSim", "RefGrid", "SimResult", "TickClock", "sample_episodes"]
+__all__ = [
+    "BatchSim",
+    "RefGrid",
+    "SimResult",
+    "TickClock",
+    "check_record",
+    "check_seeds",
+    "sample_episodes",
+]
+
+
+def check_seeds(seeds: Sequence[int]) -> list[int]:
+    """``seeds`` as a list of ints; one line naming ``seeds`` unless it is a non-empty sequence
+    (a list, a tuple, a ``range``, a 1-D integer array, ...) of integers >= 0 (numpy integers
+    too; bools, floats and strings are refused, never rounded or parsed)."""
+    if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, (bool, np.bool_)):
+        raise ValueError(
+            f"seeds must be a sequence of seeds, e.g. [{seeds}], got the single seed {seeds!r}"
+        )
+    if (
+        isinstance(seeds, (str, bytes, Mapping, bool, np.bool_, np.random.SeedSequence))
+        or (isinstance(seeds, np.ndarray) and seeds.ndim != 1)
+        or not isinstance(seeds, Iterable)
+    ):
+        raise ValueError(
+            f"seeds must be a sequence of non-negative integers, e.g. [5], got {seeds!r}"
+        )
+    out = []
+    for s in seeds:
+        if isinstance(s, (bool, np.bool_)) or not isinstance(s, (int, np.integer)) or s < 0:
+            raise ValueError(f"seeds must be non-negative integers, got {s!r}")
+        out.append(int(s))
+    if not out:
+        raise ValueError(f"seeds must hold at least one seed, got {seeds!r}")
+    return out
+
+
+def check_record(record: bool) -> bool:
+    """``record``, refused in one line unless it is True or False (no truthy strings)."""
+    if not isinstance(record, (bool, np.bool_)):
+        raise ValueError(f"record must be True or False, got {record!r}")
+    return bool(record)
 
 
 @dataclass
@@ -74,7 +115,7 @@ def sample_episodes(scenario: Scenario, seeds: Sequence[int]) -> EpisodeDraws:
     same seed is the same episode in either. World, sensor and actuator are reset.
     """
     sc = scenario
-    seeds = [int(s) for s in seeds]
+    seeds = check_seeds(seeds)
     n = len(seeds)
     gens = batch_generators(seeds)
     true_params = sc.uncertainty.sample([g["uncertainty"] for g in gens], sc.params)
@@ -141,7 +182,7 @@ class BatchSim(TickClock):
     def __init__(self, scenario: Scenario, controller: Controller, record: bool = False):
         self.scenario = scenario
         self.controller = controller
-        self.record = record
+        self.record = check_record(record)
         self.nominal = TwoLinkArm(scenario.params)
         self.ref = RefGrid.build(scenario, self.nominal)
         self.dt = scenario.dt

@@ -298,7 +298,11 @@ class ContourTrackingEnv(gym.Env):
         return self._core.n_agent_steps
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        super().reset(seed=seed)
+        # The vector env's check (it imports this module, hence the import here): a bool or a
+        # negative or non-integer seed is one line; a numpy integer seeds as the same int.
+        from contour_env.envs.vector import check_seed
+
+        super().reset(seed=check_seed(seed))
         ep = episode_seed_from(self.np_random, options)
         out = self._core.reset([0], [ep])
         return out.obs[0], _info_row(out, 0)

@@ -39,6 +39,7 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import pickle
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -46,7 +47,7 @@ import numpy as np
 import yaml
 
 from contour_env.control.named import NAMED_CONTROLLER_FILES, named_controllers
-from contour_env.engine.numpy_sim import SimResult
+from contour_env.engine.numpy_sim import SimResult, check_record, check_seeds
 from contour_env.learn.safe_agent import (
     AGENT_FILE,
     RowwisePredictor,
@@ -81,10 +82,23 @@ AGENTS_DIR = REPO_ROOT / "agents"
 _REEXPORTED = (NAMED_CONTROLLER_FILES, named_controllers)
 
 
+def _check_controller(controller: Any, params: dict[str, Any]) -> None:
+    """Refuse now, in one line, a controller name or parameters the env would refuse later: it
+    builds the controller, with these parameters, on the paper scenario's nominal arm."""
+    from contour_env.control.laws import make_controller
+    from contour_env.model.plant import TwoLinkArm
+
+    if not isinstance(controller, str):
+        raise ValueError(f"controller must be a controller name, got {controller!r}")
+    paper = get_scenario("paper")
+    make_controller(controller, TwoLinkArm(paper.params), paper.dt, **params)
+
+
 class ControllerPolicy:
     """A classical controller as a policy: zero residual on that controller in the env."""
 
     def __init__(self, controller: str = "CCCANTSMC", **controller_kwargs: Any) -> None:
+        _check_controller(controller, controller_kwargs)
         self.controller = controller
         self.env_kwargs = {
             "action_mode": "residual",
@@ -321,7 +335,17 @@ def _policy_of(path_or_policy, trust_agent_code: bool):
             str(_resolve_agent_path(str(path_or_policy))), cfg, trust_agent_code
         )
         return policy, norm, cfg, cfg["name"]
-    cfg = {"env_kwargs": dict(path_or_policy.env_kwargs)}
+    if not callable(getattr(path_or_policy, "predict", None)):
+        raise ValueError(
+            "agent must be an agent path (a folder or a file, str or Path) or an object with "
+            f"predict() and an env_kwargs dict, got {path_or_policy!r}"
+        )
+    kwargs = getattr(path_or_policy, "env_kwargs", None)
+    if not isinstance(kwargs, Mapping):
+        raise ValueError(
+            f"agent {path_or_policy!r} has no env_kwargs dict (the env it acts in), got {kwargs!r}"
+        )
+    cfg = {"env_kwargs": dict(kwargs)}
     name = getattr(path_or_policy, "name", type(path_or_policy).__name__)
     return path_or_policy, None, cfg, name
 
@@ -416,10 +440,11 @@ def run_agent(
     from contour_env.envs.env import BatchCore, make_config
 
     scenario = get_scenario(scenario)
+    seeds = check_seeds(seeds)
+    record = check_record(record)
     policy, norm, cfg, name = _policy_of(path_or_policy, trust_agent_code)
     kwargs = eval_env_kwargs(path_or_policy, cfg, engine)
     ecfg = make_config(scenario=scenario, **kwargs)
-    seeds = [int(s) for s in seeds]
     n = len(seeds)
     core = BatchCore(n, ecfg, record=record)
     _check_spaces(policy, core.obs_dim, core.act_dim, name)

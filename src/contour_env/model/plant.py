@@ -297,11 +297,16 @@ class TwoLinkArm:
         seen with y up, i.e. q2 > 0), ``elbow=-1`` gives q2 in [-pi, 0].
 
         Raises:
-            ValueError: if a point lies outside the annulus |L1 - L2| <= |p| <= L1 + L2.
+            ValueError: if a point is not finite or lies outside the annulus
+                |L1 - L2| <= |p| <= L1 + L2.
         """
         if elbow not in (1, -1):
             raise ValueError(f"elbow must be +1 or -1, got {elbow!r}")
         pb, single = _as_batch(p, "p")
+        nonfinite = ~np.all(np.isfinite(pb), axis=1)
+        if np.any(nonfinite):
+            i = int(np.argmax(nonfinite))
+            raise ValueError(f"point {pb[i].tolist()} must be finite (x, y in m)")
         par = self.params
         r2 = np.sum(pb * pb, axis=1)
         lo, hi = par.reach
