@@ -428,7 +428,7 @@ def test_run_agent_refuses_a_policy_without_env_kwargs():
             "unknown parameter 'bogus' for PID; expected one of ['kd', 'ki', 'kp']",
         ),
         (("PID",), {"kp": -1}, "kp must be > 0"),
-        ((42,), {}, "controller must be a controller name, got 42"),
+        ((42,), {}, "controller must be a controller name or a Controller, got 42"),
     ],
 )
 def test_controller_policy_refuses_a_bad_controller_when_it_is_built(args, kwargs, msg):
@@ -439,3 +439,19 @@ def test_controller_policy_refuses_a_bad_controller_when_it_is_built(args, kwarg
     assert ControllerPolicy("PID-tuned", kp=5000.0).env_kwargs["controller_kwargs"] == {
         "kp": 5000.0
     }
+
+
+def test_controller_policy_takes_a_controller_instance_as_the_env_does():
+    """EnvConfig takes a Controller instance (copied per batch); so does ControllerPolicy, as
+    it did before its names were checked when it is built (the transfer probe's base)."""
+    from contour_env.control.laws import make_controller
+    from contour_env.model.plant import TwoLinkArm
+
+    sc = get_scenario("tri_loe_v2").replace(duration_s=0.2)
+    law = make_controller("PID", TwoLinkArm(sc.params), sc.dt)
+    by_name = run_agent(ControllerPolicy("PID"), sc, [3])
+    by_instance = run_agent(ControllerPolicy(law), sc, [3])
+    for k, v in by_name.metrics.items():
+        np.testing.assert_array_equal(by_instance.metrics[k], v, err_msg=k)
+    with pytest.raises(ValueError, match=r"^controller parameters \['kp'\] apply to a controller"):
+        ControllerPolicy(law, kp=1.0)

@@ -655,3 +655,21 @@ def test_export_writes_a_run_as_a_safe_agent_folder(agents, tmp_path):
     assert agent.name == "tiny" and agent.normalizer is not None
     spec = yaml.safe_load((dest / AGENT_FILE).read_text())
     assert spec["converted_from"]["sha256"] == sha256_file(run / "best_model.zip")
+
+
+def test_force_may_replace_a_converted_agent_folder(tmp_path):
+    """A folder that ``--convert --out DIR`` wrote holds agent.yaml and no config.yaml; the
+    --force guard took it for someone else's folder. It passes the guard now (this export then
+    fails on its missing run, one line), and a folder that is no agent folder still does not."""
+    from contour_env.learn.safe_agent import export_safe_agent
+
+    dest = tmp_path / "agent"
+    dest.mkdir()
+    (dest / "agent.yaml").write_text("{}")
+    with pytest.raises(ValueError, match=r"has no best_model\.zip and config\.yaml"):
+        export_safe_agent(tmp_path / "no_run", dest, force=True)
+    (dest / "agent.yaml").unlink()
+    (dest / "notes.txt").write_text("mine")
+    with pytest.raises(ValueError, match="holds no config.yaml or agent.yaml"):
+        export_safe_agent(tmp_path / "no_run", dest, force=True)
+    assert (dest / "notes.txt").read_text() == "mine"

@@ -730,3 +730,20 @@ def test_export_best_writes_a_safe_agent_folder_the_leaderboard_loads(tmp_path):
     assert sorted(p.name for p in dest.parent.iterdir()) == ["best"]  # no leftovers
     with pytest.raises(UsageError, match="exists"):
         sw.export_agent(run, dest)
+
+
+def test_the_documented_schema_loads_and_checks_as_a_grid_and_as_optuna(tmp_path):
+    """The schema of sweep.py's docstring and docs/cluster.md is a valid sweep file as written
+    (its `search:` once made it a grid with search given, which load_sweep refuses), and with
+    its commented distribution line in, an Optuna sweep."""
+    import re
+
+    doc = sw.__doc__.split("Sweep file schema", 1)[1].split("::\n\n", 1)[1]
+    block = "\n".join(line[4:] for line in doc.split("\n\n", 1)[0].splitlines())
+    md = (Path(__file__).resolve().parents[1] / "docs" / "cluster.md").read_text()
+    assert block.strip() in md  # the two copies agree
+    grid = sw.load_sweep(_write(tmp_path, yaml.safe_load(block), "grid.yaml"))
+    assert not grid.optuna and len(sw.trial_configs(grid)) == 2
+    optuna_text = re.sub(r"(?m)^  # (env_kwargs)", r"  \1", block).replace("# search:", "search:")
+    opt = sw.load_sweep(_write(tmp_path, yaml.safe_load(optuna_text), "optuna.yaml"))
+    assert opt.optuna and opt.samples == 8

@@ -4,7 +4,7 @@
 # v2 range. Not a suite: nothing is trained, tuned or scored on it.
 #
 #   python -m contour_env.bench.resolution --scenario-file docs/data/resolution_probe_v2.yaml \
-#       --seeds 50 --out docs/data/resolution_probe_v2.json
+#       --seeds 50 --out docs/data/resolution_probe_v2.json --force
 #
 # The defaults are suite_v2.yaml's, with the triangle's start written out as the suite writes it
 # (q0: reference is numpy's arccos, whose last bit depends on the CPU; see suite_v2.yaml).

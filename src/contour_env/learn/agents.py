@@ -84,12 +84,22 @@ _REEXPORTED = (NAMED_CONTROLLER_FILES, named_controllers)
 
 def _check_controller(controller: Any, params: dict[str, Any]) -> None:
     """Refuse now, in one line, a controller name or parameters the env would refuse later: it
-    builds the controller, with these parameters, on the paper scenario's nominal arm."""
-    from contour_env.control.laws import make_controller
+    builds the controller, with these parameters, on the paper scenario's nominal arm. A
+    ``Controller`` instance is taken as it is (the env copies it; its parameters are its own)."""
+    from contour_env.control.laws import Controller, make_controller
     from contour_env.model.plant import TwoLinkArm
 
+    if isinstance(controller, Controller):
+        if params:
+            raise ValueError(
+                f"controller parameters {sorted(params)} apply to a controller name, not to the "
+                f"Controller instance {controller!r}"
+            )
+        return
     if not isinstance(controller, str):
-        raise ValueError(f"controller must be a controller name, got {controller!r}")
+        raise ValueError(
+            f"controller must be a controller name or a Controller, got {controller!r}"
+        )
     paper = get_scenario("paper")
     make_controller(controller, TwoLinkArm(paper.params), paper.dt, **params)
 

@@ -341,7 +341,7 @@ def export_run(run_dir: str | Path, dest: str | Path, which: str = "best", force
         )
     if out.exists() and not force:
         raise UsageError(f"agent folder {str(out)!r} exists; pass --force to replace it")
-    problem = replace_problem(out, ("config.yaml",), "an agent folder")
+    problem = replace_problem(out, ("config.yaml", "agent.yaml"), "an agent folder")
     if problem is not None:
         raise UsageError(f"agent folder {str(out)!r}: {problem}")
     with atomic_folder(out, replace=force) as tmp:

@@ -1358,7 +1358,7 @@ def export_safe_agent(
 
     if Path(dest).exists() and not force:
         raise ValueError(f"agent folder {str(dest)!r} exists; pass --force to replace it")
-    problem = replace_problem(dest, ("config.yaml",), "an agent folder")
+    problem = replace_problem(dest, ("config.yaml", "agent.yaml"), "an agent folder")
     if problem is not None:
         raise ValueError(f"agent folder {str(dest)!r}: {problem}")
     with atomic_folder(dest, replace=force) as work:

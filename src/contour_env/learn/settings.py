@@ -33,6 +33,10 @@ from contour_env.learn.hyperparams import (
 from contour_env.learn.runs import _plain
 from contour_env.learn.shapes import GUARD_SHAPE_SEED, TIMINGS
 
+#: What a run folder holds from its first seconds on (a run killed early included): the files
+#: and folders --force may delete it for.
+_RUN_MARKERS = ("config.yaml", "monitor.csv", "logs", "checkpoints", "trial.json")
+
 #: The values of train.py's options that it checks itself (one line, in :func:`prepare`),
 #: by option name; the sweep file's option check names them too.
 OPTION_CHOICES: dict[str, tuple[str, ...]] = {
@@ -681,7 +685,7 @@ def _run_folders(args, algo: str, mode: str) -> tuple[list[int], str, list[Path]
     for f in folders:
         if f.exists() and not args.force:
             raise UsageError(f"run folder {str(f)!r} exists; pass --force to replace it")
-        problem = replace_problem(f, ("config.yaml", "monitor.csv"), "a run folder")
+        problem = replace_problem(f, _RUN_MARKERS, "a run folder")
         if problem is not None:
             raise UsageError(f"run folder {str(f)!r}: {problem}")
         if f.exists() and resume is not None and resume.resolve().is_relative_to(f.resolve()):

@@ -41,7 +41,7 @@ Sweep file schema (YAML; see ``train/sweep_example.yaml``)::
     space:                      # searched: an option, hyperparams.KEY or env_kwargs.KEY
       hyperparams.learning_rate: [1.0e-4, 3.0e-4]          # a list: grid values
       # env_kwargs.residual_fraction: {uniform: [0.05, 0.3]}  # a distribution: Optuna
-    search: {samples: 8, seed: 0}              # Optuna only: configurations to sample
+    # search: {samples: 8, seed: 0}            # Optuna only (a distribution in space)
     pruning: {grace_period: 8192, reduction_factor: 2}     # ASHA over env steps; omit: none
     resources: {cpus_per_trial: 1, max_concurrent: null}
 
