@@ -298,10 +298,8 @@ class ContourTrackingEnv(gym.Env):
         return self._core.n_agent_steps
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        # The vector env's check (it imports this module, hence the import here): a bool or a
-        # negative or non-integer seed is one line; a numpy integer seeds as the same int.
-        from contour_env.envs.vector import check_seed
-
+        # The vector envs' check: a bool or a negative or non-integer seed is one line; a numpy
+        # integer seeds as the same int.
         super().reset(seed=check_seed(seed))
         ep = episode_seed_from(self.np_random, options)
         out = self._core.reset([0], [ep])
@@ -338,6 +336,16 @@ def _check_render_mode(render_mode: str | None) -> str | None:
     if render_mode not in (None, "rgb_array"):
         raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
     return render_mode
+
+
+def check_seed(seed: Any, what: str = "seed") -> int | None:
+    """``seed`` as an int, or None; one line naming it unless it is None or an integer >= 0
+    (what ``numpy`` seeds a generator with; ``gymnasium`` says so only at the next reset)."""
+    if seed is None:
+        return None
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"{what}: expected a non-negative integer or None, got {seed!r}")
+    return int(seed)
 
 
 def options_dict(options: Any) -> dict[str, Any]:

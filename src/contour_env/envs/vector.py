@@ -30,6 +30,7 @@ from contour_env.envs.env import (
     _check_render_mode,
     _unknown_kwargs,
     check_actions,
+    check_seed,
     episode_seed_from,
     make_config,
     make_spaces,
@@ -37,16 +38,6 @@ from contour_env.envs.env import (
 )
 
 __all__ = ["ContourTrackingVectorEnv", "SlotSeeds", "check_seed", "vector_infos"]
-
-
-def check_seed(seed: Any, what: str = "seed") -> int | None:
-    """``seed`` as an int, or None; one line naming it unless it is None or an integer >= 0
-    (what ``numpy`` seeds a generator with; ``gymnasium`` says so only at the next reset)."""
-    if seed is None:
-        return None
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"{what}: expected a non-negative integer or None, got {seed!r}")
-    return int(seed)
 
 
 class SlotSeeds:
