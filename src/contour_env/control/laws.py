@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from contour_env.model.contours.base import not_numeric
 from contour_env.model.plant import TwoLinkArm
 
 __all__ = [
@@ -62,18 +63,6 @@ class Reference:
     ddqd: np.ndarray
     pd: np.ndarray | None = None
     normal: np.ndarray | None = None
-
-
-def not_numeric(value) -> bool:
-    """Whether ``value`` only looks like a number (or numbers): a bool, a string or bytes, or
-    a list, tuple or array holding one (``float()`` and numpy would take them)."""
-    if isinstance(value, (bool, np.bool_, str, bytes)):
-        return True
-    if isinstance(value, np.ndarray):
-        return value.dtype.kind in "bUS"
-    if isinstance(value, (list, tuple)):
-        return any(not_numeric(v) for v in value)
-    return False
 
 
 def _vec2(value, name: str, positive: bool = True, allow_zero: bool = False) -> np.ndarray:

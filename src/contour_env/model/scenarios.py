@@ -44,7 +44,7 @@ from contour_env.model.contours import (
     check_reachable,
     paper_triangle,
 )
-from contour_env.model.contours.base import _not_numeric
+from contour_env.model.contours.base import not_numeric
 from contour_env.model.plant import DEFAULT_PARAMS, ArmParams, TwoLinkArm
 from contour_env.model.world import (
     ActuatorSpec,
@@ -121,7 +121,7 @@ def contour_from_dict(d: Mapping[str, Any]) -> Contour:
                 )
         elif kind == "polyline":
             for key in ("durations", "speed"):  # scaled here: numbers only, as Polyline's
-                if scale != 1.0 and kw.get(key) is not None and _not_numeric(kw[key]):
+                if scale != 1.0 and kw.get(key) is not None and not_numeric(kw[key]):
                     raise ValueError(f"{key} must be numbers > 0, got {kw[key]!r}")
             if scale != 1.0 and kw.get("durations") is not None:
                 kw["durations"] = np.asarray(kw["durations"], dtype=float) * scale
@@ -204,7 +204,7 @@ class Scenario:
         for name in ("q0", "dq0"):
             given = getattr(self, name)
             try:
-                if _not_numeric(given):  # [true, false] is no pair of angles
+                if not_numeric(given):  # [true, false] is no pair of angles
                     raise TypeError
                 v = np.asarray(given, dtype=float)
             except (TypeError, ValueError):

@@ -15,7 +15,7 @@ _TWO_PI = 2.0 * math.pi
 
 
 # ---------------------------------------------------------------------- input helpers
-def _not_numeric(value: object) -> bool:
+def not_numeric(value: object) -> bool:
     """Whether ``value`` only looks like a number (or numbers): a bool, a string or bytes, or a
     list, tuple or array holding one (``float()`` and numpy would take them: YAML's ``true`` as
     1.0, ``'0.5'`` as 0.5)."""
@@ -23,10 +23,10 @@ def _not_numeric(value: object) -> bool:
         return True
     if isinstance(value, np.ndarray):
         if value.dtype.kind == "O":
-            return any(_not_numeric(v) for v in value.ravel())
+            return any(not_numeric(v) for v in value.ravel())
         return value.dtype.kind in "bUS"
     if isinstance(value, (list, tuple)):
-        return any(_not_numeric(v) for v in value)
+        return any(not_numeric(v) for v in value)
     return False
 
 
@@ -35,7 +35,7 @@ def _positive(value: object, name: str, allow_zero: bool = False) -> float:
     string is no number)."""
     bound = ">= 0" if allow_zero else "> 0"
     try:
-        if _not_numeric(value):
+        if not_numeric(value):
             raise TypeError
         v = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
@@ -47,7 +47,7 @@ def _positive(value: object, name: str, allow_zero: bool = False) -> float:
 
 def _finite(value: object, name: str) -> float:
     try:
-        if _not_numeric(value):
+        if not_numeric(value):
             raise TypeError
         v = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
@@ -61,7 +61,7 @@ def _pair(value: ArrayLike, name: str, positive: bool = False) -> np.ndarray:
     """``value`` as a finite array of shape (2,) (entries > 0 with ``positive``)."""
     what = "a pair of finite numbers > 0" if positive else "a pair of finite numbers"
     try:
-        if _not_numeric(value):
+        if not_numeric(value):
             raise TypeError
         a = np.asarray(value, dtype=float)
     except (TypeError, ValueError):

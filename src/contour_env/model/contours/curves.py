@@ -18,11 +18,11 @@ from contour_env.model.contours.base import (
     _finite,
     _flag,
     _left,
-    _not_numeric,
     _pair,
     _positive,
     _signed_from_normal,
     _unit,
+    not_numeric,
 )
 
 __all__ = ["Circle", "CurveFunc", "ParametricCurve", "Lissajous"]
@@ -54,7 +54,7 @@ class Circle(Contour):
             self.period_s if duration_s is None else _positive(duration_s, "duration_s")
         )
         self.phase = _finite(phase, "phase")
-        if _not_numeric(direction) or direction not in (1, -1):
+        if not_numeric(direction) or direction not in (1, -1):
             raise ValueError(f"direction must be +1 or -1, got {direction!r}")
         self.turn = float(direction)
         self.omega = self.turn * _TWO_PI / self.period_s

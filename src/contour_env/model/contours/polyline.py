@@ -14,11 +14,11 @@ from contour_env.model.contours.base import (
     _arc_nearest,
     _flag,
     _left,
-    _not_numeric,
     _positive,
     _segment_nearest,
     _signed_from_normal,
     _unit,
+    not_numeric,
 )
 
 __all__ = ["Polyline", "paper_triangle"]
@@ -64,7 +64,7 @@ class Polyline(Contour):
         name: str | None = None,
     ) -> None:
         try:
-            if _not_numeric(vertices):
+            if not_numeric(vertices):
                 raise TypeError
             v = np.array(vertices, dtype=float)
         except (TypeError, ValueError):
@@ -341,7 +341,7 @@ def _edge_durations(
     if speed is not None:
         return lengths / _positive(speed, "speed")
     try:
-        if _not_numeric(durations):
+        if not_numeric(durations):
             raise TypeError
         dur = np.array(durations, dtype=float)
     except (TypeError, ValueError):
