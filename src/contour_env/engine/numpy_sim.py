@@ -24,7 +24,7 @@ from contour_env.control.laws import Controller, Reference
 from contour_env.model.contours import joint_reference
 from contour_env.model.metrics import OnlineMetrics
 from contour_env.model.plant import TwoLinkArm
-from contour_env.model.rng import batch_generators
+from contour_env.model.rng import batch_generators, is_seed
 from contour_env.model.scenarios import Scenario
 
 __all__ = [
@@ -56,7 +56,7 @@ def check_seeds(seeds: Sequence[int]) -> list[int]:
         )
     out = []
     for s in seeds:
-        if isinstance(s, (bool, np.bool_)) or not isinstance(s, (int, np.integer)) or s < 0:
+        if not is_seed(s):
             raise ValueError(f"seeds must be non-negative integers, got {s!r}")
         out.append(int(s))
     if not out:

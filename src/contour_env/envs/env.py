@@ -37,6 +37,7 @@ from contour_env.envs.config import (
 from contour_env.envs.config import residual_action as residual_action  # re-export
 from contour_env.envs.config import residual_bound as residual_bound  # re-export
 from contour_env.envs.core import BatchCore, StepBatch
+from contour_env.model.rng import is_seed
 from contour_env.model.scenarios import Scenario
 
 __all__ = [
@@ -343,7 +344,7 @@ def check_seed(seed: Any, what: str = "seed") -> int | None:
     (what ``numpy`` seeds a generator with; ``gymnasium`` says so only at the next reset)."""
     if seed is None:
         return None
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+    if not is_seed(seed):
         raise ValueError(f"{what}: expected a non-negative integer or None, got {seed!r}")
     return int(seed)
 

@@ -26,7 +26,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["COMPONENTS", "episode_seed_sequence", "episode_generators", "batch_generators"]
+__all__ = [
+    "COMPONENTS",
+    "episode_seed_sequence",
+    "episode_generators",
+    "batch_generators",
+    "is_seed",
+]
 
 #: The random components of an episode, in the fixed order that sets their spawn keys.
 #: Append new components at the end: inserting one would change the streams of those after it.
@@ -51,6 +57,16 @@ def _component_key(name: str) -> int:
         return COMPONENTS.index(name)
     except ValueError:
         return _EXTRA_OFFSET + zlib.crc32(name.encode("utf-8"))
+
+
+def is_seed(value: object) -> bool:
+    """Whether ``value`` is an episode's seed: an integer >= 0, a numpy integer too, not a bool
+    (the one definition the env's, the vector envs' and ``simulate``'s seed checks share)."""
+    return (
+        isinstance(value, (int, np.integer))
+        and not isinstance(value, (bool, np.bool_))
+        and value >= 0
+    )
 
 
 def episode_seed_sequence(seed: int | np.random.SeedSequence) -> np.random.SeedSequence:
