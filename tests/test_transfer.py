@@ -110,3 +110,52 @@ def test_bad_input_gets_one_clear_line(tmp_path, capsys):
     rc = transfer.main(["--agent", "agents/v2/ppo_history_smooth_v2", "--first-seed", "-1"])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and err == ["error: --first-seed must be a non-negative integer, got -1"]
+
+
+@pytest.mark.parametrize(
+    ("agent", "world", "line"),
+    [
+        ("agents/ppo_residual", "tri_nominal_v2", "error: agent 'agents/ppo_residual': trained "
+         "on suite v1 (its config.yaml records suite version 1); --world 'tri_nominal_v2' is a "
+         "scenario of suite v2: give a world of suite v1 (e.g. --world tri_nominal)"),
+        ("agents/v2/ppo_history_smooth_v2", "tri_nominal", "error: agent "
+         "'agents/v2/ppo_history_smooth_v2': trained on suite v2 (its agent.yaml records suite "
+         "version 2); --world 'tri_nominal' is a scenario of suite v1: give a world of suite v2 "
+         "(e.g. --world tri_nominal_v2)"),
+    ],
+)  # fmt: skip
+def test_an_agent_of_another_suite_than_the_world_is_one_line(
+    agent, world, line, monkeypatch, capsys
+):
+    """A v1 agent was probed on the default v2 world without a word (the leaderboard refuses
+    it on v2): its drive chain and sensing are none the agent was trained on."""
+    from contour_env.learn.agents import REPO_ROOT
+
+    monkeypatch.chdir(REPO_ROOT)
+    monkeypatch.setattr(transfer, "transfer_rows", lambda *a, **k: pytest.fail("it ran"))
+    rc = transfer.main(["--agent", agent, "--world", world, "--seeds", "2"])
+    assert rc == 2 and capsys.readouterr().err.strip().splitlines() == [line]
+    with pytest.raises(ValueError, match="trained on suite v"):
+        transfer._check_suite(agent, world)
+
+
+def test_every_agent_is_checked_before_the_first_one_runs(monkeypatch, capsys, tmp_path):
+    """A missing (or gains-mode) second --agent was found only after the first agent's probes
+    had run and printed their table."""
+    from contour_env.learn.agents import REPO_ROOT
+
+    monkeypatch.chdir(REPO_ROOT)
+    monkeypatch.setattr(transfer, "transfer_rows", lambda *a, **k: pytest.fail("it ran"))
+    good = "agents/v2/ppo_history_smooth_v2"
+    for second, msg in [
+        (str(tmp_path / "nope"), f"error: agent file '{tmp_path / 'nope'}' does not exist"),
+        ("agents/v2/ppo_gains_tuned_v2", "error: agent 'agents/v2/ppo_gains_tuned_v2': "
+         "action_mode 'gains'; the probe compares a residual agent with its base"),
+    ]:  # fmt: skip
+        rc = transfer.main(["--agent", good, "--agent", second, "--seeds", "2"])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc == 2 and len(err) == 1 and err[0].startswith(msg)
+    rc = transfer.main(["--agent", good, "--seeds", "1"])
+    assert capsys.readouterr().err.strip() == (
+        "error: --seeds must be an integer >= 2 (a paired interval), got 1"
+    )

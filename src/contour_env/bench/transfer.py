@@ -22,8 +22,10 @@ validation or test split is scored. A ratio below 1 is a gain over the base on t
     python -m contour_env.bench.transfer --agent agents/v2/ppo_history_smooth_v2 \\
         [--agent ...] [--world tri_nominal_v2] [--seeds 20] [--out FILE.json]
 
-prints one table per agent; ``--out`` writes the rows as JSON (atomically), the source of the
-table in docs/results_v2.md.
+prints one table per agent; ``--out`` writes the rows as JSON (atomically; an existing file
+only with ``--force``), the source of the table in docs/results_v2.md. Every agent must be a
+residual one trained on ``--world``'s suite (a v1 agent takes a v1 world, ``--world
+tri_nominal``); all of them are checked before the first one runs.
 """
 
 from __future__ import annotations
@@ -167,6 +169,45 @@ def _base_of(agent) -> Any:
     )
 
 
+def _check_suite(agent, world: str) -> None:
+    """Refuse, in one line, an agent path whose records name a suite other than ``world``'s:
+    the probe copies one of the agent's own training worlds, as the leaderboard scores an
+    agent on its own suite only (an object, or an agent recording no suite, passes)."""
+    if not isinstance(agent, str):
+        return
+    from contour_env.bench.leaderboard import agent_suite_record, check_agent_suite
+    from contour_env.model.scenarios import SUITES, get_suite, scenarios_in_split
+
+    label = f"agent {agent!r}"
+    found = agent_suite_record(agent, label)
+    suites = [get_suite(v) for v in SUITES if world in get_suite(v).scenarios]
+    if found is None or not suites:
+        return
+    rec, src = found
+    v = rec["version"]
+    same = [s for s in suites if s.version == v]
+    if not same:
+        where = ", ".join(f"v{s.version}" for s in suites)
+        if v in SUITES:
+            twin = world.removesuffix("_v2") if world.endswith("_v2") else f"{world}_v2"
+            ok = [*scenarios_in_split("train", suite=v), *scenarios_in_split("validation", suite=v)]
+            hint = twin if twin in ok else scenarios_in_split("train", suite=v)[0]
+            how = f"give a world of suite v{v} (e.g. --world {hint})"
+        else:
+            how = f"there is no suite v{v} (valid: {', '.join(f'v{s}' for s in SUITES)})"
+        raise ValueError(
+            f"{label}: trained on suite v{v} (its {src} records suite version {v}); --world "
+            f"{world!r} is a scenario of suite {where}: {how}"
+        )
+    check_agent_suite(agent, same[0], label)  # the same version of another hash: one line
+
+
+def _check_n_seeds(n_seeds) -> None:
+    """Refuse, in one line, a seed count that gives no paired interval."""
+    if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 2:
+        raise ValueError(f"--seeds must be an integer >= 2 (a paired interval), got {n_seeds!r}")
+
+
 def transfer_rows(
     agent,
     world: str = WORLD,
@@ -180,14 +221,16 @@ def transfer_rows(
     interval ``lo``, ``hi``, and the mean of each episode's largest contour error [m].
 
     ``agent``: an agent path (as the leaderboard takes it) or an object with ``predict`` and
-    ``env_kwargs``, in residual mode; ``duration_s``: as in :func:`probe_scenarios`."""
+    ``env_kwargs``, in residual mode; an agent path recording another suite than ``world``'s
+    (a v1 agent on the default v2 world) raises ValueError; ``duration_s``: as in
+    :func:`probe_scenarios`."""
     from contour_env.learn.agents import run_agent
 
-    if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 2:
-        raise ValueError(f"--seeds must be an integer >= 2 (a paired interval), got {n_seeds!r}")
+    _check_n_seeds(n_seeds)
     base = _base_of(agent)
-    seeds = list(range(first_seed, first_seed + n_seeds))
     probes = probe_scenarios(world, duration_s)
+    _check_suite(agent, world)
+    seeds = list(range(first_seed, first_seed + n_seeds))
     rows = []
     bar = Progress(len(probes), "transfer probes", enabled=progress).start()
     for group, probe, sc in probes:
@@ -239,9 +282,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         problem = file_problem(out) if out is not None else None
         if problem is not None:
             raise ValueError(f"--out {args.out}: {problem}")
+        _check_n_seeds(args.seeds)
+        probe_scenarios(args.world)  # a bad --world: one line, before any agent runs
+        names = {}
+        for agent in args.agent:  # every agent checked before the first one's minute of runs
+            names[agent] = _name_of(agent)
+            _base_of(agent)
+            _check_suite(agent, args.world)
         results = []
         for agent in args.agent:
-            name = _name_of(agent)
+            name = names[agent]
             rows = transfer_rows(agent, args.world, args.seeds, args.first_seed, progress=True)
             contours = {r["probe"]: r.pop("contour") for r in rows}  # once, in "probes"
             results.append({"agent": name, "path": agent, "rows": rows})
@@ -298,7 +348,7 @@ def _command(args: argparse.Namespace) -> str:
         parts.append(f"--seeds {args.seeds}")
     if args.first_seed != FIRST_SEED:
         parts.append(f"--first-seed {args.first_seed}")
-    parts.append(f"--out {args.out}")
+    parts.append(f"--out {args.out} --force")  # it replaces the file it made
     return " ".join(parts)
 
 
