@@ -44,7 +44,7 @@ SB3's per-row ``_predict`` (``direct=False``).
 
 With ``--block-sweep [B ...]``: the lane kernel's marginal cost of one tick for one block of B
 episodes of the v2 scenario, in episode-ticks per second (small blocks are far slower per
-episode: the training mix runs blocks of 8).
+episode: the training mix runs blocks of 8); refused, in one line, with ``--v2-scenario none``.
 
 Targets (issue 17): ``env.step`` at least 1x Acrobot's, the SB3 VecEnv over the train mix at
 N = 64 at least 30x (issue 5's: one compiled episode 10x, a batch of 1024 200x, in ticks).
@@ -520,7 +520,7 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
         nargs="*",
         metavar="B",
         help="also time the lane kernel's tick for one block of B episodes on the v2 scenario "
-        "(no B: 1 4 8 16 32 64); off by default",
+        "(no B: 1 4 8 16 32 64; not with --v2-scenario none); off by default",
     )
     ap.add_argument(
         "--quick",
@@ -553,6 +553,11 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
         bad = [b for b in args.block_sweep if not 1 <= b <= 256]
         if bad:
             ap.error(f"--block-sweep sizes must be within [1, 256] (one block), got {bad[0]}")
+    if args.block_sweep is not None and args.v2_scenario.lower() == "none":
+        ap.error(
+            "--block-sweep times the --v2-scenario's blocks, and --v2-scenario is none; "
+            "give a v2 scenario (default tri_loe_v2) or drop --block-sweep"
+        )
     if args.vec_n < 8:
         ap.error(f"--vec-n must be >= 8 (one env per train scenario), got {args.vec_n}")
     args.v2 = None
@@ -703,11 +708,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.v2 is not None:
         paths = ((False, True), (True, True))
         rows += anchor.group(bench_batches(*args.v2, args.batch, paths, args, first_batch))
-    if args.block_sweep is not None:
-        if args.v2 is None:
-            notes.append("--block-sweep skipped: it times the --v2-scenario, which is none")
-        else:
-            rows += anchor.group(bench_blocks(*args.v2, args.block_sweep, args.repeat))
+    if args.block_sweep is not None:  # _parse refuses it with --v2-scenario none
+        rows += anchor.group(bench_blocks(*args.v2, args.block_sweep, args.repeat))
     for r in rows:
         r["x_acrobot"] = r["rate"] / r["acrobot"]
     rates = anchor.rates

@@ -1,7 +1,7 @@
 """How the paper-scenario comparison moves with the choices the paper leaves open.
 
 Prints three tables (contour RMS [m] per controller):
-1. the torque limit of the paper scenario (the paper gives none; NOTES.md, README);
+1. the torque limit of the paper scenario (the paper gives none; docs/model.md, README);
 2. the cross-coupling gains Kp, Kd of CCCANTSMC scaled up from Table 1's 500 / 100;
 3. the RMS over t >= 0.5 s only, i.e. without the initial transient from q(0) = [0.3, 0.3].
 

@@ -104,3 +104,23 @@ def test_a_count_below_one_is_refused_in_one_line(tmp_path, flag):
     assert r.returncode == 2
     assert r.stderr.strip().splitlines()[-1].endswith(f"{flag} must be an integer >= 1, got 0")
     assert not (tmp_path / "b.json").exists()
+
+
+def test_block_sweep_without_a_v2_scenario_is_refused_before_any_timing(capsys):
+    """``--block-sweep --v2-scenario none`` ran the whole benchmark and then skipped the sweep
+    with a note; it is one line before anything is timed."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("benchmark", ROOT / "eval" / "benchmark.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    for argv in (["--block-sweep"], ["--block-sweep", "8"]):
+        with pytest.raises(SystemExit) as exc:
+            bench._parse(["--quick", "--v2-scenario", "none", *argv])
+        assert exc.value.code == 2
+        last = capsys.readouterr().err.splitlines()[-1]
+        assert last.split(": error: ", 1)[1] == (
+            "--block-sweep times the --v2-scenario's blocks, and --v2-scenario is none; give a "
+            "v2 scenario (default tri_loe_v2) or drop --block-sweep"
+        )
+    assert bench._parse(["--quick", "--block-sweep", "8"]).block_sweep == [8]

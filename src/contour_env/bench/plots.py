@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from contour_env.model.scenarios import SPLITS, get_scenario
+from contour_env.model.scenarios import SCENARIOS, SPLITS, get_scenario
 
 __all__ = ["plot_all", "zoom_start"]
 
@@ -142,12 +142,23 @@ def _pareto(plt, summary: dict, out: Path, save) -> tuple[str, str]:
     )
 
 
-def _traces(plt, sname: str, trajs: dict, out: Path, save, seed: int) -> tuple[str, str]:
+def _traces(
+    plt, sname: str, trajs: dict, out: Path, save, seed: int, split: str | None = None
+) -> tuple[str, str]:
+    """``split``: the scenario's split in the run (the summary's; "custom" for a
+    ``--scenario-file`` scenario), else the default suite's. The contour is the suite's
+    scenario's, or for a custom one the reference the recorded episode tracked."""
     fig, axes = plt.subplots(2, 2, figsize=(14, 9))
     (a_path, a_eps), (a_zoom, a_joint) = axes
-    sc = get_scenario(sname) if sname in SPLITS else None
+    split = split or SPLITS.get(sname, "custom")
+    # Names are unique across the suites (v1's too), so a suite scenario is found by name.
+    sc = get_scenario(sname) if split != "custom" and sname in SCENARIOS else None
     if sc is not None:
         c = sc.contour.sample(1500)
+    else:
+        pds = [per[sname]["pd"] for per in trajs.values() if "pd" in per.get(sname, {})]
+        c = np.asarray(pds[0])[0] if pds else None
+    if c is not None:
         a_path.plot(c[:, 0], c[:, 1], "k--", lw=1.5, label="contour")
     t_zoom, zoom_vals = None, []
     for mname, per in trajs.items():
@@ -182,7 +193,6 @@ def _traces(plt, sname: str, trajs: dict, out: Path, save, seed: int) -> tuple[s
     for ax in (a_eps, a_zoom, a_joint):
         ax.set_xlabel("t [s]")
     a_path.legend(fontsize=7)
-    split = SPLITS.get(sname, "custom")
     fig.suptitle(
         f"{sname} ({split} split): one episode, seed {seed}, raw units (not relative)",
         fontsize=11,
@@ -227,6 +237,7 @@ def plot_all(
             written.append((p.name, _PAPER_CAPTIONS.get(p.name, "the paper scenario")))
     written.append(_bar(plt, summary, out, _save_atomic))
     written.append(_pareto(plt, summary, out, _save_atomic))
+    splits = {r["scenario"]: r["split"] for r in summary.get("per_scenario", ())}
     for sname in sorted({s for m in trajs.values() for s in m}):
-        written.append(_traces(plt, sname, trajs, out, _save_atomic, seed))
+        written.append(_traces(plt, sname, trajs, out, _save_atomic, seed, splits.get(sname)))
     return written

@@ -18,6 +18,7 @@ import numpy as np
 from gymnasium import spaces
 
 from contour_env.control.laws import Controller, make_controller, not_numeric
+from contour_env.envs import render
 from contour_env.model.plant import TwoLinkArm
 from contour_env.model.scenarios import Scenario, get_scenario
 
@@ -506,7 +507,8 @@ def make_config(**kwargs: Any) -> EnvConfig:
     gains, gain_bounds = _gains(kw.get("gains"), kw.get("gain_bounds"), mode, probe)
     _check_controller_features(feats, probe)
     bounds = _failure_bounds(kw)
-    size = _integer("render_size", kw.get("render_size", 400), 32, 4096, "in [32, 4096] px")
+    lo, hi = render.MIN_SIZE, render.MAX_SIZE
+    size = _integer("render_size", kw.get("render_size", 400), lo, hi, f"in [{lo}, {hi}] px")
     engine = _engine(kw.get("engine", "auto"), scenario, probe)
     observe = kw.get("observe", "measured")
     if observe not in OBSERVE_MODES:

@@ -9,12 +9,17 @@ static part (background and contour) is drawn once per environment.
 
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 
 from contour_env.model.contours import Contour
 from contour_env.model.plant import ArmParams
 
 __all__ = ["ArmRenderer"]
+
+#: The frame sizes drawn [px] (the env's ``render_size`` takes the same range).
+MIN_SIZE, MAX_SIZE = 32, 4096
 
 _WHITE = (255, 255, 255)
 _CONTOUR = (190, 190, 190)
@@ -40,10 +45,19 @@ class ArmRenderer:
         params: the arm (link lengths).
         contour: the reference path.
         qd: joint reference on the tick grid (K, 2), to frame the elbow positions.
-        size: image width and height [px].
+        size: image width and height [px], an integer in [32, 4096] (the env's
+            ``render_size``); anything else raises ValueError naming it.
     """
 
     def __init__(self, params: ArmParams, contour: Contour, qd: np.ndarray, size: int = 400):
+        if (
+            isinstance(size, bool)
+            or not isinstance(size, numbers.Integral)
+            or not MIN_SIZE <= size <= MAX_SIZE
+        ):
+            raise ValueError(
+                f"size must be an integer in [{MIN_SIZE}, {MAX_SIZE}] px, got {size!r}"
+            )
         self.size = int(size)
         self.L1, self.L2 = params.L1, params.L2
         path = contour.sample(600)

@@ -1,0 +1,75 @@
+"""The renderer (contour_env.envs.render) and the leaderboard's trace figures
+(contour_env.bench.plots): bad sizes are one line, and a trace shows its own scenario's split
+and contour on either suite, or for a scenario file's scenario."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import contour_env  # noqa: F401  (registers ContourTracking-v0)
+from contour_env.bench import paper, plots
+from contour_env.control.laws import make_controller
+from contour_env.engine import simulate
+from contour_env.envs.render import ArmRenderer
+from contour_env.model.plant import TwoLinkArm
+from contour_env.model.scenarios import get_scenario
+
+
+@pytest.mark.parametrize("size", [0, 31, 4097, -3, 2.5, 64.0, True, "64", None])
+def test_the_renderer_refuses_a_bad_size_in_one_line(size):
+    """``ArmRenderer(size=0)`` drew empty (0, 0, 3) frames and 2.5 was cut to 2 silently."""
+    sc = get_scenario("paper")
+    with pytest.raises(ValueError) as exc:
+        ArmRenderer(sc.params, sc.contour, np.zeros((10, 2)), size=size)
+    assert str(exc.value) == f"size must be an integer in [32, 4096] px, got {size!r}"
+
+
+@pytest.mark.parametrize("mode", ["torque", "residual", "gains"])
+def test_frames_are_square_uint8_in_every_action_mode(mode):
+    env = gym.make("ContourTracking-v0", render_mode="rgb_array", render_size=48,
+                   action_mode=mode, agent_period=10)  # fmt: skip
+    assert env.metadata["render_fps"] == 100  # one frame per agent step of 10 ms
+    env.reset(seed=0)
+    env.step(np.zeros(env.action_space.shape, np.float32))
+    frame = env.render()
+    assert frame.shape == (48, 48, 3) and frame.dtype == np.uint8
+    assert ArmRenderer(env.unwrapped.scenario.params, env.unwrapped.scenario.contour,
+                       np.zeros((4, 2)), size=np.int64(48)).size == 48  # fmt: skip
+
+
+def _trace_figure(monkeypatch, tmp_path, name, split, sc):
+    """The trace figure ``plot_all`` draws for scenario ``name`` (one PID episode of ``sc``)
+    when the run's summary gives it ``split``."""
+    res = simulate(sc.replace(duration_s=0.2), make_controller("PID", TwoLinkArm(sc.params)),
+                   seeds=[0], record=True)  # fmt: skip
+    trajs = {"PID": {name: res.trajectories}}
+    summary = {"per_scenario": [{"method": "PID", "scenario": name, "split": split}]}
+    figs = {}
+    monkeypatch.setattr(plots, "_bar", lambda *a: ("bar", ""))
+    monkeypatch.setattr(plots, "_pareto", lambda *a: ("pareto", ""))
+    monkeypatch.setattr(paper, "_save_atomic", lambda fig, path: figs.update({path.name: fig}))
+    plots.plot_all(summary, {}, trajs, tmp_path, None)
+    fig = figs[f"traces_{name}.png"]
+    lines = {ln.get_label(): ln for ln in fig.axes[0].get_lines()}
+    return fig._suptitle.get_text(), lines
+
+
+def test_a_v1_scenarios_trace_shows_its_split_and_contour(monkeypatch, tmp_path):
+    """``--suite v1``'s traces were titled "(custom split)" and drew no contour: the split and
+    the contour were looked up in the default suite (v2) only."""
+    title, lines = _trace_figure(
+        monkeypatch, tmp_path, "tri_nominal", "train", get_scenario("tri_nominal", suite=1)
+    )
+    assert title.startswith("tri_nominal (train split)")
+    assert "contour" in lines and len(lines["contour"].get_xdata()) == 1500
+
+
+def test_a_scenario_files_trace_draws_the_reference_it_tracked(monkeypatch, tmp_path):
+    sc = get_scenario("circle_nominal_v2")
+    title, lines = _trace_figure(monkeypatch, tmp_path, "my_circle", "custom", sc)
+    assert title.startswith("my_circle (custom split)")
+    x = lines["contour"].get_xdata()  # the reference p_d of the episode (0.2 s at 1 ms)
+    pd = sc.replace(duration_s=0.2).contour
+    assert len(x) == 200 and np.isclose(x[0], pd.reference(0.0)[0][0])
