@@ -112,6 +112,60 @@ def test_each_controller_reduces_a_small_joint_error(name):
     assert worst > 5 * e0
 
 
+def _sdot(c, q, dq, ref, tau, ab=0.6, eta=0.5):
+    """ds/dt of the law's sliding variable s = de + c1 sig(e)^ab + c2 sig(e)^eta on the true
+    arm under ``tau``, written here from the definition (|e| > delta: no regularisation)."""
+    e, de = q - ref.qd, dq - ref.dqd
+    dde = ARM.forward_dynamics(q, dq, tau) - ref.ddqd
+    return dde + c.c1 * ab * np.abs(e) ** (ab - 1) * de + c.c2 * eta * np.abs(e) ** (eta - 1) * de
+
+
+@pytest.mark.parametrize("name,upsilon", [("NTSMC", 0.0), ("ANTSMC", 0.0), ("NTSMC", None)])
+def test_sliding_dynamics_on_the_nominal_arm_are_m_sdot_plus_c_s_equals_the_switching_term(
+    name, upsilon
+):
+    """On the exact model (no fault, no disturbance, K_hat = 0), tau = M acc - C (s - dq) + G
+    - M k sw(s) closes the loop to M ds/dt + C s = -M k sw(s), with sw(s) = s|s| +
+    sgn(s)|s|^mu: 0 without the switching term. A flipped Coriolis term leaves 5 N m here, a
+    flipped acceleration feed-forward 34 N m (neither is seen by the regulation tests)."""
+    rng = np.random.default_rng(7)
+    n = 64
+    q = rng.uniform(-1.5, 1.5, (n, 2)) + [0.0, 0.2]
+    dq = rng.uniform(-2.0, 2.0, (n, 2))
+    e = rng.choice([-1, 1], (n, 2)) * rng.uniform(0.01, 0.3, (n, 2))  # |e| > delta = 1e-3
+    ref = Reference(q - e, dq - rng.uniform(-1, 1, (n, 2)), rng.uniform(-5, 5, (n, 2)))
+    kw = {} if upsilon is None else {"upsilon": upsilon}
+    c = make_controller(name, ARM, **kw)
+    c.reset(n)
+    tau = c.compute(q, dq, ref)
+    s = c.internals()["s"]
+    np.testing.assert_allclose(
+        s, (dq - ref.dqd) + c.c1 * sig(q - ref.qd, 0.6) + c.c2 * sig(q - ref.qd, 0.5)
+    )
+    lhs = np.einsum("nij,nj->ni", ARM.mass_matrix(q), _sdot(c, q, dq, ref, tau))
+    lhs += np.einsum("nij,nj->ni", ARM.coriolis_matrix(q, dq), s)
+    k = c.upsilon  # K_hat = 0 and k_bound = 0: k = upsilon
+    sw = k * (s * np.abs(s) + np.sign(s) * np.abs(s) ** 0.5)
+    rhs = -np.einsum("nij,nj->ni", ARM.mass_matrix(q), sw)
+    np.testing.assert_allclose(lhs, rhs, rtol=1e-9, atol=1e-9)
+    if upsilon == 0.0:
+        assert np.abs(lhs).max() < 1e-9
+
+
+def test_pid_integral_opposes_a_persistent_error_by_ki_e_dt_a_tick():
+    """Held at a constant error e, PID's torque moves by -Ki e dt each tick (a forward rectangle
+    sum: the first tick has no integral), so the integral pushes against the error."""
+    pid = PID(ARM, dt=1e-3, kp=(4500.0, 4000.0), ki=(150.0, 120.0), kd=(650.0, 600.0))
+    pid.reset(1)
+    ref = _static_ref(1)
+    e = np.array([[0.02, -0.03]])
+    taus = np.array([pid.compute(ref.qd + e, np.zeros((1, 2)), ref)[0] for _ in range(5)])
+    np.testing.assert_allclose(taus[0], -np.array([4500.0, 4000.0]) * e[0])
+    np.testing.assert_allclose(
+        np.diff(taus, axis=0), np.tile(-np.array([150.0, 120.0]) * e[0] * 1e-3, (4, 1))
+    )
+
+
 def _contour_offset_run(ctrl, offset=0.004, ticks=400):
     """Start at a pure contour offset: displaced along the contour normal from the reference."""
     normal = np.array([-np.sin(0.7), np.cos(0.7)])
