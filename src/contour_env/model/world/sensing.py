@@ -396,7 +396,9 @@ class Actuator:
     ``u = clip(tau_cmd, -limit, limit)``; with a lag, ``y += (1 - exp(-dt / T)) (u - y)``
     (the exact discretisation of ``T dy/dt = u - y`` with u held over the period) and the
     returned torque is the new ``y``, held over the next period; the lagged output stays within
-    the limits.
+    the limits. The period's end value is applied over the whole period, so the drive runs about
+    half a period ahead of a continuous lag: after a unit step at T = dt it delivers 0.632 over
+    the first period, where a continuous lag's mean over it is 0.368.
     """
 
     def __init__(
