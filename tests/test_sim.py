@@ -92,6 +92,26 @@ def test_paper_golden_values(paper_results):
         assert got[k] == pytest.approx(v, rel=2e-3), (k, got[k])
 
 
+@pytest.mark.parametrize("engine", ["auto", "numpy"])
+def test_paper_golden_values_after_the_transient(engine):
+    """Golden values of the paper run's contour RMS over t >= 0.5 s and over the fault window
+    t >= 1.5 s (this implementation's, on both engines). 99.9 % of the whole run's squared
+    contour error falls in its first 0.1 s, so the whole-run golden values above barely see
+    the fault, the adaptation or the cross-coupling: these windows do."""
+    res = run_paper_table("paper", record=True, engine=engine)
+    golden = {  # [m]: (t >= 0.5 s, t >= 1.5 s)
+        "PID": (4.7745e-4, 4.2778e-4),
+        "NTSMC": (1.4765e-4, 9.7237e-6),
+        "ANTSMC": (1.3730e-4, 1.1550e-5),
+        "CCCANTSMC": (1.3774e-4, 1.1538e-5),
+    }
+    for name, (after_transient, fault_window) in golden.items():
+        eps = np.asarray(res[name].trajectories["eps"])[0]
+        t = np.arange(eps.size) * get_scenario("paper").dt
+        got = [float(np.sqrt(np.mean(eps[t >= t0] ** 2))) for t0 in (0.5, 1.5)]
+        assert got == pytest.approx([after_transient, fault_window], rel=2e-4), (name, got)
+
+
 def test_batch_equals_single_with_random_scenario():
     sc = Scenario(
         name="random",
