@@ -93,6 +93,18 @@ def test_a_failed_folder_leaves_nothing_and_an_existing_one_is_kept(tmp_path):
     assert [p.name for p in dest.iterdir()] == ["new"] and len(list(tmp_path.iterdir())) == 1
 
 
+def test_a_failed_folder_removes_the_folders_above_it_that_it_made(tmp_path):
+    """``train.py --export RUN agents/new/x`` that failed left an empty ``agents/new/``."""
+    (tmp_path / "kept").mkdir()
+    dest = tmp_path / "kept" / "new" / "deeper" / "a"
+    with pytest.raises(RuntimeError, match="export failed"):
+        with atomic_folder(dest) as work:
+            (work / "half").write_text("x")
+            raise RuntimeError("export failed")
+    assert [p.name for p in tmp_path.iterdir()] == ["kept"]
+    assert list((tmp_path / "kept").iterdir()) == []  # it existed before: kept
+
+
 def test_file_in_the_way_is_the_nearest_existing_part_that_is_not_a_folder(tmp_path):
     from contour_env.learn.atomic import file_in_the_way
 

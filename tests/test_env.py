@@ -427,6 +427,8 @@ def test_sb3_env_checker_passes(mode):
         (dict(max_joint_speed_rad_s=-1.0), "max_joint_speed_rad_s"),
         (dict(controller_kwargs=[1, 2]), "controller_kwargs"),
         (dict(controller_kwargs={"kp_cc": 1.0}), "kp_cc"),
+        (dict(controller_kwargs={"dt": 0.01}), "'dt' is not a parameter of the law: its control"),
+        (dict(controller="PID", controller_kwargs={"model": None}), "its nominal arm is the"),
         (dict(render_mode="human"), "render_mode"),
         (dict(render_size=3), "render_size"),
         (dict(agent_perod=3), "agent_period"),  # the unknown keyword and the nearest

@@ -534,6 +534,145 @@ HOSTILE = {
 }
 
 
+def _link_weights_elsewhere(folder: Path) -> None:
+    """policy.safetensors as a symbolic link to an identical file outside the folder."""
+    w = folder / "policy.safetensors"
+    outside = folder.parent / "elsewhere.safetensors"
+    outside.write_bytes(w.read_bytes())
+    w.unlink()
+    w.symlink_to(outside)
+
+
+def _replace_weights(folder: Path, make) -> None:
+    w = folder / "policy.safetensors"
+    w.unlink()
+    make(w)
+
+
+def _rewrite_norm(folder: Path, change) -> None:
+    """Replace obs_norm.safetensors' arrays by ``change(arrays)``, its sha256 recorded."""
+    from safetensors.numpy import load_file, save_file
+
+    n = folder / "obs_norm.safetensors"
+    save_file(change(load_file(str(n))), str(n))
+    _edit_spec(folder, lambda s: s["normalize"].update(sha256=sha256_file(n)))
+
+
+def _edit_text(folder: Path, edit) -> None:
+    f = folder / AGENT_FILE
+    f.write_text(edit(f.read_text()))
+
+
+def _nan_first(t: dict) -> dict:
+    k = sorted(k for k in t if k.endswith("weight"))[0]
+    w = t[k].clone()
+    w.view(-1)[0] = float("nan")
+    return {**t, k: w}
+
+
+def _header_bomb(folder: Path) -> None:
+    """A weights file whose header says it is 80 MB long (safetensors accepts 100 MB)."""
+    w = folder / "policy.safetensors"
+    w.write_bytes((80_000_000).to_bytes(8, "little") + b"{" + b" " * 1000)
+    _edit_spec(folder, lambda s: s["weights"].update(sha256=sha256_file(w)))
+
+
+#: A few hundred bytes naming 10**8 strings (YAML aliases: billion laughs).
+_BOMB = "b0: &a0 [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
+    f"b{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 10)}]\n" for i in range(1, 8)
+)
+
+HOSTILE.update(
+    {
+        # Files that are not what they say, or not in the folder.
+        "weights linked outside": (
+            _link_weights_elsewhere,
+            r"is a link to '.*elsewhere.safetensors', outside the agent",
+        ),
+        "agent.yaml linked outside": (
+            lambda f: (
+                (f.parent / "other.yaml").write_text((f / AGENT_FILE).read_text()),
+                (f / AGENT_FILE).unlink(),
+                (f / AGENT_FILE).symlink_to(f.parent / "other.yaml"),
+            ),
+            r"is a link to '.*other.yaml', outside the agent folder",
+        ),
+        "weights a folder": (
+            lambda f: _replace_weights(f, Path.mkdir),
+            r"policy.safetensors' is a folder",
+        ),
+        "weights a fifo": (
+            lambda f: _replace_weights(f, __import__("os").mkfifo),
+            "is not a regular file",
+        ),
+        "weights named outside": (
+            lambda f: _edit_spec(f, lambda s: s["weights"].update(file="../x.safetensors")),
+            r"weights.file: '../x.safetensors': expected a .safetensors file name beside",
+        ),
+        # Sizes that would take the memory (or the minutes) before a check.
+        "yaml alias bomb": (
+            lambda f: _edit_text(f, lambda t: _BOMB + t.replace("name: ppo_norm", "name: *a7")),
+            r"more than \d+ values and characters once its aliases",
+        ),
+        "yaml nested deep": (
+            lambda f: _edit_text(f, lambda t: t + "junk: " + "[" * 5000 + "]" * 5000 + "\n"),
+            r"nested more than \d+ levels deep",
+        ),
+        "safetensors header bomb": (_header_bomb, r"has a header of 80000000 bytes, expected"),
+        "network the file cannot hold": (
+            lambda f: _edit_spec(
+                f,
+                lambda s: s["policy"]["kwargs"].update(
+                    net_arch={"pi": [4096] * 8, "vf": [4096] * 8}
+                ),
+            ),
+            r"has at least \d+ parameters, the weights file .* holds \d+",
+        ),
+        # Values that would score it as something it is not.
+        "nan weight": (lambda f: _rewrite_weights(f, _nan_first), r"weight '.*' holds NaN values"),
+        "negative var": (
+            lambda f: _rewrite_norm(f, lambda a: {**a, "var": -a["var"]}),
+            r"normalize 'var'\[0\] is -[\d.e+-]+, expected a finite number >= 0",
+        ),
+        "nan mean": (
+            lambda f: _rewrite_norm(f, lambda a: {**a, "mean": a["mean"] * np.nan}),
+            r"normalize 'mean'\[0\] is nan, expected a finite number",
+        ),
+        "count not a number": (
+            lambda f: _edit_spec(f, lambda s: s["normalize"].update(count=[1])),
+            r"normalize.count must be a number",
+        ),
+        "nan action bound": (
+            lambda f: _edit_spec(f, lambda s: s["action_space"].update(high=float("nan"))),
+            r"action_space.high: expected numbers .* got a NaN",
+        ),
+        "markdown name": (
+            lambda f: _edit_spec(f, lambda s: s.update(name="x |\n| CCCANTSMC | 0.001 |")),
+            r"name 'x \|\\n\| CCCANTSMC .*': expected a name of at most 100 letters",
+        ),
+        "unknown base": (
+            lambda f: _edit_spec(f, lambda s: s.update(base="NoSuchMethod")),
+            r"base 'NoSuchMethod' names no method the board scores; expected one of PID",
+        ),
+        "env_kwargs key": (
+            lambda f: _edit_spec(f, lambda s: s["env_kwargs"].update(dt=0.01)),
+            r"env_kwargs: unknown keyword argument 'dt'",
+        ),
+        "controller dt": (
+            lambda f: _edit_spec(
+                f, lambda s: s["env_kwargs"].update(controller_kwargs={"dt": 1.0})
+            ),
+            r"env_kwargs: controller_kwargs: 'dt' is not a parameter of the law: its control "
+            r"period is the scenario's",
+        ),
+        "policy class a list": (
+            lambda f: _edit_spec(f, lambda s: s["policy"].update({"class": ["x"]})),
+            r"policy class \['x'\] is not one of",
+        ),
+    }
+)
+
+
 @pytest.mark.parametrize("case", sorted(HOSTILE))
 def test_hostile_safe_agent_files_are_one_line(agents, tmp_path, case):
     break_it, pattern = HOSTILE[case]
@@ -544,6 +683,25 @@ def test_hostile_safe_agent_files_are_one_line(agents, tmp_path, case):
         # Shapes are checked where the policy is built (load_policy), the rest before.
         load_policy(str(folder), load_agent_config(str(folder)))
     assert re.search(pattern, _one_line(exc)), str(exc.value)
+
+
+def test_a_policy_giving_nan_is_one_line_naming_the_agent(agents, tmp_path):
+    """Finite weights whose product overflows: SB3's distribution refuses the NaN mean."""
+    folder = tmp_path / "agent"
+    convert(agents["ppo"][0], folder)
+
+    def overflow(t):
+        w = t["action_net.weight"].clone()
+        w[:] = 3e38
+        w[:, ::2] = -3e38
+        return {**t, "action_net.weight": w}
+
+    _rewrite_weights(folder, overflow)
+    with pytest.raises(ValueError) as exc:
+        run_agent(str(folder), "tri_nominal", [0], engine="numpy")
+    assert re.match(
+        r"agent 'ppo_norm': no action at tick 0: Expected parameter loc", _one_line(exc)
+    )
 
 
 def test_object_constructing_yaml_tags_are_refused(agents, tmp_path):
@@ -655,6 +813,22 @@ def test_export_writes_a_run_as_a_safe_agent_folder(agents, tmp_path):
     assert agent.name == "tiny" and agent.normalizer is not None
     spec = yaml.safe_load((dest / AGENT_FILE).read_text())
     assert spec["converted_from"]["sha256"] == sha256_file(run / "best_model.zip")
+
+
+def test_export_to_a_folder_whose_name_is_no_agent_name_is_one_line_before_any_work(tmp_path):
+    """The folder's name becomes the agent's, which the loader requires to be a plain name: an
+    export to ``agents/my agent (v2)`` did the whole export, then failed naming a temporary
+    file, and left an empty ``agents/``."""
+    from contour_env.learn.safe_agent import export_safe_agent
+
+    dest = tmp_path / "agents" / "my agent (v2)"
+    with pytest.raises(ValueError) as exc:
+        export_safe_agent(tmp_path / "no_run", dest)
+    assert str(exc.value) == (
+        f"agent folder {str(dest)!r}: name 'my agent (v2)': expected a name of at most 100 "
+        "letters, digits, spaces and _.+=@- (starting with a letter or digit)"
+    )
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_force_may_replace_a_converted_agent_folder(tmp_path):

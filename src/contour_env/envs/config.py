@@ -270,6 +270,12 @@ def _controller(ctrl: Any, ckw: Any, scenario: Scenario) -> tuple[str | Controll
             )
     elif not isinstance(ctrl, str):
         raise ValueError(f"controller must be a controller name or a Controller, got {ctrl!r}")
+    for key, what in (("model", "nominal arm"), ("dt", "control period")):
+        if key in ckw:
+            raise ValueError(
+                f"controller_kwargs: {key!r} is not a parameter of the law: its {what} is the "
+                "scenario's"
+            )
     return ctrl, dict(ckw)
 
 

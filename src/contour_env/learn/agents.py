@@ -214,7 +214,7 @@ def load_agent_config(path: str, trust_agent_code: bool = False) -> dict:
         spec = check_safe_agent(p)["spec"]
         cfg = {"name": str(spec["name"]), "algo": spec["algo"], "env_kwargs": spec["env_kwargs"]}
         if spec.get("base") is not None:
-            cfg["base"] = str(spec["base"])
+            cfg["base"] = _check_base(spec["base"], p)
         cfg["safe"] = str(p)
         return cfg
     if p.suffix in (".zip", ".pkl") and not trust_agent_code:
@@ -242,6 +242,24 @@ def load_agent_config(path: str, trust_agent_code: bool = False) -> dict:
     cfg.setdefault("name", p.parent.name)
     cfg.setdefault("env_kwargs", {})
     return cfg
+
+
+def _check_base(base: str, path: Path) -> str:
+    """A safe agent's ``base``: a classical controller or a shipped tuned one (any suite's),
+    the methods a leaderboard scores; a name of no method would leave its do-no-harm check
+    without a reference, and the board would show no harm."""
+    from contour_env.control.laws import CONTROLLERS
+    from contour_env.control.named import NAMED_CONTROLLER_FILES_BY_SUITE
+
+    known = list(CONTROLLERS)
+    for suite in NAMED_CONTROLLER_FILES_BY_SUITE:
+        known += [n for n in named_controllers(suite) if n not in known]
+    if base not in known:
+        raise ValueError(
+            f"agent file {str(path)!r}: base {base!r} names no method the board scores; "
+            f"expected one of {', '.join(known)}"
+        )
+    return base
 
 
 def agent_files(path: str) -> list[Path]:
@@ -360,10 +378,12 @@ def _policy_of(path_or_policy, trust_agent_code: bool):
     return path_or_policy, None, cfg, name
 
 
-def _drive(policy, norm, core, ecfg, seeds: list[int]):
+def _drive(policy, norm, core, ecfg, seeds: list[int], name: str = "agent"):
     """Step the batch with the policy's deterministic actions until every episode ends;
     returns ``(sim, per-episode sum of squared residual torque x ticks, ticks run)``: the
-    batch's simulator (taken at reset; the core lets go of it when the episodes end)."""
+    batch's simulator (taken at reset; the core lets go of it when the episodes end). A
+    ``ValueError`` of the policy's ``predict`` (SB3's distribution refusing a NaN mean) is
+    one line naming the agent ``name`` and the tick."""
     from contour_env.envs.config import residual_bound
     from contour_env.envs.env import residual_action
 
@@ -383,7 +403,11 @@ def _drive(policy, norm, core, ecfg, seeds: list[int]):
         every = not done.any()
         live = ~done
         o = norm.normalize_obs(obs) if norm is not None else obs
-        action, state = policy.predict(o, state=state, episode_start=start, deterministic=True)
+        try:
+            action, state = policy.predict(o, state=state, episode_start=start, deterministic=True)
+        except ValueError as exc:
+            msg = " ".join(str(exc).split())[:300]
+            raise ValueError(f"agent {name!r}: no action at tick {sim.k}: {msg}") from None
         action = np.clip(np.asarray(action, dtype=float).reshape(n, core.act_dim), -1.0, 1.0)
         start = np.zeros(n, dtype=bool)
         n_t = min(ecfg.agent_period, sim.n_ticks - sim.k)
@@ -458,7 +482,7 @@ def run_agent(
     n = len(seeds)
     core = BatchCore(n, ecfg, record=record)
     _check_spaces(policy, core.obs_dim, core.act_dim, name)
-    sim, res_sq, ticks = _drive(policy, norm, core, ecfg, seeds)
+    sim, res_sq, ticks = _drive(policy, norm, core, ecfg, seeds, str(name))
     ticks += _finish_neutral(sim, ecfg.action_mode, n)
     result = sim.result()
     share = np.full(n, np.nan)

@@ -15,6 +15,7 @@ working folder or one above it, the home folder, a folder that is not an earlier
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import tempfile
@@ -120,8 +121,10 @@ def atomic_folder(dest: str | os.PathLike, replace: bool = False) -> Iterator[Pa
     """A new empty folder beside ``dest`` to fill; renamed to ``dest`` when the ``with`` block
     ends without an error (an existing ``dest`` is replaced only with ``replace``, else
     ``FileExistsError``), removed when it raises. The folder gets ``mkdir``'s mode (``0o777``
-    less the umask), not ``tempfile.mkdtemp``'s ``0o700``."""
+    less the umask), not ``tempfile.mkdtemp``'s ``0o700``. Folders above ``dest`` that it
+    made are removed again when it raises (the innermost first, each only if empty)."""
     dest = Path(dest)
+    made = [d for d in dest.parents if not d.exists()]
     dest.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".tmp"))
     try:
@@ -132,6 +135,12 @@ def atomic_folder(dest: str | os.PathLike, replace: bool = False) -> Iterator[Pa
                 raise FileExistsError(f"{str(dest)!r} exists")
             shutil.rmtree(dest)
         os.replace(tmp, dest)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        for d in made:
+            with contextlib.suppress(OSError):
+                d.rmdir()
+        raise
     finally:
         shutil.rmtree(tmp, ignore_errors=True)  # gone already when the rename succeeded
 

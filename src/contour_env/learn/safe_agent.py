@@ -41,6 +41,7 @@ import hashlib
 import inspect
 import math
 import os
+import re
 import sys
 import tempfile
 from collections.abc import Mapping, Sequence
@@ -105,6 +106,15 @@ FEATURES_EXTRACTORS = ("FlattenExtractor",)
 #: Bounds that keep a hostile description from allocating much before it is checked.
 MAX_LAYERS, MAX_WIDTH, MAX_SPACE_SIZE = 16, 4096, 100_000
 MAX_YAML_BYTES, MAX_WEIGHTS_BYTES = 1_000_000, 256_000_000
+#: A YAML document's size once its aliases are expanded (nodes plus characters of its strings)
+#: and nesting depth: an alias bomb (a few hundred bytes naming a list of lists ten times
+#: over) would otherwise make a ``repr`` or a walk of it take all the memory there is.
+MAX_YAML_ITEMS, MAX_YAML_DEPTH = 2 * MAX_YAML_BYTES, 32
+#: A safetensors header's largest size (its JSON; a policy's is a few kB): safetensors itself
+#: accepts 100 MB, which takes minutes and gigabytes to parse.
+MAX_HEADER_BYTES = 1_000_000
+#: What ``name`` and ``base`` may be: they are printed in the board's tables (Markdown).
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9 _.+=@-]{0,99}")
 SPACE_DTYPES = ("float32", "float64")
 
 #: Constructor keywords written as plain data, with their checks (``_check_kwargs``).
@@ -697,8 +707,15 @@ def _space_from_dict(d: Any, what: str):
             raise ValueError(
                 f"{what}.{key}: shape {b.shape} does not match the space's {tuple(shape)}"
             )
+        if np.isnan(b).any():
+            raise ValueError(f"{what}.{key}: expected numbers (or .inf, -.inf), got a NaN")
         bounds.append(np.broadcast_to(b, shape).astype(dtype))
-    return spaces.Box(low=bounds[0], high=bounds[1], shape=tuple(shape), dtype=dtype)
+    if (bounds[0] > bounds[1]).any():
+        raise ValueError(f"{what}: low exceeds high (expected low <= high everywhere)")
+    try:
+        return spaces.Box(low=bounds[0], high=bounds[1], shape=tuple(shape), dtype=dtype)
+    except ValueError as exc:  # gymnasium's own checks of the bounds
+        raise ValueError(f"{what}: {' '.join(str(exc).split())[:200]}") from None
 
 
 def _net_arch_ok(arch: Any) -> bool:
@@ -816,8 +833,12 @@ def _check_kwargs(cls, kwargs: Any, what: str) -> dict:
                 raise ValueError(f"{what}.{key}: expected true or false, got {value!r:.40}")
             out[key] = value
         elif key in _FLOAT_KEYS:
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"{what}.{key}: expected a number, got {value!r:.40}")
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not math.isfinite(value)
+            ):
+                raise ValueError(f"{what}.{key}: expected a finite number, got {value!r:.40}")
             out[key] = float(value)
         elif key in _INT_KEYS:
             top = _INT_KEYS[key]
@@ -834,7 +855,7 @@ def _check_kwargs(cls, kwargs: Any, what: str) -> dict:
 def _policy_class(name: Any, algo: str, what: str):
     import importlib
 
-    if name not in POLICY_CLASSES:
+    if not isinstance(name, str) or name not in POLICY_CLASSES:
         raise ValueError(f"{what}: policy class {name!r} is not one of {sorted(POLICY_CLASSES)}")
     module, algos = POLICY_CLASSES[name]
     if algo not in algos:
@@ -843,16 +864,51 @@ def _policy_class(name: Any, algo: str, what: str):
 
 
 def _read_yaml(path: Path, what: str) -> Any:
-    """``yaml.safe_load`` of a small file; a tag that would construct an object is one line."""
+    """``yaml.safe_load`` of a small file; a tag that would construct an object, nesting
+    deeper than :data:`MAX_YAML_DEPTH` and aliases expanding to more than
+    :data:`MAX_YAML_ITEMS` are one line."""
     size = path.stat().st_size
     if size > MAX_YAML_BYTES:
         raise ValueError(f"{what} {str(path)!r}: {size} bytes, more than {MAX_YAML_BYTES}")
     try:
-        return yaml.safe_load(path.read_text())
+        with open(path, "rb") as f:  # no more than the limit, whatever the file does meanwhile
+            data = f.read(MAX_YAML_BYTES + 1)
+        if len(data) > MAX_YAML_BYTES:
+            raise ValueError(f"{what} {str(path)!r}: more than {MAX_YAML_BYTES} bytes")
+        doc = yaml.safe_load(data.decode("utf-8"))
     except yaml.YAMLError as exc:
         raise ValueError(f"{what} {str(path)!r} is not plain YAML: {_yaml_problem(exc)}") from None
     except UnicodeDecodeError:
         raise ValueError(f"{what} {str(path)!r} is not UTF-8 text") from None
+    except RecursionError:
+        raise ValueError(
+            f"{what} {str(path)!r}: nested more than {MAX_YAML_DEPTH} levels deep"
+        ) from None
+    problem = _yaml_too_big(doc)
+    if problem is not None:
+        raise ValueError(f"{what} {str(path)!r}: {problem}")
+    return doc
+
+
+def _yaml_too_big(doc: Any) -> str | None:
+    """Why ``doc`` (loaded YAML) is too big once its aliases are expanded, or too deep; None
+    if it is neither. Walks it with a budget, so an alias bomb stops the walk early."""
+    items, stack = 0, [(doc, 1)]
+    while stack:
+        x, depth = stack.pop()
+        if depth > MAX_YAML_DEPTH:
+            return f"nested more than {MAX_YAML_DEPTH} levels deep"
+        items += 1 + (len(x) if isinstance(x, (str, bytes)) else 0)
+        if items > MAX_YAML_ITEMS:
+            return (
+                f"more than {MAX_YAML_ITEMS} values and characters once its aliases (&, *) "
+                "are expanded"
+            )
+        if isinstance(x, Mapping):
+            stack.extend((v, depth + 1) for kv in x.items() for v in kv)
+        elif isinstance(x, (list, tuple, set)):
+            stack.extend((v, depth + 1) for v in x)
+    return None
 
 
 def _yaml_problem(exc: Exception) -> str:
@@ -888,6 +944,9 @@ def export_policy(
 
     cls = type(policy).__name__
     algo = str(algo).lower()
+    _check_name("name", name, "cannot export the agent")  # as the loader checks it
+    if base is not None:
+        _check_name("base", base, f"cannot export {name!r}")
     _policy_class(cls, algo, f"cannot export {name!r}")
     spec: dict[str, Any] = {
         "format": FORMAT,
@@ -936,10 +995,11 @@ def _data_file(folder: Path, entry: Any, what: str) -> Path:
         raise ValueError(f"{what}: expected a mapping with file and sha256")
     fname = entry["file"]
     if Path(fname).name != fname or not fname.endswith(".safetensors"):
-        raise ValueError(f"{what}.file: expected a .safetensors file name beside agent.yaml")
+        raise ValueError(
+            f"{what}.file: {fname!r:.80}: expected a .safetensors file name beside agent.yaml"
+        )
     path = folder / fname
-    if not path.is_file():
-        raise ValueError(f"{what}: {str(path)!r} does not exist")
+    _check_in_folder(path, folder, what)
     size = path.stat().st_size
     if size > MAX_WEIGHTS_BYTES:
         raise ValueError(f"{what}: {str(path)!r} has {size} bytes, more than {MAX_WEIGHTS_BYTES}")
@@ -947,9 +1007,40 @@ def _data_file(folder: Path, entry: Any, what: str) -> Path:
     if entry.get("sha256") != digest:
         raise ValueError(
             f"{what}: {str(path)!r} has sha256 {digest}, agent.yaml says "
-            f"{entry.get('sha256')!r} (a changed or truncated file)"
+            f"{entry.get('sha256')!r:.80} (a changed or truncated file)"
         )
+    _header_size(path, what)
     return path
+
+
+def _check_in_folder(path: Path, folder: Path, what: str) -> None:
+    """``path`` is a regular file in ``folder``: not a folder, FIFO or device, and not a
+    symbolic link to a file elsewhere (the agent folder may itself be reached through one)."""
+    if not path.exists() and not path.is_symlink():
+        raise ValueError(f"{what}: {str(path)!r} does not exist")
+    real = path.resolve()
+    if real.parent != folder.resolve():
+        raise ValueError(
+            f"{what}: {str(path)!r} is a link to {str(real)!r}, outside the agent folder "
+            "(expected a file in the folder)"
+        )
+    if not real.is_file():
+        kind = "a folder" if real.is_dir() else "not a regular file"
+        raise ValueError(f"{what}: {str(path)!r} is {kind} (expected a file)")
+
+
+def _header_size(path: Path, what: str) -> None:
+    """The safetensors header's length (the file's first 8 bytes) is at most
+    :data:`MAX_HEADER_BYTES`, before safetensors parses it (a file too short for its header
+    is left to safetensors, which says it is not readable)."""
+    with open(path, "rb") as f:
+        head = f.read(8)
+    n = int.from_bytes(head, "little") if len(head) == 8 else 0
+    if n > MAX_HEADER_BYTES:
+        raise ValueError(
+            f"{what}: {str(path)!r} has a header of {n} bytes, expected a safetensors header "
+            f"of at most {MAX_HEADER_BYTES}"
+        )
 
 
 def _read_tensors(path: Path, module: str, what: str) -> dict:
@@ -982,14 +1073,90 @@ def read_spec(path: str | Path) -> dict:
         raise ValueError(f"agent file {what!r}: env_kwargs must be a mapping")
     if not isinstance(spec["policy"], Mapping):
         raise ValueError(f"agent file {what!r}: policy must be a mapping with class and kwargs")
+    for key in ("name", "base"):
+        if key == "name" or spec.get(key) is not None:
+            _check_name(key, spec.get(key), f"agent file {what!r}")
+    if not isinstance(spec["algo"], str):
+        raise ValueError(f"agent file {what!r}: algo {spec['algo']!r:.80}: expected a string")
     return dict(spec)
+
+
+def _check_name(key: str, value: Any, what: str) -> None:
+    """``value`` (an agent's ``name`` or ``base``) is a plain name: the board prints it in
+    Markdown tables, so no ``|``, newline or markup; one line naming it otherwise."""
+    if not (isinstance(value, str) and NAME_PATTERN.fullmatch(value)):
+        raise ValueError(
+            f"{what}: {key} {value!r:.80}: expected a name of at most 100 letters, digits, "
+            "spaces and _.+=@- (starting with a letter or digit)"
+        )
+
+
+def _least_parameters(cls, kwargs: Mapping[str, Any], obs_space, act_space) -> int:
+    """A lower bound on the number of parameters the policy class ``cls`` has with ``kwargs``
+    (checked): the weight matrices of its hidden layers and LSTMs, whose sizes agent.yaml
+    gives (biases and output layers not counted). A weights file holding fewer cannot match,
+    and the policy is not built: it would allocate them all first."""
+    defaults = {
+        k: v.default
+        for k, v in inspect.signature(cls).parameters.items()
+        if v.default is not inspect.Parameter.empty
+    }
+    kw = {**defaults, **kwargs}
+    obs, act = math.prod(obs_space.shape), math.prod(act_space.shape)
+    arch = kw.get("net_arch")
+    critic_key = (
+        "vf" if cls.__name__ in ("ActorCriticPolicy", "RecurrentActorCriticPolicy") else "qf"
+    )
+    if isinstance(arch, Mapping):
+        pi, critic = arch.get("pi") or [], arch.get(critic_key) or []
+    else:
+        pi = critic = arch or []
+
+    def chain(first: int, widths: list) -> int:  # the weights of first -> widths[0] -> ...
+        dims = [first, *widths]
+        return sum(a * b for a, b in zip(dims[:-1], dims[1:], strict=True))
+
+    if cls.__name__ in ("SACPolicy", "TD3Policy"):
+        return chain(obs, pi) + int(kw.get("n_critics") or 1) * chain(obs + act, critic)
+    if cls.__name__ == "RecurrentActorCriticPolicy":
+        h, layers = int(kw["lstm_hidden_size"]), int(kw["n_lstm_layers"])
+        lstm = 4 * h * (obs + h) + (layers - 1) * 4 * h * 2 * h  # weight_ih and weight_hh
+        critic_lstm = bool(kw.get("enable_critic_lstm")) and not kw.get("shared_lstm")
+        return lstm * (2 if critic_lstm else 1) + chain(h, pi) + chain(h, critic)
+    return chain(obs, pi) + chain(obs, critic)
+
+
+def _check_env_kwargs(p: Path, env_kwargs: Mapping, obs_space, act_space, what: str) -> None:
+    """``env_kwargs`` describe a valid env (as the leaderboard builds it, on the paper
+    scenario: :func:`contour_env.envs.config.make_config`) whose observation and action
+    shapes are the agent's spaces'; one line naming the file otherwise."""
+    from contour_env.envs.config import make_config, make_spaces
+
+    kwargs = eval_env_kwargs(str(p), {"env_kwargs": dict(env_kwargs)}, "numpy")
+    try:
+        env_spaces = make_spaces(make_config(**kwargs))
+    except (ValueError, TypeError) as exc:
+        msg = " ".join(str(exc).split())[:600]
+        raise ValueError(f"{what}: env_kwargs: {msg}") from None
+    for key, own, env in zip(
+        ("observation_space", "action_space"), (obs_space, act_space), env_spaces, strict=True
+    ):
+        if tuple(own.shape) != tuple(env.shape):
+            raise ValueError(
+                f"{what}: {key} has shape {tuple(own.shape)}, its env_kwargs give "
+                f"{tuple(env.shape)}: check env_kwargs (obs_features, obs_history, action_mode)"
+            )
 
 
 def check_safe_agent(path: str | Path) -> dict:
     """Every check of :func:`load_safe_agent` that needs no policy built: ``agent.yaml``'s
-    fields, allowlists and bounds, the files' hashes, the safetensors headers and the
-    normalisation arrays. Returns the checked parts (``spec``, ``cls``, ``kwargs``, the
-    spaces, ``weights_file``, ``normalizer``, ``files``).
+    fields, allowlists and bounds (its size with aliases expanded, ``name`` and ``base`` as
+    plain names, ``env_kwargs`` a valid env with the agent's spaces), the files (regular files
+    in the folder, not links out of it) and their hashes, the safetensors headers (at most
+    :data:`MAX_HEADER_BYTES`; the weights at least as many as the architecture's hidden
+    layers need) and the normalisation arrays (finite, ``var >= 0``). Returns the checked
+    parts (``spec``, ``cls``, ``kwargs``, the spaces, ``weights_file``, ``normalizer``,
+    ``files``).
 
     It builds no torch module and runs no torch computation, so a process that forks workers
     afterwards (the leaderboard's pool) has started no thread pool they would inherit.
@@ -999,8 +1166,9 @@ def check_safe_agent(path: str | Path) -> dict:
     p = Path(path)
     if p.is_dir():
         p = p / AGENT_FILE
-    if not p.is_file():
+    if not p.exists() and not p.is_symlink():
         raise ValueError(f"agent file {str(p)!r} does not exist")
+    _check_in_folder(p, p.parent, f"agent file {str(p)!r}")
     spec = read_spec(p)
     what = f"agent file {str(p)!r}"
     algo = str(spec["algo"]).lower()
@@ -1009,15 +1177,22 @@ def check_safe_agent(path: str | Path) -> dict:
     kwargs = _check_kwargs(cls, spec["policy"].get("kwargs") or {}, f"{what}: policy.kwargs")
     obs_space = _space_from_dict(spec["observation_space"], f"{what}: observation_space")
     act_space = _space_from_dict(spec["action_space"], f"{what}: action_space")
+    _check_env_kwargs(p, spec["env_kwargs"], obs_space, act_space, what)
     weights_file = _data_file(p.parent, spec.get("weights"), f"{what}: weights")
     try:
         with safe_open(str(weights_file), framework="numpy") as f:
-            list(f.keys())
+            held = sum(math.prod(f.get_slice(k).get_shape()) for k in f.keys())
     except (SafetensorError, OSError, ValueError) as exc:
         msg = " ".join(str(exc).split())
         raise ValueError(
             f"{what}: weights: {str(weights_file)!r} is not a readable safetensors file ({msg})"
         ) from None
+    least = _least_parameters(cls, kwargs, obs_space, act_space)
+    if least > held:  # checked before the policy is built: it would allocate them all
+        raise ValueError(
+            f"{what}: the architecture it describes has at least {least} parameters, the "
+            f"weights file {str(weights_file)!r} holds {held}"
+        )
     files = [p, weights_file]
     normalizer = None
     norm = spec.get("normalize")
@@ -1032,15 +1207,28 @@ def check_safe_agent(path: str | Path) -> dict:
                 raise ValueError(
                     f"{what}: normalize {key!r} must be a float array of shape {shape}, got {got}"
                 )
+            bad = ~np.isfinite(a) | ((a < 0) if key == "var" else False)
+            if bad.any():
+                i = int(np.flatnonzero(bad)[0])
+                expected = "a finite number >= 0" if key == "var" else "a finite number"
+                raise ValueError(
+                    f"{what}: normalize {key!r}[{i}] is {float(a.flat[i])}, expected {expected}"
+                )
         nums = {}
-        for key in ("clip_obs", "epsilon"):
-            v = norm.get(key)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
-                raise ValueError(f"{what}: normalize.{key} must be a number > 0, got {v!r:.40}")
+        for key in ("clip_obs", "epsilon", "count"):
+            v = norm.get(key, 0.0 if key == "count" else None)
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, (int, float))
+                or not (v >= 0 if key == "count" else v > 0)
+                or (key != "clip_obs" and not math.isfinite(v))
+            ):
+                expected = {"clip_obs": "> 0", "epsilon": "> 0, finite", "count": ">= 0, finite"}
+                raise ValueError(
+                    f"{what}: normalize.{key} must be a number {expected[key]}, got {v!r:.40}"
+                )
             nums[key] = float(v)
-        normalizer = ObsNormalizer(
-            arrays["mean"], arrays["var"], count=float(norm.get("count", 0.0)), **nums
-        )
+        normalizer = ObsNormalizer(arrays["mean"], arrays["var"], **nums)
         files.append(norm_file)
     return {
         "path": p,
@@ -1093,6 +1281,11 @@ def load_safe_agent(path: str | Path) -> SafeAgent:
             raise ValueError(
                 f"{what}: weight {k!r} has shape {tuple(t.shape)} ({t.dtype}), the "
                 f"architecture expects {tuple(v.shape)} ({v.dtype})"
+            )
+        if t.is_floating_point() and not bool(th.isfinite(t).all()):
+            raise ValueError(
+                f"{what}: weight {k!r} holds {'NaN' if t.isnan().any() else 'inf'} values, "
+                "expected finite numbers"
             )
     policy.load_state_dict(tensors, strict=True)
     policy.set_training_mode(False)
@@ -1361,6 +1554,8 @@ def export_safe_agent(
     problem = replace_problem(dest, ("config.yaml", "agent.yaml"), "an agent folder")
     if problem is not None:
         raise ValueError(f"agent folder {str(dest)!r}: {problem}")
+    # The folder's name is the agent's (export_run), checked before anything is written.
+    _check_name("name", Path(dest).resolve().name, f"agent folder {str(dest)!r}")
     with atomic_folder(dest, replace=force) as work:
         try:
             folder = export_run(run_dir, work / Path(dest).name, which=which)
