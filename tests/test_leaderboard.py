@@ -415,6 +415,21 @@ def test_method_selection_keeps_given_agents_and_their_bases(capsys):
     )
 
 
+def test_an_agent_whose_base_the_board_does_not_score_is_one_line():
+    """A v1 agent with ``base: PID-tuned`` (a tuned law of v2 only) was scored with do-no-harm
+    "none": no base had been scored to compare with."""
+    from contour_env.bench.leaderboard import Method, select_methods
+
+    pool = [Method("PID", "classical", "PID"), Method("CCCANTSMC-tuned", "classical")]
+    agent = Method("mine", "agent", "CCCANTSMC", {}, "agents/mine", "PID-tuned")
+    with pytest.raises(ValueError) as exc:
+        select_methods(pool, [agent], None)
+    assert str(exc.value) == (
+        "agent 'mine': its base 'PID-tuned' is not a method of this board, so its do-no-harm "
+        "check would compare with nothing; this suite's methods: PID, CCCANTSMC-tuned"
+    )
+
+
 # ---------------------------------------------------------------- effort beside accuracy
 def _agg(doc, method, group="all"):
     return next(

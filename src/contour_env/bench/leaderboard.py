@@ -293,6 +293,14 @@ def select_methods(pool: list[Method], given: list[Method], picked: str | None) 
     out = [m for m in pool if m.name in names] + extra
     bases = {m.base for m in out if m.kind == "agent" and m.base}
     scored = {m.name for m in out}
+    known = scored | {m.name for m in pool}
+    for m in out:
+        if m.kind == "agent" and m.base and m.base not in known:
+            raise ValueError(
+                f"agent {m.name!r}: its base {m.base!r} is not a method of this board, so its "
+                f"do-no-harm check would compare with nothing; this suite's methods: "
+                f"{', '.join(x.name for x in pool if x.kind != 'agent')}"
+            )
     return [m for m in pool if m.name in bases - scored] + out
 
 
