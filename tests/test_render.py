@@ -73,3 +73,46 @@ def test_a_scenario_files_trace_draws_the_reference_it_tracked(monkeypatch, tmp_
     x = lines["contour"].get_xdata()  # the reference p_d of the episode (0.2 s at 1 ms)
     pd = sc.replace(duration_s=0.2).contour
     assert len(x) == 200 and np.isclose(x[0], pd.reference(0.0)[0][0])
+
+
+def _vs_base_figure(monkeypatch, tmp_path, rows):
+    figs = {}
+    monkeypatch.setattr(plots, "_bar", lambda *a: ("bar", ""))
+    monkeypatch.setattr(plots, "_pareto", lambda *a: ("pareto", ""))
+    monkeypatch.setattr(paper, "_save_atomic", lambda fig, path: figs.update({path.name: fig}))
+    written = plots.plot_all({"per_scenario": rows}, {}, {}, tmp_path, None)
+    return figs.get("vs_base.png"), [name for name, _ in written]
+
+
+def test_the_vs_base_figure_draws_each_agent_over_its_base_per_scenario(monkeypatch, tmp_path):
+    """``vs_base.png``: one point per (agent, scenario) at its ratio to the base, with the
+    paired interval as an error bar, one panel per split in the suite's order; none is drawn
+    when no agent was scored."""
+    rows = [
+        {"method": "PID", "scenario": "a", "split": "test", "vs_base": None},
+        {"method": "ag1", "scenario": "a", "split": "test", "vs_base": 0.8, "vs_base_lo": 0.7,
+         "vs_base_hi": 0.9},
+        {"method": "ag1", "scenario": "b", "split": "train", "vs_base": 1.2, "vs_base_lo": 1.1,
+         "vs_base_hi": 1.3},
+        {"method": "ag2", "scenario": "a", "split": "test", "vs_base": 1.01, "vs_base_lo": None,
+         "vs_base_hi": None, "deterministic": True},
+    ]  # fmt: skip
+    fig, names = _vs_base_figure(monkeypatch, tmp_path, rows)
+    assert "vs_base.png" in names
+    train, test = fig.axes[:2]
+    assert [t.get_text() for t in train.get_yticklabels()] == ["b"]
+    assert train.get_title() == "train split (1 scenario)"
+    assert test.get_title() == "test split (1 scenario)"
+    points = {}
+    for line in test.get_lines():
+        x = line.get_xdata()
+        if len(x) == 1 and line.get_marker() in ("o", "D"):
+            points[line.get_marker()] = float(x[0])
+    assert points == {"o": 0.8, "D": 1.01}  # ag1's point, ag2's deterministic one
+    bars = [c for c in test.collections if len(c.get_segments())]
+    (seg,) = bars[0].get_segments()
+    assert seg[:, 0].tolist() == pytest.approx([0.7, 0.9])  # ag1's interval on test
+    vlines = sorted(float(ln.get_xdata()[0]) for ln in test.get_lines() if len(ln.get_xdata()) == 2)
+    assert vlines == [1.0, plots.HARM_RATIO]
+    fig, names = _vs_base_figure(monkeypatch, tmp_path, rows[:1])
+    assert fig is None and "vs_base.png" not in names

@@ -142,6 +142,76 @@ def _pareto(plt, summary: dict, out: Path, save) -> tuple[str, str]:
     )
 
 
+#: The do-no-harm threshold the board marks (a scenario more than 5 % worse than the base).
+HARM_RATIO = 1.05
+
+
+def _vs_base(plt, summary: dict, out: Path, save) -> tuple[str, str] | None:
+    """Each agent's contour RMS over its base's, scenario by scenario (paired 95 % intervals),
+    one panel per split: the do-no-harm table as a figure. None if no agent was scored."""
+    rows = [r for r in summary.get("per_scenario", ()) if r.get("vs_base") is not None]
+    if not rows:
+        return None
+    agents = sorted({r["method"] for r in rows})
+    present = {r["split"] for r in rows}
+    splits = [g for g in _GROUPS if g in present] + sorted(present - set(_GROUPS))
+    per = {g: sorted({r["scenario"] for r in rows if r["split"] == g}) for g in splits}
+    heights = [max(len(per[g]), 1) for g in splits]
+    band = 0.06 * len(agents) + 0.12  # inches per scenario
+    size = (9, band * sum(heights) + 0.9 * len(splits) + 1)
+    fig, axes = plt.subplots(len(splits), 1, figsize=size, squeeze=False, sharex=True,
+                             height_ratios=heights)  # fmt: skip
+    colors = plt.get_cmap("tab10" if len(agents) <= 10 else "tab20")
+    by_key = {(r["method"], r["scenario"]): r for r in rows}
+    offsets = (np.arange(len(agents)) - (len(agents) - 1) / 2) * (0.8 / max(len(agents), 1))
+    for ax, g in zip(axes[:, 0], splits, strict=True):
+        names = per[g]
+        for i, m in enumerate(agents):
+            for j, sname in enumerate(names):
+                r = by_key.get((m, sname))
+                if r is None:
+                    continue
+                y = j + offsets[i]
+                lo, hi = r.get("vs_base_lo"), r.get("vs_base_hi")
+                xerr = (
+                    None if lo is None or hi is None else [[r["vs_base"] - lo], [hi - r["vs_base"]]]
+                )
+                ax.errorbar(r["vs_base"], y, xerr=xerr, fmt="D" if r.get("deterministic") else "o",
+                            ms=4, capsize=2, lw=1, color=colors(i),
+                            label=m if j == 0 and g == splits[0] else None)  # fmt: skip
+        ax.axvline(1.0, color="k", lw=1)
+        ax.axvline(HARM_RATIO, color="tab:red", lw=1, ls=":")
+        ax.set_yticks(np.arange(len(names)), names, fontsize=8)
+        ax.set_ylim(len(names) - 0.5, -0.5)
+        ax.set_title(f"{g} split ({len(names)} scenario{'' if len(names) == 1 else 's'})",
+                     fontsize=10)  # fmt: skip
+        ax.grid(axis="x", alpha=0.3, which="both")
+    ax = axes[-1, 0]
+    ax.set_xscale("log")
+    x0, x1 = ax.get_xlim()
+    ticks = [v for v in (0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.5, 2.0, 3.0, 5.0)
+             if x0 <= v <= x1]  # fmt: skip
+    ax.set_xticks(ticks, [f"{v:g}" for v in ticks])
+    ax.xaxis.set_minor_formatter("")
+    ax.set_xlabel(
+        f"contour RMS / its base's (< 1: better; dotted: {HARM_RATIO:g}, the do-no-harm bound)"
+    )
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=min(len(agents), 3), fontsize=8,
+               bbox_to_anchor=(0.5, 1.0))  # fmt: skip
+    fig.tight_layout(
+        rect=(0, 0, 1, 1 - (0.2 + 0.17 * np.ceil(len(agents) / 3)) / fig.get_figheight())
+    )
+    name = "vs_base.png"
+    save(fig, out / name)
+    plt.close(fig)
+    return name, (
+        "each agent's contour RMS over its base's per scenario, paired 95 % intervals (diamonds: "
+        f"deterministic scenarios, one episode), one panel per split; right of {HARM_RATIO:g}: "
+        "harm"
+    )
+
+
 def _traces(
     plt, sname: str, trajs: dict, out: Path, save, seed: int, split: str | None = None
 ) -> tuple[str, str]:
@@ -237,6 +307,9 @@ def plot_all(
             written.append((p.name, _PAPER_CAPTIONS.get(p.name, "the paper scenario")))
     written.append(_bar(plt, summary, out, _save_atomic))
     written.append(_pareto(plt, summary, out, _save_atomic))
+    vs_base = _vs_base(plt, summary, out, _save_atomic)
+    if vs_base is not None:
+        written.append(vs_base)
     splits = {r["scenario"]: r["split"] for r in summary.get("per_scenario", ())}
     for sname in sorted({s for m in trajs.values() for s in m}):
         written.append(_traces(plt, sname, trajs, out, _save_atomic, seed, splits.get(sname)))
