@@ -415,6 +415,29 @@ def test_method_selection_keeps_given_agents_and_their_bases(capsys):
     )
 
 
+def test_bad_inputs_are_refused_before_acrobot_is_timed(tmp_path, monkeypatch, capsys):
+    """The board timed Acrobot-v1 (about a second) before it looked at ``--agent``,
+    ``--scenarios`` or ``--out``: a mistake is one line at once now."""
+    from contour_env.bench import leaderboard
+
+    def no_timing(steps):
+        raise AssertionError("Acrobot-v1 timed before the inputs were checked")
+
+    monkeypatch.setattr(leaderboard, "acrobot_steps_per_s", no_timing)
+    (tmp_path / "taken").mkdir()
+    (tmp_path / "taken" / "keep.txt").write_text("mine")
+    for argv, start in (
+        (["--agent", str(tmp_path / "nope")], "error: agent file"),
+        (["--scenarios", "papr"], "error: unknown scenario 'papr'"),
+        (["--out", str(tmp_path / "taken")], f"error: output folder {str(tmp_path / 'taken')!r}"),
+    ):
+        out = [] if "--out" in argv else ["--out", str(tmp_path / "o")]
+        assert leaderboard.main([*argv, *out, "--methods", "PID", "--quiet"]) == 2
+        (line,) = capsys.readouterr().err.strip().splitlines()
+        assert line.startswith(start), line
+    assert not (tmp_path / "o").exists()
+
+
 def test_an_agent_whose_base_the_board_does_not_score_is_one_line():
     """A v1 agent with ``base: PID-tuned`` (a tuned law of v2 only) was scored with do-no-harm
     "none": no base had been scored to compare with."""

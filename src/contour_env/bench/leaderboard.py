@@ -1039,9 +1039,7 @@ def _print_report(summary: dict, prov: dict, timing: dict, out: Path, args, plot
 
 def _main(args) -> int:
     _check_args(args)
-    # Acrobot at the start and at the end: on a shared machine the load moves during a run.
-    acrobot_start = acrobot_steps_per_s(args.acrobot) if args.acrobot > 0 else None
-    clock = {"start": time.perf_counter(), "acrobot_start": acrobot_start}
+    t_start = time.perf_counter()
     methods = _resolve_methods(args)
     if not methods:
         raise ValueError(f"--methods {args.methods!r} names no method, and no --agent is given")
@@ -1056,8 +1054,12 @@ def _main(args) -> int:
     deterministic = [s.name for s in scenarios if is_deterministic(s)]
     seeds = max(per_seeds.values(), key=len)
     record = ["paper"] if any(s.name == "paper" for s in scenarios) else [scenarios[0].name]
-
-    clock["setup"] = time.perf_counter()
+    setup_s = time.perf_counter() - t_start
+    # Acrobot at the start and at the end (on a shared machine the load moves during a run),
+    # once every input is checked; its own seconds are not in the board's wall time.
+    acrobot_start = acrobot_steps_per_s(args.acrobot) if args.acrobot > 0 else None
+    now = time.perf_counter()
+    clock = {"start": now - setup_s, "acrobot_start": acrobot_start, "setup": now}
     clock["eval_wall"], clock["jobs"] = time.time(), []
     scores, trajs = evaluate(
         methods,
