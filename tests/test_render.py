@@ -116,3 +116,21 @@ def test_the_vs_base_figure_draws_each_agent_over_its_base_per_scenario(monkeypa
     assert vlines == [1.0, plots.HARM_RATIO]
     fig, names = _vs_base_figure(monkeypatch, tmp_path, rows[:1])
     assert fig is None and "vs_base.png" not in names
+
+
+def test_the_vs_base_figure_marks_a_diverged_ratio_at_its_right_edge(monkeypatch, tmp_path):
+    """A ratio of inf or nan (a diverged episode) was dropped from the figure without a trace,
+    and an agent whose first point was missing got no legend entry."""
+    rows = [
+        {"method": "ag1", "scenario": "a", "split": "test", "vs_base": 0.9, "vs_base_lo": 0.8,
+         "vs_base_hi": 1.0},
+        {"method": "ag2", "scenario": "b", "split": "test", "vs_base": float("inf"),
+         "vs_base_lo": float("nan"), "vs_base_hi": float("inf")},
+    ]  # fmt: skip
+    fig, _ = _vs_base_figure(monkeypatch, tmp_path, rows)
+    (ax,) = fig.axes
+    right = ax.get_xlim()[1]
+    edge = [ln for ln in ax.get_lines() if ln.get_marker() == ">"]
+    assert len(edge) == 1 and float(edge[0].get_xdata()[0]) == right
+    assert [t.get_text() for t in ax.texts] == ["inf"]
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["ag1", "ag2"]

@@ -162,23 +162,28 @@ def _vs_base(plt, summary: dict, out: Path, save) -> tuple[str, str] | None:
     fig, axes = plt.subplots(len(splits), 1, figsize=size, squeeze=False, sharex=True,
                              height_ratios=heights)  # fmt: skip
     colors = plt.get_cmap("tab10" if len(agents) <= 10 else "tab20")
-    by_key = {(r["method"], r["scenario"]): r for r in rows}
+    by_key = {(r["method"], r["split"], r["scenario"]): r for r in rows}
     offsets = (np.arange(len(agents)) - (len(agents) - 1) / 2) * (0.8 / max(len(agents), 1))
+    labelled: set[str] = set()
+    off_scale = []  # a diverged episode's ratio (inf or nan): marked at the right edge
     for ax, g in zip(axes[:, 0], splits, strict=True):
         names = per[g]
         for i, m in enumerate(agents):
             for j, sname in enumerate(names):
-                r = by_key.get((m, sname))
+                r = by_key.get((m, g, sname))
                 if r is None:
                     continue
-                y = j + offsets[i]
+                y, v = j + offsets[i], r["vs_base"]
+                label = None if m in labelled else m
+                labelled.add(m)
+                if not np.isfinite(v):
+                    off_scale.append((ax, y, v, colors(i), label))
+                    continue
                 lo, hi = r.get("vs_base_lo"), r.get("vs_base_hi")
-                xerr = (
-                    None if lo is None or hi is None else [[r["vs_base"] - lo], [hi - r["vs_base"]]]
-                )
-                ax.errorbar(r["vs_base"], y, xerr=xerr, fmt="D" if r.get("deterministic") else "o",
-                            ms=4, capsize=2, lw=1, color=colors(i),
-                            label=m if j == 0 and g == splits[0] else None)  # fmt: skip
+                finite = lo is not None and hi is not None and np.isfinite([lo, hi]).all()
+                xerr = [[v - lo], [hi - v]] if finite else None
+                ax.errorbar(v, y, xerr=xerr, fmt="D" if r.get("deterministic") else "o", ms=4,
+                            capsize=2, lw=1, color=colors(i), label=label)  # fmt: skip
         ax.axvline(1.0, color="k", lw=1)
         ax.axvline(HARM_RATIO, color="tab:red", lw=1, ls=":")
         ax.set_yticks(np.arange(len(names)), names, fontsize=8)
@@ -189,6 +194,11 @@ def _vs_base(plt, summary: dict, out: Path, save) -> tuple[str, str] | None:
     ax = axes[-1, 0]
     ax.set_xscale("log")
     x0, x1 = ax.get_xlim()
+    for a, y, v, color, label in off_scale:
+        a.plot([x1], [y], ">", color=color, ms=5, clip_on=False, label=label)
+        a.annotate(f"{v}", (x1, y), xytext=(-6, 0), textcoords="offset points", ha="right",
+                   va="center", fontsize=7, color=color)  # fmt: skip
+    ax.set_xlim(x0, x1)
     ticks = [v for v in (0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.5, 2.0, 3.0, 5.0)
              if x0 <= v <= x1]  # fmt: skip
     ax.set_xticks(ticks, [f"{v:g}" for v in ticks])
@@ -196,7 +206,12 @@ def _vs_base(plt, summary: dict, out: Path, save) -> tuple[str, str] | None:
     ax.set_xlabel(
         f"contour RMS / its base's (< 1: better; dotted: {HARM_RATIO:g}, the do-no-harm bound)"
     )
-    handles, labels = axes[0, 0].get_legend_handles_labels()
+    found = {}
+    for a in axes[:, 0]:  # each agent's first point, wherever it is
+        for h, lab in zip(*a.get_legend_handles_labels(), strict=True):
+            found.setdefault(lab, h)
+    labels = sorted(found)
+    handles = [found[lab] for lab in labels]
     fig.legend(handles, labels, loc="upper center", ncol=min(len(agents), 3), fontsize=8,
                bbox_to_anchor=(0.5, 1.0))  # fmt: skip
     fig.tight_layout(
