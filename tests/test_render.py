@@ -134,3 +134,39 @@ def test_the_vs_base_figure_marks_a_diverged_ratio_at_its_right_edge(monkeypatch
     assert len(edge) == 1 and float(edge[0].get_xdata()[0]) == right
     assert [t.get_text() for t in ax.texts] == ["inf"]
     assert [t.get_text() for t in fig.legends[0].get_texts()] == ["ag1", "ag2"]
+
+
+def test_the_headline_plots_say_a_diverged_methods_ratio_instead_of_dropping_it(tmp_path):
+    """A method whose geometric mean is inf (a diverged episode) drew no bar and no point,
+    with matplotlib's "invalid value" warnings: its value is written now."""
+    import warnings
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figs = {}
+
+    def save(fig, path):
+        figs[path.name] = fig
+
+    agg = [
+        {"method": m, "group": g, "n_scenarios": 1, "reference": "CCCANTSMC", "rel_contour": v,
+         "rel_contour_lo": v, "rel_contour_hi": v, "rel_chattering": v,
+         "rel_chattering_lo": v, "rel_chattering_hi": v}
+        for m, v in (("CCCANTSMC", 1.0), ("bad", float("inf")), ("PID", 0.5))
+        for g in ("all", "test")
+    ]  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        plots._bar(plt, {"aggregate": agg}, tmp_path, save)
+        plots._pareto(plt, {"aggregate": agg}, tmp_path, save)
+    (bar,) = figs["bar_contour_rms.png"].axes
+    assert [t.get_text() for t in bar.texts] == ["inf", "inf"]  # one per split, at "bad"
+    names = [t.get_text() for t in bar.get_xticklabels()]
+    assert [round(t.get_position()[0]) for t in bar.texts] == [names.index("bad")] * 2
+    legend = figs["pareto_contour_vs_chattering.png"].axes[0].get_legend()
+    assert "bad (diverged: contour inf, chattering inf; not drawn)" in [
+        t.get_text() for t in legend.get_texts()
+    ]

@@ -72,16 +72,25 @@ def _bar(plt, summary: dict, out: Path, save) -> tuple[str, str]:
     width = 0.8 / len(groups)
     fig, ax = plt.subplots(figsize=(max(8, 1.1 * len(names) + 2), 4.5))
     x = np.arange(len(names))
+    off_scale = []  # a diverged method's ratio (inf or nan): written at the top, not drawn
     for i, g in enumerate(groups):
         rows = _rows(summary, g)
-        y = np.array([rows[m]["rel_contour"] for m in names])
-        e = np.array([_err(rows[m], "rel_contour") for m in names]).T
+        y = np.array([rows[m]["rel_contour"] for m in names], dtype=float)
+        e = np.array([_err(rows[m], "rel_contour") for m in names], dtype=float).T
         n = rows[names[0]]["n_scenarios"]
+        xs = x + (i - (len(groups) - 1) / 2) * width
+        bad = ~np.isfinite(y)
+        off_scale += [(xs[k], y[k]) for k in np.flatnonzero(bad)]
+        y = np.where(bad, 1.0, y)
+        e = np.where(bad | ~np.isfinite(e), 0.0, e)
         # Bars grow from 1 (the reference) up or down, so a log axis shows the ratio honestly.
-        ax.bar(x + (i - (len(groups) - 1) / 2) * width, y - 1.0, width, bottom=1.0, yerr=e,
-               capsize=3, label=f"{g} ({n} scenarios)")  # fmt: skip
+        ax.bar(xs, y - 1.0, width, bottom=1.0, yerr=e, capsize=3,
+               label=f"{g} ({n} scenarios)")  # fmt: skip
     ax.axhline(1.0, color="k", lw=1, ls="--")
     ax.set_yscale("log")
+    for xk, v in off_scale:
+        ax.text(xk, 0.98, f"{v}", transform=ax.get_xaxis_transform(), ha="center", va="top",
+                fontsize=8, color="tab:red")  # fmt: skip
     _plain_log_labels(ax, "y")
     ax.set_xticks(x, names, rotation=20, ha="right")
     ax.set_ylabel(f"contour RMS / {ref} (geometric mean)")
@@ -110,6 +119,10 @@ def _pareto(plt, summary: dict, out: Path, save) -> tuple[str, str]:
         rows = _rows(summary, g)
         for m, r in rows.items():
             ref = r["reference"]
+            if not np.isfinite([r["rel_chattering"], r["rel_contour"]]).all():
+                what = f"contour {r['rel_contour']}, chattering {r['rel_chattering']}"
+                ax.plot([], [], "x", color="tab:red", label=f"{m} (diverged: {what}; not drawn)")
+                continue
             xe, ye = _err(r, "rel_chattering"), _err(r, "rel_contour")
             ax.errorbar(r["rel_chattering"], r["rel_contour"], xerr=[[xe[0]], [xe[1]]],
                         yerr=[[ye[0]], [ye[1]]], fmt="o", capsize=3, label=m)  # fmt: skip
