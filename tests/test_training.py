@@ -478,6 +478,111 @@ def test_revalidation_names_a_negative_first_seed(tmp_path, capsys):
     assert err == "error: --first-seed must be an integer >= 0, got -5"
 
 
+def test_revalidation_names_a_file_given_for_its_run_folder(tmp_path):
+    """A run's best_model.zip (or config.yaml) given for the run folder: it used to say the
+    run folder 'does not exist'."""
+    from contour_env.learn import revalidate as rv
+
+    (tmp_path / "config.yaml").write_text(_GOOD)
+    (tmp_path / "best_model.zip").write_bytes(b"PK")
+    with pytest.raises(rv.UsageError) as err:
+        rv.revalidate(tmp_path / "best_model.zip")
+    assert str(err.value) == (
+        f"{str(tmp_path / 'best_model.zip')!r} is a file, not a run folder; give the run folder "
+        f"it lies in ({str(tmp_path)!r}?)"
+    )
+
+
+@pytest.mark.parametrize("flag", ["--seeds", "--guard-seeds"])
+def test_revalidation_refuses_more_seeds_than_the_suite_allows(tmp_path, capsys, flag):
+    """``--seeds 1000000000`` used to build the seed lists and run out of memory (the kernel
+    killed it); now it is one line, as the leaderboard's --seeds, before anything is read."""
+    from contour_env.learn import revalidate as rv
+    from contour_env.model.scenarios import MAX_SEEDS
+
+    (tmp_path / "config.yaml").write_text(_GOOD)
+    argv = [str(tmp_path), flag, str(10**9)] + (["--guard-shapes", "1"] if "guard" in flag else [])
+    assert rv.main(argv) == 2
+    assert capsys.readouterr().err == f"error: {flag} must be at most {MAX_SEEDS}, got {10**9}\n"
+    assert not (tmp_path / rv.OUT_FILE).exists()
+
+
+@pytest.mark.parametrize("flag", ["--guard-seeds", "--guard-shape-seed"])
+def test_revalidation_guard_options_need_guard_shapes(tmp_path, capsys, flag):
+    """``--guard-seeds 5`` without ``--guard-shapes`` was ignored without a word (no guard ran),
+    as train.py refuses it."""
+    from contour_env.learn import revalidate as rv
+
+    (tmp_path / "config.yaml").write_text(_GOOD)
+    assert rv.main([str(tmp_path), flag, "5"]) == 2
+    assert capsys.readouterr().err == f"error: {flag} 5 needs --guard-shapes N\n"
+
+
+def test_revalidation_keeps_an_earlier_revalidated_model(tmp_path, capsys):
+    """An existing revalidated_model.zip was replaced by --write-model without --force, and a
+    revalidation without --write-model left it beside a revalidation.json naming another
+    choice (which --export-model revalidated then recorded as its own)."""
+    from contour_env.learn import revalidate as rv
+
+    (tmp_path / "config.yaml").write_text(_GOOD)
+    model = tmp_path / rv.MODEL_FILE
+    model.write_bytes(b"an earlier choice")
+    assert rv.main([str(tmp_path), "--write-model"]) == 2
+    assert capsys.readouterr().err == f"error: {str(model)!r} exists; give --force to replace it\n"
+    for argv in ([], ["--force"]):
+        assert rv.main([str(tmp_path), *argv]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"error: {str(model)!r} is an earlier revalidation's choice")
+        assert err.endswith("give --write-model --force to replace both, or move it away\n")
+    assert model.read_bytes() == b"an earlier choice" and not (tmp_path / rv.OUT_FILE).exists()
+
+
+def test_revalidation_skips_a_folder_named_like_a_checkpoint(tmp_path):
+    """A folder ``checkpoints/model_3_steps.zip`` was taken for a checkpoint (a traceback,
+    IsADirectoryError, after the others were scored)."""
+    from contour_env.learn import revalidate as rv
+
+    (tmp_path / "checkpoints" / "model_3_steps.zip").mkdir(parents=True)
+    (tmp_path / "checkpoints" / "model_2_steps.zip").write_bytes(b"PK")
+    assert rv._models(tmp_path, 1) == [("checkpoints/model_2_steps.zip", 2)]
+
+
+def test_revalidation_names_a_checkpoint_it_cannot_load(tmp_path, capsys, monkeypatch):
+    """A truncated checkpoint was ``error: Error: the file ... wasn't a zip-file`` (or, for
+    other load failures, a traceback); now the line names the file and the algorithm."""
+    from contour_env.learn import revalidate as rv
+    from contour_env.learn import validation, vec
+
+    class _Validator:  # nothing is simulated: the load fails first
+        def __init__(self, *a, **k):
+            pass
+
+    monkeypatch.setattr(validation, "Validator", _Validator)
+    monkeypatch.setattr(vec, "engines_for", lambda names, kw, engine: {})
+    (tmp_path / "config.yaml").write_text(_GOOD)
+    (tmp_path / "checkpoints").mkdir()
+    bad = tmp_path / "checkpoints" / "model_10_steps.zip"
+    bad.write_bytes(b"PK\x03\x04 truncated")
+    assert rv.main([str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {str(bad)!r} cannot be loaded as a ppo model: ")
+    assert len(err.splitlines()) == 1 and not (tmp_path / rv.OUT_FILE).exists()
+
+
+def test_revalidation_interrupted_is_one_line_and_writes_nothing(tmp_path, capsys, monkeypatch):
+    """Ctrl-C used to end in a traceback of whatever torch or the simulator was doing."""
+    from contour_env.learn import revalidate as rv
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(rv, "revalidate", interrupted)
+    (tmp_path / "config.yaml").write_text(_GOOD)
+    assert rv.main([str(tmp_path), "--write-model"]) == 130
+    assert capsys.readouterr().err == f"error: interrupted; nothing written in {str(tmp_path)!r}\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["config.yaml"]
+
+
 # ---------------------------------------------------------------- the base controller
 @pytest.mark.parametrize("algo", ["sac", "td3", "ppo", "recurrentppo"])
 @pytest.mark.parametrize("mode", ["residual", "gains"])

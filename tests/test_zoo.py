@@ -154,3 +154,36 @@ def test_a_zoo_run_scoring_cannot_reproduce_is_one_line(zoo_run, tmp_path, chang
     with pytest.raises(ValueError, match=message) as err:
         load_agent_config(str(run), trust_agent_code=True)
     assert "\n" not in str(err.value)
+
+
+def _bare_run(tmp_path: Path, args_text: bytes) -> Path:
+    """A zoo layout with an empty model file and the given args.yml (nothing is loaded)."""
+    run = tmp_path / f"{ENV_ID}_1"
+    (run / ENV_ID).mkdir(parents=True)
+    (run / f"{ENV_ID}.zip").write_bytes(b"")
+    (run / ENV_ID / "args.yml").write_bytes(args_text)
+    return run
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        # Not UTF-8: it was the codec's bare line ("'utf-8' codec can't decode byte 0xff ..."),
+        # naming no file.
+        (b"\xff\xfe\x00algo: ppo\n", "is not UTF-8 text (invalid start byte at byte 0); "
+                                     "expected the YAML rl_zoo3 writes"),
+        # A list as an OrderedDict key: it was a traceback (TypeError: unhashable type).
+        (b"!!python/object/apply:collections.OrderedDict\n- [[[algo], ppo]]\n",
+         "is not plain zoo YAML: an OrderedDict with the unhashable key ['algo']"),
+        # No env at all: it said the run "trained env ''".
+        (b"!!python/object/apply:collections.OrderedDict\n- [[algo, ppo]]\n",
+         "names no env (expected env: ContourTracking-v0)"),
+    ],
+)  # fmt: skip
+def test_a_broken_zoo_args_file_is_one_line_naming_it(tmp_path, text, message):
+    run = _bare_run(tmp_path, text)
+    where = str(run / ENV_ID / "args.yml")
+    with pytest.raises(ValueError) as err:
+        find_zoo_run(run)
+    assert str(err.value).startswith(f"zoo file {where!r} ") and message in str(err.value)
+    assert "\n" not in str(err.value)

@@ -7,17 +7,23 @@ interval lies within +-5 % of the ratio (:func:`~contour_env.bench.stats.interva
 deterministic scenario is scored once and reported as deterministic: it has no interval and
 nothing for seeds to resolve.
 
-    python -m contour_env.bench.resolution [--suite v1|v2] [--split test] [--scenarios a,b]
-                                           [--seeds N] [--out FILE.json]
+    python -m contour_env.bench.resolution [--suite v1|v2] [--split test | --scenarios a,b |
+                                           --scenario-file FILE.yaml ...] [--seeds N]
+                                           [--method M] [--reference R] [--workers N]
+                                           [--out FILE.json [--force]]
 
-prints the table and exits 1 when a scenario breaks the rule. Beside each interval it gives
-the seed count the rule would need if the interval shrinks as 1/sqrt(seeds)
+prints the table and exits 1 when a scenario breaks the rule (2 on a bad argument, before
+anything runs). An interval needs two seeds at least (``--seeds 1`` is refused), each scenario
+is checked once (a name given twice is refused), and ``--split`` picks among the suite's
+scenarios, so it goes with neither ``--scenarios`` nor ``--scenario-file``. Beside each
+interval it gives the seed count the rule would need if the interval shrinks as 1/sqrt(seeds)
 (``seeds_needed``), and how much of the seed-to-seed spread of the ratio the episode's drawn
-drive chain explains (``drive_r2``: the adjusted R^2 of a linear fit of each seed's influence on the
-ratio, ``x_i / mean(x) - r_i / mean(r)``, on the drawn log torque limits, drive lag, sensing
-delay and log encoder step). A high ``drive_r2`` says the spread is the suite's own draws
-(each law's error depends on the drive it gets), not chaos, and more seeds are the only cure.
-``--out`` writes the rows as JSON (atomically), the source of the table in docs/benchmark.md.
+drive chain explains (``drive_r2``: the adjusted R^2 of a linear fit of each seed's influence
+on the ratio, ``x_i / mean(x) - r_i / mean(r)``, on the drawn log torque limits, drive lag,
+sensing delay and log encoder step). A high ``drive_r2`` says the spread is the suite's own
+draws (each law's error depends on the drive it gets), not chaos, and more seeds are the only
+cure. ``--out`` writes the rows as JSON (atomically), the source of the table in
+docs/benchmark.md.
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -39,7 +46,7 @@ from contour_env.bench.leaderboard import (
 )
 from contour_env.bench.stats import REFERENCE, RESOLUTION_TOL, interval_within, relative_ci
 from contour_env.learn.atomic import file_problem, write_atomic
-from contour_env.model.scenarios import Scenario, get_scenario, get_suite, load_suite
+from contour_env.model.scenarios import MAX_SEEDS, Scenario, get_scenario, get_suite, load_suite
 
 __all__ = ["seed_resolution", "main"]
 
@@ -134,12 +141,27 @@ def seed_resolution(
         scs = _suite_scenarios(split, suite)
     else:
         scs = [get_scenario(s, suite=suite) for s in scenarios]
+    seen: set[str] = set()
+    for sc in scs:  # the scores are keyed by name: a second one would overwrite the first
+        if sc.name in seen:
+            raise ValueError(f"scenario {sc.name!r} is named twice; each scenario is checked once")
+        seen.add(sc.name)
     pool = {m.name: m for m in classical_methods(suite)}
     missing = [n for n in (method, reference) if n not in pool]
     if missing:
         raise ValueError(f"method {missing[0]!r} is not available; valid: {', '.join(pool)}")
+    if method == reference:
+        raise ValueError(
+            f"the method and the reference are both {method!r}: the ratio is 1 on every seed"
+        )
     methods = [pool[reference], pool[method]]
     seeds = seeds_per_scenario(scs, n_seeds, first_seed)
+    few = next((sc for sc in scs if len(seeds[sc.name]) < 2 and not is_deterministic(sc)), None)
+    if few is not None:
+        raise ValueError(
+            f"scenario {few.name!r} would have {len(seeds[few.name])} seed(s): a paired "
+            "interval needs 2 seeds at least (--seeds 2 or more)"
+        )
     scores, _ = evaluate(methods, scs, seeds, workers=workers, progress=progress, engine=engine)
     rows = []
     for sc in scs:
@@ -179,7 +201,12 @@ def main(argv: list[str] | None = None) -> int:
         help="a YAML file of your own scenario(s) to check instead of the suite's (repeatable; "
         "the --suite's tuned gains)",
     )
-    ap.add_argument("--split", default="all", choices=["all", "train", "validation", "test"])
+    ap.add_argument(
+        "--split",
+        choices=["all", "train", "validation", "test"],
+        help="the suite's scenarios of this split (default: all); not with --scenarios or "
+        "--scenario-file",
+    )
     ap.add_argument("--seeds", type=int, help="seeds per scenario (default: the suite's)")
     ap.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     ap.add_argument("--method", default=METHOD, help=f"the method (default {METHOD})")
@@ -192,8 +219,22 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.seeds is not None and args.seeds < 1:
             raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+        if args.seeds is not None and args.seeds > MAX_SEEDS:
+            raise ValueError(f"--seeds must be at most {MAX_SEEDS}, got {args.seeds}")
         if args.workers < 1:
             raise ValueError(f"--workers must be >= 1, got {args.workers}")
+        cpus = os.cpu_count() or 1
+        if args.workers > cpus:  # each is a process, all started at once
+            raise ValueError(
+                f"--workers must be at most {cpus} (the CPUs here), got {args.workers}"
+            )
+        if args.split is not None and (args.scenarios is not None or args.scenario_file):
+            given = "--scenarios" if args.scenarios is not None else "--scenario-file"
+            raise ValueError(
+                f"--split {args.split} picks the suite's scenarios and {given} names them; "
+                "give one of the two"
+            )
+        args.split = args.split or "all"
         problem = file_problem(args.out) if args.out else None
         if problem is not None:
             raise ValueError(f"--out {args.out}: {problem}")
@@ -219,6 +260,10 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("error: interrupted" + (f"; --out {args.out} not written" if args.out else ""),
+              file=sys.stderr)  # fmt: skip
+        return 130
     if args.out:
         _write_json(Path(args.out), rows, args)
         print(f"wrote {args.out}")

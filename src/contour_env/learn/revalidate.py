@@ -26,7 +26,12 @@ corners elsewhere passes its no-harm rule.)
 prints the choice beside the training's, and writes ``RUN_DIR/revalidation.json``
 (atomically; every model's score, worst scenario over the base and chattering over the base).
 ``--write-model`` also copies the chosen checkpoint to ``RUN_DIR/revalidated_model.zip``,
-which ``train.py --export RUN_DIR AGENT_DIR --export-model revalidated`` ships.
+which ``train.py --export RUN_DIR AGENT_DIR --export-model revalidated`` ships (described by
+``revalidation.json``'s choice). An existing ``revalidation.json`` or ``revalidated_model.zip``
+is replaced only with ``--force``, and a ``revalidated_model.zip`` only together with the
+``revalidation.json`` that describes it (``--write-model --force``). These checks, and those
+of the options and the run's config.yaml, come before any model is scored (a checkpoint that
+cannot be loaded is named when its turn comes); an interrupted revalidation writes nothing.
 """
 
 from __future__ import annotations
@@ -48,6 +53,7 @@ from contour_env.learn.atomic import write_atomic
 from contour_env.learn.errors import UsageError
 from contour_env.learn.runs import selection_key
 from contour_env.learn.shapes import GUARD_SHAPE_SEED
+from contour_env.model.scenarios import MAX_SEEDS
 
 __all__ = ["OUT_FILE", "MODEL_FILE", "revalidate", "choose", "main"]
 
@@ -65,6 +71,11 @@ def _config(run: Path) -> dict[str, Any]:
     from contour_env.learn.algos import algo_class
 
     cfg_file = run / "config.yaml"
+    if run.exists() and not run.is_dir():
+        raise UsageError(
+            f"{str(run)!r} is a file, not a run folder; give the run folder it lies in "
+            f"({str(run.parent)!r}?)"
+        )
     if not run.is_dir():
         raise UsageError(f"run folder {str(run)!r} does not exist")
     if not cfg_file.is_file():
@@ -122,7 +133,7 @@ def _models(run: Path, every: int) -> list[tuple[str, int | None]]:
     found = []
     for p in (run / "checkpoints").glob("model_*_steps.zip"):
         m = _STEPS.fullmatch(p.name)
-        if m:
+        if m and p.is_file():
             found.append((f"checkpoints/{p.name}", int(m.group(1))))
     if not found:
         raise UsageError(
@@ -192,6 +203,9 @@ def revalidate(
     ):
         if isinstance(v, bool) or not isinstance(v, int) or v < low:
             raise UsageError(f"{name} must be an integer >= {low}, got {v!r}")
+    for name, v in (("--seeds", n_seeds), ("--guard-seeds", guard_seeds)):
+        if v > MAX_SEEDS:  # the episodes of every seed are held at once
+            raise UsageError(f"{name} must be at most {MAX_SEEDS}, got {v}")
     cfg = _config(run)
     guard = _guard(cfg, run, guard_shapes, guard_shape_seed)
     models = _models(run, every)
@@ -215,7 +229,14 @@ def revalidate(
     )
     rows = []
     for rel, steps in models:
-        ev = validator.evaluate(cls.load(run / rel, device="cpu"))
+        try:
+            model = cls.load(run / rel, device="cpu")
+        except Exception as exc:  # a truncated or foreign file: name it, in one line
+            msg = " ".join(str(exc).split()) or type(exc).__name__
+            raise UsageError(
+                f"{str(run / rel)!r} cannot be loaded as a {cfg['algo']} model: {msg}"
+            ) from None
+        ev = validator.evaluate(model)
         rows.append(
             {
                 "model": rel,
@@ -288,21 +309,39 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument(
         "--guard-shape-seed",
         type=int,
-        default=GUARD_SHAPE_SEED,
-        help=f"their draw's seed (default {GUARD_SHAPE_SEED})",
+        default=None,
+        help=f"with --guard-shapes: their draw's seed (default {GUARD_SHAPE_SEED})",
     )
     ap.add_argument(
         "--guard-seeds",
         type=int,
-        default=GUARD_SEEDS,
-        help=f"episode seeds per guard contour (default {GUARD_SEEDS})",
+        default=None,
+        help=f"with --guard-shapes: episode seeds per guard contour (default {GUARD_SEEDS})",
     )
-    ap.add_argument("--force", action="store_true", help=f"replace an existing {OUT_FILE}")
+    ap.add_argument(
+        "--force", action="store_true", help=f"replace an existing {OUT_FILE} (and {MODEL_FILE})"
+    )
     args = ap.parse_args(argv)
     run = Path(args.run_dir)
     try:
+        for flag in ("guard_shape_seed", "guard_seeds"):
+            if getattr(args, flag) is not None and not args.guard_shapes:
+                value = getattr(args, flag)
+                raise UsageError(f"--{flag.replace('_', '-')} {value} needs --guard-shapes N")
+        if args.guard_shape_seed is None:
+            args.guard_shape_seed = GUARD_SHAPE_SEED
+        if args.guard_seeds is None:
+            args.guard_seeds = GUARD_SEEDS
         if (run / OUT_FILE).exists() and not args.force:
             raise UsageError(f"{str(run / OUT_FILE)!r} exists; give --force to replace it")
+        if (run / MODEL_FILE).exists() and not args.write_model:
+            raise UsageError(
+                f"{str(run / MODEL_FILE)!r} is an earlier revalidation's choice, which the new "
+                f"{OUT_FILE} would not describe; give --write-model --force to replace both, "
+                "or move it away"
+            )
+        if (run / MODEL_FILE).exists() and not args.force:
+            raise UsageError(f"{str(run / MODEL_FILE)!r} exists; give --force to replace it")
         doc = revalidate(
             run,
             args.seeds,
@@ -316,6 +355,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"error: interrupted; nothing written in {str(run)!r}", file=sys.stderr)
+        return 130
     parts = [f"python -m contour_env.learn.revalidate {args.run_dir}"]
     defaults = (("seeds", 30), ("first_seed", FIRST_SEED), ("every", 1), ("guard_shapes", 0))
     if args.guard_shapes:

@@ -53,7 +53,15 @@ def _ordered_dict(loader: yaml.SafeLoader, node: yaml.Node) -> dict:
         raise yaml.constructor.ConstructorError(
             None, None, "an OrderedDict that is not a list of [key, value] pairs", node.start_mark
         )
-    return {k: v for k, v in pairs}
+    out = {}
+    for k, v in pairs:
+        try:
+            out[k] = v
+        except TypeError:  # a list or mapping as a key
+            raise yaml.constructor.ConstructorError(
+                None, None, f"an OrderedDict with the unhashable key {k!r}", node.start_mark
+            ) from None
+    return out
 
 
 def _tuple(loader: yaml.SafeLoader, node: yaml.Node) -> tuple:
@@ -68,11 +76,16 @@ def load_zoo_yaml(path: str | Path) -> Any:
     """A zoo ``args.yml`` / ``config.yml`` as plain data (OrderedDicts become dicts).
 
     Safe: any Python tag other than the zoo's OrderedDict and tuple raises ValueError (one
-    line naming the file), as does invalid YAML.
+    line naming the file), as do invalid YAML and a file that is not UTF-8 text.
     """
     p = Path(path)
     try:
-        return yaml.load(p.read_text(), Loader=_ZooLoader)  # noqa: S506 - a SafeLoader subclass
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"zoo file {str(p)!r} is not UTF-8 text ({exc.reason} at byte "
+                         f"{exc.start}); expected the YAML rl_zoo3 writes") from None  # fmt: skip
+    try:
+        return yaml.load(text, Loader=_ZooLoader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as exc:
         msg = " ".join(str(exc).split())
         raise ValueError(f"zoo file {str(p)!r} is not plain zoo YAML: {msg}") from None
@@ -155,7 +168,9 @@ def find_zoo_run(path: str | Path) -> ZooRun | None:
     args = load_zoo_yaml(params / "args.yml")
     if not isinstance(args, Mapping):
         raise ValueError(f"zoo file {where!r} is not a mapping of the run's arguments")
-    env_id = str(args.get("env", ""))
+    if not args.get("env"):
+        raise ValueError(f"zoo file {where!r} names no env (expected env: {ZOO_ENV_ID})")
+    env_id = str(args["env"])
     if env_id.rpartition(":")[2] != ZOO_ENV_ID:
         raise ValueError(f"zoo run {str(folder)!r} trained env {env_id!r}, not {ZOO_ENV_ID!r}")
     algo = str(args.get("algo", "")).lower()
