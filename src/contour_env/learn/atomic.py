@@ -127,6 +127,7 @@ def atomic_folder(dest: str | os.PathLike, replace: bool = False) -> Iterator[Pa
     made = [d for d in dest.parents if not d.exists()]
     dest.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".tmp"))
+    done = False
     try:
         yield tmp
         os.chmod(tmp, 0o777 & ~_umask())
@@ -135,14 +136,12 @@ def atomic_folder(dest: str | os.PathLike, replace: bool = False) -> Iterator[Pa
                 raise FileExistsError(f"{str(dest)!r} exists")
             shutil.rmtree(dest)
         os.replace(tmp, dest)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        for d in made:
-            with contextlib.suppress(OSError):
-                d.rmdir()
-        raise
+        done = True
     finally:
         shutil.rmtree(tmp, ignore_errors=True)  # gone already when the rename succeeded
+        for d in () if done else made:
+            with contextlib.suppress(OSError):
+                d.rmdir()
 
 
 def write_atomic(path: str | os.PathLike, data: str | bytes | Callable[[str], None]) -> None:
