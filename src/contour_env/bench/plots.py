@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from contour_env.bench.stats import HARM_THRESHOLD
 from contour_env.model.scenarios import SCENARIOS, SPLITS, get_scenario
 
 __all__ = ["plot_all", "zoom_start"]
@@ -155,8 +156,8 @@ def _pareto(plt, summary: dict, out: Path, save) -> tuple[str, str]:
     )
 
 
-#: The do-no-harm threshold the board marks (a scenario more than 5 % worse than the base).
-HARM_RATIO = 1.05
+#: The do-no-harm bound the figure marks: the board's threshold over the base's score.
+HARM_RATIO = 1.0 + HARM_THRESHOLD
 
 
 def _vs_base(plt, summary: dict, out: Path, save) -> tuple[str, str] | None:
