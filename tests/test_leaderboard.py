@@ -720,6 +720,30 @@ def test_acrobot_step_figure(run):
     assert "Acrobot-step equivalents" in (run / "leaderboard.md").read_text()
 
 
+def test_timing_line_reads_the_goal_as_a_warm_runs():
+    from contour_env.bench.report import _timing_line
+    from contour_env.bench.runtime import GOAL_ACROBOT_STEPS, run_timing
+
+    goal = f"(goal: at most {GOAL_ACROBOT_STEPS / 1e6:.1f} M"
+
+    def jobs(flags):
+        return [
+            {"kind": "classical", "engine": "fast", "pid": pid, "start": 0.0, "seconds": 1.0,
+             "method": "PID", "scenario": "paper", "compiled": c}
+            for pid, c in flags
+        ]  # fmt: skip
+
+    warm = run_timing(10.0, {}, jobs([(1, False), (2, False)]), 0.0, 0, acrobot_start=2e4)
+    line = _timing_line(warm)
+    assert warm["compiled_jobs"] == 0
+    assert line.startswith("Wall time 10 s x Acrobot-v1 20000 steps/s") and "0.20 M" in line
+    assert line.rstrip().endswith(goal + ").")
+    one = _timing_line(run_timing(10.0, {}, jobs([(1, True), (2, False)]), 0.0, 0, 2e4))
+    assert goal + " for a warm run; its worker compiled the simulator first" in one
+    two = _timing_line(run_timing(10.0, {}, jobs([(1, True), (2, True), (2, False)]), 0.0, 0, 2e4))
+    assert "2 of its workers compiled the simulator first" in two
+
+
 @pytest.mark.parametrize(
     ("argv", "line"),
     [

@@ -145,6 +145,21 @@ def test_a_cold_cache_logs_one_compile_line_once(fresh_notice, monkeypatch, capl
     assert f"~{fresh_notice.COMPILE_ESTIMATE_S} s" in msgs[0]
 
 
+def test_a_leaderboard_job_that_compiles_says_so(fresh_notice, monkeypatch):
+    # The board's timing line reads the goal as a warm run's: a job whose process compiled the
+    # simulator (the notice fired during it) is flagged, and a later job there is not.
+    pytest.importorskip("contour_env.engine.compiled")
+    from contour_env.bench.leaderboard import Method, _job
+
+    state = {"v": "cold"}
+    monkeypatch.setattr(fresh_notice, "cache_state", lambda kernel: state["v"])
+    job = (Method("PID", "classical", "PID"), short(0.05), [0], False, "fast")
+    assert _job(job)[4]["compiled"] is True
+    state["v"] = "cached"
+    assert _job(job)[4]["compiled"] is False
+    assert _job((*job[:4], "numpy"))[4]["compiled"] is False
+
+
 def test_a_warm_cache_logs_nothing(fresh_notice, monkeypatch, caplog):
     pytest.importorskip("contour_env.engine.compiled")
     monkeypatch.setattr(fresh_notice, "cache_state", lambda kernel: "cached")

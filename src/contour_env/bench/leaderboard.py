@@ -343,8 +343,11 @@ def _engine_used(method: Method, scenario: Scenario, engine: str) -> str:
 def _job(args) -> tuple[str, str, dict, dict | None, dict]:
     """One (method, scenario) cell: its scores per seed, the first seed's trajectory if
     recorded, and where the time went (``info``: start time, seconds, worker pid, engine)."""
+    from contour_env.engine import notice
+
     method, ref, seeds, record, engine = args
     t_start, t0 = time.time(), time.perf_counter()
+    compiled_before = notice.compiled_in_process()
     scenario = _resolve(ref)
     if method.kind == "classical":
         res = _run_classical(method, scenario, seeds, record, engine)
@@ -378,6 +381,8 @@ def _job(args) -> tuple[str, str, dict, dict | None, dict]:
         "seconds": time.perf_counter() - t0,
         "pid": os.getpid(),
         "engine": _engine_used(method, scenario, engine),
+        # this job compiled the simulator (a cold numba cache): its seconds include that
+        "compiled": notice.compiled_in_process() and not compiled_before,
     }
     return method.name, scenario.name, m, traj, info
 

@@ -102,7 +102,20 @@ def _timing_line(timing: dict | None) -> str:
         f"Wall time {timing['wall_s']:.0f} s x Acrobot-v1 "
         f"{timing['acrobot_steps_per_s']:.0f} steps/s (measured in the same run) = "
         f"{timing['acrobot_step_equivalents'] / 1e6:.2f} M Acrobot-step equivalents "
-        f"(goal: at most {timing['goal_acrobot_step_equivalents'] / 1e6:.1f} M).\n\n"
+        f"(goal: at most {timing['goal_acrobot_step_equivalents'] / 1e6:.1f} M"
+        f"{_compiled_note(timing)}).\n\n"
+    )
+
+
+def _compiled_note(timing: dict) -> str:
+    n = timing.get("compiled_jobs") or 0
+    if not n:
+        return ""
+    workers = len({j["pid"] for j in timing.get("jobs", []) if j.get("compiled")})
+    who = "its worker" if workers == 1 else f"{workers} of its workers"
+    return (
+        f" for a warm run; {who} compiled the simulator first, which later runs load from "
+        "numba's cache"
     )
 
 

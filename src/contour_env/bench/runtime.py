@@ -192,6 +192,8 @@ def run_timing(
         "acrobot_steps_per_s": rate,
         "acrobot_steps_per_s_start_end": [acrobot_start, end],
         "acrobot_step_equivalents": None if rate is None else wall_s * rate,
+        # jobs that compiled the simulator first (a cold numba cache): the goal is a warm run's
+        "compiled_jobs": sum(bool(j.get("compiled")) for j in jobs),
         "goal_acrobot_step_equivalents": GOAL_ACROBOT_STEPS,
         "jobs": jobs,
     }

@@ -32,6 +32,7 @@ from typing import Any
 __all__ = [
     "COMPILE_ESTIMATE_S",
     "cache_state",
+    "compiled_in_process",
     "engine_sources",
     "first_call_notice",
     "refresh_cache",
@@ -94,6 +95,11 @@ def first_call_notice(kernel: Any) -> None:
         COMPILE_ESTIMATE_S,
         _cache_dir(kernel),
     )
+
+
+def compiled_in_process() -> bool:
+    """Whether this process has announced (and so started) a compilation of the simulator."""
+    return _said
 
 
 def engine_sources(upto: str) -> list[Path]:
