@@ -117,6 +117,25 @@ def test_a_zoo_run_scores_directly_with_trust_as_a_config_yaml_folder_does(zoo_r
     assert (m.name, m.kind, m.controller) == (f"ppo-{ENV_ID}_1", "agent", "CCCANTSMC")
 
 
+def test_a_space_mismatch_names_the_file_its_env_kwargs_came_from(zoo_run, tmp_path):
+    # obs_history 4 widens the observation past the model's: the line says which file to check.
+    run = tmp_path / "ppo" / f"{ENV_ID}_1"
+    shutil.copytree(zoo_run, run)
+    args = load_zoo_yaml(run / ENV_ID / "args.yml")
+    args["env_kwargs"] = {**ENV_KWARGS, "obs_history": 4}
+    _dump(run / ENV_ID / "args.yml", args)
+    with pytest.raises(ValueError, match=r"expects observations of shape .*check env_kwargs in "
+                       r"its zoo run's .*args\.yml$"):  # fmt: skip
+        run_agent(str(run), short(), [0], trust_agent_code=True)
+    manual = tmp_path / "manual"
+    manual.mkdir()
+    shutil.copy(zoo_run / f"{ENV_ID}.zip", manual / "model.zip")
+    kwargs = {**ENV_KWARGS, "obs_history": 4}
+    (manual / "config.yaml").write_text(yaml.safe_dump({"algo": "ppo", "env_kwargs": kwargs}))
+    with pytest.raises(ValueError, match=r"check env_kwargs in its config\.yaml$"):
+        run_agent(str(manual / "model.zip"), short(), [0], trust_agent_code=True)
+
+
 def test_train_py_convert_writes_a_safe_agent_that_scores_the_same(zoo_run, tmp_path):
     run = tmp_path / f"{ENV_ID}_1"
     shutil.copytree(zoo_run, run)

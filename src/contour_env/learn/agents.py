@@ -228,6 +228,7 @@ def load_agent_config(path: str, trust_agent_code: bool = False) -> dict:
     zoo = None if cfg_file.exists() else find_zoo_run(p)
     if zoo is not None:  # an rl-baselines3-zoo run: args.yml and config.yml, read safely
         cfg = {**zoo.config(), "vecnormalize": str(zoo.vecnormalize or "") or None}
+        cfg["zoo_args"] = str(zoo.params_dir / "args.yml")
         if cfg["algo"] not in SB3_ALGOS:
             raise ValueError(f"zoo run {path!r}: algo {cfg['algo']!r} is not one of {SB3_ALGOS}")
         return cfg
@@ -318,18 +319,31 @@ def load_policy(path: str, cfg: dict, trust_agent_code: bool = False):
     return model, norm
 
 
-def _check_spaces(policy, obs_dim: int, act_dim: int, name: str) -> None:
+def _kwargs_source(cfg: dict) -> str:
+    """Where an agent's ``env_kwargs`` were read from, for a message that asks to check them."""
+    if cfg.get("safe"):
+        return f"its {Path(cfg['safe']).name}"
+    if cfg.get("zoo_args"):
+        return f"its zoo run's {cfg['zoo_args']}"
+    if "algo" in cfg:
+        return "its config.yaml"
+    return "the object's env_kwargs"
+
+
+def _check_spaces(policy, obs_dim: int, act_dim: int, name: str, cfg: dict | None = None) -> None:
     obs_space = getattr(policy, "observation_space", None)
     act_space = getattr(policy, "action_space", None)
+    where = _kwargs_source(cfg or {"algo": None})
+    where = where if where.endswith("env_kwargs") else f"env_kwargs in {where}"
     if obs_space is not None and tuple(obs_space.shape) != (obs_dim,):
         raise ValueError(
             f"agent {name!r} expects observations of shape {tuple(obs_space.shape)}, "
-            f"the env gives ({obs_dim},): check env_kwargs in its config.yaml"
+            f"the env gives ({obs_dim},): check {where}"
         )
     if act_space is not None and tuple(act_space.shape) != (act_dim,):
         raise ValueError(
             f"agent {name!r} gives actions of shape {tuple(act_space.shape)}, "
-            f"the env expects ({act_dim},): check env_kwargs in its config.yaml"
+            f"the env expects ({act_dim},): check {where}"
         )
 
 
@@ -481,7 +495,7 @@ def run_agent(
     ecfg = make_config(scenario=scenario, **kwargs)
     n = len(seeds)
     core = BatchCore(n, ecfg, record=record)
-    _check_spaces(policy, core.obs_dim, core.act_dim, name)
+    _check_spaces(policy, core.obs_dim, core.act_dim, name, cfg)
     sim, res_sq, ticks = _drive(policy, norm, core, ecfg, seeds, str(name))
     ticks += _finish_neutral(sim, ecfg.action_mode, n)
     result = sim.result()
