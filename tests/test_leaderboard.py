@@ -216,6 +216,11 @@ def test_bad_input_one_clear_line(tmp_path, args, pattern):
         (["--first-seed", "-1"], "--first-seed must be a non-negative integer, got -1"),
         (["--acrobot", "-5"], "--acrobot must be >= 0 steps (0: not timed), got -5"),
         (
+            ["--workers", str((os.cpu_count() or 1) + 1)],
+            f"--workers must be at most {os.cpu_count() or 1} (the CPUs here), got "
+            f"{(os.cpu_count() or 1) + 1}",
+        ),
+        (
             ["--scenarios", "tri_loe_v2", "--split", "test"],
             "scenario 'tri_loe_v2' is in the train split of suite v2, not --split test: pass "
             "--split train or --split all",

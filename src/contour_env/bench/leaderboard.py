@@ -825,6 +825,9 @@ def _check_args(args) -> None:
         raise ValueError(f"--acrobot must be >= 0 steps (0: not timed), got {args.acrobot}")
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    cpus = os.cpu_count() or 1
+    if args.workers > cpus and args.ray is None:  # each is a process, all started at once
+        raise ValueError(f"--workers must be at most {cpus} (the CPUs here), got {args.workers}")
     if args.trust_agent_code and not args.agent:
         raise ValueError(
             "--trust-agent-code applies to --agent files (the shipped agents are safe agent "
