@@ -343,3 +343,40 @@ def test_an_unknown_parameter_is_one_line_naming_it_and_the_valid_ones(name, msg
     with pytest.raises(ValueError, match=f"^{re.escape(msg)}$"):
         make_controller(name, ARM, bogus=1)
     assert make_controller(name, ARM, dt=2e-3).dt == 2e-3  # make_controller's own dt
+
+
+def test_paper_sensitivity_eq45_order_moves_the_gain_outside_m():
+    """eval/paper_sensitivity.py's variant of the switching term (eq. 45 as printed):
+    tau differs from the package's law by M (k sw) - k (M sw), computed here by hand; with
+    equal gains on both joints (k a scalar per episode) the two orders are one law."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "eval" / "paper_sensitivity.py"
+    spec = importlib.util.spec_from_file_location("paper_sensitivity", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    rng = np.random.default_rng(3)
+    n = 16
+    q = rng.uniform(-1.0, 1.0, (n, 2)) + [0.0, 1.2]
+    dq = rng.uniform(-1.0, 1.0, (n, 2))
+    ref = Reference(q - rng.uniform(-0.2, 0.2, (n, 2)), dq - 0.1, rng.uniform(-1, 1, (n, 2)))
+    m = ARM.mass_matrix(q)
+    for cls in (NTSMC, ANTSMC):
+        for upsilon in ((50.0, 165.0), (80.0, 80.0)):
+            ours, outer = cls(ARM, upsilon=upsilon), mod.gain_outside_m(cls)(ARM, upsilon=upsilon)
+            ours.reset(n)
+            outer.reset(n)
+            ours.k_hat[:] = outer.k_hat[:] = rng.uniform(-20, 20, (n, 2))
+            t_ours, t_outer = ours.compute(q, dq, ref), outer.compute(q, dq, ref)
+            s = ours.internals()["s"]
+            sw = s * np.abs(s) + np.sign(s) * np.sqrt(np.abs(s))
+            kn = np.max(np.abs(outer.k_hat), axis=1, keepdims=True) if cls is ANTSMC else 0.0
+            k = kn + np.asarray(upsilon) if cls is ANTSMC else np.asarray(upsilon) + 0 * s
+            want = np.einsum("nij,nj->ni", m, k * sw) - k * np.einsum("nij,nj->ni", m, sw)
+            np.testing.assert_allclose(t_outer - t_ours, want, rtol=1e-9, atol=1e-9)
+            np.testing.assert_array_equal(outer.k_hat, ours.k_hat)  # the same update
+            if upsilon[0] == upsilon[1]:
+                np.testing.assert_allclose(want, 0.0, atol=1e-9)
+            else:
+                assert np.abs(want).max() > 1.0

@@ -16,8 +16,8 @@ The ``paper`` scenario (Experiments section of the paper, with the gaps of NOTES
 * a torque limit of 1000 N m per joint. The paper gives none, but without one the sliding-mode
   laws diverge in sampled data at 1 ms from q(0) = [0.3, 0.3]: the initial |s| is ~10-20 and
   the s|s| switching term needs T k |s| < 2 (k = upsilon = 165 on joint 2) to be stable. The
-  limit binds only in the first tens of milliseconds; docs/model.md reports how the results move
-  with it.
+  limit binds in the first 24 ms and for a few ticks at the corners (t = 1 s and 2 s);
+  docs/model.md reports how the results move with it.
 """
 
 from __future__ import annotations
