@@ -56,6 +56,8 @@ RESOLUTIONS = "docs/data/resolution_v{version}.json"
 RESOLUTION_PROBES = "docs/data/resolution_probe_v{version}.json"
 #: The transfer probe of the shipped agents (``python -m contour_env.bench.transfer --out``).
 TRANSFERS = "docs/data/transfer_v{version}.json"
+#: python -m contour_env.bench.contour_estimate --out ...: the exact contour error beside eq. 40.
+CONTOUR_ESTIMATES = "docs/data/contour_estimate_v{version}.json"
 #: Runs' checkpoints validated again (``contour_env.learn.revalidate``): their choices beside
 #: the training's, copied by ``--revalidations RUN_DIR ...``.
 REVALIDATIONS = "docs/data/revalidation_v{version}.json"
@@ -216,6 +218,13 @@ class Sources:
         return self._data(
             TRANSFERS, "run python -m contour_env.bench.transfer --agent AGENT --out {rel}"
         )
+
+    @property
+    def contour_estimate(self) -> dict:
+        return self._data(
+            CONTOUR_ESTIMATES, "run python -m contour_env.bench.contour_estimate --suite v{v} "
+            "--out {rel}"
+        )  # fmt: skip
 
     @property
     def revalidation(self) -> dict:
@@ -727,6 +736,38 @@ def table_transfer(src: Sources) -> str:
     )
 
 
+def table_contour_estimate(src: Sources) -> str:
+    """The exact contour error beside the paper's eq. 40 (``docs/data/contour_estimate_v<N>.json``):
+    per scenario and classical method, the two contour RMS [mm] and their ratio."""
+    doc = src.contour_estimate
+    rel = CONTOUR_ESTIMATES.format(version=src.version)
+    rows = doc["rows"]
+    if not rows:
+        raise ResultsError(f"{rel}: no rows")
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    cells: dict[tuple[str, str], dict] = {(r["scenario"], r["method"]): r for r in rows}
+    scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
+    out = []
+    for n in scenarios:
+        split = next(r["split"] for r in rows if r["scenario"] == n)
+        line = [f"`{n}`", split]
+        for m in methods:
+            r = cells.get((n, m))
+            if r is None:
+                raise ResultsError(f"{rel}: no row for {m!r} on {n!r}")
+            ratio = f"**{r['ratio']:.2f}**" if abs(r["ratio"] - 1) > 0.05 else f"{r['ratio']:.2f}"
+            line.append(f"{_f(r['exact_rms_m'], scale=1e3)} / {_f(r['eq40_rms_m'], scale=1e3)} "
+                        f"({ratio})")  # fmt: skip
+        out.append(line)
+    header = ["scenario", "split", *[f"`{m}`: exact / eq. 40 [mm] (ratio)" for m in methods]]
+    return (
+        _table(header, out)
+        + f"\n\n*From `{rel}`: suite v{doc['suite']['version']}, the mean over {doc['seeds']} "
+        f"seeds from {doc['first_seed']} (one for a deterministic scenario) of each episode's "
+        f"contour RMS; a ratio more than 5 % from 1 in bold; made by `{doc['command']}`.*"
+    )
+
+
 def table_revalidation(src: Sources) -> str:
     """Each run's checkpoints validated again (``docs/data/revalidation_v<N>.json``): the
     training's choice and the revalidated one, both scored on the revalidation's seeds."""
@@ -891,6 +932,7 @@ TABLES: dict[str, Callable[[Sources], str]] = {
     "seeds": table_seeds,
     "resolution-probe": table_resolution_probe,
     "transfer": table_transfer,
+    "contour-estimate": table_contour_estimate,
     "revalidation": table_revalidation,
     "revalidation-guard": table_revalidation_guard,
 }

@@ -20,6 +20,7 @@ SCRIPTS = sorted(
 )
 MODULES = [
     "contour_env.bench.leaderboard",
+    "contour_env.bench.contour_estimate",
     "contour_env.bench.paper",
     "contour_env.bench.resolution",
     "contour_env.bench.transfer",

@@ -243,6 +243,7 @@ def _copy_tree(tmp_path: Path) -> Path:
         "resolution_probe_v*.*",
         "seeds_v*.json",
         "transfer_v*.json",
+        "contour_estimate_v*.json",
         "revalidation_v*.json",
     ):
         for data in (ROOT / "docs" / "data").glob(pattern):
