@@ -23,7 +23,7 @@ from contour_env.bench.leaderboard import (
     seeds_per_scenario,
 )
 from contour_env.bench.runtime import Progress
-from contour_env.bench.stats import dominance, interval_within
+from contour_env.bench.stats import SCORES, dominance, interval_within, summarize_results
 from contour_env.control.laws import make_controller
 from contour_env.engine import simulate
 from contour_env.model import metrics
@@ -296,14 +296,19 @@ def test_bootstrap_intervals():
 def test_bootstrap_intervals_are_the_resamples_drawn_in_turn():
     """The intervals, whose resample indices are drawn once and cached, are the percentile
     bootstrap written out: fresh draws from default_rng(seed), one (n_boot, n) array per
-    scenario in turn, whatever was asked before (mixed sizes, repeated calls)."""
+    distinct seed count in the order the counts first appear, shared by every scenario of that
+    count (its seeds are the same seeds), whatever was asked before (mixed sizes, repeated
+    calls)."""
     rng = np.random.default_rng(7)
     xs = [rng.lognormal(size=n) for n in (5, 3, 5)]
     refs = [rng.lognormal(size=x.size) for x in xs]
 
     def draws(seed, sizes, n_boot=400):
         g = np.random.default_rng(seed)
-        return [g.integers(0, n, size=(n_boot, n)) for n in sizes]
+        drawn = {}
+        for n in sizes:
+            drawn.setdefault(n, g.integers(0, n, size=(n_boot, n)))
+        return [drawn[n] for n in sizes]
 
     for _ in range(2):  # the second round reads the cache
         (idx,) = draws(3, (5,))
@@ -318,6 +323,41 @@ def test_bootstrap_intervals_are_the_resamples_drawn_in_turn():
         )
         lo, hi = np.exp(np.percentile(logs / 3, [2.5, 97.5]))
         assert relative_ci(xs, refs, n_boot=400, seed=2)[1:] == (lo, hi)
+
+
+def test_aggregate_intervals_resample_the_seeds_jointly_across_scenarios():
+    """Seed k is one draw of the world in every scenario, so scenarios' scores move together
+    with it: an aggregate of two scenarios whose seeds score alike has the interval of either
+    alone (independent resampling per scenario gave one about 1/sqrt(2) as wide), and two that
+    move in opposite directions cancel to a point."""
+    x = np.random.default_rng(4).lognormal(size=50)
+    lo1, hi1 = bootstrap_ci(x)
+    _, lo, hi = aggregate_ci([x, x])
+    assert (lo, hi) == pytest.approx((lo1, hi1), rel=1e-12)
+    _, lo, hi = aggregate_ci([x, 2 * x.mean() - x])
+    assert hi - lo < 1e-12
+    ref = np.random.default_rng(5).lognormal(size=50)
+    r1 = relative_ci([x], [ref])
+    r2 = relative_ci([x, x], [ref, ref])
+    assert r2 == pytest.approx(r1, rel=1e-12)
+
+
+def test_a_random_scenario_on_one_seed_gets_no_interval():
+    """``--seeds 1`` on a random scenario printed a zero-width "95 %" interval and
+    "yes (CI)": now no interval, marked "(1 seed)"."""
+    from contour_env.bench.leaderboard import Method
+    from contour_env.bench.report import _ci, _dominates
+
+    methods = [Method("CCCANTSMC", "classical"), Method("A", "agent", base="CCCANTSMC")]
+    score = {k: np.array([1.0]) for k in SCORES}
+    scores = {"CCCANTSMC": {"s": dict(score)}, "A": {"s": {k: v / 2 for k, v in score.items()}}}
+    out = summarize_results(scores, methods, ["s"], {"s": "test"})
+    row = next(r for r in out["per_scenario"] if r["method"] == "A")
+    assert row["one_seed"] and row["contour_rms_lo"] is None and row["vs_base_lo"] is None
+    assert _ci(row, "contour_rms") == "0.500 (1 seed)"
+    agg = next(r for r in out["aggregate"] if r["method"] == "A")
+    assert agg["one_seed"] and agg["rel_contour_lo"] is None and agg["dominates_ref_ci"] is None
+    assert _ci(agg, "rel_contour") == "0.500 (1 seed)" and _dominates(agg) == "yes (1 seed)"
 
 
 def test_suite_splits_and_hashes():

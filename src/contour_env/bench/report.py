@@ -40,9 +40,12 @@ def _fmt(x, nd=3, scale=1.0):
 
 def _ci(r: dict, key: str, nd: int = 3, scale: float = 1.0) -> str:
     """``r[key]`` with its interval ``r[key_lo]``, ``r[key_hi]``: ``value [lo, hi]``; a
-    deterministic scenario's value (no interval) as ``value (det.)``."""
+    deterministic scenario's value (no interval) as ``value (det.)``, a random one's on one
+    seed as ``value (1 seed)``."""
     if r.get("deterministic") and r.get(f"{key}_lo") is None and r.get(key) is not None:
         return f"{_fmt(r[key], nd, scale)} (det.)"
+    if r.get("one_seed") and r.get(f"{key}_lo") is None and r.get(key) is not None:
+        return f"{_fmt(r[key], nd, scale)} (1 seed)"
     return (
         f"{_fmt(r[key], nd, scale)} [{_fmt(r[f'{key}_lo'], nd, scale)}, "
         f"{_fmt(r[f'{key}_hi'], nd, scale)}]"
@@ -66,6 +69,8 @@ def _dominates(r: dict) -> str:
         return "no"
     if r.get("deterministic"):
         return "yes (det.)"
+    if r.get("one_seed"):
+        return "yes (1 seed)"
     return "yes (CI)" if r.get("dominates_ref_ci") else "yes"
 
 
@@ -179,7 +184,7 @@ def _per_scenario_markdown(w, summary: dict) -> None:
     if agents:
         w(
             "## Do-no-harm: contour RMS / the base controller's (paired 95 % CI; "
-            f"⚠ above {1 + HARM_THRESHOLD:g})\n\n"
+            f"⚠ where the mean ratio is above {1 + HARM_THRESHOLD:g})\n\n"
         )
         w("| scenario | " + " | ".join(agents) + " |\n")
         w("|---|" + "---|" * len(agents) + "\n")

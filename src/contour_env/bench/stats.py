@@ -4,14 +4,20 @@ and the per-scenario and aggregate summary of a run (``summarize_results``).
 Per scenario and method, each score is the mean over seeds with a 95 % percentile bootstrap
 interval (resampling seeds, 2000 resamples, fixed generator). Aggregates (per split and over the
 whole selection) are the mean over scenarios of the per-scenario means; their interval resamples
-the seeds of every scenario jointly. The headline is relative: the geometric mean over scenarios
+the seeds of every scenario jointly: one resample of the seed indices for every scenario with
+as many seeds (the board scores each on seeds first_seed, first_seed + 1, ...), since seed k
+draws the same world in every scenario (the same mismatch, noise, fault draws), and the
+scenarios' scores are correlated through it. The interval is seed noise only: the scenarios are
+the suite's, not resampled. The headline is relative: the geometric mean over scenarios
 of a method's contour RMS divided by the reference's (CCCANTSMC with the paper's gains), seeds
 paired. Beside it, on the same scale: chattering relative to the reference, the saturation
 share (the fraction of ticks at the torque limit, where the engine reports it), and whether the
 method dominates the reference on (contour RMS, chattering).
 
 A deterministic scenario (its episodes do not depend on the seed) is scored on one seed: its
-rows carry ``deterministic: True`` and no interval (None), rather than a zero-width one.
+rows carry ``deterministic: True`` and no interval (None), rather than a zero-width one. A random
+scenario scored on one seed (``--seeds 1``) gets no interval either (``one_seed: True``), and an
+aggregate none when every scenario in it has one episode.
 """
 
 from __future__ import annotations
@@ -51,15 +57,19 @@ RESOLUTION_TOL = 0.05
 
 @lru_cache(maxsize=64)
 def _resamples(seed: int, n_boot: int, sizes: tuple[int, ...]) -> tuple[np.ndarray, ...]:
-    """The bootstrap's resampled seed indices, one ``(n_boot, size)`` array per size, drawn in
-    turn from ``default_rng(seed)``: what each interval function draws, drawn once. A run asks
-    for the same ones hundreds of times (every score of every method of a scenario resamples
-    its seeds alike), so they are cached (read-only)."""
+    """The bootstrap's resampled seed indices for scenarios of ``sizes`` seeds: one
+    ``(n_boot, size)`` array per distinct size, drawn in turn from ``default_rng(seed)`` in the
+    order the sizes first appear, and the same array for every scenario of that size (its
+    seeds are the same seeds, resampled together: seed k is one draw of the world in every
+    scenario). A run asks for the same ones hundreds of times (every score of every method of
+    a scenario resamples its seeds alike), so they are cached (read-only)."""
     rng = np.random.default_rng(seed)
-    out = tuple(rng.integers(0, n, size=(n_boot, n)) for n in sizes)
-    for a in out:
-        a.flags.writeable = False
-    return out
+    drawn: dict[int, np.ndarray] = {}
+    for n in sizes:
+        if n not in drawn:
+            drawn[n] = rng.integers(0, n, size=(n_boot, n))
+            drawn[n].flags.writeable = False
+    return tuple(drawn[n] for n in sizes)
 
 
 def _percentiles(boots: np.ndarray) -> np.ndarray:
@@ -82,7 +92,9 @@ def bootstrap_ci(x: np.ndarray, n_boot: int = N_BOOT, seed: int = 0) -> tuple[fl
 
 
 def aggregate_ci(per_scenario: list[np.ndarray], n_boot: int = N_BOOT, seed: int = 0):
-    """Mean over scenarios of per-scenario means, with seeds resampled in every scenario."""
+    """Mean over scenarios of per-scenario means, with the seeds resampled jointly: the same
+    resampled seed indices in every scenario with as many seeds (element k of each array is
+    seed k's episode)."""
     boots = np.zeros(n_boot)
     for x, idx in zip(
         per_scenario, _resamples(seed, n_boot, tuple(x.size for x in per_scenario)), strict=True
@@ -96,7 +108,8 @@ def aggregate_ci(per_scenario: list[np.ndarray], n_boot: int = N_BOOT, seed: int
 
 def relative_ci(xs: list[np.ndarray], refs: list[np.ndarray], n_boot: int = N_BOOT, seed: int = 0):
     """Geometric mean over scenarios of mean(method) / mean(reference), with the seeds
-    (paired: the same seed is the same episode for both) resampled in every scenario."""
+    (paired: the same seed is the same episode for both) resampled jointly across the
+    scenarios, as in :func:`aggregate_ci`."""
     xs = [np.asarray(x, dtype=float) for x in xs]
     refs = [np.asarray(r, dtype=float) for r in refs]
     logs = np.zeros(n_boot)
@@ -138,7 +151,7 @@ def _score_cells(row: dict, s: dict, deterministic: bool) -> None:
         if x is None or np.all(np.isnan(x)):
             row[k] = row[f"{k}_lo"] = row[f"{k}_hi"] = None
             continue
-        lo, hi = (None, None) if deterministic else bootstrap_ci(x)
+        lo, hi = (None, None) if deterministic or len(x) < 2 else bootstrap_ci(x)
         row[k], row[f"{k}_lo"], row[f"{k}_hi"] = float(np.mean(x)), lo, hi
 
 
@@ -161,6 +174,8 @@ def _scenario_rows(
             "n_seeds": int(len(s["contour_rms"])),
             "deterministic": deterministic,
         }
+        if not deterministic and row["n_seeds"] < 2:
+            row["one_seed"] = True  # a random scenario on one episode: no interval
         _score_cells(row, s, deterministic)
         if m.base is not None and m.base in means:
             worse = means[m.name] > (1 + HARM_THRESHOLD) * means[m.base]
@@ -170,7 +185,7 @@ def _scenario_rows(
             row["vs_base"], row["vs_base_lo"], row["vs_base_hi"] = relative_ci(
                 [s["contour_rms"]], [scores[m.base][sname]["contour_rms"]]
             )
-            if deterministic:
+            if deterministic or row["n_seeds"] < 2:
                 row["vs_base_lo"] = row["vs_base_hi"] = None
         rows.append(row)
     return rows
@@ -226,7 +241,10 @@ def _aggregate_row(
     harms = [r["scenario"] for r in mine if r.get("harm")]
     row["harm_scenarios"] = harms if m.base is not None else None
     row["deterministic"] = all(n in deterministic for n in names)
-    if row["deterministic"]:  # one episode per scenario: no interval to give
+    single = all(n in deterministic or len(scores[m.name][n]["contour_rms"]) < 2 for n in names)
+    if single and not row["deterministic"]:
+        row["one_seed"] = True
+    if single:  # one episode per scenario: no interval to give
         for key in [k for k in row if k.endswith(("_lo", "_hi"))]:
             row[key] = None
         row["dominates_ref_ci"] = None
