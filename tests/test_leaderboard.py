@@ -534,6 +534,29 @@ def test_dominance_and_interval_rule():
 def test_relative_ci_needs_paired_seeds():
     with pytest.raises(ValueError, match="pairs seeds: got 3 scores against 2"):
         relative_ci([np.ones(3)], [np.ones(2)])
+    with pytest.raises(ValueError, match="at least one scenario, got 0 and 0"):
+        relative_ci([], [])
+
+
+def test_a_diverged_reference_gives_no_ratio_and_nan_scores_rank_last_as_harm():
+    """x / inf was 0, so a group holding a scenario where the reference diverged read 0.000
+    (better than anything) for every method; NaN means compared false, so an agent whose
+    scores were NaN did "no harm" and took an arbitrary rank."""
+    from contour_env.bench.leaderboard import Method
+
+    ok = np.array([1.0, 2.0])
+    r = relative_ci([ok, ok], [ok, np.array([1.0, np.inf])])
+    assert all(np.isnan(v) for v in r)
+    assert relative_ci([np.array([1.0, np.inf])], [ok])[0] == np.inf  # the method diverged
+    methods = [Method("CCCANTSMC", "classical"), Method("A", "agent", base="CCCANTSMC"),
+               Method("B", "agent", base="CCCANTSMC")]  # fmt: skip
+    base = {k: ok for k in SCORES}
+    nan = {k: np.full(2, np.nan) for k in SCORES}
+    scores = {"CCCANTSMC": {"s": base}, "A": {"s": nan}, "B": {"s": base}}
+    rows = {r["method"]: r for r in summarize_results(scores, methods, ["s"], {"s": "test"})[
+        "per_scenario"]}  # fmt: skip
+    assert rows["A"]["harm"] is True and rows["B"]["harm"] is False
+    assert rows["A"]["rank"] == 3
 
 
 def test_saturation_share_online_equals_whole_trajectory():

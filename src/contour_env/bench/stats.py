@@ -112,6 +112,11 @@ def relative_ci(xs: list[np.ndarray], refs: list[np.ndarray], n_boot: int = N_BO
     scenarios, as in :func:`aggregate_ci`."""
     xs = [np.asarray(x, dtype=float) for x in xs]
     refs = [np.asarray(r, dtype=float) for r in refs]
+    if not xs or len(xs) != len(refs):
+        raise ValueError(
+            f"relative_ci needs one reference per scenario and at least one scenario, got "
+            f"{len(xs)} and {len(refs)}"
+        )
     logs = np.zeros(n_boot)
     point = 0.0
     for x, r in zip(xs, refs, strict=True):
@@ -119,6 +124,10 @@ def relative_ci(xs: list[np.ndarray], refs: list[np.ndarray], n_boot: int = N_BO
             raise ValueError(
                 f"relative_ci pairs seeds: got {x.size} scores against {r.size} reference ones"
             )
+    if not all(np.isfinite(np.mean(r)) for r in refs):
+        # A diverged (inf) or missing (NaN) reference: a ratio to it says nothing (x / inf = 0
+        # read as a perfect score), so the ratio is undefined, not 0.
+        return float("nan"), float("nan"), float("nan")
     with np.errstate(divide="ignore", invalid="ignore"):
         sizes = tuple(x.size for x in xs)
         for x, r, idx in zip(xs, refs, _resamples(seed, n_boot, sizes), strict=True):
@@ -161,7 +170,8 @@ def _scenario_rows(
     """One row per method on scenario ``sname``: rank by mean contour RMS, the scores with
     their intervals and, for a method with a scored base, the do-no-harm check."""
     means = {m.name: float(np.mean(scores[m.name][sname]["contour_rms"])) for m in methods}
-    order = sorted(means, key=means.get)
+    # NaN (a score the method did not produce) ranks last, as inf (a diverged run) does.
+    order = sorted(means, key=lambda k: np.inf if np.isnan(means[k]) else means[k])
     ranks = {name: order.index(name) + 1 for name in means}
     rows = []
     for m in methods:
@@ -178,7 +188,8 @@ def _scenario_rows(
             row["one_seed"] = True  # a random scenario on one episode: no interval
         _score_cells(row, s, deterministic)
         if m.base is not None and m.base in means:
-            worse = means[m.name] > (1 + HARM_THRESHOLD) * means[m.base]
+            # Not shown to be within 5 % of its base: a NaN on either side counts as harm.
+            worse = not means[m.name] <= (1 + HARM_THRESHOLD) * means[m.base]
             row["harm"] = bool(worse)
             # The ratio the check reads, with its paired bootstrap interval: how far the
             # seeds at hand can tell the agent from its base on this scenario.
