@@ -316,9 +316,17 @@ def _source_line(src: Sources, seeds: bool = True) -> str:
     det = p.get("deterministic_scenarios") or []
     once = f" (deterministic, scored once: {', '.join(det)})" if det else ""
     what = f"{_board_seeds(src)} seeds per scenario{once}" if seeds else "paper_table2"
+    privileged = p.get("privileged_agents") or []
+    note = (
+        " *Privileged observation: " + ", ".join(f"`{n}`" for n in privileged) + " observe the "
+        "plant's true state (trained before the `observe` option); every other method sees what "
+        "its controller measures.*"
+        if privileged and seeds
+        else ""
+    )
     return (
         f"*From `{src.leaderboard_file}`: suite version {p.get('suite_version')}, {what}, "
-        f"commit `{commit}`{dirty}, {p.get('date')}.*"
+        f"commit `{commit}`{dirty}, {p.get('date')}.*{note}"
     )
 
 
