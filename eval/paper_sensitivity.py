@@ -1,6 +1,6 @@
 """How the paper-scenario comparison moves with the choices the paper leaves open.
 
-Prints six tables (contour RMS [m] per controller):
+Prints seven tables (contour RMS [m] per controller):
 1. the torque limit of the paper scenario (the paper gives none; docs/model.md, README);
 2. the cross-coupling gains Kp, Kd of CCCANTSMC scaled up from Table 1's 500 / 100;
 3. the RMS over t >= 0.5 s only, i.e. without the initial transient from q(0) = [0.3, 0.3];
@@ -10,7 +10,8 @@ Prints six tables (contour RMS [m] per controller):
    law every sliding-mode controller here uses, eq. 45 prints k (M s|s| + M sgn(s)|s|^mu);
    with upsilon = (50, 165) the two differ (run on the numpy engine, a variant of this script);
 6. NTSMC's fixed switching gain: eq. 21 adds the unknown K and its bound ||K||max, which the
-   NTSMC here takes as 0 (``k_bound``); other bounds beside ANTSMC's adaptive one.
+   NTSMC here takes as 0 (``k_bound``); other bounds beside ANTSMC's adaptive one;
+7. the ``NONSINGULAR`` exponents (alpha/beta = 7/5, eta = 1.5) beside Table 1's.
 
     python eval/paper_sensitivity.py
 
@@ -29,7 +30,7 @@ from rich.table import Table
 from contour_env.bench.paper import run_paper_table
 from contour_env.bench.runtime import Progress
 from contour_env.control import laws
-from contour_env.control.laws import CONTROLLERS
+from contour_env.control.laws import CONTROLLERS, NONSINGULAR
 from contour_env.engine import simulate
 from contour_env.model.plant import TwoLinkArm
 from contour_env.model.scenarios import get_scenario
@@ -86,7 +87,7 @@ def main(argv: list[str] | None = None) -> None:
     ).parse_args(argv)
     base = get_scenario("paper")
     names = tuple(CONTROLLERS)
-    bar = Progress(20, "paper_sensitivity: runs").start()
+    bar = Progress(23, "paper_sensitivity: runs").start()
 
     rows = []
     for limit in (100.0, 300.0, 1000.0, 5000.0):
@@ -137,6 +138,10 @@ def main(argv: list[str] | None = None) -> None:
         )
         bounds[k_bound] = float(r["NTSMC"].metrics["contour_rms"][0])
         bar.advance()
+    nonsingular = run_paper_table(
+        base, SMC, record=False, controller_params={k: dict(NONSINGULAR) for k in SMC}
+    )
+    bar.advance()
     bar.stop()
     rows = []
     for k, r in res.items():
@@ -181,6 +186,18 @@ def main(argv: list[str] | None = None) -> None:
     _table(
         "NTSMC's fixed bound ||K||max (k_bound; 0 here, the paper's K unknown) beside ANTSMC",
         ["k_bound [N m]", "NTSMC", "ANTSMC"],
+        rows,
+    )
+
+    rows = [
+        [k, f"{float(res[k].metrics['contour_rms'][0]):.5f}",
+         f"{float(v.metrics['contour_rms'][0]):.5f}"]
+        for k, v in nonsingular.items()
+    ]  # fmt: skip
+    _table(
+        "Table 1's exponents (a/b = 3/5, eta = 0.5) / NONSINGULAR (a/b = 7/5, eta = 1.5), contour "
+        "RMS [m]",
+        ["controller", "Table 1", "NONSINGULAR"],
         rows,
     )
 

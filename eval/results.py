@@ -319,8 +319,8 @@ def _source_line(src: Sources, seeds: bool = True) -> str:
     privileged = p.get("privileged_agents") or []
     note = (
         " *Privileged observation: " + ", ".join(f"`{n}`" for n in privileged) + " observe the "
-        "plant's true state (trained before the `observe` option); every other method sees what "
-        "its controller measures.*"
+        "plant's true state (`observe='true'`, or trained before the option existed); every "
+        "other method sees what its controller measures.*"
         if privileged and seeds
         else ""
     )
@@ -336,7 +336,12 @@ def _groups(src: Sources) -> list[str]:
 
 def _agg(src: Sources, group: str) -> list[dict]:
     rows = [r for r in src.leaderboard["summary"]["aggregate"] if r["group"] == group]
-    return sorted(rows, key=lambda r: r["rel_contour"])
+
+    def key(r):  # an undefined (NaN, JSON null) ratio last
+        x = r.get("rel_contour")
+        return (x is None or x != x, 0.0 if x is None or x != x else x)
+
+    return sorted(rows, key=key)
 
 
 def _harm(r: dict) -> str:
@@ -390,6 +395,7 @@ def _table_group(group: str) -> Callable[[Sources], str]:
                     _f(r.get("torque_rms"), 1),
                     _f(r.get("residual_share"), 3),
                     _f(r.get("mean_rank"), 2),
+                    _ci(r, "vs_base") if r.get("vs_base") is not None else "-",
                     _harm(r),
                 ]
             )
@@ -402,6 +408,7 @@ def _table_group(group: str) -> Callable[[Sources], str]:
             "torque RMS [N m]",
             "residual share",
             "mean rank",
+            "contour RMS / its base [95 % CI]",
             "do-no-harm",
         ]
         return _table(header, rows) + "\n\n" + _source_line(src)
@@ -523,11 +530,15 @@ def table_agents(src: Sources) -> str:
                 f"{exp.get('model', '?')} at {steps / 1e3:.0f}k",
                 _f(exp.get("val_score", best.get("val_score")), 3),
                 _ci(test[a["name"]], "rel_contour") if a["name"] in test else "-",
+                _ci(test[a["name"]], "vs_base")
+                if test.get(a["name"], {}).get("vs_base") is not None
+                else "-",
                 _harm(test[a["name"]]) if a["name"] in test else "-",
             ]
         )
     header = ["agent", "algorithm, action", "base", "options", "seed", "trained"]
-    header += ["shipped checkpoint", "validation score", "test score [95 % CI]", "harm on test"]
+    header += ["shipped checkpoint", "validation score", "test score [95 % CI]"]
+    header += ["test, over its base [95 % CI]", "harm on test"]
     seeds = (
         f"seeds {min(next(iter(val_seeds)))}-{max(next(iter(val_seeds)))}"
         if len(val_seeds) == 1 and next(iter(val_seeds))
@@ -538,7 +549,8 @@ def table_agents(src: Sources) -> str:
         "Validation score: the leaderboard's relative score (contour RMS over CCCANTSMC's, "
         f"geometric mean) on the validation split, {seeds}, at training time; test score: the "
         "same on the test split from the leaderboard run, which training and selection never "
-        "saw.*"
+        "saw; over its base: the agent's contour RMS over its base controller's, the same "
+        "geometric mean with seeds paired.*"
     )
 
 

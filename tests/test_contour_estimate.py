@@ -29,7 +29,8 @@ def test_rows_are_the_scores_error_and_eq40_of_the_same_episodes():
 
 def test_eq40_is_the_distance_to_the_active_edges_line():
     """Recomputed by hand from the recorded tip and reference point: n . (P - Pd), with n the
-    unit normal of the reference's direction of travel (the paper's edges, 1 s each)."""
+    left unit normal of the reference's direction of travel (the paper's edges, 1 s each),
+    sign included."""
     from contour_env.model.scenarios import get_scenario
 
     sc = get_scenario("paper")
@@ -42,7 +43,8 @@ def test_eq40_is_the_distance_to_the_active_edges_line():
     n = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.linalg.norm(d, axis=1, keepdims=True)
     eq40 = np.sum(n * (p - pd), axis=1)
     inside = np.abs(t - np.round(t)) > 2e-3  # away from the switch of edge at 1 s and 2 s
-    np.testing.assert_allclose(np.abs(eq40[inside]), np.abs(tr["eps_est"][0][inside]), atol=1e-12)
+    np.testing.assert_allclose(eq40[inside], tr["eps_est"][0][inside], atol=1e-12)
+    assert np.abs(eq40[inside]).max() > 1e-3  # not a trivially zero comparison
     rms = estimate_rows(2, scenarios=["paper"], methods=["PID"])[0]["eq40_rms_m"]
     assert rms == pytest.approx(np.sqrt(np.mean(tr["eps_est"][0] ** 2)), rel=1e-12)
 
@@ -78,5 +80,12 @@ def test_cli_writes_its_json_and_keeps_an_earlier_file(tmp_path, capsys):
     assert out.read_text() == before
     assert main(["--seeds", "0"]) == 2
     assert capsys.readouterr().err.startswith("error: --seeds must be in 1..")
+    assert main(["--seeds", "201"]) == 2
+    assert "(every episode is recorded), got 201" in capsys.readouterr().err
+    assert main(["--out", str(tmp_path)]) == 2  # a folder: said so, not "give --force"
+    assert (
+        capsys.readouterr().err
+        == f"error: --out {tmp_path}: {tmp_path} is a folder; expected a file\n"
+    )
     assert main(["--suite", "v9"]) == 2
     assert capsys.readouterr().err.startswith("error: unknown suite version 'v9'")

@@ -221,6 +221,11 @@ def test_bad_input_one_clear_line(tmp_path, args, pattern):
             f"{(os.cpu_count() or 1) + 1}",
         ),
         (
+            ["--ray", "--workers", str((os.cpu_count() or 1) + 1)],  # a local Ray instance
+            f"--workers must be at most {os.cpu_count() or 1} (the CPUs here), got "
+            f"{(os.cpu_count() or 1) + 1}",
+        ),
+        (
             ["--scenarios", "tri_loe_v2", "--split", "test"],
             "scenario 'tri_loe_v2' is in the train split of suite v2, not --split test: pass "
             "--split train or --split all",
@@ -310,19 +315,53 @@ def test_bootstrap_intervals_are_the_resamples_drawn_in_turn():
             drawn.setdefault(n, g.integers(0, n, size=(n_boot, n)))
         return [drawn[n] for n in sizes]
 
+    xs.insert(1, np.array([2.5]))  # a deterministic scenario: one episode, no draw
+    refs.insert(1, np.array([1.5]))
     for _ in range(2):  # the second round reads the cache
         (idx,) = draws(3, (5,))
         expect = tuple(np.percentile(np.mean(xs[0][idx], axis=1), [2.5, 97.5]))
         assert bootstrap_ci(xs[0], n_boot=400, seed=3) == expect
-        boots = sum(np.mean(x[i], axis=1) for x, i in zip(xs, draws(1, (5, 3, 5)), strict=True))
-        lo, hi = np.percentile(boots / 3, [2.5, 97.5])
+        sizes = (5, 1, 3, 5)
+        boots = sum(np.mean(x[i], axis=1) for x, i in zip(xs, draws(1, sizes), strict=True))
+        lo, hi = np.percentile(boots / 4, [2.5, 97.5])
         assert aggregate_ci(xs, n_boot=400, seed=1)[1:] == (lo, hi)
         logs = sum(
             np.log(np.mean(x[i], axis=1) / np.mean(r[i], axis=1))
-            for x, r, i in zip(xs, refs, draws(2, (5, 3, 5)), strict=True)
+            for x, r, i in zip(xs, refs, draws(2, sizes), strict=True)
         )
-        lo, hi = np.exp(np.percentile(logs / 3, [2.5, 97.5]))
+        lo, hi = np.exp(np.percentile(logs / 4, [2.5, 97.5]))
         assert relative_ci(xs, refs, n_boot=400, seed=2)[1:] == (lo, hi)
+
+
+def test_seed_blocks_joined_keep_which_workers_compiled():
+    from contour_env.bench.leaderboard import _join_blocks
+
+    def part(compiled, pid):
+        info = {"n_seeds": 2, "seconds": 1.0, "pid": pid, "compiled": compiled}
+        return "m", "s", {"contour_rms": np.ones(2)}, None, info
+
+    info = _join_blocks([part(False, 1), part(True, 2), part(True, 3)])[4]
+    assert info["compiled"] is True and info["compiled_pids"] == [2, 3]
+    assert info["n_seeds"] == 6 and info["tasks"] == 3
+    assert _join_blocks([part(False, 1), part(False, 2)])[4]["compiled"] is False
+
+
+def test_aggregate_rows_with_an_undefined_ratio_sort_last():
+    from contour_env.bench.leaderboard import Method
+    from contour_env.bench.report import _aggregate_markdown
+
+    ok = np.array([1.0, 2.0, 3.0])
+    methods = [Method(n, "classical") for n in ("CCCANTSMC", "PID", "A")]
+    scores = {
+        "CCCANTSMC": {"s": {k: ok for k in SCORES}},
+        "PID": {"s": {k: np.full(3, np.nan) for k in SCORES}},  # no score: a NaN ratio
+        "A": {"s": {k: ok / 2 for k in SCORES}},
+    }
+    summary = summarize_results(scores, methods, ["s"], {"s": "test"})
+    out = []
+    _aggregate_markdown(out.append, summary)
+    names = [ln.split("|")[1].strip() for ln in "".join(out).splitlines() if ln.startswith("| ")]
+    assert names[1:] == ["A", "CCCANTSMC", "PID"]  # after the header row
 
 
 def test_aggregate_intervals_resample_the_seeds_jointly_across_scenarios():

@@ -155,9 +155,12 @@ def test_a_leaderboard_job_that_compiles_says_so(fresh_notice, monkeypatch):
     monkeypatch.setattr(fresh_notice, "cache_state", lambda kernel: state["v"])
     job = (Method("PID", "classical", "PID"), short(0.05), [0], False, "fast")
     assert _job(job)[4]["compiled"] is True
-    state["v"] = "cached"
-    assert _job(job)[4]["compiled"] is False
-    assert _job((*job[:4], "numpy"))[4]["compiled"] is False
+    assert _job(job)[4]["compiled"] is False  # compiled already: this one did not
+    for kind, engine in (("cached", "fast"), ("cold", "numpy")):  # a fresh process each
+        monkeypatch.setattr(fresh_notice, "_seen", set())
+        monkeypatch.setattr(fresh_notice, "_said", False)
+        state["v"] = kind
+        assert _job((*job[:4], engine))[4]["compiled"] is False, (kind, engine)
 
 
 def test_a_warm_cache_logs_nothing(fresh_notice, monkeypatch, caplog):

@@ -134,6 +134,14 @@ def test_a_space_mismatch_names_the_file_its_env_kwargs_came_from(zoo_run, tmp_p
     (manual / "config.yaml").write_text(yaml.safe_dump({"algo": "ppo", "env_kwargs": kwargs}))
     with pytest.raises(ValueError, match=r"check env_kwargs in its config\.yaml$"):
         run_agent(str(manual / "model.zip"), short(), [0], trust_agent_code=True)
+    from contour_env.learn.agents import _check_spaces  # a module:object agent's own kwargs
+
+    class Pol:
+        observation_space = type("S", (), {"shape": (3,)})()
+
+    obj = {"algo": None, "env_kwargs": {}, "object": Pol()}
+    with pytest.raises(ValueError, match=r"check the object's env_kwargs$"):
+        _check_spaces(Pol(), 5, 2, "mod:obj", obj)
 
 
 def test_train_py_convert_writes_a_safe_agent_that_scores_the_same(zoo_run, tmp_path):

@@ -30,6 +30,8 @@ from contour_env.learn.atomic import file_problem, write_atomic
 __all__ = ["estimate_rows", "main"]
 
 SEEDS = 10
+#: At most this many episodes per scenario and method: each is recorded whole.
+MAX_SEEDS = 200
 
 
 def estimate_rows(
@@ -70,7 +72,9 @@ def estimate_rows(
             det = bool(chosen.deterministic.get(n, False))
             ids = [first_seed] if det else list(range(first_seed, first_seed + seeds))
             for m in pool:
-                res = _run_classical(m, sc, ids, record=True)
+                # the engine the suite's board scores with (v1: the v0.1 release)
+                engine = "v0.1" if chosen.version == 1 else "auto"
+                res = _run_classical(m, sc, ids, record=True, engine=engine)
                 tr = res.trajectories
                 exact = np.sqrt(np.mean(tr["eps"] ** 2, axis=1))
                 eq40 = np.sqrt(np.mean(tr["eps_est"] ** 2, axis=1))
@@ -108,16 +112,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
     out = Path(args.out) if args.out else None
     try:
-        from contour_env.model.scenarios import MAX_SEEDS, get_suite
+        from contour_env.model.scenarios import get_suite
 
         suite = get_suite(args.suite)
         if not 1 <= args.seeds <= MAX_SEEDS:
-            raise ValueError(f"--seeds must be in 1..{MAX_SEEDS}, got {args.seeds}")
-        if out is not None and out.exists() and not args.force:
-            raise ValueError(f"--out {args.out!r} exists; give --force to replace it")
+            raise ValueError(
+                f"--seeds must be in 1..{MAX_SEEDS} (every episode is recorded), got {args.seeds}"
+            )
         problem = file_problem(out) if out is not None else None
         if problem is not None:
             raise ValueError(f"--out {args.out}: {problem}")
+        if out is not None and out.exists() and not args.force:
+            raise ValueError(f"--out {args.out!r} exists; give --force to replace it")
         rows = estimate_rows(suite.version, args.seeds, progress=True)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -138,9 +144,14 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _print(rows: list[dict[str, Any]]) -> None:
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
-    t = Table(title="contour RMS [mm]: exact (the scores') / eq. 40 (the paper's), mean over seeds")
+    t = Table(
+        title=escape(
+            "contour RMS [mm]: exact (the scores') / eq. 40 (the paper's), mean over seeds"
+        )
+    )
     for col in ("scenario", "split", "method", "exact", "eq. 40", "eq. 40 / exact"):
         t.add_column(col, justify="left" if col in ("scenario", "split", "method") else "right")
     for r in rows:

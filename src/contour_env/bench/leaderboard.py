@@ -582,6 +582,9 @@ def _join_blocks(parts: list) -> tuple:
         "n_seeds": sum(p[4]["n_seeds"] for p in parts),
         "seconds": sum(p[4]["seconds"] for p in parts),
         "tasks": len(parts),
+        # any block's worker compiled: the job's time includes it (and which workers did)
+        "compiled": any(p[4].get("compiled") for p in parts),
+        "compiled_pids": sorted({p[4]["pid"] for p in parts if p[4].get("compiled")}),
     }
     return mname, sname, m, traj, info
 
@@ -826,7 +829,7 @@ def _check_args(args) -> None:
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     cpus = os.cpu_count() or 1
-    if args.workers > cpus and args.ray is None:  # each is a process, all started at once
+    if args.workers > cpus and not args.ray:  # each a process (a local Ray's too); a cluster's own
         raise ValueError(f"--workers must be at most {cpus} (the CPUs here), got {args.workers}")
     if args.trust_agent_code and not args.agent:
         raise ValueError(

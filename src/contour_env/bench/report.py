@@ -61,6 +61,18 @@ def _scenario_table(w, scen, methods, row_of, cell, with_split: bool) -> None:
         w(f"| {s}{det} | {split}" + " | ".join(cells) + " |\n")
 
 
+def _by_ratio(r: dict) -> tuple[bool, float]:
+    """Sort key of aggregate rows: by relative contour RMS, an undefined (NaN) ratio last."""
+    x = r["rel_contour"]
+    return (x is None or x != x, 0.0 if x is None or x != x else x)
+
+
+def _vs_base(r: dict) -> str:
+    """An agent's aggregate contour RMS over its base's with its interval; "-" for a method
+    without a scored base."""
+    return _ci(r, "vs_base") if r.get("vs_base") is not None else "-"
+
+
 def _dominates(r: dict) -> str:
     """The dominance cell: "yes (CI)" when both paired intervals lie below 1."""
     if r.get("dominates_ref") is None:
@@ -116,7 +128,14 @@ def _compiled_note(timing: dict) -> str:
     n = timing.get("compiled_jobs") or 0
     if not n:
         return ""
-    workers = len({j["pid"] for j in timing.get("jobs", []) if j.get("compiled")})
+    workers = len(
+        {
+            pid
+            for j in timing.get("jobs", [])
+            if j.get("compiled")
+            for pid in (j.get("compiled_pids") or [j["pid"]])
+        }
+    )
     who = "its worker" if workers == 1 else f"{workers} of its workers"
     return (
         f" for a warm run; {who} compiled the simulator first, which later runs load from "
@@ -143,15 +162,16 @@ def _aggregate_markdown(w, summary: dict) -> None:
     """One table per aggregate group (all, each split), methods sorted by relative contour."""
     for group in dict.fromkeys(r["group"] for r in summary["aggregate"]):
         rows = [r for r in summary["aggregate"] if r["group"] == group]
-        rows.sort(key=lambda r: r["rel_contour"])
+        rows.sort(key=_by_ratio)
         w(f"## {group} ({rows[0]['n_scenarios']} scenarios)\n\n")
         w(
             f"| method | contour RMS / {rows[0]['reference']} (geo. mean) "
             f"| chattering / {rows[0]['reference']} (geo. mean) | dominates | saturation share "
             "| contour RMS [mm] | contour max [mm] | joint 1 [mrad] | joint 2 [mrad] | "
-            "torque RMS | chattering | residual share | mean rank | do-no-harm |\n"
+            "torque RMS | chattering | residual share | mean rank | contour RMS / its base "
+            "(geo. mean) | do-no-harm |\n"
         )
-        w("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n")
+        w("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n")
         for r in rows:
             harm = (
                 "-" if r["harm_scenarios"] is None else (", ".join(r["harm_scenarios"]) or "none")
@@ -163,7 +183,7 @@ def _aggregate_markdown(w, summary: dict) -> None:
                 f"{_fmt(r['contour_max'], 2, 1e3)} | {_fmt(r['joint1_rms'], 2, 1e3)} | "
                 f"{_fmt(r['joint2_rms'], 2, 1e3)} | {_fmt(r['torque_rms'], 1)} | "
                 f"{_fmt(r['chattering'], 1, 1e-3)} | {_fmt(r['residual_share'], 3)} | "
-                f"{r['mean_rank']:.2f} | {harm} |\n"
+                f"{r['mean_rank']:.2f} | {_vs_base(r)} | {harm} |\n"
             )
         w("\n")
 
@@ -184,7 +204,7 @@ def _per_scenario_markdown(w, summary: dict) -> None:
     if agents:
         w(
             "## Do-no-harm: contour RMS / the base controller's (paired 95 % CI; "
-            f"⚠ where the mean ratio is above {1 + HARM_THRESHOLD:g})\n\n"
+            f"⚠ where the ratio of the means is above {1 + HARM_THRESHOLD:g})\n\n"
         )
         w("| scenario | " + " | ".join(agents) + " |\n")
         w("|---|" + "---|" * len(agents) + "\n")
@@ -262,9 +282,7 @@ def print_summary(summary: dict) -> None:
 
     console = Console(width=max(Console().width, 200))
     for group in dict.fromkeys(r["group"] for r in summary["aggregate"]):
-        rows = sorted(
-            (r for r in summary["aggregate"] if r["group"] == group), key=lambda r: r["rel_contour"]
-        )
+        rows = sorted((r for r in summary["aggregate"] if r["group"] == group), key=_by_ratio)
         t = Table(title=escape(f"{group}: {rows[0]['n_scenarios']} scenarios"))
         for col in (
             "method",
@@ -277,6 +295,7 @@ def print_summary(summary: dict) -> None:
             "joint 2 [mrad]",
             "chattering [kN m/s]",
             "mean rank",
+            "contour / its base (95% CI)",
             "do-no-harm",
         ):
             t.add_column(escape(col), justify="left" if col == "method" else "right")
@@ -295,6 +314,7 @@ def print_summary(summary: dict) -> None:
                 _fmt(r["joint2_rms"], 2, 1e3),
                 _fmt(r["chattering"], 1, 1e-3),
                 f"{r['mean_rank']:.2f}",
+                _vs_base(r),
                 harm,
             )
         console.print(t)

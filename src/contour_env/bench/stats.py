@@ -8,7 +8,14 @@ the seeds of every scenario jointly: one resample of the seed indices for every 
 as many seeds (the board scores each on seeds first_seed, first_seed + 1, ...), since seed k
 draws the same world in every scenario (the same mismatch, noise, fault draws), and the
 scenarios' scores are correlated through it. The interval is seed noise only: the scenarios are
-the suite's, not resampled. The headline is relative: the geometric mean over scenarios
+the suite's, not resampled. Scenarios with different seed counts (a scenario file's own
+``seeds``) are resampled apart, though their seeds overlap (0..n-1 is a prefix of 0..m-1); a
+random scenario on one seed adds no variance to an aggregate that also holds others.
+
+Undefined values: a reference that diverged (inf) or gave no score (NaN) in a scenario makes
+every method's ratio to it NaN in every group holding that scenario (a ratio of 0 would read
+as perfect); a NaN mean ranks last (as inf does) and counts as harm against its base, since
+it cannot be shown within 5 % of it. The headline is relative: the geometric mean over scenarios
 of a method's contour RMS divided by the reference's (CCCANTSMC with the paper's gains), seeds
 paired. Beside it, on the same scale: chattering relative to the reference, the saturation
 share (the fraction of ticks at the torque limit, where the engine reports it), and whether the
@@ -124,9 +131,9 @@ def relative_ci(xs: list[np.ndarray], refs: list[np.ndarray], n_boot: int = N_BO
             raise ValueError(
                 f"relative_ci pairs seeds: got {x.size} scores against {r.size} reference ones"
             )
-    if not all(np.isfinite(np.mean(r)) for r in refs):
-        # A diverged (inf) or missing (NaN) reference: a ratio to it says nothing (x / inf = 0
-        # read as a perfect score), so the ratio is undefined, not 0.
+    if not all(np.isfinite(np.mean(r)) and np.mean(r) > 0 for r in refs):
+        # A diverged (inf), missing (NaN) or zero reference: a ratio to it says nothing
+        # (x / inf = 0 read as a perfect score), so the ratio is undefined, not 0.
         return float("nan"), float("nan"), float("nan")
     with np.errstate(divide="ignore", invalid="ignore"):
         sizes = tuple(x.size for x in xs)
@@ -222,7 +229,9 @@ def _aggregate_row(
     deterministic: set[str],
 ) -> dict:
     """Method ``m`` over the scenarios ``names`` of group ``gname``: ratios to ``ref``,
-    dominance, aggregate scores, mean rank and the scenarios where it does harm."""
+    dominance, aggregate scores, mean rank, the scenarios where it does harm and, for an agent
+    with a scored base, its contour RMS over the base's (``vs_base``: the same paired
+    geometric mean as the headline's)."""
     row = {"method": m.name, "group": gname, "n_scenarios": len(names), "reference": ref}
     row["rel_contour"], row["rel_contour_lo"], row["rel_contour_hi"] = relative_ci(
         [scores[m.name][n]["contour_rms"] for n in names],
@@ -240,6 +249,13 @@ def _aggregate_row(
         # ... and the seeds resolve it: both intervals below 1.
         row["dominates_ref_ci"] = bool(
             row["rel_contour_hi"] < 1.0 and row["rel_chattering_hi"] < 1.0
+        )
+    if m.base is not None and m.base in scores:
+        # The agent over its own base on the same scale, seeds paired: how far it beats (or
+        # trails) the law it adds to, with the interval the headline's ratio has.
+        row["vs_base"], row["vs_base_lo"], row["vs_base_hi"] = relative_ci(
+            [scores[m.name][n]["contour_rms"] for n in names],
+            [scores[m.base][n]["contour_rms"] for n in names],
         )
     for k in SCORES:
         xs = [scores[m.name][n].get(k, np.full(1, np.nan)) for n in names]
