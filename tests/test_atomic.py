@@ -163,3 +163,21 @@ def test_replace_problem_guards_what_force_would_delete(tmp_path, monkeypatch):
     assert replace_problem(other, ("m.json", "n.csv"), "a board") is None
     assert "home folder" in replace_problem(os.path.expanduser("~"), ("m.json",), "a board")
     assert (other / "notes.txt").read_text() == "keep"  # it only looks
+
+
+def test_out_file_check_names_a_folder_before_offering_force(tmp_path):
+    """An --out that is a folder was told "exists; give --force", and then with --force "is a
+    folder" (the transfer probe, contour_estimate): the folder is named first now."""
+    from contour_env.learn.atomic import out_file_check
+
+    with pytest.raises(
+        ValueError, match=rf"^--out {tmp_path}: {tmp_path} is a folder; expected a file$"
+    ):
+        out_file_check(tmp_path, force=False)
+    f = tmp_path / "x.json"
+    out_file_check(f, force=False)  # a new file: fine
+    f.write_text("{}")
+    with pytest.raises(ValueError, match="exists; give --force to replace it$"):
+        out_file_check(f, force=False)
+    out_file_check(f, force=True)
+    assert f.read_text() == "{}"  # checked, never touched

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from contour_env.bench.runtime import Progress
-from contour_env.learn.atomic import file_problem, write_atomic
+from contour_env.learn.atomic import out_file_check, write_atomic
 
 __all__ = ["estimate_rows", "main"]
 
@@ -119,11 +119,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ValueError(
                 f"--seeds must be in 1..{MAX_SEEDS} (every episode is recorded), got {args.seeds}"
             )
-        problem = file_problem(out) if out is not None else None
-        if problem is not None:
-            raise ValueError(f"--out {args.out}: {problem}")
-        if out is not None and out.exists() and not args.force:
-            raise ValueError(f"--out {args.out!r} exists; give --force to replace it")
+        if out is not None:
+            out_file_check(args.out, args.force)
         rows = estimate_rows(suite.version, args.seeds, progress=True)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)

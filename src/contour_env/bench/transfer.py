@@ -42,7 +42,7 @@ import numpy as np
 
 from contour_env.bench.runtime import Progress
 from contour_env.bench.stats import relative_ci
-from contour_env.learn.atomic import file_problem, write_atomic
+from contour_env.learn.atomic import out_file_check, write_atomic
 
 __all__ = ["PROBES", "probe_scenarios", "transfer_rows", "main"]
 
@@ -275,13 +275,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
     out = Path(args.out) if args.out else None
     try:
-        if out is not None and out.exists() and not args.force:
-            raise ValueError(f"--out {args.out!r} exists; give --force to replace it")
+        if out is not None:
+            out_file_check(args.out, args.force)
         if args.first_seed < 0:
             raise ValueError(f"--first-seed must be a non-negative integer, got {args.first_seed}")
-        problem = file_problem(out) if out is not None else None
-        if problem is not None:
-            raise ValueError(f"--out {args.out}: {problem}")
         _check_n_seeds(args.seeds)
         probe_scenarios(args.world)  # a bad --world: one line, before any agent runs
         names = {}

@@ -29,6 +29,7 @@ __all__ = [
     "file_mode",
     "file_problem",
     "folder_problem",
+    "out_file_check",
     "replace_problem",
     "unwritable",
     "write_atomic",
@@ -79,6 +80,18 @@ def file_problem(path: str | os.PathLike) -> str | None:
     if p.is_dir():
         return f"{p} is a folder; expected a file"
     return folder_problem(p.parent)
+
+
+def out_file_check(path: str | os.PathLike, force: bool, flag: str = "--out") -> None:
+    """One line (``ValueError``) if ``path`` cannot be a command's output file: it could not be
+    written (:func:`file_problem`: a folder there, a file in the way, no write access), or it
+    exists and ``force`` is not given; checked in that order, so a folder is not offered
+    ``--force``."""
+    problem = file_problem(path)
+    if problem is not None:
+        raise ValueError(f"{flag} {path}: {problem}")
+    if Path(path).exists() and not force:
+        raise ValueError(f"{flag} {str(path)!r} exists; give --force to replace it")
 
 
 def replace_problem(folder: str | os.PathLike, markers: Sequence[str], what: str) -> str | None:
