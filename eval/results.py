@@ -12,9 +12,11 @@ the suite the shipped agents were trained on). The tables come from:
 
 * ``agents/*/config.yaml``: the config of each shipped agent's run folder (``train/train.py``
   writes it, ``--export`` copies it); ``agents/cccantsmc_tuned.yaml`` for the tuned baseline;
-* ``docs/data/leaderboard_v<N>.json``: a trimmed copy (provenance, summary, the paper's Table 2;
-  not the raw per-seed scores) of a ``leaderboard.json`` that ``eval/leaderboard.py --suite vN
-  --out DIR`` wrote; ``--leaderboard DIR/leaderboard.json`` replaces the copy of its version;
+* ``docs/data/leaderboard_v<N>.json``: a trimmed copy (provenance, summary, the paper's Table 2,
+  and of the per-seed scores only contour RMS and chattering, from which the headline's
+  intervals recompute: ``tests/test_board_copies.py``) of a ``leaderboard.json`` that
+  ``eval/leaderboard.py --suite vN --out DIR`` wrote; ``--leaderboard DIR/leaderboard.json``
+  replaces the copy of its version;
 * the suite files, ``src/contour_env/data/suite.yaml`` (v1) and ``suite_v2.yaml``.
 
     python eval/leaderboard.py --suite v1 --force                      # out/leaderboard/
@@ -259,9 +261,15 @@ class Sources:
         return yaml.safe_load(path.read_text()) if path.exists() else None
 
 
+#: Per-seed scores a trimmed copy keeps (``raw``): those of the relative headline, so that its
+#: intervals can be recomputed from the copy itself.
+RAW_KEYS = ("contour_rms", "chattering")
+
+
 def trim_leaderboard(doc: dict) -> dict:
     """The part of a ``leaderboard.json`` the docs use: provenance, the summary rows with the
-    keys of ``_ROW_KEYS`` and every aggregate row, and the paper's Table 2."""
+    keys of ``_ROW_KEYS`` and every aggregate row, the paper's Table 2 and the per-seed scores
+    of ``RAW_KEYS`` (``raw``, where the run wrote them)."""
     for key in ("provenance", "summary"):
         if key not in doc:
             raise ResultsError(f"leaderboard JSON has no {key!r} key: not a leaderboard.json")
@@ -269,11 +277,17 @@ def trim_leaderboard(doc: dict) -> dict:
     keep = ("name", "kind", "controller", "path", "base")
     prov["methods"] = [{k: m.get(k) for k in keep} for m in doc["provenance"].get("methods", [])]
     per = [{k: r[k] for k in _ROW_KEYS if k in r} for r in doc["summary"]["per_scenario"]]
-    return {
+    out = {
         "provenance": prov,
         "summary": {"per_scenario": per, "aggregate": doc["summary"]["aggregate"]},
         "paper_table2": doc.get("paper_table2"),
     }
+    if isinstance(doc.get("raw"), dict):  # the per-seed scores the headline's intervals resample
+        out["raw"] = {
+            m: {sc: {k: v[k] for k in RAW_KEYS if k in v} for sc, v in by.items()}
+            for m, by in doc["raw"].items()
+        }
+    return out
 
 
 # ---------------------------------------------------------------- formatting

@@ -306,7 +306,9 @@ def _untrimmed_board(tmp_path: Path, version: int) -> tuple[Path, dict]:
     """The committed board of suite ``version`` as eval/leaderboard.py writes one (its
     per-episode scores under "raw", the provenance's methods in full)."""
     doc = json.loads((ROOT / "docs" / "data" / f"leaderboard_v{version}.json").read_text())
-    doc["raw"] = {"PID": {"paper": {"contour_rms": [0.1]}}}
+    for by in doc["raw"].values():  # every score per seed, as the board writes them
+        for v in by.values():
+            v["joint1_rms"] = list(v["contour_rms"])
     for m in doc["provenance"]["methods"]:
         m["params"] = {"gains": [1.0]}
     path = tmp_path / f"lb{version}.json"
@@ -320,7 +322,11 @@ def test_a_new_leaderboard_is_trimmed_and_rendered(tmp_path):
     given, doc = _untrimmed_board(tmp_path, 1)
     assert results.main(["--root", str(root), "--leaderboard", str(given)]) == 0
     trimmed = json.loads((root / results.LEADERBOARD).read_text())
-    assert "raw" not in trimmed and trimmed == results.trim_leaderboard(trimmed)
+    # Of the per-seed scores only those the headline resamples are kept.
+    assert {k for by in trimmed["raw"].values() for v in by.values() for k in v} == set(
+        results.RAW_KEYS
+    )
+    assert trimmed == results.trim_leaderboard(trimmed)
     readme = (root / "docs" / "results.md").read_text()  # the v1 headline, with the agents
     head = readme.split("results.py: headline begin -->", 1)[1].split("<!--", 1)[0]
     rows = [r for r in head.split("\n") if r.startswith("| `")]
