@@ -323,7 +323,9 @@ def _board_seeds(v: Sources) -> int:
     return len(v.leaderboard["provenance"].get("seeds", []))
 
 
-def _source_line(src: Sources, seeds: bool = True) -> str:
+def _source_line(src: Sources, seeds: bool = True, agents: bool = True) -> str:
+    """The table's source: the copy, its suite, seeds, commit and date; with ``agents`` (a
+    table that shows the board's agents), the note naming those that observe the true state."""
     p = src.leaderboard["provenance"]
     dirty = " (dirty tree)" if p.get("git_dirty") else ""
     commit = (p.get("git_commit") or "unknown")[:10]
@@ -335,7 +337,7 @@ def _source_line(src: Sources, seeds: bool = True) -> str:
         " *Privileged observation: " + ", ".join(f"`{n}`" for n in privileged) + " observe the "
         "plant's true state (`observe='true'`, or trained before the option existed); every "
         "other method sees what its controller measures.*"
-        if privileged and seeds
+        if privileged and seeds and agents
         else ""
     )
     return (
@@ -641,7 +643,7 @@ def table_suite_comparison(src: Sources) -> str:
                     _f(a.get("contour_rms"), 3, 1e3),
                 ]
             )
-        lines.append(_source_line(view))
+        lines.append(_source_line(view, agents=False))  # classical methods only
     header = ["method", "suite", "train", "validation", "test", "whole suite"]
     header += ["chattering / CCCANTSMC", "saturation share", "contour RMS (mm)"]
     return (
