@@ -353,11 +353,9 @@ def _groups(src: Sources) -> list[str]:
 def _agg(src: Sources, group: str) -> list[dict]:
     rows = [r for r in src.leaderboard["summary"]["aggregate"] if r["group"] == group]
 
-    def key(r):  # an undefined (NaN, JSON null) ratio last
-        x = r.get("rel_contour")
-        return (x is None or x != x, 0.0 if x is None or x != x else x)
+    from contour_env.bench.stats import by_relative_contour
 
-    return sorted(rows, key=key)
+    return sorted(rows, key=by_relative_contour)
 
 
 def _harm(r: dict) -> str:

@@ -11,7 +11,7 @@ import csv
 import io
 from collections.abc import Sequence
 
-from contour_env.bench.stats import HARM_THRESHOLD, SCORES
+from contour_env.bench.stats import HARM_THRESHOLD, SCORES, by_relative_contour
 
 __all__ = ["render_markdown", "render_csv", "print_summary"]
 
@@ -59,12 +59,6 @@ def _scenario_table(w, scen, methods, row_of, cell, with_split: bool) -> None:
         split = f"{row_of[s, methods[0]]['split']} | " if with_split else ""
         det = " (deterministic, 1 seed)" if row_of[s, methods[0]].get("deterministic") else ""
         w(f"| {s}{det} | {split}" + " | ".join(cells) + " |\n")
-
-
-def _by_ratio(r: dict) -> tuple[bool, float]:
-    """Sort key of aggregate rows: by relative contour RMS, an undefined (NaN) ratio last."""
-    x = r["rel_contour"]
-    return (x is None or x != x, 0.0 if x is None or x != x else x)
 
 
 def _vs_base(r: dict) -> str:
@@ -162,7 +156,7 @@ def _aggregate_markdown(w, summary: dict) -> None:
     """One table per aggregate group (all, each split), methods sorted by relative contour."""
     for group in dict.fromkeys(r["group"] for r in summary["aggregate"]):
         rows = [r for r in summary["aggregate"] if r["group"] == group]
-        rows.sort(key=_by_ratio)
+        rows.sort(key=by_relative_contour)
         w(f"## {group} ({rows[0]['n_scenarios']} scenarios)\n\n")
         w(
             f"| method | contour RMS / {rows[0]['reference']} (geo. mean) "
@@ -282,7 +276,9 @@ def print_summary(summary: dict) -> None:
 
     console = Console(width=max(Console().width, 200))
     for group in dict.fromkeys(r["group"] for r in summary["aggregate"]):
-        rows = sorted((r for r in summary["aggregate"] if r["group"] == group), key=_by_ratio)
+        rows = sorted(
+            (r for r in summary["aggregate"] if r["group"] == group), key=by_relative_contour
+        )
         t = Table(title=escape(f"{group}: {rows[0]['n_scenarios']} scenarios"))
         for col in (
             "method",

@@ -12,14 +12,16 @@ the suite's, not resampled. Scenarios with different seed counts (a scenario fil
 ``seeds``) are resampled apart, though their seeds overlap (0..n-1 is a prefix of 0..m-1); a
 random scenario on one seed adds no variance to an aggregate that also holds others.
 
+The headline is relative: the geometric mean over scenarios of a method's contour RMS divided
+by the reference's (CCCANTSMC with the paper's gains), seeds paired. Beside it, on the same
+scale: chattering relative to the reference, the saturation share (the fraction of ticks at the
+torque limit, where the engine reports it), and whether the method dominates the reference on
+(contour RMS, chattering).
+
 Undefined values: a reference that diverged (inf) or gave no score (NaN) in a scenario makes
 every method's ratio to it NaN in every group holding that scenario (a ratio of 0 would read
 as perfect); a NaN mean ranks last (as inf does) and counts as harm against its base, since
-it cannot be shown within 5 % of it. The headline is relative: the geometric mean over scenarios
-of a method's contour RMS divided by the reference's (CCCANTSMC with the paper's gains), seeds
-paired. Beside it, on the same scale: chattering relative to the reference, the saturation
-share (the fraction of ticks at the torque limit, where the engine reports it), and whether the
-method dominates the reference on (contour RMS, chattering).
+it cannot be shown within 5 % of it.
 
 A deterministic scenario (its episodes do not depend on the seed) is scored on one seed: its
 rows carry ``deterministic: True`` and no interval (None), rather than a zero-width one. A random
@@ -46,6 +48,7 @@ __all__ = [
     "relative_ci",
     "dominance",
     "interval_within",
+    "by_relative_contour",
     "summarize_results",
 ]
 
@@ -151,6 +154,14 @@ def dominance(rel_contour: float, rel_chattering: float) -> bool:
     return bool(
         rel_contour <= 1.0 and rel_chattering <= 1.0 and (rel_contour < 1.0 or rel_chattering < 1.0)
     )
+
+
+def by_relative_contour(row: dict) -> tuple[bool, float]:
+    """Sort key of aggregate rows: by relative contour RMS, an undefined ratio (NaN, or None as
+    JSON writes it) last."""
+    x = row.get("rel_contour")
+    undefined = x is None or x != x
+    return undefined, 0.0 if undefined else x
 
 
 def interval_within(ratio: float, lo: float, hi: float, tol: float = RESOLUTION_TOL) -> bool:

@@ -320,21 +320,21 @@ def load_policy(path: str, cfg: dict, trust_agent_code: bool = False):
 
 
 def _kwargs_source(cfg: dict) -> str:
-    """Where an agent's ``env_kwargs`` were read from, for a message that asks to check them."""
+    """Where an agent's ``env_kwargs`` were read from, as the end of a message asking to check
+    them."""
     if cfg.get("object") is not None or "algo" not in cfg:
         return "the object's env_kwargs"
     if cfg.get("safe"):
-        return f"its {Path(cfg['safe']).name}"
+        return f"env_kwargs in its {Path(cfg['safe']).name}"
     if cfg.get("zoo_args"):
-        return f"its zoo run's {cfg['zoo_args']}"
-    return "its config.yaml"
+        return f"env_kwargs in its zoo run's {cfg['zoo_args']}"
+    return "env_kwargs in its config.yaml"
 
 
-def _check_spaces(policy, obs_dim: int, act_dim: int, name: str, cfg: dict | None = None) -> None:
+def _check_spaces(policy, obs_dim: int, act_dim: int, name: str, cfg: dict) -> None:
     obs_space = getattr(policy, "observation_space", None)
     act_space = getattr(policy, "action_space", None)
-    where = _kwargs_source(cfg if cfg is not None else {"algo": None})
-    where = where if where.endswith("env_kwargs") else f"env_kwargs in {where}"
+    where = _kwargs_source(cfg)
     if obs_space is not None and tuple(obs_space.shape) != (obs_dim,):
         raise ValueError(
             f"agent {name!r} expects observations of shape {tuple(obs_space.shape)}, "
