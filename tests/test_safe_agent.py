@@ -558,6 +558,16 @@ def _rewrite_norm(folder: Path, change) -> None:
     _edit_spec(folder, lambda s: s["normalize"].update(sha256=sha256_file(n)))
 
 
+def _bfloat16_norm(folder: Path) -> None:
+    """obs_norm.safetensors' arrays as bfloat16 (a dtype numpy has no type for)."""
+    import torch
+    from safetensors.torch import save_file
+
+    n = folder / "obs_norm.safetensors"
+    save_file({k: torch.zeros(3, dtype=torch.bfloat16) for k in ("mean", "var")}, str(n))
+    _edit_spec(folder, lambda s: s["normalize"].update(sha256=sha256_file(n)))
+
+
 def _edit_text(folder: Path, edit) -> None:
     f = folder / AGENT_FILE
     f.write_text(edit(f.read_text()))
@@ -669,8 +679,43 @@ HOSTILE.update(
             lambda f: _edit_spec(f, lambda s: s["policy"].update({"class": ["x"]})),
             r"policy class \['x'\] is not one of",
         ),
+        # Dtypes: checked where the policy is built, and numpy's for the normalisation.
+        "bfloat16 weights": (
+            lambda f: _rewrite_weights(f, lambda t: {k: v.bfloat16() for k, v in t.items()}),
+            r"weight '.*' has shape \(.*\) \(torch.bfloat16\), the architecture expects .*"
+            r"\(torch.float32\)",
+        ),
+        "bfloat16 normalisation": (
+            _bfloat16_norm,
+            r"obs_norm.safetensors' holds a tensor of a dtype numpy has no type for \('BF16'\), "
+            r"expected floating-point numbers",
+        ),
     }
 )
+
+
+def test_the_weights_loaded_are_the_bytes_checked(agents, tmp_path, monkeypatch):
+    """The weights are read once: a file replaced after its sha256 was checked (by a valid
+    file of the same architecture) is not what the policy loads."""
+    import contour_env.learn.safe_agent as sa
+
+    folder = tmp_path / "agent"
+    convert(agents["ppo"][0], folder)
+    obs = np.linspace(-1.0, 1.0, agents["ppo"][1].observation_space.shape[0], dtype=np.float32)
+    before = load_safe_agent(folder).predict(obs, deterministic=True)[0]
+    check = sa.check_safe_agent
+
+    def check_then_swap(path):
+        c = check(path)
+        _rewrite_weights(folder, lambda t: {k: v + 1.0 for k, v in t.items()})
+        return c
+
+    monkeypatch.setattr(sa, "check_safe_agent", check_then_swap)
+    swapped = load_safe_agent(folder).predict(obs, deterministic=True)[0]
+    monkeypatch.setattr(sa, "check_safe_agent", check)
+    after = load_safe_agent(folder).predict(obs, deterministic=True)[0]
+    np.testing.assert_array_equal(swapped, before)
+    assert not np.array_equal(after, before)  # the swap does change the policy
 
 
 @pytest.mark.parametrize("case", sorted(HOSTILE))

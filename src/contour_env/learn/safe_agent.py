@@ -989,8 +989,10 @@ def export_policy(
 
 
 # ---------------------------------------------------------------- reading
-def _data_file(folder: Path, entry: Any, what: str) -> Path:
-    """The file an ``agent.yaml`` entry names (beside it), its size and sha256 checked."""
+def _data_file(folder: Path, entry: Any, what: str) -> tuple[Path, bytes]:
+    """The file an ``agent.yaml`` entry names (beside it) and its bytes, read once: their size
+    and sha256 checked, and the safetensors header's length. What is loaded is these bytes,
+    so the file cannot change between the check and the load."""
     if not isinstance(entry, Mapping) or not isinstance(entry.get("file"), str):
         raise ValueError(f"{what}: expected a mapping with file and sha256")
     fname = entry["file"]
@@ -1000,17 +1002,21 @@ def _data_file(folder: Path, entry: Any, what: str) -> Path:
         )
     path = folder / fname
     _check_in_folder(path, folder, what)
-    size = path.stat().st_size
+    with open(path, "rb") as f:
+        size = os.fstat(f.fileno()).st_size
+        if size <= MAX_WEIGHTS_BYTES:
+            data = f.read(MAX_WEIGHTS_BYTES + 1)
+            size = len(data)  # a file that grew since the fstat
     if size > MAX_WEIGHTS_BYTES:
         raise ValueError(f"{what}: {str(path)!r} has {size} bytes, more than {MAX_WEIGHTS_BYTES}")
-    digest = sha256_file(path)
+    digest = hashlib.sha256(data).hexdigest()
     if entry.get("sha256") != digest:
         raise ValueError(
             f"{what}: {str(path)!r} has sha256 {digest}, agent.yaml says "
             f"{entry.get('sha256')!r:.80} (a changed or truncated file)"
         )
-    _header_size(path, what)
-    return path
+    _header_size(data, path, what)
+    return path, data
 
 
 def _check_in_folder(path: Path, folder: Path, what: str) -> None:
@@ -1029,13 +1035,11 @@ def _check_in_folder(path: Path, folder: Path, what: str) -> None:
         raise ValueError(f"{what}: {str(path)!r} is {kind} (expected a file)")
 
 
-def _header_size(path: Path, what: str) -> None:
+def _header_size(data: bytes, path: Path, what: str) -> None:
     """The safetensors header's length (the file's first 8 bytes) is at most
     :data:`MAX_HEADER_BYTES`, before safetensors parses it (a file too short for its header
     is left to safetensors, which says it is not readable)."""
-    with open(path, "rb") as f:
-        head = f.read(8)
-    n = int.from_bytes(head, "little") if len(head) == 8 else 0
+    n = int.from_bytes(data[:8], "little") if len(data) >= 8 else 0
     if n > MAX_HEADER_BYTES:
         raise ValueError(
             f"{what}: {str(path)!r} has a header of {n} bytes, expected a safetensors header "
@@ -1043,17 +1047,39 @@ def _header_size(path: Path, what: str) -> None:
         )
 
 
-def _read_tensors(path: Path, module: str, what: str) -> dict:
+def _read_tensors(data: bytes, path: Path, module: str, what: str) -> dict:
+    """The tensors of a safetensors file's ``data`` (as :func:`_data_file` read and checked
+    them), with ``safetensors.<module>``; an unreadable file is one line."""
     import importlib
 
     from safetensors import SafetensorError
 
     try:
-        return importlib.import_module(f"safetensors.{module}").load_file(str(path))
+        return importlib.import_module(f"safetensors.{module}").load(data)
+    except (KeyError, TypeError) as exc:  # numpy has no type for e.g. BF16
+        msg = " ".join(str(exc).split())[:80]
+        raise ValueError(
+            f"{what}: {str(path)!r} holds a tensor of a dtype numpy has no type for ({msg}), "
+            "expected floating-point numbers (F16, F32 or F64)"
+        ) from None
     except (SafetensorError, OSError, ValueError) as exc:
         msg = " ".join(str(exc).split())
         raise ValueError(
             f"{what}: {str(path)!r} is not a readable safetensors file ({msg})"
+        ) from None
+
+
+def _tensor_shapes(data: bytes, path: Path, what: str) -> list[list[int]]:
+    """The shape of every tensor in the weights' ``data``, parsed and checked by safetensors
+    without building any array (so without torch)."""
+    from safetensors import SafetensorError, deserialize
+
+    try:
+        return [t["shape"] for _, t in deserialize(data)]
+    except (SafetensorError, OSError, ValueError) as exc:
+        msg = " ".join(str(exc).split())
+        raise ValueError(
+            f"{what}: weights: {str(path)!r} is not a readable safetensors file ({msg})"
         ) from None
 
 
@@ -1155,13 +1181,12 @@ def check_safe_agent(path: str | Path) -> dict:
     in the folder, not links out of it) and their hashes, the safetensors headers (at most
     :data:`MAX_HEADER_BYTES`; the weights at least as many as the architecture's hidden
     layers need) and the normalisation arrays (finite, ``var >= 0``). Returns the checked
-    parts (``spec``, ``cls``, ``kwargs``, the spaces, ``weights_file``, ``normalizer``,
-    ``files``).
+    parts (``spec``, ``cls``, ``kwargs``, the spaces, ``weights_file`` and ``weights``, its
+    bytes as checked, which :func:`load_safe_agent` loads, ``normalizer``, ``files``).
 
     It builds no torch module and runs no torch computation, so a process that forks workers
     afterwards (the leaderboard's pool) has started no thread pool they would inherit.
     """
-    from safetensors import SafetensorError, safe_open
 
     p = Path(path)
     if p.is_dir():
@@ -1178,15 +1203,8 @@ def check_safe_agent(path: str | Path) -> dict:
     obs_space = _space_from_dict(spec["observation_space"], f"{what}: observation_space")
     act_space = _space_from_dict(spec["action_space"], f"{what}: action_space")
     _check_env_kwargs(p, spec["env_kwargs"], obs_space, act_space, what)
-    weights_file = _data_file(p.parent, spec.get("weights"), f"{what}: weights")
-    try:
-        with safe_open(str(weights_file), framework="numpy") as f:
-            held = sum(math.prod(f.get_slice(k).get_shape()) for k in f.keys())
-    except (SafetensorError, OSError, ValueError) as exc:
-        msg = " ".join(str(exc).split())
-        raise ValueError(
-            f"{what}: weights: {str(weights_file)!r} is not a readable safetensors file ({msg})"
-        ) from None
+    weights_file, weights = _data_file(p.parent, spec.get("weights"), f"{what}: weights")
+    held = sum(math.prod(shape) for shape in _tensor_shapes(weights, weights_file, what))
     least = _least_parameters(cls, kwargs, obs_space, act_space)
     if least > held:  # checked before the policy is built: it would allocate them all
         raise ValueError(
@@ -1197,8 +1215,8 @@ def check_safe_agent(path: str | Path) -> dict:
     normalizer = None
     norm = spec.get("normalize")
     if norm is not None:
-        norm_file = _data_file(p.parent, norm, f"{what}: normalize")
-        arrays = _read_tensors(norm_file, "numpy", f"{what}: normalize")
+        norm_file, norm_data = _data_file(p.parent, norm, f"{what}: normalize")
+        arrays = _read_tensors(norm_data, norm_file, "numpy", f"{what}: normalize")
         shape = obs_space.shape
         for key in ("mean", "var"):
             a = arrays.get(key)
@@ -1238,6 +1256,7 @@ def check_safe_agent(path: str | Path) -> dict:
         "observation_space": obs_space,
         "action_space": act_space,
         "weights_file": weights_file,
+        "weights": weights,
         "normalizer": normalizer,
         "files": files,
     }
@@ -1252,7 +1271,7 @@ def load_safe_agent(path: str | Path) -> SafeAgent:
 
     c = check_safe_agent(path)
     what = f"agent file {str(c['path'])!r}"
-    tensors = _read_tensors(c["weights_file"], "torch", f"{what}: weights")
+    tensors = _read_tensors(c["weights"], c["weights_file"], "torch", f"{what}: weights")
     kwargs = dict(c["kwargs"])
     # The weights loaded below replace every initial one, so the orthogonal initialisation
     # (QR factorisations: tens of ms with two busy threads, for every job the leaderboard
