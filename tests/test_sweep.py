@@ -225,6 +225,19 @@ def test_optuna_space_samples_configurations_and_repeats_seeds(tmp_path):
             {"options": {**TINY["options"], "eval_seeds": 0}, "pruning": {}},
             "but options eval_seeds is 0 (validations: none)",
         ),
+        (
+            {"space": {**TINY.get("space", {}), "eval_freq": [0, 4096]}, "pruning": {}},
+            ": pruning needs validations during training, but space eval_freq [0, 4096] can "
+            "give 0 (validations: only before and after training)",
+        ),
+        (
+            {"space": {"eval-seeds": {"randint": [0, 3]}}, "pruning": {}},
+            "but space eval-seeds {'randint': [0, 3]} can give 0 (validations: none)",
+        ),
+        (
+            {"space": {"eval_freq": {"choice": ["x", 0]}}, "pruning": {}},
+            "but space eval_freq {'choice': ['x', 0]} can give 0",
+        ),
     ],
 )
 def test_bad_sweep_file_is_one_line(tmp_path, patch, message):

@@ -303,6 +303,14 @@ def _space(doc: Mapping, where: str) -> dict[str, Any]:
     return space
 
 
+def _may_be_zero(values: Any) -> bool:
+    """Whether a space entry (a grid list or an Optuna distribution) can give 0 or less."""
+    if _is_distribution(values):
+        kind, args = next(iter(values.items()))
+        values = args if kind == "choice" else args[:1]
+    return any(_number(v) and v <= 0 for v in values)
+
+
 def _pruning(doc: Mapping, where: str) -> dict[str, Any] | None:
     pruning = doc.get("pruning")
     if pruning is None or pruning is False:
@@ -380,6 +388,13 @@ def load_sweep(path: str | Path) -> Sweep:
                 f"(validations: {what}), so ASHA would never see a result to prune by: set "
                 f"{key} > 0 or remove pruning"
             )
+        for name in (key, key.replace("_", "-")):
+            if pruning and name in space and _may_be_zero(space[name]):
+                raise UsageError(
+                    f"{where}: pruning needs validations during training, but space {name} "
+                    f"{space[name]!r} can give 0 (validations: {what}), and ASHA would never "
+                    f"see such a trial's result: keep its values > 0 or remove pruning"
+                )
     return Sweep(
         name=str(name),
         seeds=_seeds(doc, where),
