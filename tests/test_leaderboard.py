@@ -22,7 +22,7 @@ from contour_env.bench.leaderboard import (
     relative_ci,
     seeds_per_scenario,
 )
-from contour_env.bench.runtime import Progress
+from contour_env.bench.runtime import Progress, usable_cpus
 from contour_env.bench.stats import SCORES, dominance, interval_within, summarize_results
 from contour_env.control.laws import make_controller
 from contour_env.engine import simulate
@@ -216,14 +216,14 @@ def test_bad_input_one_clear_line(tmp_path, args, pattern):
         (["--first-seed", "-1"], "--first-seed must be a non-negative integer, got -1"),
         (["--acrobot", "-5"], "--acrobot must be >= 0 steps (0: not timed), got -5"),
         (
-            ["--workers", str((os.cpu_count() or 1) + 1)],
-            f"--workers must be at most {os.cpu_count() or 1} (the CPUs here), got "
-            f"{(os.cpu_count() or 1) + 1}",
+            ["--workers", str(usable_cpus() + 1)],
+            f"--workers must be at most {usable_cpus()} (the CPUs this process may use), got "
+            f"{usable_cpus() + 1}",
         ),
         (
-            ["--ray", "--workers", str((os.cpu_count() or 1) + 1)],  # a local Ray instance
-            f"--workers must be at most {os.cpu_count() or 1} (the CPUs here), got "
-            f"{(os.cpu_count() or 1) + 1}",
+            ["--ray", "--workers", str(usable_cpus() + 1)],  # a local Ray instance
+            f"--workers must be at most {usable_cpus()} (the CPUs this process may use), got "
+            f"{usable_cpus() + 1}",
         ),
         (
             ["--scenarios", "tri_loe_v2", "--split", "test"],
@@ -243,6 +243,21 @@ def test_an_empty_selection_or_a_negative_count_is_one_line(tmp_path, capsys, ar
     (err,) = capsys.readouterr().err.strip().splitlines()
     assert err.startswith(f"error: {line}")
     assert not (tmp_path / "x").exists()
+
+
+def test_workers_are_bounded_by_the_cpus_this_process_may_use(tmp_path, capsys, monkeypatch):
+    """``taskset -c 0`` or a container's cpuset: the affinity mask, not the machine's count."""
+    from contour_env.bench.leaderboard import main
+
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0}, raising=False)
+    monkeypatch.setattr(os, "cpu_count", lambda: 64)
+    assert usable_cpus() == 1
+    argv = ["--methods", "PID", "--scenarios", "paper", "--quiet", "--acrobot", "0"]
+    assert main([*argv, "--workers", "2", "--out", str(tmp_path / "x")]) == 2
+    (err,) = capsys.readouterr().err.strip().splitlines()
+    assert err == "error: --workers must be at most 1 (the CPUs this process may use), got 2"
+    monkeypatch.delattr(os, "sched_getaffinity")  # an OS with no mask: the count
+    assert usable_cpus() == 64
 
 
 def test_scenario_selection_twice_named_once_and_split_beside_a_file(tmp_path):

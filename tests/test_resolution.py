@@ -6,12 +6,12 @@ tests/test_leaderboard.py; these are the inputs a new user gets wrong.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
 
 from contour_env.bench import resolution
+from contour_env.bench.runtime import usable_cpus
 from contour_env.model.scenarios import MAX_SEEDS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -61,10 +61,13 @@ def test_bad_input_is_one_line_before_any_episode(argv, line, capsys, no_runs, m
 
 def test_more_workers_than_cpus_is_refused(capsys, no_runs):
     """``--workers 100000`` forked that many processes at once (minutes of system time)."""
-    n = (os.cpu_count() or 1) + 1
+    n = usable_cpus() + 1
     assert resolution.main(["--scenarios", "paper", "--workers", str(n)]) == 2
     err = capsys.readouterr().err
-    assert err == f"error: --workers must be at most {n - 1} (the CPUs here), got {n}\n"
+    assert (
+        err
+        == f"error: --workers must be at most {n - 1} (the CPUs this process may use), got {n}\n"
+    )
 
 
 def test_a_deterministic_scenario_still_takes_one_seed(no_runs):

@@ -39,7 +39,13 @@ import numpy as np
 
 from contour_env.bench.plots import plot_all
 from contour_env.bench.report import _timing_line, print_summary, render_csv, render_markdown
-from contour_env.bench.runtime import Progress, acrobot_steps_per_s, run_timing, user_mode
+from contour_env.bench.runtime import (
+    Progress,
+    acrobot_steps_per_s,
+    run_timing,
+    usable_cpus,
+    user_mode,
+)
 from contour_env.bench.stats import (
     HARM_THRESHOLD,
     N_BOOT,
@@ -753,7 +759,7 @@ def _add_run_args(ap: argparse.ArgumentParser) -> None:
     ap.add_argument(
         "--workers",
         type=int,
-        default=min(2, os.cpu_count() or 1),
+        default=min(2, usable_cpus()),
         help="worker processes (default: up to 2)",
     )
     ap.add_argument(
@@ -828,9 +834,11 @@ def _check_args(args) -> None:
         raise ValueError(f"--acrobot must be >= 0 steps (0: not timed), got {args.acrobot}")
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
-    cpus = os.cpu_count() or 1
+    cpus = usable_cpus()
     if args.workers > cpus and not args.ray:  # each a process (a local Ray's too); a cluster's own
-        raise ValueError(f"--workers must be at most {cpus} (the CPUs here), got {args.workers}")
+        raise ValueError(
+            f"--workers must be at most {cpus} (the CPUs this process may use), got {args.workers}"
+        )
     if args.trust_agent_code and not args.agent:
         raise ValueError(
             "--trust-agent-code applies to --agent files (the shipped agents are safe agent "

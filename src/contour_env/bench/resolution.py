@@ -31,7 +31,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -44,6 +43,7 @@ from contour_env.bench.leaderboard import (
     is_deterministic,
     seeds_per_scenario,
 )
+from contour_env.bench.runtime import usable_cpus
 from contour_env.bench.stats import REFERENCE, RESOLUTION_TOL, interval_within, relative_ci
 from contour_env.learn.atomic import file_problem, write_atomic
 from contour_env.model.scenarios import MAX_SEEDS, Scenario, get_scenario, get_suite, load_suite
@@ -223,10 +223,11 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--seeds must be at most {MAX_SEEDS}, got {args.seeds}")
         if args.workers < 1:
             raise ValueError(f"--workers must be >= 1, got {args.workers}")
-        cpus = os.cpu_count() or 1
+        cpus = usable_cpus()
         if args.workers > cpus:  # each is a process, all started at once
             raise ValueError(
-                f"--workers must be at most {cpus} (the CPUs here), got {args.workers}"
+                f"--workers must be at most {cpus} (the CPUs this process may use), got "
+                f"{args.workers}"
             )
         if args.split is not None and (args.scenarios is not None or args.scenario_file):
             given = "--scenarios" if args.scenarios is not None else "--scenario-file"

@@ -7,6 +7,8 @@
   actions, the anchor of the project's speed figures: a wall time times this rate is the run's
   cost in "Acrobot-step equivalents", comparable across machines when both are measured in the
   same run.
+* :func:`usable_cpus`: the CPUs this process may run on (its affinity mask, as ``taskset`` or a
+  container's cpuset sets it), which bounds the worker processes a command starts;
 * :func:`user_mode`: the permission bits a new folder gets under the user's umask
   (``tempfile.mkdtemp`` makes 0700 ones);
 * :func:`run_timing`: where a leaderboard run's time went (per job, per engine, worker
@@ -22,7 +24,14 @@ import time
 
 import numpy as np
 
-__all__ = ["Progress", "acrobot_steps_per_s", "user_mode", "run_timing", "GOAL_ACROBOT_STEPS"]
+__all__ = [
+    "Progress",
+    "acrobot_steps_per_s",
+    "usable_cpus",
+    "user_mode",
+    "run_timing",
+    "GOAL_ACROBOT_STEPS",
+]
 
 
 class Progress:
@@ -135,6 +144,15 @@ def acrobot_steps_per_s(steps: int = 10_000, seed: int = 0) -> float:
     rate = steps / (time.perf_counter() - t0)
     env.close()
     return rate
+
+
+def usable_cpus() -> int:
+    """The CPUs this process may run on: its affinity mask where the OS has one (Linux), else
+    ``os.cpu_count()``; at least 1."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
 
 
 def user_mode(folder: bool = True) -> int:
