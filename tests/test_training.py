@@ -384,6 +384,10 @@ def test_validator_guard_counts_in_harm_alone(runs, tmp_path):
     copy = tmp_path / "run"
     shutil.copytree(run, copy)
     args = [str(copy), "--seeds", "2", "--first-seed", "30", "--every", "2"]
+    with pytest.raises(rv.UsageError, match="selects by --select score, which reads no harm"):
+        rv.revalidate(copy, guard_shapes=2)  # the guard would change nothing
+    cfg["cli"]["select"] = "no-harm"  # as if trained with --select no-harm
+    (copy / "config.yaml").write_text(yaml.safe_dump(cfg))
     assert rv.main([*args, "--guard-shapes", "2", "--guard-seeds", "1", "--write-model"]) == 0
     doc = json.loads((copy / rv.OUT_FILE).read_text())
     assert doc["guard"]["shapes"] == 2 and doc["guard"]["seeds"] == 1

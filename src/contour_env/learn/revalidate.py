@@ -19,9 +19,10 @@ scenarios only: nothing of the test split is run.
 worlds, from ``--guard-shape-seed``, default 1, so apart from ``--shapes``' default 0), each
 run on ``--guard-seeds`` seeds (default 10, from the validation seeds' first) against the base
 alone. They count in the selection's worst scenario over the base, and nowhere else: the
-score stays the validation scenarios'. (Polygons of 3-8 corners and ellipses in the faulted
-train worlds: the validation split has one square and circles, so a model that harms sharp
-corners elsewhere passes its no-harm rule.)
+score stays the validation scenarios', so a run trained with ``--select score`` refuses them.
+(Polygons of 3-8 corners and ellipses in the faulted train worlds: the validation split has
+one square and circles, so a model that harms sharp corners elsewhere passes its no-harm
+rule.)
 
 prints the choice beside the training's, and writes ``RUN_DIR/revalidation.json``
 (atomically; every model's score, worst scenario over the base and chattering over the base).
@@ -154,6 +155,13 @@ def _guard(cfg: dict[str, Any], run: Path, n: int, seed: int) -> dict[str, Any]:
 
     if not n:
         return {}
+    select = (cfg.get("cli") or {}).get("select", "score")
+    if select != "no-harm":  # the guard counts only in the harm rule's worst scenario
+        raise UsageError(
+            f"--guard-shapes {n}: {str(run)!r} selects by --select {select}, which reads no "
+            "harm, so the guard contours would change nothing: use it with a run trained "
+            "with --select no-harm"
+        )
     shape_seed = int((cfg.get("cli") or {}).get("shape_seed", 0)) if cfg.get("shapes") else None
     try:
         check_guard_seed(seed, shape_seed, f"{str(run)!r} trained on")
