@@ -474,6 +474,12 @@ def test_bad_keywords_raise_value_error_naming_them(kwargs, name):
             dict(action_mode="torque", gains=["c1"]),
             "gains applies in action_mode='gains' only, got gains=['c1'] with action_mode='torque'",
         ),
+        # an empty list (it read "controller CCCANTSMC declares no schedulable gains")
+        (
+            dict(action_mode="gains", gains=[]),
+            "gains: an empty list schedules nothing; name at least one of c1, c2, upsilon, kp_c, "
+            "kd_c (or leave gains out: all of them)",
+        ),
     ],
 )
 def test_values_that_only_look_right_raise_one_line(kwargs, message):
@@ -533,6 +539,77 @@ def test_sb3_set_attr_refuses_a_setting_and_sets_a_new_attribute():
     assert venv.get_attr("agent_period") == [5, 5]
     venv.set_attr("my_tag", "run-7")  # as SB3's own VecEnvs do: a new attribute
     assert venv.get_attr("my_tag") == ["run-7", "run-7"]
+    venv.set_attr("my_tag", "run-8")  # and again
+    assert venv.get_attr("my_tag") == ["run-8", "run-8"]
+
+
+def test_sb3_set_attr_refuses_the_scenario_and_the_simulators_state():
+    """``set_attr("scenario", other)`` was accepted: the plant kept running the old contour
+    while the observation's and the reward's contour error read the new one."""
+    from contour_env.envs import sb3
+    from contour_env.model.scenarios import get_scenario
+
+    venv = sb3.ContourTrackingSB3VecEnv(num_envs=2, scenario="tri_nominal_v2")
+    circle = get_scenario("circle_nominal_v2")
+    with pytest.raises(ValueError) as exc:
+        venv.set_attr("scenario", circle)
+    assert str(exc.value).startswith(
+        "set_attr: 'scenario' is a setting of the env's configuration, fixed once the env is "
+        "built; make a new env with scenario=Scenario("
+    )
+    assert [s.name for s in venv.get_attr("scenario")] == ["tri_nominal_v2"] * 2
+    for name, value in (("weights", np.zeros(4)), ("num_envs", 5), ("n_agent_steps", 3)):
+        with pytest.raises(ValueError) as exc:
+            venv.set_attr(name, value)
+        assert str(exc.value) == (
+            f"set_attr: {name!r} is part of the env itself (the VecEnv or its batched "
+            "simulator), not a setting; set_attr sets only attributes of your own, as SB3's "
+            "VecEnvs set them on their envs"
+        )
+    assert venv.num_envs == 2 and venv.get_attr("n_agent_steps") != [3, 3]
+
+
+def test_sb3_env_method_renders_per_env_and_refuses_batch_methods():
+    """``env_method("reset", indices=[0])`` reset every sub-env (once per index)."""
+    from contour_env.envs import sb3
+
+    venv = sb3.ContourTrackingSB3VecEnv(num_envs=3, scenario=short(0.05), render_mode="rgb_array")
+    venv.seed(0)
+    venv.reset()
+    zero = np.zeros((3, 2), np.float32)
+    for _ in range(4):
+        venv.step(zero)
+    with pytest.raises(ValueError) as exc:
+        venv.env_method("reset", indices=[0])
+    assert str(exc.value) == (
+        "env_method: 'reset' acts on the whole batch (the sub-environments share one "
+        "simulator), not on one sub-env; call it on the VecEnv itself (env_method calls render "
+        "per sub-env, and functions set with set_attr)"
+    )
+    assert venv.step(zero)[3][1]["t"] == pytest.approx(0.025)  # nothing was reset
+    frames = venv.env_method("render", indices=[0, 2])
+    assert len(frames) == 2 and frames[0].ndim == 3
+    venv.set_attr("tag_of", lambda k: f"tag{k}")
+    assert venv.env_method("tag_of", 7, indices=[1, 2]) == ["tag7", "tag7"]
+    with pytest.raises(AttributeError, match="has no attribute 'no_such_method'"):
+        venv.env_method("no_such_method")
+
+
+def test_training_mix_honours_sb3_set_options():
+    """SB3's ``set_options`` pins the next reset's episodes on the training mix too (it was
+    dropped there), and only that reset's."""
+    from contour_env.learn.vec import ScenarioMixVecEnv, engines_for
+
+    names = ["tri_nominal_v2", "circle_nominal_v2"]
+    venv = ScenarioMixVecEnv(names, 4, {}, engines_for(names, {}, "numpy"))
+    venv.seed(5)
+    venv.set_options([{"episode_seed": 4}, {}, {"episode_seed": 9}, {}])
+    venv.reset()
+    seeds = [i["episode_seed"] for i in venv.reset_infos]
+    assert seeds[0] == 4 and seeds[2] == 9 and 4 not in seeds[1::2] and 9 not in seeds[1::2]
+    venv.seed(5)
+    venv.reset()
+    assert [i["episode_seed"] for i in venv.reset_infos][0] != 4  # the options are used up
 
 
 def test_unknown_scenario_and_controller_list_the_valid_names():

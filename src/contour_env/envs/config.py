@@ -403,7 +403,11 @@ def _gains(
             )
     if mode == "gains" and not gains:
         raise ValueError(
-            f"gains: controller {probe.name} declares no schedulable gains for action_mode='gains'"
+            "gains: an empty list schedules nothing; name at least one of "
+            f"{', '.join(probe.schedulable)} (or leave gains out: all of them)"
+            if probe.schedulable
+            else f"gains: controller {probe.name} declares no schedulable gains for "
+            "action_mode='gains'"
         )
     gb_in = gb_in or {}
     if not isinstance(gb_in, Mapping):

@@ -11,8 +11,11 @@ SB3 semantics (what its ``DummyVecEnv`` does): an episode that ends is reset in 
 ``infos[i]["terminal_observation"]`` and ``infos[i]["TimeLimit.truncated"]`` is True when the
 episode was truncated (not terminated). ``seed(s)`` gives sub-environment i the seed ``s + i``
 at the next ``reset()``, so the episodes equal those of N single environments with those seeds.
-The sub-environments share one configuration: ``get_attr`` / ``set_attr`` / ``env_method``
-act on that shared batch (``env_method("render")`` renders each sub-env).
+The sub-environments share one configuration and one batched simulator: ``get_attr`` reads
+them; ``set_attr`` refuses them (a setting of the configuration, or the simulator's state) and
+sets attributes of your own; ``env_method("render")`` renders each sub-env, and any other
+method but a function set with ``set_attr`` is refused (it would act on the whole batch once
+per index).
 
 ``infos="episode"`` keeps only what SB3's algorithms and ``VecMonitor`` read: a step's
 ``infos[i]`` is empty unless sub-env i's episode ended there, when it is the env's info of that
@@ -78,6 +81,7 @@ class ContourTrackingSB3VecEnv(VecEnv):
         self._slot_seeds = SlotSeeds(int(num_envs))
         self._actions: np.ndarray | None = None
         self._slots = np.arange(int(num_envs))
+        self._user_attrs: set[str] = set()  # what set_attr added (each sub-env's, as SB3's)
         super().__init__(int(num_envs), obs_space, act_space)
         self.metadata = {**self.metadata, "render_fps": self._core.fps}
 
@@ -160,16 +164,21 @@ class ContourTrackingSB3VecEnv(VecEnv):
                 "set_attr: the sub-environments share one configuration; set an attribute "
                 f"for all of them (indices=None), got indices={indices!r}"
             )
-        try:
-            owner = self._attr_owner(attr_name)
-        except AttributeError:  # a new attribute, as SB3's own VecEnvs set one on their envs
-            owner = self
-        if owner is self.config:
+        if hasattr(self.config, attr_name) or attr_name == "scenario_name":
             raise ValueError(
                 f"set_attr: {attr_name!r} is a setting of the env's configuration, fixed once the "
                 f"env is built; make a new env with {attr_name}={value!r}"
             )
-        setattr(owner, attr_name, value)
+        if attr_name not in self._user_attrs and any(
+            hasattr(owner, attr_name) for owner in (self, self._core)
+        ):
+            raise ValueError(
+                f"set_attr: {attr_name!r} is part of the env itself (the VecEnv or its batched "
+                "simulator), not a setting; set_attr sets only attributes of your own, as SB3's "
+                "VecEnvs set them on their envs"
+            )
+        setattr(self, attr_name, value)
+        self._user_attrs.add(attr_name)
 
     def env_method(
         self, method_name: str, *method_args, indices: VecEnvIndices = None, **method_kwargs
@@ -177,7 +186,14 @@ class ContourTrackingSB3VecEnv(VecEnv):
         idx = list(self._get_indices(indices))
         if method_name == "render":
             return [self._core.render(i) for i in idx]
-        method = getattr(self._attr_owner(method_name), method_name)
+        if method_name not in self._user_attrs:
+            self._attr_owner(method_name)  # an unknown name: its AttributeError
+            raise ValueError(
+                f"env_method: {method_name!r} acts on the whole batch (the sub-environments "
+                "share one simulator), not on one sub-env; call it on the VecEnv itself "
+                "(env_method calls render per sub-env, and functions set with set_attr)"
+            )
+        method = getattr(self, method_name)
         return [method(*method_args, **method_kwargs) for _ in idx]
 
     def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:

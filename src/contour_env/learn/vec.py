@@ -142,10 +142,12 @@ class ScenarioMixVecEnv(VecEnv):
         obs = np.zeros((self.num_envs, *self.observation_space.shape), np.float32)
         infos: list[dict] = [{} for _ in range(self.num_envs)]
         for sub, g in zip(self.subs, self.groups, strict=True):
+            sub.set_options([self._options[i] for i in g])  # SB3's set_options, per env
             obs[g] = sub.reset()
             for j, i in enumerate(g):
                 infos[i] = sub.reset_infos[j]
         self.reset_infos = infos
+        self._reset_options()
         return obs
 
     def step_async(self, actions):
