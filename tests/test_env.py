@@ -489,6 +489,40 @@ def test_values_that_only_look_right_raise_one_line(kwargs, message):
     assert "\n" not in str(exc.value)
 
 
+@pytest.mark.parametrize("engine", ["numpy", "fast"])
+@pytest.mark.parametrize(
+    ("action", "joint", "sign"),
+    [([0.0, 0.05], 1, 1.0), ([0.0, -0.05], 1, -1.0), ([-0.05, 0.0], 0, -1.0)],
+)
+def test_joint_speed_ends_the_episode_on_either_joint(engine, action, joint, sign):
+    """Torque on one joint: that joint's speed crosses the bound first, with the torque's sign,
+    and the episode ends there (termination_reason "joint_speed") with the other joint still
+    within it; the step before, both were within it (every joint is checked, on both
+    engines)."""
+    if engine == "fast":
+        pytest.importorskip("numba")
+    limit = 0.5
+    env = ContourTrackingEnv(
+        action_mode="torque",
+        agent_period=1,
+        max_joint_speed_rad_s=limit,
+        max_joint_error_rad=10.0,
+        max_contour_error_m=10.0,
+        engine=engine,
+    )
+    env.reset(seed=0)
+    before = None
+    for _ in range(200):
+        _, _, terminated, truncated, info = env.step(np.array(action))
+        if terminated or truncated:
+            break
+        before = info["dq"]
+    assert terminated and info["termination_reason"] == "joint_speed"
+    dq = info["dq"]
+    assert sign * dq[joint] > limit and abs(dq[1 - joint]) <= limit
+    assert before is not None and np.all(np.abs(before) <= limit)
+
+
 def test_agent_period_is_at_most_the_episodes_ticks():
     """A period longer than the episode gave episodes of one agent step without a word."""
     sc = short(0.02)

@@ -158,13 +158,16 @@ def test_random_scenario_matches_batchsim(name, params):
 
 def _other_components_scenario():
     """Stuck joint, torque-limit drop, dropout, bias, sensor delay and quantisation, actuator
-    lag, rounded corners and substeps."""
+    lag, rounded corners and substeps. The drop's limits differ by joint, so that a joint
+    reading the other's cap shows."""
     world = WorldSpec(
         friction=FrictionSpec(viscous_nm_s=0.5, coulomb_nm=0.3),
         disturbances=(SinusoidDisturbanceSpec(amplitude_nm=2.0),),
         faults=(
             StuckJointSpec(onset_s=(0.25, 0.35), joints=(False, True)),
-            TorqueLimitDropSpec(onset_s=0.1, limit_nm=600.0, fraction=(0.3, 0.6)),
+            TorqueLimitDropSpec(
+                onset_s=0.1, limit_nm=((600.0, 600.0), (200.0, 200.0)), fraction=(0.3, 0.6)
+            ),
             DropoutSpec(onset_s=(0.05, 0.15), period_s=0.05, duty=0.3),
             BiasTorqueSpec(onset_s=0.2, bias_nm=(-5.0, 5.0)),
         ),

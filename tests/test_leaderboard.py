@@ -396,6 +396,69 @@ def test_aggregate_intervals_resample_the_seeds_jointly_across_scenarios():
     assert r2 == pytest.approx(r1, rel=1e-12)
 
 
+def test_the_headline_ratio_is_the_geometric_mean_of_the_scenarios_ratios():
+    """Ratios 2 and 0.5 on two scenarios: the geometric mean 1 (the arithmetic one, 1.25,
+    would let one bad scenario outweigh a good one), inside its own interval."""
+    rng = np.random.default_rng(8)
+    ref = [rng.lognormal(size=20), rng.lognormal(size=20)]
+    x = [2.0 * ref[0] * rng.lognormal(0, 0.1, 20), 0.5 * ref[1] * rng.lognormal(0, 0.1, 20)]
+    point, lo, hi = relative_ci(x, ref)
+    ratios = [np.mean(a) / np.mean(b) for a, b in zip(x, ref, strict=True)]
+    assert point == pytest.approx(np.sqrt(ratios[0] * ratios[1]), rel=1e-12)
+    assert lo < point < hi
+
+
+def _board(scores, methods):
+    return summarize_results(scores, methods, list(next(iter(scores.values()))), {})
+
+
+def test_dominance_is_resolved_only_when_both_intervals_lie_below_one():
+    """``dominates_ref_ci`` ("the seeds resolve it") needs each interval's upper end below 1;
+    a point below 1 with an interval across it is dominance, not resolved."""
+    from contour_env.bench.leaderboard import Method
+
+    rng = np.random.default_rng(9)
+    ref = {k: rng.lognormal(size=4) for k in SCORES}
+    methods = [Method("CCCANTSMC", "classical"), Method("A", "classical")]
+    for scale, noise, resolved in ((0.97, 0.3, False), (0.5, 0.01, True)):
+        a = {k: scale * v * rng.lognormal(0, noise, 4) for k, v in ref.items()}
+        row = next(
+            r
+            for r in _board({"CCCANTSMC": {"s": ref}, "A": {"s": a}}, methods)["aggregate"]
+            if r["method"] == "A"
+        )
+        if not resolved:  # this draw's point lies below 1, its interval across it
+            assert row["rel_contour"] < 1 < row["rel_contour_hi"], row
+        assert row["dominates_ref"] == dominance(row["rel_contour"], row["rel_chattering"])
+        assert row["dominates_ref_ci"] is resolved
+        assert row["dominates_ref_ci"] == (
+            row["rel_contour_hi"] < 1 and row["rel_chattering_hi"] < 1
+        )
+
+
+def test_do_no_harm_compares_an_agent_with_its_own_base_not_the_reference():
+    """An agent on PID: 2 % above PID is no harm, though far above the reference CCCANTSMC;
+    10 % above PID is harm on that scenario."""
+    from contour_env.bench.leaderboard import Method
+
+    rng = np.random.default_rng(10)
+    ccc = {k: rng.lognormal(size=6) for k in SCORES}
+    pid = {k: 3.0 * v for k, v in ccc.items()}
+    methods = [
+        Method("CCCANTSMC", "classical"),
+        Method("PID", "classical"),
+        Method("A", "agent", base="PID"),
+    ]
+    for factor, harm in ((1.02, False), (1.10, True)):
+        a = {k: factor * v for k, v in pid.items()}
+        out = _board({"CCCANTSMC": {"s": ccc}, "PID": {"s": pid}, "A": {"s": a}}, methods)
+        row = next(r for r in out["per_scenario"] if r["method"] == "A")
+        assert row["harm"] is harm and row["vs_base"] == pytest.approx(factor, rel=1e-12)
+        agg = next(r for r in out["aggregate"] if r["method"] == "A")
+        assert agg["harm_scenarios"] == (["s"] if harm else [])
+        assert agg["rel_contour"] == pytest.approx(3.0 * factor, rel=1e-12)  # vs the reference
+
+
 def test_a_random_scenario_on_one_seed_gets_no_interval():
     """``--seeds 1`` on a random scenario printed a zero-width "95 %" interval and
     "yes (CI)": now no interval, marked "(1 seed)"."""

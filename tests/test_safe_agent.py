@@ -679,6 +679,11 @@ HOSTILE.update(
             lambda f: _edit_spec(f, lambda s: s["policy"].update({"class": ["x"]})),
             r"policy class \['x'\] is not one of",
         ),
+        # An algo its policy class does not belong to (the board would label it so).
+        "algo of another class": (
+            lambda f: _edit_spec(f, lambda s: s.update(algo="sac")),
+            r"policy class ActorCriticPolicy is not used by algo 'sac'",
+        ),
         # Dtypes: checked where the policy is built, and numpy's for the normalisation.
         "bfloat16 weights": (
             lambda f: _rewrite_weights(f, lambda t: {k: v.bfloat16() for k, v in t.items()}),

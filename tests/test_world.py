@@ -239,6 +239,34 @@ def test_uncertainty_parameters():
     assert all(isinstance(x, ArmParams) for x in ps) and len({x.m1 for x in ps}) == 5
 
 
+def test_uncertainty_scales_each_link_by_its_own_draw():
+    """Per-joint scales of every kind (a scalar or a joint-symmetric range would hide a link
+    taking the other's draw): link i's mass, inertia and centre of mass by link i's scale."""
+    nom = DEFAULT_PARAMS
+    spec = w.UncertaintySpec(
+        mass_scale=((0.7, 0.7), (1.3, 1.3)),
+        inertia_scale=((1.2, 1.2), (0.8, 0.8)),
+        com_scale=((0.9, 0.9), (0.6, 0.6)),
+        payload_kg=0.0,
+    )
+    (p,) = spec.sample(gens("uncertainty", [1]), nominal=nom)
+    assert (p.m1, p.m2) == pytest.approx((0.7 * nom.m1, 1.3 * nom.m2), rel=1e-12)
+    assert (p.I1, p.I2) == pytest.approx((1.2 * nom.I1, 0.8 * nom.I2), rel=1e-12)
+    assert (p.r1, p.r2) == pytest.approx((0.9 * nom.r1, 0.6 * nom.r2), rel=1e-12)
+    # Drawn ranges: each link's scale lies in its own range, over many episodes.
+    spec = w.UncertaintySpec(
+        mass_scale=((0.5, 0.6), (1.4, 1.5)),
+        inertia_scale=((1.4, 1.5), (0.5, 0.6)),
+        com_scale=((0.5, 0.6), (0.8, 0.9)),
+        payload_kg=0.0,
+    )
+    ps = spec.sample(gens("uncertainty", list(range(20))), nominal=nom)
+    for p in ps:
+        assert 0.5 <= p.m1 / nom.m1 <= 0.6 and 1.4 <= p.m2 / nom.m2 <= 1.5
+        assert 1.4 <= p.I1 / nom.I1 <= 1.5 and 0.5 <= p.I2 / nom.I2 <= 0.6
+        assert 0.5 <= p.r1 / nom.r1 <= 0.6 and 0.8 <= p.r2 / nom.r2 <= 0.9
+
+
 # ===================================================================== sensors
 
 
