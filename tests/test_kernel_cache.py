@@ -84,7 +84,38 @@ def test_every_caching_engine_module_stamps_its_dependencies():
         assert stamp.read_text().strip() == sources_digest(engine_sources(name)), name
     assert engine_sources("lanes.py")[-1].name == "lanes.py"
     assert [p.name for p in engine_sources("kernel.py")] == list(KERNEL_FILES)
-    stamp = Path(fs._post_step._cache.cache_path) / "fast_step.sources"
-    expected = sources_digest([*engine_sources("kernel.py"), fs.__file__])
-    assert stamp.read_text().strip() == expected
+    import contour_env.envs.mix_step as ms
+
+    for mod, kernel in ((fs, fs._post_step), (ms, ms._mix_run)):
+        stamp = Path(kernel._cache.cache_path) / f"{mod.__name__.rsplit('.', 1)[-1]}.sources"
+        assert stamp.read_text().strip() == sources_digest(mod.CACHE_SOURCES)
     assert contour_env.engine.kernel is not None
+
+
+#: Imports of the env's caching modules that no compiled function reads (Python-side only).
+_PYTHON_ONLY = {("fast_step", "contour_env.model.contours")}
+
+
+def test_the_env_kernels_stamps_cover_every_module_they_import_from():
+    """numba compiles a module-level constant into the kernel that reads it, and its cache
+    follows only the kernel's own file: an edit of ``envs/config.py``'s ``OBS_SCALES`` or
+    ``REWARD_SCALES`` left ``_post_step`` on the old values. Every contour_env module the
+    env's caching modules import from is in their ``CACHE_SOURCES`` (or listed above as
+    Python-side only)."""
+    import ast
+    import importlib
+
+    for short in ("fast_step", "mix_step"):
+        mod = importlib.import_module(f"contour_env.envs.{short}")
+        sources = {Path(f).resolve() for f in mod.CACHE_SOURCES}
+        assert Path(mod.__file__).resolve() in sources
+        tree = ast.parse(Path(mod.__file__).read_text())
+        for node in tree.body:
+            if not (
+                isinstance(node, ast.ImportFrom) and (node.module or "").startswith("contour_env")
+            ):
+                continue
+            if node.module == "contour_env.engine.notice" or (short, node.module) in _PYTHON_ONLY:
+                continue
+            dep = Path(importlib.import_module(node.module).__file__).resolve()
+            assert dep in sources, f"{short} imports {node.module}, missing from CACHE_SOURCES"

@@ -26,8 +26,10 @@ Same operations in the same order as the numpy path (``BatchCore._observe``, ``_
 ``_feature_columns``, ``_failure``, ``_advance``); the results differ in the last bits where
 numba's ``sin``/``cos`` round differently from numpy's SIMD ones and where the effort term sums
 ``tau^2 / scale^2`` instead of ``(tau / scale)^2`` (``tests/test_fast_step.py`` checks whole
-episodes against ``engine="numpy"``). Caveat of numba's cache: it tracks this file's source,
-not ``kernel._signed_distance``'s; a change there needs this module's cache cleared.
+episodes against ``engine="numpy"``). numba's cache tracks only this file's source; the
+constants _post_step compiles in come from ``envs/config.py`` (``OBS_SCALES``,
+``REWARD_SCALES``, ...) and the functions it calls from the engine's kernel files, so a change
+in any of them drops this module's cache (:data:`CACHE_SOURCES`).
 """
 
 from __future__ import annotations
@@ -506,5 +508,11 @@ def _clipo(x):
     return -_CLIP if x < -_CLIP else (_CLIP if x > _CLIP else x)
 
 
-# A change in this file or an engine kernel file drops _post_step's numba cache.
-_refresh_cache(globals(), [*_engine_sources("kernel.py"), __file__])
+#: The files whose code or constants _post_step compiles in: a change in one of them drops its
+#: numba cache (numba itself checks this file's alone).
+CACHE_SOURCES = [
+    *_engine_sources("kernel.py"),
+    __file__,
+    __file__.replace("fast_step.py", "config.py"),
+]
+_refresh_cache(globals(), CACHE_SOURCES)

@@ -43,8 +43,8 @@ from numba import njit, prange
 from numba.typed import List
 
 from contour_env.engine.lanes import BLOCK, _block
-from contour_env.engine.notice import engine_sources as _engine_sources
 from contour_env.engine.notice import refresh_cache as _refresh_cache
+from contour_env.envs.fast_step import CACHE_SOURCES as _FAST_STEP_SOURCES
 from contour_env.envs.fast_step import OUT_ROWS, _post_step
 
 __all__ = ["MixStep", "OneStep"]
@@ -529,9 +529,7 @@ def _signature(x) -> tuple:
     return numba.typeof(x)
 
 
-# A change in this file or an engine kernel file drops _mix_run's numba cache.
-_refresh_cache(
-    globals(),
-    [*_engine_sources("lanes.py"), *_engine_sources("kernel.py"), __file__,
-     __file__.replace("mix_step.py", "fast_step.py")],
-)  # fmt: skip
+#: The files whose code or constants _mix_run compiles in (_post_step's, which hold the lane
+#: kernel's, and this file): a change in one of them drops its numba cache.
+CACHE_SOURCES = [*_FAST_STEP_SOURCES, __file__]
+_refresh_cache(globals(), CACHE_SOURCES)
