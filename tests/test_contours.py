@@ -163,6 +163,25 @@ def test_sign_near_vertices_matches_inside_outside(poly):
     np.testing.assert_array_equal(signed > 0, inside if ccw else ~inside)
 
 
+@pytest.mark.parametrize("ccw", [True, False])
+def test_sign_around_rounded_corners_matches_inside_outside(ccw):
+    """The L's rounded corners, concave one included (where the arc turns right on a
+    counter-clockwise contour, so the arc's signed distance takes the turn's sign): points on
+    rings around each corner, inside and outside the rounded contour as its dense samples
+    bound it."""
+    v = concave_polygon(ccw).vertices
+    c = Polyline(v, speed=0.2, closed=True, corner_radius=0.02)
+    dense = c.reference(np.union1d(np.linspace(0.0, c.duration_s, 200_001), c.knot_times))[0]
+    ang = np.linspace(0.0, 2 * math.pi, 48, endpoint=False)
+    ring = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    pts = np.concatenate([x + r * ring for x in v[:-1] for r in (0.004, 0.012, 0.025)])
+    signed = c.exact_error(pts)[0]
+    inside = Path(dense).contains_points(pts)
+    clear = brute_distance(pts, dense) > 1e-4
+    assert clear.sum() > 0.9 * len(pts)
+    np.testing.assert_array_equal((signed > 0)[clear], (inside if ccw else ~inside)[clear])
+
+
 def test_exact_distance_of_parametric_curve_is_refined_beyond_sampling():
     ell = Lissajous([0.2, 0.15], [0.08, 0.05], [1.0, 1.0])
     pts = np.random.default_rng(3).uniform([0.0, 0.0], [0.4, 0.35], size=(200, 2))

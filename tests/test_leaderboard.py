@@ -459,6 +459,46 @@ def test_do_no_harm_compares_an_agent_with_its_own_base_not_the_reference():
         assert agg["rel_contour"] == pytest.approx(3.0 * factor, rel=1e-12)  # vs the reference
 
 
+def test_each_group_ranks_and_splits_from_its_own_scenarios():
+    """A beats B on the train and validation scenarios and B beats A on the test one: A's
+    mean rank is 1 on train, 2 on test and 4/3 over all, and every split the board holds has
+    its group (the held-out test split's among them)."""
+    from contour_env.bench.leaderboard import Method
+
+    one = {k: np.array([1.0, 1.1]) for k in SCORES}
+    two = {k: 2 * v for k, v in one.items()}
+    three = {k: 3 * v for k, v in one.items()}
+    scores = {
+        "CCCANTSMC": {"tr": three, "va": three, "te": three},  # last everywhere
+        "A": {"tr": one, "va": one, "te": two},
+        "B": {"tr": two, "va": two, "te": one},
+    }
+    splits = {"tr": "train", "va": "validation", "te": "test"}
+    methods = [Method(n, "classical") for n in scores]
+    out = summarize_results(scores, methods, list(splits), splits)
+    rank = {(r["method"], r["group"]): r["mean_rank"] for r in out["aggregate"]}
+    assert {g for _, g in rank} == {"all", "train", "validation", "test"}
+    assert rank["A", "train"] == rank["A", "validation"] == 1 and rank["A", "test"] == 2
+    assert rank["B", "train"] == 2 and rank["B", "test"] == 1
+    assert rank["A", "all"] == pytest.approx(4 / 3) and rank["B", "all"] == pytest.approx(5 / 3)
+
+
+def test_do_no_harm_is_within_five_percent_of_the_base():
+    """The rule the README states (harm: a mean contour RMS more than 5 % above the base's),
+    on both sides of its edge."""
+    from contour_env.bench.leaderboard import Method
+    from contour_env.bench.stats import HARM_THRESHOLD
+
+    assert HARM_THRESHOLD == 0.05
+    assert "more than 5 % worse" in (ROOT / "README.md").read_text().replace("\n", " ")
+    base = {k: np.array([1.0, 2.0, 3.0]) for k in SCORES}
+    methods = [Method("CCCANTSMC", "classical"), Method("A", "agent", base="CCCANTSMC")]
+    for factor, harm in ((1.045, False), (1.055, True)):
+        a = {k: factor * v for k, v in base.items()}
+        out = _board({"CCCANTSMC": {"s": base}, "A": {"s": a}}, methods)
+        assert next(r for r in out["per_scenario"] if r["method"] == "A")["harm"] is harm
+
+
 def test_a_random_scenario_on_one_seed_gets_no_interval():
     """``--seeds 1`` on a random scenario printed a zero-width "95 %" interval and
     "yes (CI)": now no interval, marked "(1 seed)"."""
@@ -695,6 +735,28 @@ def test_saturation_share_online_equals_whole_trajectory():
     assert "saturation_share" not in om2.result()
 
 
+def test_scores_of_signals_whose_values_are_known():
+    """Each score on a signal with a known value, whole-run and online: torque RMS over both
+    joints (3 N m held on joint 1, 4 and 5 in turn on joint 2: sqrt((9 + 20.5) / 2)), contour
+    RMS and maximum of a +-a square wave (a), per-joint RMS of constant errors, and
+    chattering, the torque's total variation per second summed over the joints (joint 2's
+    toggle: T - 1 unit steps in T ticks)."""
+    n, t, dt, a = 1, 100, 1e-3, 0.002
+    tau = np.zeros((n, t, 2))
+    tau[..., 0] = 3.0
+    tau[..., 1] = 4.0 + (np.arange(t) % 2)
+    eps = a * np.where(np.arange(t) % 2, 1.0, -1.0)[None]
+    e = np.broadcast_to([0.01, -0.03], (n, t, 2)).copy()
+    om = metrics.OnlineMetrics(n, dt)
+    for k in range(t):
+        om.update(e[:, k], eps[:, k], tau[:, k])
+    for got in (metrics.summarize(e, eps, tau, dt), om.result()):
+        assert got["torque_rms"][0] == pytest.approx(np.sqrt((9.0 + (16.0 + 25.0) / 2) / 2))
+        assert got["contour_rms"][0] == pytest.approx(a) and got["contour_max"][0] == a
+        assert (got["joint1_rms"][0], got["joint2_rms"][0]) == pytest.approx((0.01, 0.03))
+        assert got["chattering"][0] == pytest.approx((t - 1) / (t * dt))
+
+
 def test_saturation_share_from_a_clipped_command():
     """A command pinned above the limit for the first 30 ticks of 100 is at the limit 30 %."""
     limit = 50.0
@@ -732,6 +794,22 @@ def test_is_deterministic_by_the_episodes():
     assert not is_deterministic(get_scenario(STOCH))
     seeds = seeds_per_scenario([get_scenario("paper"), get_scenario(STOCH)], 3, first_seed=5)
     assert seeds == {"paper": [5], STOCH: [5, 6, 7]}
+
+
+def test_a_random_scenario_with_no_seed_count_gets_the_documented_ten(tmp_path):
+    """A scenario file without ``seeds:`` is scored on 10 seeds (README: "default 10"), and
+    one with ``seeds: 3`` on 3."""
+    import yaml
+
+    from contour_env.model.scenarios import load_suite
+
+    base = get_scenario(STOCH).to_dict()
+    for name, extra, n in (("mine", {}, 10), ("mine3", {"seeds": 3}, 3)):
+        f = tmp_path / f"{name}.yaml"
+        f.write_text(yaml.safe_dump({**base, "name": name, **extra}))
+        (sc,) = load_suite(f).scenarios.values()
+        assert seeds_per_scenario([sc], None) == {name: list(range(n))}
+    assert "`seeds: 3` (scored on 3 seeds; default 10)" in (ROOT / "README.md").read_text()
 
 
 # ---------------------------------------------------------------- the seed-resolution rule

@@ -83,6 +83,17 @@ def test_paper_ordering_pid_worst(paper_results):
     assert set(PAPER_TABLE2) == set(CONTROLLERS)
 
 
+def test_paper_table2_agrees_with_the_papers_own_improvement_figures():
+    """The paper's improvements are 1 - CCCANTSMC's contour RMS over each other law's, so the
+    transcribed contour column must give them (to their printed 0.1 %): a typo in it shows."""
+    from contour_env.bench.paper import PAPER_IMPROVEMENT
+
+    ours = PAPER_TABLE2["CCCANTSMC"][2]
+    assert set(PAPER_IMPROVEMENT) == set(PAPER_TABLE2) - {"CCCANTSMC"}
+    for name, claimed in PAPER_IMPROVEMENT.items():
+        assert round(100 * (1 - ours / PAPER_TABLE2[name][2]), 1) == claimed, name
+
+
 def test_paper_golden_values(paper_results):
     """Golden regression values of this implementation (not the paper's numbers); a change to
     the physics, the controllers or the scenario shows up here."""

@@ -239,6 +239,21 @@ def test_uncertainty_parameters():
     assert all(isinstance(x, ArmParams) for x in ps) and len({x.m1 for x in ps}) == 5
 
 
+def test_integer_ranges_draw_both_ends_uniformly():
+    """An integer range (lo, hi) (sensor delay ticks, encoder bits) is inclusive: every value
+    from lo to hi is drawn, each about equally often (within 5 standard errors)."""
+    from contour_env.model.world.specs import _Draws
+
+    n = 3000
+    for lo, hi in ((1, 2), (17, 19), (0, 5)):
+        k = _Draws(gens("sensor", list(range(n))), "test").integer((lo, hi))
+        values, counts = np.unique(k, return_counts=True)
+        assert values.tolist() == list(range(lo, hi + 1))
+        p = 1 / (hi - lo + 1)
+        assert np.all(np.abs(counts / n - p) < 5 * np.sqrt(p * (1 - p) / n)), counts
+    assert _Draws(gens("sensor", [1, 2]), "test").integer(4).tolist() == [4, 4]
+
+
 def test_uncertainty_scales_each_link_by_its_own_draw():
     """Per-joint scales of every kind (a scalar or a joint-symmetric range would hide a link
     taking the other's draw): link i's mass, inertia and centre of mass by link i's scale."""
