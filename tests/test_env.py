@@ -601,6 +601,25 @@ def test_sb3_set_attr_refuses_the_scenario_and_the_simulators_state():
             "VecEnvs set them on their envs"
         )
     assert venv.num_envs == 2 and venv.get_attr("n_agent_steps") != [3, 3]
+    with pytest.raises(ValueError) as exc:  # a long value: still one line, cut short
+        venv.set_attr("agent_period", np.arange(100))
+    assert "\n" not in str(exc.value) and len(str(exc.value)) < 250
+
+
+def test_training_mix_set_attr_refuses_its_own_and_its_envs_state():
+    from contour_env.learn.vec import ScenarioMixVecEnv, engines_for
+
+    names = ["tri_nominal_v2", "circle_nominal_v2"]
+    mix = ScenarioMixVecEnv(names, 4, {}, engines_for(names, {}, "numpy"))
+    subs = mix.subs
+    with pytest.raises(ValueError, match="'subs' is part of the training mix itself"):
+        mix.set_attr("subs", [])
+    assert mix.subs is subs
+    with pytest.raises(ValueError, match="'scenario' is a setting of the env's configuration"):
+        mix.set_attr("scenario", "paper")
+    mix.set_attr("my_tag", 3)
+    mix.set_attr("my_tag", 4)
+    assert mix.get_attr("my_tag") == [4] * 4
 
 
 def test_sb3_env_method_renders_per_env_and_refuses_batch_methods():

@@ -249,6 +249,7 @@ def test_workers_are_bounded_by_the_cpus_this_process_may_use(tmp_path, capsys, 
     """``taskset -c 0`` or a container's cpuset: the affinity mask, not the machine's count."""
     from contour_env.bench.leaderboard import main
 
+    monkeypatch.delattr(os, "process_cpu_count", raising=False)  # Python 3.13's: the mask too
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0}, raising=False)
     monkeypatch.setattr(os, "cpu_count", lambda: 64)
     assert usable_cpus() == 1

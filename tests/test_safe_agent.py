@@ -568,6 +568,26 @@ def _bfloat16_norm(folder: Path) -> None:
     _edit_spec(folder, lambda s: s["normalize"].update(sha256=sha256_file(n)))
 
 
+def _unknown_dtype_weights(folder: Path) -> None:
+    """The weights with their first tensor in F8_E8M0 (a dtype safetensors parses and torch
+    has no type for), the file written by hand with its sha256 recorded."""
+    import struct
+
+    from safetensors.numpy import load_file
+
+    w = folder / "policy.safetensors"
+    entries, blobs, off = {}, [], 0
+    for i, (k, v) in enumerate(load_file(str(w)).items()):
+        raw, dtype = (bytes(v.size), "F8_E8M0") if i == 0 else (v.tobytes(), "F32")
+        entries[k] = {"dtype": dtype, "shape": list(v.shape), "data_offsets": [off, off + len(raw)]}
+        blobs.append(raw)
+        off += len(raw)
+    head = json.dumps(entries).encode()
+    head += b" " * (-len(head) % 8)
+    w.write_bytes(struct.pack("<Q", len(head)) + head + b"".join(blobs))
+    _edit_spec(folder, lambda s: s["weights"].update(sha256=sha256_file(w)))
+
+
 def _edit_text(folder: Path, edit) -> None:
     f = folder / AGENT_FILE
     f.write_text(edit(f.read_text()))
@@ -689,6 +709,11 @@ HOSTILE.update(
             lambda f: _rewrite_weights(f, lambda t: {k: v.bfloat16() for k, v in t.items()}),
             r"weight '.*' has shape \(.*\) \(torch.bfloat16\), the architecture expects .*"
             r"\(torch.float32\)",
+        ),
+        "weights of a dtype torch has no type for": (
+            _unknown_dtype_weights,
+            r"policy.safetensors' holds a tensor of a dtype torch has no type for \('F8_E8M0'\), "
+            r"expected the architecture's float32 weights",
         ),
         "bfloat16 normalisation": (
             _bfloat16_norm,

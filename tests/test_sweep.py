@@ -47,7 +47,10 @@ def test_grid_trials_are_train_py_command_lines(tmp_path):
     assert len(configs) == 2 * 2  # modes x learning rates
     assert sw.check_trials(s, tmp_path / "runs") == 4 * 2  # x seeds
     ids = {sw.config_id(s, c) for c in configs}
+    assert s.name == "tiny"
     assert len(ids) == 4 and all(i.startswith("tiny_") for i in ids)
+    pruned = sw.load_sweep(_write(tmp_path, {**doc, "pruning": {}}, "p.yaml"))
+    assert pruned.name == "tiny"  # the pruning checks keep the sweep's name
     c = configs[-1]
     argv = sw.trial_argv(s, c, 4, tmp_path / "runs")
     args = build_parser().parse_args(argv)
@@ -237,6 +240,14 @@ def test_optuna_space_samples_configurations_and_repeats_seeds(tmp_path):
         (
             {"space": {"eval_freq": {"choice": ["x", 0]}}, "pruning": {}},
             "but space eval_freq {'choice': ['x', 0]} can give 0",
+        ),
+        (  # as text: train.py's command line reads "0" as 0
+            {"space": {"eval_freq": ["0", 4096]}, "pruning": {}},
+            "but space eval_freq ['0', 4096] can give 0",
+        ),
+        (
+            {"options": {**TINY["options"], "eval_freq": "0"}, "pruning": {}},
+            "but options eval_freq is '0' (validations: only before and after training)",
         ),
     ],
 )

@@ -147,8 +147,12 @@ def acrobot_steps_per_s(steps: int = 10_000, seed: int = 0) -> float:
 
 
 def usable_cpus() -> int:
-    """The CPUs this process may run on: its affinity mask where the OS has one (Linux), else
-    ``os.cpu_count()``; at least 1."""
+    """The CPUs this process may run on: ``os.process_cpu_count()`` where Python has it (3.13:
+    the affinity mask, or ``PYTHON_CPU_COUNT``), else the affinity mask where the OS has one
+    (Linux), else ``os.cpu_count()``; at least 1. CPU quotas (``docker --cpus``) are not
+    read."""
+    if hasattr(os, "process_cpu_count"):
+        return max(1, os.process_cpu_count() or 1)
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except (AttributeError, OSError):

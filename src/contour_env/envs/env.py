@@ -75,7 +75,8 @@ class ContourTrackingEnv(gym.Env):
     * ``obs_features=DEFAULT_OBS_FEATURES``: feature groups of the observation (table below).
     * ``obs_history=1``: agent steps of observations stacked into one (K frames, oldest first;
       after a reset every frame is the first observation: :mod:`contour_env.envs.history`).
-    * ``preview_s=(0.01, 0.025, 0.05)``: look-ahead times of the reference preview [s].
+    * ``preview_s=(0.01, 0.025, 0.05)``: look-ahead times of the reference preview [s], each
+      rounded to whole control ticks (at least one).
     * ``reward_weights=None``: overrides of :data:`DEFAULT_REWARD_WEIGHTS` (partial dict).
     * ``residual_fraction=0.05``: residual bound as a fraction of the torque limit.
     * ``residual_after_limit=False``: add the residual to the base torque clipped to the limit

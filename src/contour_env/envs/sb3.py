@@ -164,10 +164,11 @@ class ContourTrackingSB3VecEnv(VecEnv):
                 "set_attr: the sub-environments share one configuration; set an attribute "
                 f"for all of them (indices=None), got indices={indices!r}"
             )
-        if hasattr(self.config, attr_name) or attr_name == "scenario_name":
+        if hasattr(self.config, attr_name):
+            shown = " ".join(repr(value).split())  # one line, however long the value
             raise ValueError(
                 f"set_attr: {attr_name!r} is a setting of the env's configuration, fixed once the "
-                f"env is built; make a new env with {attr_name}={value!r}"
+                f"env is built; make a new env with {attr_name}={shown:.80}"
             )
         if attr_name not in self._user_attrs and any(
             hasattr(owner, attr_name) for owner in (self, self._core)

@@ -1056,11 +1056,16 @@ def _read_tensors(data: bytes, path: Path, module: str, what: str) -> dict:
 
     try:
         return importlib.import_module(f"safetensors.{module}").load(data)
-    except (KeyError, TypeError) as exc:  # numpy has no type for e.g. BF16
+    except (KeyError, TypeError) as exc:  # numpy has no type for e.g. BF16, torch for F8_E8M0
         msg = " ".join(str(exc).split())[:80]
+        expected = (
+            "floating-point numbers (F16, F32 or F64)"
+            if module == "numpy"
+            else "the architecture's float32 weights"
+        )
         raise ValueError(
-            f"{what}: {str(path)!r} holds a tensor of a dtype numpy has no type for ({msg}), "
-            "expected floating-point numbers (F16, F32 or F64)"
+            f"{what}: {str(path)!r} holds a tensor of a dtype {module} has no type for ({msg}), "
+            f"expected {expected}"
         ) from None
     except (SafetensorError, OSError, ValueError) as exc:
         msg = " ".join(str(exc).split())
@@ -1071,7 +1076,8 @@ def _read_tensors(data: bytes, path: Path, module: str, what: str) -> dict:
 
 def _tensor_shapes(data: bytes, path: Path, what: str) -> list[list[int]]:
     """The shape of every tensor in the weights' ``data``, parsed and checked by safetensors
-    without building any array (so without torch)."""
+    without building any array (so without torch; its copy of the data lives only while this
+    runs)."""
     from safetensors import SafetensorError, deserialize
 
     try:
@@ -1271,7 +1277,7 @@ def load_safe_agent(path: str | Path) -> SafeAgent:
 
     c = check_safe_agent(path)
     what = f"agent file {str(c['path'])!r}"
-    tensors = _read_tensors(c["weights"], c["weights_file"], "torch", f"{what}: weights")
+    tensors = _read_tensors(c.pop("weights"), c["weights_file"], "torch", f"{what}: weights")
     kwargs = dict(c["kwargs"])
     # The weights loaded below replace every initial one, so the orthogonal initialisation
     # (QR factorisations: tens of ms with two busy threads, for every job the leaderboard

@@ -304,11 +304,21 @@ def _space(doc: Mapping, where: str) -> dict[str, Any]:
 
 
 def _may_be_zero(values: Any) -> bool:
-    """Whether a space entry (a grid list or an Optuna distribution) can give 0 or less."""
+    """Whether a space entry (a grid list or an Optuna distribution) can give 0 or less, a
+    number given as text ("0", as train.py's command line would read it) included."""
     if _is_distribution(values):
         kind, args = next(iter(values.items()))
         values = args if kind == "choice" else args[:1]
-    return any(_number(v) and v <= 0 for v in values)
+
+    def number(v: Any) -> float | None:
+        if isinstance(v, str):
+            try:
+                return float(v)
+            except ValueError:
+                return None
+        return float(v) if _number(v) else None
+
+    return any((x := number(v)) is not None and x <= 0 for v in values)
 
 
 def _pruning(doc: Mapping, where: str) -> dict[str, Any] | None:
@@ -382,17 +392,17 @@ def load_sweep(path: str | Path) -> Sweep:
         )
     pruning = _pruning(doc, where)
     for key, what in (("eval_freq", "only before and after training"), ("eval_seeds", "none")):
-        if pruning and options.get(key) == 0:
+        if pruning and key in options and _may_be_zero([options[key]]):
             raise UsageError(
-                f"{where}: pruning needs validations during training, but options {key} is 0 "
-                f"(validations: {what}), so ASHA would never see a result to prune by: set "
-                f"{key} > 0 or remove pruning"
+                f"{where}: pruning needs validations during training, but options {key} is "
+                f"{options[key]!r} (validations: {what}), so ASHA would never see a result to "
+                f"prune by: set {key} > 0 or remove pruning"
             )
-        for name in (key, key.replace("_", "-")):
-            if pruning and name in space and _may_be_zero(space[name]):
+        for spelled in (key, key.replace("_", "-")):
+            if pruning and spelled in space and _may_be_zero(space[spelled]):
                 raise UsageError(
-                    f"{where}: pruning needs validations during training, but space {name} "
-                    f"{space[name]!r} can give 0 (validations: {what}), and ASHA would never "
+                    f"{where}: pruning needs validations during training, but space {spelled} "
+                    f"{space[spelled]!r} can give 0 (validations: {what}), and ASHA would never "
                     f"see such a trial's result: keep its values > 0 or remove pruning"
                 )
     return Sweep(

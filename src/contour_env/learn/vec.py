@@ -193,7 +193,12 @@ class ScenarioMixVecEnv(VecEnv):
     def set_attr(self, attr_name, value, indices=None):
         if indices is not None and len(list(self._get_indices(indices))) != self.num_envs:
             raise ValueError("set_attr: set an attribute for all envs (indices=None)")
-        for sub in self.subs:
+        if hasattr(self, attr_name):  # the mix's own (subs, mix_step, num_envs, ...)
+            raise ValueError(
+                f"set_attr: {attr_name!r} is part of the training mix itself, not a setting; "
+                "set_attr sets only attributes of your own on its envs"
+            )
+        for sub in self.subs:  # each refuses its configuration and simulator (envs.sb3)
             sub.set_attr(attr_name, value)
 
     def env_method(self, method_name, *method_args, indices=None, **method_kwargs):
