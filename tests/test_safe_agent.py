@@ -922,3 +922,24 @@ def test_force_may_replace_a_converted_agent_folder(tmp_path):
     with pytest.raises(ValueError, match="holds no config.yaml or agent.yaml"):
         export_safe_agent(tmp_path / "no_run", dest, force=True)
     assert (dest / "notes.txt").read_text() == "mine"
+
+
+def test_obs_normalizer_is_vecnormalize_s_own_where_epsilon_matters():
+    """The safe format's normaliser against SB3's VecNormalize on the same statistics: small
+    variances (where sqrt(var + eps) and sqrt(var) + eps part), a zero one, and values past
+    the clip, bit for bit."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from contour_env.learn.safe_agent import ObsNormalizer
+
+    venv = VecNormalize(_venv(1), clip_obs=3.0, epsilon=1e-6)
+    dim = venv.observation_space.shape[0]
+    rng = np.random.default_rng(12)
+    venv.obs_rms.mean = rng.normal(size=dim)
+    venv.obs_rms.var = np.abs(rng.normal(size=dim)) * np.logspace(-9, 1, dim)
+    venv.obs_rms.var[0] = 0.0
+    norm = ObsNormalizer(venv.obs_rms.mean, venv.obs_rms.var, clip_obs=3.0, epsilon=1e-6)
+    obs = (venv.obs_rms.mean + rng.normal(size=(50, dim)) * 1e-4).astype(np.float32)
+    obs[0] += 10.0  # past the clip
+    np.testing.assert_array_equal(norm.normalize_obs(obs), venv.normalize_obs(obs))
+    assert np.any(np.abs(norm.normalize_obs(obs)) == 3.0)

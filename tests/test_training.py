@@ -1209,6 +1209,48 @@ def test_chattering_tol_also_requires_the_base_s_chattering(tmp_path, tol, picke
     assert [float(r["val_chattering"]) for r in rows] == [t[2] for t in trips]
 
 
+@pytest.mark.parametrize("select", ["score", "no-harm"])
+def test_a_tie_keeps_the_earlier_model(tmp_path, select):
+    """Equal keys: training keeps the first model, as the revalidation's ``min`` does (one
+    rule for both)."""
+    from contour_env.learn.revalidate import choose
+    from contour_env.learn.runs import Run
+
+    pairs = [(0.2, 1.0), (0.2, 1.0), (0.3, 1.0)]
+    run = Run(tmp_path, _ScriptedValidator(pairs), 0.0, select=select)
+    model = _FakeModel()
+    for step in range(len(pairs)):
+        model.num_timesteps = step
+        run.evaluate(model)
+    assert model.saved == [0] and run.best_step == 0
+    rows = [{"model": i, "score": s, "harm": h} for i, (s, h) in enumerate(pairs)]
+    assert choose(rows, select, 0.05, None)["model"] == 0
+
+
+def test_validations_fall_every_eval_freq_timesteps():
+    """``--eval-freq N``: a validation each time N more timesteps have passed since the last
+    one (at N, 2N, ...; with 2 envs a step adds 2), not one step late."""
+    from contour_env.learn.runs import TrainingMonitor
+
+    class _Run:
+        at: list[int] = []
+
+        def evaluate(self, model, logger=None):
+            self.at.append(model.num_timesteps)
+
+    run, model = _Run(), _FakeModel()
+    model.logger = None  # what the callback hands the run's evaluate
+    mon = TrainingMonitor(run, eval_freq=4, deadline=None)
+    mon.model = model  # no SB3 model: only what _on_step reads
+    mon.num_timesteps = 0
+    mon._on_training_start()
+    for _ in range(8):
+        model.num_timesteps += 2
+        mon.num_timesteps = model.num_timesteps
+        assert mon._on_step()
+    assert run.at == [4, 8, 12, 16]
+
+
 def test_select_no_harm_and_env_weights_smoke_run(tmp_path):
     """A short run with both options; zero-init makes the untrained policy the base, so its
     worst ratio to the base is exactly 1."""
@@ -1338,3 +1380,93 @@ def test_bad_env_weights_fail_in_one_line(tmp_path, argv, needle):
     line = _one_line_error(cli_here("--algo", "ppo", "--suite", "v2", *argv, "--out", tmp_path))
     assert needle in line
     assert not list(tmp_path.iterdir())
+
+
+class _ConstantModel:
+    """A model that always acts ``action`` (no SB3 policy, so run as it is)."""
+
+    def __init__(self, env, action):
+        self.observation_space, self.action_space = env.observation_space, env.action_space
+        self.action = np.asarray(action, dtype=np.float32)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        rows = np.shape(observation)[:-1]
+        return np.broadcast_to(self.action, (*rows, self.action.size)).copy(), state
+
+
+def _episode_rms(scenario, action, seed) -> float:
+    """One episode's contour RMS, stepped by hand through the env with a constant action, run
+    to its end as evaluations run it (no early termination)."""
+    from contour_env.envs.env import ContourTrackingEnv
+
+    inf = float("inf")
+    env = ContourTrackingEnv(
+        scenario,
+        engine="numpy",
+        max_contour_error_m=inf,
+        max_joint_error_rad=inf,
+        max_joint_speed_rad_s=inf,
+    )
+    env.reset(options={"episode_seed": seed})
+    while True:
+        *_, terminated, truncated, info = env.step(np.asarray(action))
+        if terminated or truncated:
+            return float(info["episode_metrics"]["contour_rms"])
+
+
+def test_validator_score_and_harm_are_the_models_over_the_reference_worst_scenario_first():
+    """The Validator's score is the geometric mean over its scenarios of the model's mean
+    contour RMS over the reference's (lower is better), not its inverse, and its harm is the
+    worst scenario's ratio to the base: both recomputed here from episodes of a constant
+    residual stepped by hand (the residual mode's zero action is its base law, CCCANTSMC)."""
+    from contour_env.envs.env import ContourTrackingEnv
+    from contour_env.learn.validation import Validator
+
+    scs = [
+        get_scenario(n).replace(name=f"{n}_short", duration_s=0.4)
+        for n in ("tri_loe_v2", "circle_nominal_v2")
+    ]
+    seeds = [3, 4]
+    bad = [0.8, -0.6]
+    base = {"controller": "CCCANTSMC", "controller_kwargs": None}
+    kw: dict = {}
+    v = Validator(scs, seeds, kw, {sc.name: "numpy" for sc in scs}, base=base)
+    ev = v.evaluate(_ConstantModel(ContourTrackingEnv(scs[0], **kw), bad))
+    ratio = {
+        sc.name: np.mean([_episode_rms(sc, bad, k) for k in seeds])
+        / np.mean([_episode_rms(sc, [0.0, 0.0], k) for k in seeds])
+        for sc in scs
+    }
+    # (a batch of episodes and one at a time agree to rounding: 1e-9 here)
+    assert ev["score"] == pytest.approx(np.exp(np.mean(np.log(list(ratio.values())))), rel=1e-6)
+    assert abs(np.log(ev["score"])) > 1e-3  # far enough from 1 to tell its orientation
+    assert ev["harm_per_scenario"] == pytest.approx(ratio, rel=1e-6)
+    worst = max(ratio, key=ratio.get)
+    assert ratio[worst] > min(ratio.values())  # the two scenarios differ, so the pick shows
+    assert ev["harm_scenario"] == worst and ev["harm"] == ev["harm_per_scenario"][worst]
+
+
+def test_run_agent_starts_each_episode_once_and_carries_the_state():
+    """A recurrent policy's ``episode_start`` is True on the first step only, and the state it
+    returns comes back on the next step (an LSTM keeps its memory within an episode)."""
+
+    class _Recording(_ConstantModel):
+        def __init__(self, env):
+            super().__init__(env, [0.0, 0.0])
+            self.calls: list[tuple] = []
+            self.env_kwargs: dict = {}  # the env it acts in: the default one
+
+        def predict(self, observation, state=None, episode_start=None, deterministic=True):
+            self.calls.append((np.array(episode_start), state))
+            action, _ = super().predict(observation)
+            return action, len(self.calls)  # the state: the number of this call
+
+    from contour_env.envs.env import ContourTrackingEnv
+
+    sc = get_scenario("tri_loe_v2").replace(name="short", duration_s=0.05)
+    pol = _Recording(ContourTrackingEnv(sc))
+    run_agent(pol, sc, [1, 2], engine="numpy")
+    starts = [c[0] for c in pol.calls]
+    assert len(starts) == 10 and starts[0].tolist() == [True, True]
+    assert not any(s.any() for s in starts[1:])
+    assert [c[1] for c in pol.calls] == [None, *range(1, len(pol.calls))]
