@@ -358,6 +358,11 @@ def _agg(src: Sources, group: str) -> list[dict]:
     return sorted(rows, key=by_relative_contour)
 
 
+def _vs_base(r: dict) -> str:
+    """An agent's contour RMS over its base's with its interval; "-" without a scored base."""
+    return _ci(r, "vs_base") if r.get("vs_base") is not None else "-"
+
+
 def _harm(r: dict) -> str:
     h = r.get("harm_scenarios")
     return "" if h is None else (", ".join(h) or "none")
@@ -409,7 +414,7 @@ def _table_group(group: str) -> Callable[[Sources], str]:
                     _f(r.get("torque_rms"), 1),
                     _f(r.get("residual_share"), 3),
                     _f(r.get("mean_rank"), 2),
-                    _ci(r, "vs_base") if r.get("vs_base") is not None else "-",
+                    _vs_base(r),
                     _harm(r),
                 ]
             )
@@ -544,9 +549,7 @@ def table_agents(src: Sources) -> str:
                 f"{exp.get('model', '?')} at {steps / 1e3:.0f}k",
                 _f(exp.get("val_score", best.get("val_score")), 3),
                 _ci(test[a["name"]], "rel_contour") if a["name"] in test else "-",
-                _ci(test[a["name"]], "vs_base")
-                if test.get(a["name"], {}).get("vs_base") is not None
-                else "-",
+                _vs_base(test[a["name"]]) if a["name"] in test else "-",
                 _harm(test[a["name"]]) if a["name"] in test else "-",
             ]
         )

@@ -64,6 +64,7 @@ def estimate_rows(
     for n in names:
         if n not in chosen.scenarios:
             raise ValueError(f"scenario {n!r} is not in suite v{chosen.version}")
+    engine = "v0.1" if chosen.version == 1 else "auto"  # the suite's board's (v1: release 0.1)
     rows = []
     bar = Progress(len(names) * len(pool), "contour_estimate: runs", enabled=progress).start()
     try:
@@ -72,8 +73,6 @@ def estimate_rows(
             det = bool(chosen.deterministic.get(n, False))
             ids = [first_seed] if det else list(range(first_seed, first_seed + seeds))
             for m in pool:
-                # the engine the suite's board scores with (v1: the v0.1 release)
-                engine = "v0.1" if chosen.version == 1 else "auto"
                 res = _run_classical(m, sc, ids, record=True, engine=engine)
                 tr = res.trajectories
                 exact = np.sqrt(np.mean(tr["eps"] ** 2, axis=1))

@@ -391,15 +391,16 @@ def load_sweep(path: str | Path) -> Sweep:
             "distribution in space"
         )
     pruning = _pruning(doc, where)
-    for key, what in (("eval_freq", "only before and after training"), ("eval_seeds", "none")):
-        if pruning and key in options and _may_be_zero([options[key]]):
+    validations = (("eval_freq", "only before and after training"), ("eval_seeds", "none"))
+    for key, what in validations if pruning else ():
+        if key in options and _may_be_zero([options[key]]):
             raise UsageError(
                 f"{where}: pruning needs validations during training, but options {key} is "
                 f"{options[key]!r} (validations: {what}), so ASHA would never see a result to "
                 f"prune by: set {key} > 0 or remove pruning"
             )
         for spelled in (key, key.replace("_", "-")):
-            if pruning and spelled in space and _may_be_zero(space[spelled]):
+            if spelled in space and _may_be_zero(space[spelled]):
                 raise UsageError(
                     f"{where}: pruning needs validations during training, but space {spelled} "
                     f"{space[spelled]!r} can give 0 (validations: {what}), and ASHA would never "
