@@ -300,6 +300,56 @@ def test_lanes_match_the_scalar_kernel_and_are_exact_within_themselves():
             assert one.result().metrics[name][0] == out["lanes"][2][name][i]
 
 
+@pytest.mark.parametrize(
+    "scenario", ["tri_noise_v2", "ellipse_paperfault_v2", "slot_compound_v2", "tri_stuck_v2"]
+)
+def test_small_blocks_equal_their_episodes_alone(scenario):
+    """A block of 2-15 episodes runs on whole vectors of 8 lanes, its extra lanes copies of
+    lane 0 whose results are dropped (lanes._block): every episode of such a block, recorded
+    trajectories and the reward's sums included, is bit for bit the episode run alone (one
+    lane, no copies). The scenarios: the whole sensor chain with noise, a Lissajous contour
+    with the paper's fault, compound faults, and a stuck joint that diverges."""
+    if scenario not in _v2_names():
+        pytest.skip("no v2 suite in this checkout")
+    sc = get_suite(2).scenarios[scenario]
+    model = TwoLinkArm(sc.params)
+    for n in (2, 3, 9, 11):
+        seeds = list(range(40, 40 + n))
+        batch = FastBatchSim(sc, make_controller("CCCANTSMC", model, sc.dt), record=True)
+        res = batch.run(seeds)
+        for i in sorted({0, 1, n - 1}):
+            one = FastBatchSim(sc, make_controller("CCCANTSMC", model, sc.dt), record=True)
+            alone = one.run([seeds[i]])
+            for k in ("q", "tau", "eps", "p", "fault"):
+                np.testing.assert_array_equal(
+                    np.asarray(res.trajectories[k])[i], np.asarray(alone.trajectories[k])[0], k
+                )
+            for k in (*METRIC_NAMES, "saturation_share"):
+                assert res.metrics[k][i] == alone.metrics[k][0] or (
+                    np.isnan(res.metrics[k][i]) and np.isnan(alone.metrics[k][0])
+                ), (n, i, k)
+            assert res.diverged[i] == alone.diverged[0]
+    # The env's agent steps (advance_sums, a residual per episode): a block of 5 against each
+    # episode alone, step by step.
+    seeds = list(range(60, 65))
+    r = np.random.default_rng(3).normal(scale=30.0, size=(5, 2))
+    batch = FastBatchSim(sc, make_controller("CCCANTSMC", model, sc.dt))
+    batch.reset(seeds)
+    alone = []
+    for i, seed in enumerate(seeds):
+        one = FastBatchSim(sc, make_controller("CCCANTSMC", model, sc.dt))
+        one.reset([seed])
+        alone.append((one, r[i : i + 1].copy()))
+    for _ in range(40):
+        sums = np.zeros((5, 4))
+        batch.advance_sums(5, 1, r, sums)
+        for i, (one, ri) in enumerate(alone):
+            s1 = np.zeros((1, 4))
+            one.advance_sums(5, 1, ri, s1)
+            np.testing.assert_array_equal(sums[i], s1[0])
+            np.testing.assert_array_equal(batch.q[i], one.q[0])
+
+
 def test_which_batches_run_on_the_lane_kernel():
     model = TwoLinkArm()
     paper = get_scenario("paper")

@@ -32,6 +32,13 @@ the episodes too, each Newton loop run until no episode of the block still itera
 Used by ``FastBatchSim`` for every supported scenario and batch size (one episode runs as fast
 as on the scalar kernel, and a batch then equals its episodes run one by one, bit for bit),
 with or without recorded trajectories.
+
+A block of 2 or more episodes runs on whole vectors of 8 lanes. LLVM's loops take 8 lanes at a
+time (AVX-512) and the rest one at a time, and from 3 lanes on that rest costs more than a
+whole vector (``eval/benchmark.py --block-sweep``: a block of 4 ran at 1.4 M episode-ticks/s,
+3.0-3.5 M on a vector of 8). The extra lanes start as copies of lane 0, take lane 0's
+measurements (the sensor's ring and noise are the block's own episodes'), and are never
+stored, so they change nothing: each episode's bits are those it has alone.
 """
 
 from __future__ import annotations
@@ -131,14 +138,18 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
            off, W, S, delay, ring, noise, std, quant, qprev, vest, valpha, lim, alpha, has_lag,
            REF, LN, JN, AR, CV, n_lines, L1, L2, mode, R, E2, EPS2, EMAX, TAU2, TV, SAT, DIV, LAST,
            rec, RQ, RE, RT, RP, RF, RW, acc0):  # fmt: skip
-    nl = hi - lo
+    nr = hi - lo  # the block's episodes
+    # Its lanes: nr rounded up to whole vectors of 8 from 2 episodes on, the extra lanes copies
+    # of lane 0 (see the module docstring). Loops that read or write the caller's arrays run
+    # over the nr episodes, every other over the nl lanes.
+    nl = nr if nr < 2 else 8 * -(-nr // 8)
     # One array for every per-episode variable of the block: a compile-time row stride, so
     # the vectoriser needs no run-time alias checks between them.
     V = np.empty((_NV, BLOCK))  # no memset: a tick-by-tick caller pays for no 200 kB
     for c in range(_E0, _CEP + 1):  # the signals LAST reports (kept by torque override)
         for j in range(nl):
             V[c, j] = 0.0
-    for j in range(nl):
+    for j in range(nr):
         i = lo + j
         for c in range(8):
             V[_Q0 + c, j] = X[i, c]  # q0 q1 v0 v1 z0 z1 y0 y1
@@ -172,7 +183,7 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
     fd = cin[12] != 0
     ideal = n_delay == 0 and not has_quant and not noisy  # the measured q is the true q
     nring = ring.shape[0]
-    for j in range(nl):
+    for j in range(nr):
         i = lo + j
         V[_DLY, j] = delay[i] if n_delay > 0 else 0
         for c in range(4):
@@ -190,9 +201,15 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
     WT = np.empty((width, nl))
     ST = np.empty((width, nl))
     for c in range(width):
-        for j in range(nl):
+        for j in range(nr):
             WT[c, j] = W[lo + j, c]
             ST[c, j] = S[lo + j, c]
+    for j in range(nr, nl):  # the extra lanes: copies of lane 0 (their results are dropped)
+        for c in range(_NV):
+            V[c, j] = V[c, 0]
+        for c in range(width):
+            WT[c, j] = WT[c, 0]
+            ST[c, j] = ST[c, 0]
     nc = kind.shape[0]
     TT = np.zeros((max(nc, 1), 3, 2, nl))
     # Earliest fault onset of the block per component: before it no episode's fault acts.
@@ -223,10 +240,10 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
         # the Sensor's own array), + std * noise, q to the encoder grid, the velocity estimate.
         if n_delay > 0:
             ws = (wr0 + kk) % nring
-            for j in range(nl):
+            for j in range(nr):
                 for c in range(4):
                     ring[ws, lo + j, c] = V[_Q0 + c, j]
-            for j in range(nl):
+            for j in range(nr):
                 slot = (ws - int(V[_DLY, j])) % nring
                 for c in range(4):
                     V[_QM0 + c, j] = ring[slot, lo + j, c]
@@ -236,9 +253,13 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
                     V[_QM0 + c, j] = V[_Q0 + c, j]
         if noisy:
             pk = pos0 + kk
-            for j in range(nl):
+            for j in range(nr):
                 for c in range(4):
                     V[_QM0 + c, j] = V[_QM0 + c, j] + V[_STD + c, j] * noise[pk, lo + j, c]
+        if n_delay > 0 or noisy:  # the extra lanes' measurements: lane 0's
+            for j in range(nr, nl):
+                for c in range(4):
+                    V[_QM0 + c, j] = V[_QM0 + c, 0]
         if has_quant:
             for j in range(nl):
                 for c in range(2):
@@ -581,7 +602,7 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
                 V[_AW + 2, j] = V[_AW + 2, j] + V[_TAU0, j] * V[_TAU0, j]
                 V[_AW + 3, j] = V[_AW + 3, j] + V[_TAU1, j] * V[_TAU1, j]
         if rec:  # trajectories, as the scalar kernel records them
-            for j in range(nl):
+            for j in range(nr):
                 i = lo + j
                 RQ[i, k, 0] = V[_Q0, j]
                 RQ[i, k, 1] = V[_Q1, j]
@@ -804,7 +825,7 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
             V[_V1, j] = V[_NV1, j] if ok else 0.0
 
     # ------------------------------------------------------------------ store the block
-    for j in range(nl):
+    for j in range(nr):
         i = lo + j
         for c in range(8):
             X[i, c] = V[_Q0 + c, j]
