@@ -33,7 +33,10 @@ around each group of figures: see "The anchor" below):
   and stepping the scenarios one at a time (``fused=False``, the path before it), and
   for each fused variant the env steps per second of the time spent inside its compiled call
   alone, in the same timed runs (the ceiling of that design: the Python around the call, the
-  episode ends and their resets cost nothing there), and
+  episode ends and their resets cost nothing there); the fused mix again after
+  ``--vec-settle`` steps (default 30,000) of random actions, with its cohorts counted (an
+  episode that ends early starts a cohort of its own for good, and small cohorts cost more
+  per env: docs/speed.md); and
   one :class:`~contour_env.envs.sb3.ContourTrackingSB3VecEnv` and one
   :class:`~contour_env.envs.vector.ContourTrackingVectorEnv` of N envs on the v2 scenario.
 
@@ -88,6 +91,7 @@ _COUNTS = {
     "env_steps": (1000, 500),
     "numpy_ticks": (300, 50),
     "vec_steps": (300, 100),
+    "vec_settle": (30000, 200),
     "policy_calls": (40, 5),
 }
 
@@ -247,15 +251,21 @@ def bench_env(steps: int, repeat: int, **env_kwargs) -> tuple[float | None, str]
     return rate, f"{how}: {engine}, {note}"
 
 
-def _vec_rate(venv, n: int, steps: int, repeat: int, sb3: bool, clock=None) -> float:
+def _vec_rate(
+    venv, n: int, steps: int, repeat: int, sb3: bool, clock=None, settle: int = 0
+) -> float:
     """Env steps per second of a vector env of ``n`` envs under random actions in [-1, 1]
-    (``clock``: as :func:`_best`'s, around each timed run)."""
+    (``clock``: as :func:`_best`'s, around each timed run), timed from its reset, or with
+    ``settle`` (an SB3 VecEnv) after that many steps of them."""
     rng = np.random.default_rng(0)
     shape = (n, *(venv.action_space.shape[1:] if not sb3 else venv.action_space.shape))
     acts = [rng.uniform(-1, 1, shape).astype(np.float32) for _ in range(16)]
     if sb3:
         venv.seed(0)
         venv.reset()
+        for i in range(settle):  # untimed: the episodes run on, as in a long training run
+            venv.step_async(acts[i % 16])
+            venv.step_wait()
     else:
         venv.reset(seed=0)
 
@@ -457,6 +467,24 @@ def bench_vec(args, group=lambda rows: rows) -> tuple[list[dict], list[str]]:
                      n=n, rate=compiled, unit="env steps/s", scenario="train split")
             )  # fmt: skip
         rows += group(mine)
+    # The default mix again, after --vec-settle steps: an episode that ends before the others
+    # of its scenario (an early termination, rare) starts a cohort of its own for good, and a
+    # small cohort costs more per env (docs/speed.md, "A long run's cohorts").
+    mix = ScenarioMixVecEnv(train, n, {}, engines)
+    if getattr(mix, "mix_step", None) is not None and hasattr(mix.mix_step, "cohorts"):
+        clock = _CallClock()
+        settle = args.vec_settle
+        rate = _vec_rate(mix, n, steps, args.repeat, sb3=True, clock=clock, settle=settle)
+        k = mix.mix_step.cohorts
+        figure = f"SB3 VecEnv, v2 train mix, after {settle:,} steps ({k} cohorts)"
+        path = "ScenarioMixVecEnv, settled"
+        rows += group([
+            dict(figure=figure, path=path, n=n, rate=rate, unit="env steps/s",
+                 scenario="train split", cohorts=k),
+            dict(figure=f"{figure}: its compiled call alone", path=f"{path} compiled call", n=n,
+                 rate=n * steps / clock.best, unit="env steps/s", scenario="train split",
+                 cohorts=k),
+        ])  # fmt: skip
     if args.v2 is not None:
         name = args.v2[0].name
         rows += group([
@@ -507,6 +535,12 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--vec-n", type=int, default=64, help="envs of the vector-env figures")
     ap.add_argument(
         "--vec-steps", type=int, help="vector steps per timed run (default 300; --quick: 100)"
+    )
+    ap.add_argument(
+        "--vec-settle",
+        type=int,
+        help="random-action steps of the training mix before its settled figure is timed "
+        "(default 30000; --quick: 200)",
     )
     ap.add_argument(
         "--policy-calls",

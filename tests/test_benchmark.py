@@ -62,11 +62,19 @@ def test_quick_benchmark_writes_every_figure_as_a_ratio(tmp_path):
         "FastBatchSim.advance_sums", "FastBatchSim.advance_sums", "ScenarioMixVecEnv",
         "ScenarioMixVecEnv compiled call", "ScenarioMixVecEnv(fused=False)",
         "ScenarioMixVecEnv(fused_threads=2)", "ScenarioMixVecEnv(fused_threads=2) compiled call",
+        "ScenarioMixVecEnv, settled", "ScenarioMixVecEnv, settled compiled call",
     ]  # fmt: skip
     # The compiled call's rate is of the same steps' time inside it: never below the whole's.
     rate = {row["path"]: row["rate"] for row in vec}
-    for path in ("ScenarioMixVecEnv", "ScenarioMixVecEnv(fused_threads=2)"):
+    for path in ("ScenarioMixVecEnv", "ScenarioMixVecEnv(fused_threads=2)",
+                 "ScenarioMixVecEnv, settled"):  # fmt: skip
         assert rate[f"{path} compiled call"] >= rate[path]
+    # The settled mix ran --vec-settle steps (--quick's 200) first, and counts its cohorts: at
+    # least one per scenario (8 envs over the 8 train scenarios: exactly one each).
+    settled = [row for row in vec if row["path"].startswith("ScenarioMixVecEnv, settled")]
+    assert settings["vec_settle"] == 200
+    assert all(row["cohorts"] == 8 for row in settled)
+    assert settled[0]["figure"] == "SB3 VecEnv, v2 train mix, after 200 steps (8 cohorts)"
     assert all(row["n"] == 8 for row in vec)
     # The shipped agent's policy row by row, as the leaderboard runs it, three ways.
     policy = [row for row in data["rows"] if row["unit"] == "rows/s"]
@@ -92,7 +100,9 @@ def test_quick_benchmark_writes_every_figure_as_a_ratio(tmp_path):
     assert "wrote" in r.stdout
 
 
-@pytest.mark.parametrize("flag", ["--repeat", "--env-steps", "--vec-steps", "--acrobot-steps"])
+@pytest.mark.parametrize(
+    "flag", ["--repeat", "--env-steps", "--vec-steps", "--vec-settle", "--acrobot-steps"]
+)
 def test_a_count_below_one_is_refused_in_one_line(tmp_path, flag):
     r = subprocess.run(
         [sys.executable, str(ROOT / "eval" / "benchmark.py"), "--quick", flag, "0",

@@ -237,6 +237,13 @@ class MixStep(_Fused):
         self.fused_steps = 0  # cohort steps taken by the fused call
         self.slow_steps = 0  # scenario steps taken the per-scenario way
 
+    @property
+    def cohorts(self) -> int:
+        """The cohorts now, over every scenario: one simulator each, a compiled call's unit.
+        An episode that ends before its cohort's (an early termination) starts a cohort of its
+        own, so a long run's count grows from one per scenario."""
+        return sum(len(sub._core._cohorts) for sub in self.subs)
+
     # ---------------------------------------------------------------- the step
     def step(self, actions: np.ndarray, obs: np.ndarray, rew: np.ndarray, done: np.ndarray):
         """One step of the mix with ``actions`` (N, A) float64 clipped to [-1, 1]: fills
