@@ -304,8 +304,8 @@ def test_lanes_match_the_scalar_kernel_and_are_exact_within_themselves():
     "scenario", ["tri_noise_v2", "ellipse_paperfault_v2", "slot_compound_v2", "tri_stuck_v2"]
 )
 def test_small_blocks_equal_their_episodes_alone(scenario):
-    """A block of 2-15 episodes runs on whole vectors of 8 lanes, its extra lanes copies of
-    lane 0 whose results are dropped (lanes._block): every episode of such a block, recorded
+    """A block of 2 or more episodes runs on whole vectors of 8 lanes, its extra lanes copies
+    of lane 0 whose results are dropped (lanes._block): every episode of such a block, recorded
     trajectories and the reward's sums included, is bit for bit the episode run alone (one
     lane, no copies). The scenarios: the whole sensor chain with noise, a Lissajous contour
     with the paper's fault, compound faults, and a stuck joint that diverges."""
