@@ -30,7 +30,7 @@ from test_fast import (
 )
 
 from contour_env.control.laws import make_controller
-from contour_env.engine import lanes
+from contour_env.engine import compiled, lanes
 from contour_env.engine.compiled import FastBatchSim, unsupported_reason
 from contour_env.engine.lissajous import CW_ROWS, lane_distance, scalar_distance
 from contour_env.engine.numpy_sim import BatchSim
@@ -348,6 +348,41 @@ def test_small_blocks_equal_their_episodes_alone(scenario):
             one.advance_sums(5, 1, ri, s1)
             np.testing.assert_array_equal(sums[i], s1[0])
             np.testing.assert_array_equal(batch.q[i], one.q[0])
+
+
+@pytest.mark.parametrize("scenario", ["tri_noise_v2", "slot_compound_v2"])
+def test_padded_blocks_leave_the_next_block_alone(scenario, monkeypatch):
+    """Blocks of 3 episodes, each on a vector of 8 lanes, one after the other in one simulator:
+    a block writes only its own episodes' rows (the state, the sensor's ring of delayed
+    states, the metrics), which the next block then reads. So 9 episodes in blocks of 3 are the
+    same bits as in one block, run whole and by agent steps with the reward's sums."""
+    if scenario not in _v2_names():
+        pytest.skip("no v2 suite in this checkout")
+    sc = get_suite(2).scenarios[scenario]
+    model = TwoLinkArm(sc.params)
+    seeds = list(range(70, 79))
+    r = np.random.default_rng(4).normal(scale=30.0, size=(9, 2))
+
+    def runs():
+        sim = FastBatchSim(sc, make_controller("CCCANTSMC", model, sc.dt), parallel=False)
+        whole = sim.run(seeds)
+        sim.reset(seeds)
+        sums = []
+        for _ in range(40):
+            s = np.zeros((9, 4))
+            sim.advance_sums(5, 1, r, s)
+            sums.append(s)
+        return whole, sim.q.copy(), np.array(sums)
+
+    one = runs()
+    for module in (lanes, compiled):  # every batch in blocks of 3
+        monkeypatch.setattr(module, "lane_block", lambda n, parallel: 3)
+    three = runs()
+    for k in (*METRIC_NAMES, "saturation_share"):
+        np.testing.assert_array_equal(three[0].metrics[k], one[0].metrics[k], k)
+    np.testing.assert_array_equal(three[0].diverged, one[0].diverged)
+    np.testing.assert_array_equal(three[1], one[1])
+    np.testing.assert_array_equal(three[2], one[2])
 
 
 def test_which_batches_run_on_the_lane_kernel():
