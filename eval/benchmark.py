@@ -444,47 +444,41 @@ def bench_vec(args, group=lambda rows: rows) -> tuple[list[dict], list[str]]:
     engines = engines_for(train, {}, "auto")
     # The training env as it runs (the fused step, one thread), on 2 threads, and its scenarios
     # one by one as before the fused step (envs.mix_step; code before it has no such options).
-    variants = [(f"SB3 VecEnv, v2 train mix ({len(train)} scenarios)", "ScenarioMixVecEnv", {})]
+    # Last, the default mix again after --vec-settle steps: an episode that ends before the
+    # others of its scenario (an early termination, rare) starts a cohort of its own for good,
+    # and a small cohort costs more per env (docs/speed.md, "A long run's cohorts").
+    variants = [(f"SB3 VecEnv, v2 train mix ({len(train)} scenarios)", "ScenarioMixVecEnv", {}, 0)]
     if "fused_threads" in inspect.signature(ScenarioMixVecEnv).parameters:
         variants += [
             ("SB3 VecEnv, v2 train mix, fused step on 2 threads",
-             "ScenarioMixVecEnv(fused_threads=2)", {"fused_threads": 2}),
+             "ScenarioMixVecEnv(fused_threads=2)", {"fused_threads": 2}, 0),
             ("SB3 VecEnv, v2 train mix, one scenario at a time",
-             "ScenarioMixVecEnv(fused=False)", {"fused": False}),
+             "ScenarioMixVecEnv(fused=False)", {"fused": False}, 0),
+            (f"SB3 VecEnv, v2 train mix, after {args.vec_settle:,} steps",
+             "ScenarioMixVecEnv, settled", {}, args.vec_settle),
         ]  # fmt: skip
-    for figure, path, kw in variants:
+    for figure, path, kw, settle in variants:
         mix = ScenarioMixVecEnv(train, n, {}, engines, **kw)
-        clock = None if getattr(mix, "mix_step", None) is None else _CallClock()  # fused?
-        rate = _vec_rate(mix, n, steps, args.repeat, sb3=True, clock=clock)
-        compiled = None if clock is None else n * steps / clock.best
+        fused = getattr(mix, "mix_step", None)
+        if settle and not hasattr(fused, "cohorts"):  # code before the cohorts were counted
+            continue
+        clock = None if fused is None else _CallClock()
+        rate = _vec_rate(mix, n, steps, args.repeat, sb3=True, clock=clock, settle=settle)
+        extra = {}
+        if settle:
+            extra["cohorts"] = fused.cohorts
+            figure = f"{figure} ({fused.cohorts} cohorts)"
         mine = [
             dict(figure=figure, path=path, n=n, rate=rate, unit="env steps/s",
-                 scenario="train split")
+                 scenario="train split", **extra)
         ]  # fmt: skip
-        if compiled is not None:  # the same steps' compiled call alone: the design's ceiling
+        if clock is not None:  # the same steps' compiled call alone: the design's ceiling
             mine.append(
                 dict(figure=f"{figure}: its compiled call alone", path=f"{path} compiled call",
-                     n=n, rate=compiled, unit="env steps/s", scenario="train split")
+                     n=n, rate=n * steps / clock.best, unit="env steps/s",
+                     scenario="train split", **extra)
             )  # fmt: skip
         rows += group(mine)
-    # The default mix again, after --vec-settle steps: an episode that ends before the others
-    # of its scenario (an early termination, rare) starts a cohort of its own for good, and a
-    # small cohort costs more per env (docs/speed.md, "A long run's cohorts").
-    mix = ScenarioMixVecEnv(train, n, {}, engines)
-    if getattr(mix, "mix_step", None) is not None and hasattr(mix.mix_step, "cohorts"):
-        clock = _CallClock()
-        settle = args.vec_settle
-        rate = _vec_rate(mix, n, steps, args.repeat, sb3=True, clock=clock, settle=settle)
-        k = mix.mix_step.cohorts
-        figure = f"SB3 VecEnv, v2 train mix, after {settle:,} steps ({k} cohorts)"
-        path = "ScenarioMixVecEnv, settled"
-        rows += group([
-            dict(figure=figure, path=path, n=n, rate=rate, unit="env steps/s",
-                 scenario="train split", cohorts=k),
-            dict(figure=f"{figure}: its compiled call alone", path=f"{path} compiled call", n=n,
-                 rate=n * steps / clock.best, unit="env steps/s", scenario="train split",
-                 cohorts=k),
-        ])  # fmt: skip
     if args.v2 is not None:
         name = args.v2[0].name
         rows += group([
