@@ -56,8 +56,12 @@ from contour_env.engine.notice import refresh_cache as _refresh_cache
 
 __all__ = ["BLOCK", "run_lanes"]
 
-#: Episodes per block (one block per thread at a time; its arrays stay in the L2 cache).
-BLOCK = 256
+#: Episodes per block (one block per thread at a time), and the row stride of the block's
+#: array (``_block``'s ``V``). A short row keeps a small block's variables in few pages and L1
+#: sets: with rows of 256 lanes (2 kB apart) one call of 5 ticks on a block of 8 episodes took
+#: about 10 us, with rows of 32 about 7 us (the training mix's blocks of 8), and blocks of 50
+#: and of 1024 episodes ran 10-15 % faster too (docs/speed.md, "The block's row stride").
+BLOCK = 32
 
 # World component kinds, controller kinds, boundary layers: the tables both kernels read
 # (contour_env.engine.compiled imports them from here).
@@ -145,7 +149,7 @@ def _block(lo, hi, n_steps, k0, count0, wr0, pos0, dt, substeps, X, LT, PP, cfl,
     nl = nr if nr < 2 else 8 * -(-nr // 8)
     # One array for every per-episode variable of the block: a compile-time row stride, so
     # the vectoriser needs no run-time alias checks between them.
-    V = np.empty((_NV, BLOCK))  # no memset: a tick-by-tick caller pays for no 200 kB
+    V = np.empty((_NV, BLOCK))  # no memset: a tick-by-tick caller pays for none of it
     for c in range(_E0, _CEP + 1):  # the signals LAST reports (kept by torque override)
         for j in range(nl):
             V[c, j] = 0.0
