@@ -59,8 +59,8 @@ __all__ = ["BLOCK", "run_lanes"]
 #: Episodes per block (one block per thread at a time), and the row stride of the block's
 #: array (``_block``'s ``V``). A short row keeps a small block's variables in few pages and L1
 #: sets: with rows of 256 lanes (2 kB apart) one call of 5 ticks on a block of 8 episodes took
-#: about 10 us, with rows of 32 about 7 us (the training mix's blocks of 8), and blocks of 50
-#: and of 1024 episodes ran 10-15 % faster too (docs/speed.md, "The block's row stride").
+#: about 10 us, with rows of 32 about 7 us (the training mix's blocks of 8), and calls of 50
+#: ticks on 50 or 1024 episodes took 12 % less (docs/speed.md, "The block's row stride").
 BLOCK = 32
 
 # World component kinds, controller kinds, boundary layers: the tables both kernels read
