@@ -47,7 +47,9 @@ SB3's per-row ``_predict`` (``direct=False``).
 
 With ``--block-sweep [B ...]``: the lane kernel's marginal cost of one tick for one block of B
 episodes of the v2 scenario, in episode-ticks per second (small blocks are far slower per
-episode: the training mix runs blocks of 8); refused, in one line, with ``--v2-scenario none``.
+episode: the training mix runs blocks of 8), and its whole call of 5 ticks (an agent step) in
+env steps per second, fixed costs included; B at most ``lanes.BLOCK``; refused, in one line,
+with ``--v2-scenario none``.
 
 Targets (issue 17): ``env.step`` at least 1x Acrobot's, the SB3 VecEnv over the train mix at
 N = 64 at least 30x (issue 5's: one compiled episode 10x, a batch of 1024 200x, in ticks).
@@ -344,7 +346,10 @@ def bench_blocks(sc, make, sizes: list[int], repeat: int) -> list[dict]:
     ``sizes``), as episode-ticks per second: calls of 45 ticks against calls of 5
     (``FastBatchSim.advance_sums``, one agent step's kind of call), so the per-call cost
     cancels. Small blocks pay a fixed cost per tick (the stage loops, the tick's scalar
-    work) over few lanes: the training mix runs blocks of 8 (8 scenarios over 64 envs)."""
+    work) over few lanes: the training mix runs blocks of 8 (8 scenarios over 64 envs).
+    Beside it, the whole call of 5 ticks, in env steps per second (B / its time): the
+    marginal tick hides a call's fixed cost, which that includes, with Python's dispatch of
+    the kernel's arguments (which the fused mix step does not pay)."""
     from contour_env.engine.compiled import FastBatchSim
 
     def per_call(sim, b, period):
@@ -362,13 +367,20 @@ def bench_blocks(sc, make, sizes: list[int], repeat: int) -> list[dict]:
     rows = []
     for b in sizes:
         sim = FastBatchSim(sc, make(), parallel=False)
-        tick = max((per_call(sim, b, 45) - per_call(sim, b, 5)) / 40, 1e-12)
-        rows.append(
+        call5 = per_call(sim, b, 5)
+        tick = max((per_call(sim, b, 45) - call5) / 40, 1e-12)
+        rows += [
             dict(figure="lane kernel, one block, marginal tick", path="FastBatchSim.advance_sums",
-                 n=b, rate=b / tick, unit="episode-ticks/s", scenario=sc.name)
-        )  # fmt: skip
+                 n=b, rate=b / tick, unit="episode-ticks/s", scenario=sc.name),
+            dict(figure="lane kernel, one block, a call of 5 ticks",
+                 path="FastBatchSim.advance_sums", n=b, rate=b / call5, unit="env steps/s",
+                 scenario=sc.name),
+        ]  # fmt: skip
     return rows
 
+
+#: The block sizes ``--block-sweep`` times by default (those up to ``lanes.BLOCK``).
+SWEEP = (1, 4, 8, 16, 32, 64, 128, 256)
 
 #: The shipped agent whose policy rows are timed (the leaderboard's best on v2).
 POLICY_AGENT = Path(__file__).resolve().parents[1] / "agents" / "v2" / "ppo_history_sq2g_v2"
@@ -547,8 +559,9 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
         type=int,
         nargs="*",
         metavar="B",
-        help="also time the lane kernel's tick for one block of B episodes on the v2 scenario "
-        "(no B: 1 4 8 16 32 64; not with --v2-scenario none); off by default",
+        help="also time the lane kernel's tick, and its call of 5 ticks, for one block of B "
+        "episodes on the v2 scenario (no B: 1 4 8 16 32, up to the kernel's block; not with "
+        "--v2-scenario none); off by default",
     )
     ap.add_argument(
         "--quick",
@@ -577,10 +590,12 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     if bad:
         ap.error(f"--batch sizes must be >= 1, got {bad[0]}")
     if args.block_sweep is not None:
-        args.block_sweep = args.block_sweep or [1, 4, 8, 16, 32, 64]
-        bad = [b for b in args.block_sweep if not 1 <= b <= 256]
+        from contour_env.engine.lanes import BLOCK  # the most episodes one block holds
+
+        args.block_sweep = args.block_sweep or [b for b in SWEEP if b <= BLOCK]
+        bad = [b for b in args.block_sweep if not 1 <= b <= BLOCK]
         if bad:
-            ap.error(f"--block-sweep sizes must be within [1, 256] (one block), got {bad[0]}")
+            ap.error(f"--block-sweep sizes must be within [1, {BLOCK}] (one block), got {bad[0]}")
     if args.block_sweep is not None and args.v2_scenario.lower() == "none":
         ap.error(
             "--block-sweep times the --v2-scenario's blocks, and --v2-scenario is none; "

@@ -1,6 +1,7 @@
 """eval/benchmark.py runs and writes its figures (a smoke run: nothing here is timed)."""
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -134,3 +135,38 @@ def test_block_sweep_without_a_v2_scenario_is_refused_before_any_timing(capsys):
             "v2 scenario (default tri_loe_v2) or drop --block-sweep"
         )
     assert bench._parse(["--quick", "--block-sweep", "8"]).block_sweep == [8]
+
+
+def test_block_sweep_times_one_block_at_most_and_its_whole_call(capsys, monkeypatch):
+    """A size above the lane kernel's block would time several blocks as one: refused in one
+    line that names the block. The default sizes stop at the block, and each size gives the
+    marginal tick and the whole call of 5 ticks (the fixed cost the marginal tick hides)."""
+    import importlib.util
+
+    from contour_env.engine import lanes
+
+    spec = importlib.util.spec_from_file_location("benchmark", ROOT / "eval" / "benchmark.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    with pytest.raises(SystemExit) as exc:
+        bench._parse(["--quick", "--block-sweep", "8", str(lanes.BLOCK + 1)])
+    assert exc.value.code == 2
+    assert capsys.readouterr().err.splitlines()[-1].split(": error: ", 1)[1] == (
+        f"--block-sweep sizes must be within [1, {lanes.BLOCK}] (one block), got {lanes.BLOCK + 1}"
+    )
+    sizes = bench._parse(["--quick", "--block-sweep"]).block_sweep
+    assert sizes and max(sizes) == lanes.BLOCK and all(1 <= b <= lanes.BLOCK for b in sizes)
+    # Each size is one block: the simulator's kernel call runs the B episodes as one.
+    from contour_env.engine import compiled
+
+    seen = []
+    real = compiled.lane_block
+    monkeypatch.setattr(compiled, "lane_block", lambda n, p: seen.append(real(n, p)) or real(n, p))
+    sc, make = bench._sim_parts("tri_loe_v2")
+    rows = bench.bench_blocks(sc, make, [3], 1)
+    assert [(r["figure"], r["n"], r["unit"]) for r in rows] == [
+        ("lane kernel, one block, marginal tick", 3, "episode-ticks/s"),
+        ("lane kernel, one block, a call of 5 ticks", 3, "env steps/s"),
+    ]
+    assert all(math.isfinite(r["rate"]) and r["rate"] > 0 for r in rows)
+    assert seen and all(b >= 3 for b in seen)
