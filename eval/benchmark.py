@@ -560,8 +560,8 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
         nargs="*",
         metavar="B",
         help="also time the lane kernel's tick, and its call of 5 ticks, for one block of B "
-        "episodes on the v2 scenario (no B: 1 4 8 16 32, up to the kernel's block; not with "
-        "--v2-scenario none); off by default",
+        "episodes on the v2 scenario (no B: " + " ".join(map(str, SWEEP[:3])) + ", then "
+        "doubling up to the kernel's block; not with --v2-scenario none); off by default",
     )
     ap.add_argument(
         "--quick",
