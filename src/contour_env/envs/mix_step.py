@@ -60,7 +60,7 @@ class _Entry:
     """One cohort's compiled-call arguments: valid while its step objects and live rows last."""
 
     __slots__ = ("s", "c", "fast", "kargs", "pargs", "version", "sim", "sen", "noisy", "chunk",
-                 "period", "statics", "kt", "pt", "xt", "rows", "slots", "ok")  # fmt: skip
+                 "period", "statics", "kt", "pt", "xt", "rows", "slots", "ok", "place")  # fmt: skip
 
 
 def _valid(c) -> bool:
@@ -95,6 +95,7 @@ class _Fused:
         self.params = np.zeros((0, _N_P), dtype=np.int64)
         self.fparams = np.zeros((0, 1))
         self.ndone = np.zeros(0, dtype=np.int64)
+        self._order: list[int] = []  # 0, 1, ... for each place
         self._entries: dict[int, _Entry] = {}  # by id of the cohort (the entry holds it)
         self._at: list[_Entry | None] = []  # the entry at each place of the typed lists
         self._kl = self._pl = self._xl = None  # the typed lists, built with the first entry
@@ -133,6 +134,8 @@ class _Fused:
             raise RuntimeError("FastBatchSim._kernel_args changed: update envs.mix_step")
         e = _Entry()
         e.s = s
+        old = self._entries.get(id(c))  # a rebuilt cohort keeps its place (MixStep._claim)
+        e.place = old.place if old is not None else -1
         e.c, e.fast, e.kargs, e.pargs, e.version = c, fast, a, fast._args, c.version
         e.sim, e.sen, e.noisy = sim, sim.sensor, bool(fast.noisy)
         e.chunk, e.period = sim.sensor.noise_chunk, int(fast.cfg.agent_period)
@@ -182,6 +185,7 @@ class _Fused:
             p, fp = np.zeros((k, _N_P), dtype=np.int64), np.zeros((k, 1))
             p[: k - 1], fp[: k - 1] = self.params, self.fparams
             self.params, self.fparams, self.ndone = p, fp, np.zeros(k, dtype=np.int64)
+            self._order = list(range(k))
         elif self._at[u] is not e:
             _put(self._kl, self._pl, self._xl, u, e.kt, e.pt, e.xt)
             self._at[u] = e
@@ -198,7 +202,7 @@ class _Fused:
         state = self.__dict__.copy()
         state.update(_entries={}, _at=[], _kl=None, _pl=None, _xl=None, _sig=None, _call=None)
         state.update(params=np.zeros((0, _N_P), dtype=np.int64), fparams=np.zeros((0, 1)))
-        state.update(ndone=np.zeros(0, dtype=np.int64))
+        state.update(ndone=np.zeros(0, dtype=np.int64), _order=[])
         return state
 
     @staticmethod
@@ -290,15 +294,34 @@ class MixStep(_Fused):
             for u in np.flatnonzero(nd).tolist():
                 self._ended(units[u], int(nd[u]), obs, infos)
 
+    def _claim(self) -> int:
+        """A place of the typed lists for a new entry: the first that no live cohort's entry
+        holds (a cohort gone frees its place, usually for the one that replaced it), else a
+        new one."""
+        live = {id(c) for sub in self.subs for c in sub._core._cohorts}
+        held = {e.place for key, e in self._entries.items() if key in live}
+        return next((u for u in range(len(self._at)) if u not in held), len(self._at))
+
     def _run(self, units: list[_Entry], actions, obs, rew, done) -> np.ndarray:
-        """The compiled call on ``units``: returns the number of episodes that ended in each."""
-        for u, e in enumerate(units):
-            self._place(u, e)
+        """The compiled call on ``units``: returns the number of episodes that ended in each.
+        Each entry keeps its place from step to step, so the typed lists change only where a
+        cohort is new or rebuilt (a change of place is a compiled call of about 1 ms)."""
+        for e in units:
+            if e.place < 0:
+                e.place = self._claim()
+            self._place(e.place, e)
         p = self.params
         m = len(units)
+        places = [e.place for e in units]
         counters = [self._counters(e) for e in units]
-        p[:m, :_P_NRING] = counters
-        p[m:, _P_USE] = 0
+        if places == self._order[:m]:  # the usual case: units in place order from place 0
+            p[:m, :_P_NRING] = counters
+            p[m:, _P_USE] = 0
+            nd = slice(0, m)
+        else:
+            p[:, _P_USE] = 0
+            p[places, :_P_NRING] = counters
+            nd = places
         args = (self._kl, self._pl, self._xl, p, self.fparams, actions, obs, rew, done, self.ndone)
         if self.threads == 1:
             _mix_run(*args)
@@ -311,7 +334,7 @@ class MixStep(_Fused):
                 numba.set_num_threads(before)
         for e, c in zip(units, counters, strict=True):
             self._advance(e, c)
-        return self.ndone[:m]
+        return self.ndone[nd]
 
     def _ended(self, e: _Entry, n_done: int, obs, infos) -> None:
         """Cohort ``e.c`` after a fused step in which episodes ended: the per-scenario path's
