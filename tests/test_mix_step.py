@@ -94,12 +94,13 @@ def test_fused_mix_equals_the_per_scenario_path_through_ends_splits_and_refills(
 
 
 def test_a_cohort_keeps_its_place_in_the_typed_lists(monkeypatch):
-    # The typed lists are written (a compiled call of about 20 us, 1 ms at its first call in a
-    # process) only for a cohort's new or rebuilt entry: not when another scenario takes the
+    # The typed lists are written (a compiled call of about 20 us, 0.5 ms at its first call in
+    # a process) only for a cohort's new or rebuilt entry: not when another scenario takes the
     # per-scenario way for a step (a noise refill of tri_noise_v2, second of the four), which
     # once moved every later cohort to a new place and back the step after.
-    writes, builds = [], []
-    put, append, build = mix_step._put, mix_step._append, mix_step.MixStep._build
+    writes, builds, live = [], [], []
+    put, append = mix_step._put, mix_step._append
+    build, step = mix_step.MixStep._build, mix_step.MixStep.step
     monkeypatch.setattr(mix_step, "_put", lambda *a: (writes.append(a[3]), put(*a))[1])
     monkeypatch.setattr(mix_step, "_append", lambda *a: (writes.append(-1), append(*a))[1])
 
@@ -107,13 +108,18 @@ def test_a_cohort_keeps_its_place_in_the_typed_lists(monkeypatch):
         builds.append(s)
         return build(self, s, c)
 
+    def stepped(self, *args):
+        live.append(self.cohorts)
+        return step(self, *args)
+
     monkeypatch.setattr(mix_step.MixStep, "_build", counted)
+    monkeypatch.setattr(mix_step.MixStep, "step", stepped)
     mix, dones, terminated = _run(8, 130, max_contour_error_m=0.004)
     m = mix.mix_step
     assert terminated > 0 and m.slow_steps > 0  # splits, refills and restarts
     assert 0 < len(writes) <= len(builds), (len(writes), len(builds))
-    # a cohort gone frees its place: the places stay as few as the cohorts at most ever live
-    assert len(m._at) <= max(len(builds), 1) and len(m._at) < 4 * len(mix.subs)
+    # a cohort gone frees its place: no more places than cohorts were ever live at once
+    assert len(m._at) <= max(live) < len(builds), (len(m._at), max(live), len(builds))
 
 
 def test_fused_mix_equals_the_per_scenario_path_in_torque_mode_on_two_threads():

@@ -95,7 +95,6 @@ class _Fused:
         self.params = np.zeros((0, _N_P), dtype=np.int64)
         self.fparams = np.zeros((0, 1))
         self.ndone = np.zeros(0, dtype=np.int64)
-        self._order: list[int] = []  # 0, 1, ... for each place
         self._entries: dict[int, _Entry] = {}  # by id of the cohort (the entry holds it)
         self._at: list[_Entry | None] = []  # the entry at each place of the typed lists
         self._kl = self._pl = self._xl = None  # the typed lists, built with the first entry
@@ -185,7 +184,6 @@ class _Fused:
             p, fp = np.zeros((k, _N_P), dtype=np.int64), np.zeros((k, 1))
             p[: k - 1], fp[: k - 1] = self.params, self.fparams
             self.params, self.fparams, self.ndone = p, fp, np.zeros(k, dtype=np.int64)
-            self._order = list(range(k))
         elif self._at[u] is not e:
             _put(self._kl, self._pl, self._xl, u, e.kt, e.pt, e.xt)
             self._at[u] = e
@@ -202,7 +200,7 @@ class _Fused:
         state = self.__dict__.copy()
         state.update(_entries={}, _at=[], _kl=None, _pl=None, _xl=None, _sig=None, _call=None)
         state.update(params=np.zeros((0, _N_P), dtype=np.int64), fparams=np.zeros((0, 1)))
-        state.update(ndone=np.zeros(0, dtype=np.int64), _order=[])
+        state.update(ndone=np.zeros(0, dtype=np.int64))
         return state
 
     @staticmethod
@@ -305,7 +303,7 @@ class MixStep(_Fused):
     def _run(self, units: list[_Entry], actions, obs, rew, done) -> np.ndarray:
         """The compiled call on ``units``: returns the number of episodes that ended in each.
         Each entry keeps its place from step to step, so the typed lists change only where a
-        cohort is new or rebuilt (a change of place is a compiled call of about 1 ms)."""
+        cohort is new or rebuilt (a write is a compiled call of about 20 us)."""
         for e in units:
             if e.place < 0:
                 e.place = self._claim()
@@ -314,7 +312,7 @@ class MixStep(_Fused):
         m = len(units)
         places = [e.place for e in units]
         counters = [self._counters(e) for e in units]
-        if places == self._order[:m]:  # the usual case: units in place order from place 0
+        if places == list(range(m)):  # the usual case: units in place order from place 0
             p[:m, :_P_NRING] = counters
             p[m:, _P_USE] = 0
             nd = slice(0, m)
